@@ -1,0 +1,98 @@
+import numpy as np
+import pytest
+from scipy.special import gamma
+
+from wmr_gym.fractional import FractionalMemory, soe_nodes, soe_weights
+
+ORDERS = np.array([0.0, 0.02, 0.1, 0.5, 0.9, 1.0])
+
+
+def run(signal, orders_int, orders_der, h, horizon):
+    t = np.arange(0.0, horizon + h / 2, h)
+    mem = FractionalMemory(orders_int, orders_der, 1, h, horizon)
+    out = [mem(np.full((orders_int.size, 1), signal(tk))) for tk in t]
+    integral = np.array([o[0][:, 0] for o in out])
+    derivative = np.array([o[1][:, 0] for o in out])
+    return t, integral, derivative
+
+
+@pytest.mark.parametrize("h", [0.001, 0.02])
+def test_operators_match_the_closed_forms_for_a_ramp(h):
+    t, integral, derivative = run(lambda s: s, ORDERS, ORDERS, h, 20.0)
+    window = t >= 0.1
+    for j, a in enumerate(ORDERS):
+        exact_int = t ** (1 + a) / gamma(2 + a)
+        exact_der = t ** (1 - a) / gamma(2 - a)
+        np.testing.assert_allclose(integral[window, j], exact_int[window], rtol=1e-2, err_msg=f"D^-{a} t")
+        np.testing.assert_allclose(derivative[window, j], exact_der[window], rtol=1e-2, err_msg=f"D^{a} t")
+
+
+def test_operators_are_accurate_well_beyond_one_percent_for_a_ramp():
+    # the ramp is exact for the product integration; only the SOE kernel error is left
+    t, integral, derivative = run(lambda s: s, ORDERS, ORDERS, 0.02, 20.0)
+    window = t >= 0.1
+    for j, a in enumerate(ORDERS):
+        assert np.max(np.abs(integral[window, j] / (t[window] ** (1 + a) / gamma(2 + a)) - 1)) < 1e-3
+        assert np.max(np.abs(derivative[window, j] / (t[window] ** (1 - a) / gamma(2 - a)) - 1)) < 1e-3
+
+
+def test_operators_converge_for_a_smooth_nonlinear_signal():
+    # D^-a t^2 = 2 t^(2+a) / Gamma(3+a), D^a t^2 = 2 t^(2-a) / Gamma(3-a)
+    t, integral, derivative = run(lambda s: s * s, ORDERS, ORDERS, 0.001, 20.0)
+    window = t >= 0.1
+    for j, a in enumerate(ORDERS):
+        np.testing.assert_allclose(integral[window, j], 2 * t[window] ** (2 + a) / gamma(3 + a), rtol=1e-2)
+        np.testing.assert_allclose(derivative[window, j], 2 * t[window] ** (2 - a) / gamma(3 - a), rtol=1e-2)
+
+
+def test_the_integral_keeps_its_whole_memory():
+    # a unit pulse over the first second, then zero: the order-1 integral must stay at 1
+    h = 0.02
+    mem = FractionalMemory(np.array([1.0]), np.array([0.5]), 1, h, 30.0)
+    values = [mem(np.array([[1.0 if k * h < 1.0 else 0.0]]))[0][0, 0] for k in range(1500)]
+    area = h * (50 - 0.5)  # trapezoid area of the sampled pulse (49 full intervals + the ramp down)
+    assert values[-1] == pytest.approx(area, rel=2e-3)
+
+
+def test_order_zero_integral_is_the_identity_and_order_one_derivative_a_difference():
+    h = 0.01
+    mem = FractionalMemory(np.array([0.0]), np.array([1.0]), 1, h, 5.0)
+    rng = np.random.default_rng(0)
+    samples = rng.normal(size=200)
+    prev = None
+    for s in samples:
+        integral, derivative = mem(np.array([[s]]))
+        assert integral[0, 0] == pytest.approx(s, abs=1e-12)
+        if prev is not None:
+            assert derivative[0, 0] == pytest.approx((s - prev) / h, rel=1e-9, abs=1e-9)
+        prev = s
+
+
+def test_runs_and_channels_are_independent():
+    h, n = 0.02, 4
+    rng = np.random.default_rng(1)
+    lam, mu = rng.uniform(0, 1, n), rng.uniform(0, 1, n)
+    signals = rng.normal(size=(100, n, 2)).cumsum(axis=0)
+    batch = FractionalMemory(lam, mu, 2, h, 5.0)
+    out = np.array([np.stack(batch(s)) for s in signals])  # (T, 2, n, 2)
+    for i in range(n):
+        for c in range(2):
+            single = FractionalMemory(lam[i : i + 1], mu[i : i + 1], 1, h, 5.0)
+            ref = np.array([np.stack(single(s[i : i + 1, c : c + 1])) for s in signals])
+            np.testing.assert_allclose(out[:, :, i, c], ref[:, :, 0, 0], rtol=1e-12, atol=1e-12)
+
+
+def test_soe_kernel_is_accurate_on_its_range():
+    h, horizon = 0.02, 30.0
+    rho = soe_nodes(h, horizon)
+    tau = np.geomspace(h, horizon, 500)
+    for a in [0.02, 0.1, 0.5, 0.9, 0.98]:
+        w = soe_weights(np.array([a]), rho)[0]
+        approx = (w * np.exp(-np.outer(tau, rho))).sum(axis=1)
+        np.testing.assert_allclose(approx, tau ** (a - 1) / gamma(a), rtol=1e-3)
+
+
+@pytest.mark.parametrize("bad", [-0.1, 1.1, np.nan])
+def test_orders_outside_zero_one_are_rejected(bad):
+    with pytest.raises(ValueError, match=r"\[0, 1\]"):
+        FractionalMemory(np.array([bad]), np.array([0.5]), 1, 0.01, 1.0)

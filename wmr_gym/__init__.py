@@ -1,0 +1,48 @@
+"""WMRTrack: a wheeled-mobile-robot tracking simulator and Gymnasium env for gain tuning.
+
+Reproduces the closed loop of Hussein, "Design a new hybrid controller based on an
+improvement version of grey wolf optimization for trajectory tracking of wheeled
+mobile robot", FME Transactions 51 (2023) 140-148, doi 10.5937/fme2302140H.
+"""
+
+from gymnasium.envs.registration import register
+
+from wmr_gym.config import ControllerConfig, PlantOptions, RobotParams, SimConfig
+from wmr_gym.controllers import Controller, HybridController
+from wmr_gym.gains import DEFAULT_GAIN_BOUNDS, GAIN_NAMES, PAPER_HYBRID_PARAMS
+from wmr_gym.objective import Objective, make_objective
+from wmr_gym.problem import TuningProblem, make_problem
+from wmr_gym.simulator import SimResult, Traces, simulate
+from wmr_gym.trajectories import Task, available_tasks, make_task, register_task
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "RobotParams",
+    "PlantOptions",
+    "ControllerConfig",
+    "SimConfig",
+    "Controller",
+    "HybridController",
+    "GAIN_NAMES",
+    "DEFAULT_GAIN_BOUNDS",
+    "PAPER_HYBRID_PARAMS",
+    "Objective",
+    "make_objective",
+    "TuningProblem",
+    "make_problem",
+    "SimResult",
+    "Traces",
+    "simulate",
+    "Task",
+    "available_tasks",
+    "make_task",
+    "register_task",
+]
+
+register(
+    id="WMRTrack-v0",
+    entry_point="wmr_gym.envs.wmr_track:WMRTrackEnv",
+    vector_entry_point="wmr_gym.envs.vector:WMRTrackVectorEnv",
+    max_episode_steps=None,
+)

@@ -1,0 +1,83 @@
+"""The controller interface the simulator calls, and the cascade of two loops.
+
+A :class:`Controller` is batched: it holds the parameters of n runs and maps the
+measured pose (n, 3) and dynamic state (n, 4) at each control sample to the input
+u = [F_L, F_R, tau_L, tau_R] (n, 4). Every controller of the project (the paper's
+hybrid controller and the baselines) runs on the same plant and tasks through it.
+
+Most tracking controllers of a WMR are a :class:`CascadeController`: a
+:class:`KinematicLaw` turns the robot-frame errors into commanded body speeds
+(V_c, omega_c), and a :class:`DynamicLaw` turns those into wheel forces and torques.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from wmr_gym.errors import robot_frame_errors, world_errors
+
+__all__ = ["Controller", "KinematicLaw", "DynamicLaw", "CascadeController"]
+
+
+class Controller(ABC):
+    """A batched sampled-data controller.
+
+    Attributes
+    ----------
+    n_runs : int
+        Batch size n.
+    command : ndarray (n, 2) or None
+        The body speeds (V_c, omega_c) commanded at the last sample, for traces.
+    """
+
+    n_runs: int
+    command: np.ndarray | None = None
+
+    @abstractmethod
+    def reset(self, *, dt: float, horizon: float, pose: np.ndarray, x: np.ndarray) -> None:
+        """Prepare for an episode of ``horizon`` s sampled every ``dt`` s."""
+
+    @abstractmethod
+    def step(self, ref: np.ndarray, pose: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Input u (n, 4) from the reference sample ref (5,) and the measurements."""
+
+
+class KinematicLaw(ABC):
+    """Robot-frame errors [e1, e2, e3] (n, 3) and reference -> (V_c, omega_c) (n, 2)."""
+
+    @abstractmethod
+    def reset(self, *, dt: float, horizon: float, n_runs: int) -> None: ...
+
+    @abstractmethod
+    def __call__(self, err: np.ndarray, ref: np.ndarray) -> np.ndarray: ...
+
+
+class DynamicLaw(ABC):
+    """Commanded speeds (n, 2) and measured state x (n, 4) -> input u (n, 4)."""
+
+    @abstractmethod
+    def reset(self, *, dt: float, x: np.ndarray) -> None: ...
+
+    @abstractmethod
+    def __call__(self, command: np.ndarray, x: np.ndarray) -> np.ndarray: ...
+
+
+class CascadeController(Controller):
+    """A kinematic loop feeding a dynamic loop, on the errors of eq. (25)."""
+
+    def __init__(self, kinematic: KinematicLaw, dynamic: DynamicLaw, n_runs: int) -> None:
+        self.kinematic = kinematic
+        self.dynamic = dynamic
+        self.n_runs = int(n_runs)
+
+    def reset(self, *, dt: float, horizon: float, pose: np.ndarray, x: np.ndarray) -> None:
+        self.kinematic.reset(dt=dt, horizon=horizon, n_runs=self.n_runs)
+        self.dynamic.reset(dt=dt, x=x)
+        self.command = None
+
+    def step(self, ref: np.ndarray, pose: np.ndarray, x: np.ndarray) -> np.ndarray:
+        err = robot_frame_errors(world_errors(ref, pose), pose[:, 2])
+        self.command = self.kinematic(err, ref)
+        return self.dynamic(self.command, x)

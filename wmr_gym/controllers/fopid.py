@@ -1,0 +1,52 @@
+"""The FOPID kinematic loop of the hybrid controller (paper eq. 24, DESIGN section 4)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wmr_gym.controllers.base import KinematicLaw
+from wmr_gym.fractional import FractionalMemory
+
+__all__ = ["fopid", "FOPIDKinematics"]
+
+
+def fopid(e: np.ndarray, e_int: np.ndarray, e_der: np.ndarray, kp, ki, kd) -> np.ndarray:
+    """C(e) = kp e + ki D^-lambda e + kd D^mu e (eq. 24), given the fractional terms."""
+    return kp * e + ki * e_int + kd * e_der
+
+
+class FOPIDKinematics(KinematicLaw):
+    """Two FOPID loops sharing one parameter set, each with its own memory.
+
+    ``V_c = v_d cos(e3) + C_V(e1)`` and
+    ``omega_c = omega_d + C_w(e3 + atan(e2 / L))``: the along-track error drives the
+    speed, the heading error plus a line-of-sight term of the cross-track error
+    (look-ahead L) drives the turn rate.
+
+    Parameters
+    ----------
+    params : ndarray (n, 5)
+        kp, ki, kd, lambda, mu per run.
+    lookahead : float
+        L, m.
+    """
+
+    def __init__(self, params: np.ndarray, lookahead: float) -> None:
+        p = np.atleast_2d(np.asarray(params, dtype=float))
+        self.kp, self.ki, self.kd = p[:, 0:1], p[:, 1:2], p[:, 2:3]
+        self.lam, self.mu = p[:, 3], p[:, 4]
+        self.lookahead = float(lookahead)
+        self._memory: FractionalMemory | None = None
+
+    def reset(self, *, dt: float, horizon: float, n_runs: int) -> None:
+        self._memory = FractionalMemory(self.lam, self.mu, 2, dt, horizon)
+
+    def __call__(self, err: np.ndarray, ref: np.ndarray) -> np.ndarray:
+        e = np.empty((err.shape[0], 2))
+        e[:, 0] = err[:, 0]
+        e[:, 1] = err[:, 2] + np.arctan(err[:, 1] / self.lookahead)
+        e_int, e_der = self._memory(e)
+        c = fopid(e, e_int, e_der, self.kp, self.ki, self.kd)
+        c[:, 0] += ref[..., 3] * np.cos(err[:, 2])
+        c[:, 1] += ref[..., 4]
+        return c

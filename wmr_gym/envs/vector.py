@@ -1,0 +1,86 @@
+"""The native batched vector env of WMRTrack-v0 (``gym.make_vec``'s vector_entry_point)."""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from wmr_gym.envs.wmr_track import WMRTrackEnv, check_action, reward_from_cost
+from wmr_gym.gains import action_to_gains
+
+__all__ = ["WMRTrackVectorEnv"]
+
+
+class WMRTrackVectorEnv(VectorEnv):
+    """N copies of :class:`WMRTrackEnv` simulated in one batched pass per step.
+
+    Every step is a whole episode for every sub-env, so the vector env resets them
+    in the same step (``AutoresetMode.SAME_STEP``): the returned observation is
+    the next episode's (constant for a fixed task). Sub-env i is seeded with
+    ``seed + i`` like Gymnasium's own vector envs, and its results equal those of
+    a single :class:`WMRTrackEnv` seeded the same way.
+
+    ``infos`` holds, per key, an array over the sub-envs (and Gymnasium's ``_key``
+    masks): ``cost``, ``mse`` (N, 3), ``gains`` (N, 11), ``diverged``,
+    ``diverge_time``, ``peak_torque``, ``peak_force``, ``peak_speed``,
+    ``peak_turn_rate``, ``clipped`` (N, 11) bool.
+    """
+
+    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.SAME_STEP}
+
+    def __init__(self, num_envs: int = 1, render_mode: str | None = None, **kwargs) -> None:
+        if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        if render_mode is not None:
+            raise ValueError("WMRTrackVectorEnv does not render; use a single WMRTrackEnv")
+        kwargs.pop("max_episode_steps", None)
+        self._template = WMRTrackEnv(**kwargs)
+        self.problem = self._template.problem
+        self.reward_mode = self._template.reward_mode
+        self.num_envs = int(num_envs)
+        self.single_action_space = self._template.action_space
+        self.single_observation_space = self._template.observation_space
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self._obs = np.tile(self._template.problem.task.features(), (self.num_envs, 1))
+        self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
+        self.render_mode = None
+
+    def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
+        if seed is not None:
+            seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, (int, np.integer)) else list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"need {self.num_envs} seeds, got {len(seeds)}")
+            self._rngs = [seeding.np_random(int(s))[0] for s in seeds]
+        return self._obs.copy(), {}
+
+    def step(self, actions):
+        a, clipped = check_action(actions, self.action_space.shape)
+        gains = action_to_gains(a, self.problem.bounds)
+        episode_seeds = [int(rng.integers(2**63 - 1)) for rng in self._rngs]
+        seeds = episode_seeds if self.problem.plant.noisy else None
+        result = self.problem.evaluate(gains, seeds=seeds)
+        rewards = reward_from_cost(result.cost, self.reward_mode).astype(np.float64)
+        n = self.num_envs
+        infos = {
+            "cost": result.cost.copy(),
+            "mse": result.mse.copy(),
+            "gains": gains,
+            "diverged": result.diverged.copy(),
+            "diverge_time": result.diverge_time.copy(),
+            "peak_torque": result.peak_torque.copy(),
+            "peak_force": result.peak_force.copy(),
+            "peak_speed": result.peak_speed.copy(),
+            "peak_turn_rate": result.peak_turn_rate.copy(),
+            "clipped": clipped,
+        }
+        for key in list(infos):
+            infos["_" + key] = np.ones(n, dtype=bool)
+        terminated = np.ones(n, dtype=bool)
+        truncated = np.zeros(n, dtype=bool)
+        return self._obs.copy(), rewards, terminated, truncated, infos
+
+    def close_extras(self, **kwargs) -> None:
+        self._template.close()

@@ -1,0 +1,191 @@
+"""WMRTrack-v0: episodic tuning of the hybrid controller's gains."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from wmr_gym.gains import GAIN_NAMES, action_to_gains
+from wmr_gym.problem import make_problem
+from wmr_gym.simulator import SimResult
+from wmr_gym.trajectories import FEATURE_NAMES
+
+__all__ = ["WMRTrackEnv", "REWARD_MODES", "check_action", "reward_from_cost", "step_info"]
+
+REWARD_MODES = ("cost", "log_cost")
+_COST_FLOOR = 1e-12
+OBS_HIGH = 1.0e4  # bound of the task features (s, m, m/s, rad/s)
+
+
+def reward_from_cost(cost: np.ndarray, mode: str) -> np.ndarray:
+    """Reward of a cost: ``-cost`` ("cost") or ``-log10(cost)`` ("log_cost")."""
+    if mode == "cost":
+        return -cost
+    return -np.log10(np.maximum(cost, _COST_FLOOR))
+
+
+def check_action(action, shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Validate actions; return (clipped float64 actions, mask of clipped entries).
+
+    Raises ValueError for a wrong shape or non-finite entries, naming them.
+    """
+    a = np.asarray(action, dtype=float)
+    if a.shape != shape:
+        raise ValueError(f"action must have shape {shape}, got {a.shape}")
+    bad = np.argwhere(~np.isfinite(a))
+    if bad.size:
+        names = []
+        for idx in bad[:10]:
+            idx = tuple(int(i) for i in idx)
+            names.append(f"{list(idx)} ({GAIN_NAMES[idx[-1]]}) = {a[idx]}")
+        raise ValueError(f"action has non-finite entries: {', '.join(names)}")
+    clipped = np.clip(a, -1.0, 1.0)
+    return clipped, clipped != a
+
+
+def step_info(result: SimResult, i: int, gains: np.ndarray, clipped: np.ndarray) -> dict[str, Any]:
+    """The info dict of run i of a batch."""
+    return {
+        "cost": float(result.cost[i]),
+        "mse": result.mse[i].copy(),
+        "gains": gains[i].copy(),
+        "diverged": bool(result.diverged[i]),
+        "diverge_time": float(result.diverge_time[i]),
+        "peak_torque": float(result.peak_torque[i]),
+        "peak_force": float(result.peak_force[i]),
+        "peak_speed": float(result.peak_speed[i]),
+        "peak_turn_rate": float(result.peak_turn_rate[i]),
+        "clipped": [GAIN_NAMES[j] for j in np.flatnonzero(clipped[i])],
+    }
+
+
+class WMRTrackEnv(gym.Env):
+    """Tune the 11 gains of the paper's LQR-FOPID controller, one closed loop per episode.
+
+    ## Description
+
+    A differential-drive wheeled mobile robot (Hussein, FME Transactions 51 (2023)
+    140-148) tracks a reference trajectory under a hybrid controller: two
+    fractional-order PID loops on the kinematic errors command the body speeds,
+    and an LQR loop with feed-forward turns them into wheel forces and torques.
+    One action is a whole gain vector; the episode is one whole closed-loop
+    simulation of the task with those gains, so every episode has exactly one
+    step (``terminated=True``). It is controller tuning posed as an episodic
+    (one-step, contextual-bandit) RL task.
+
+    ## Action Space
+
+    ``Box(-1, 1, (11,), float32)``, mapped affinely onto the physical gain bounds
+    (SB3's convention): kp, ki, kd, lambda, mu, q1..q4, r_force, r_torque (see
+    :mod:`wmr_gym.gains`). The physical vector is ``info["gains"]``. Finite actions
+    outside [-1, 1] are clipped and named in ``info["clipped"]``; non-finite
+    actions raise ``ValueError``.
+
+    ## Observation Space
+
+    ``Box(0, 1e4, (6,), float32)``: a fixed description of the task, namely
+    duration (s), path length (m), mean and max reference speed (m/s), mean and
+    max |reference turn rate| (rad/s). Constant for a fixed task.
+
+    ## Rewards
+
+    ``-cost`` (``reward_mode="cost"``, default) or ``-log10(cost)``
+    (``reward_mode="log_cost"``, better scaled for RL). The cost is the weighted
+    sum of MSE(e_x), MSE(e_y), MSE(e_theta) over the control samples (plus an
+    optional effort term); a run that diverges gets a finite cost worse than any
+    run that did not. ``info`` holds ``cost`` (raw), ``mse`` (3,), ``gains`` (11,),
+    ``diverged``, ``diverge_time``, ``peak_torque`` (N m), ``peak_force`` (N),
+    ``peak_speed`` (m/s), ``peak_turn_rate`` (rad/s), ``clipped``.
+
+    ## Starting State
+
+    The robot starts at rest at the task's start pose (plus ``initial_offset``).
+
+    ## Episode End
+
+    After the one step: ``terminated=True``, ``truncated=False``.
+
+    ## Arguments
+
+    ```python
+    gym.make("WMRTrack-v0", task="s_shape", robot=None, plant=None, controller=None,
+             sim=None, bounds=None, initial_offset=None, task_kwargs=None,
+             reward_mode="cost", render_mode=None)
+    ```
+
+    * ``task``: a registered task name (``wmr_gym.available_tasks()``) or a Task.
+    * ``robot``, ``plant``, ``controller``, ``sim``: :class:`RobotParams`,
+      :class:`PlantOptions`, :class:`ControllerConfig`, :class:`SimConfig` or dicts
+      of their fields.
+    * ``bounds``: (11, 2) physical gain bounds.
+    * ``initial_offset``: [dX, dY, dtheta] added to the start pose.
+    * ``render_mode``: ``"rgb_array"`` for a picture of the last episode's path.
+
+    ``gym.make_vec("WMRTrack-v0", num_envs=N)`` returns :class:`WMRTrackVectorEnv`,
+    which simulates N gain vectors in one batched pass.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 1}
+
+    def __init__(
+        self,
+        task="s_shape",
+        *,
+        robot=None,
+        plant=None,
+        controller=None,
+        sim=None,
+        bounds=None,
+        initial_offset=None,
+        task_kwargs=None,
+        reward_mode: str = "cost",
+        render_mode: str | None = None,
+    ) -> None:
+        if reward_mode not in REWARD_MODES:
+            raise ValueError(f"unknown reward_mode {reward_mode!r}; valid: {list(REWARD_MODES)}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"unknown render_mode {render_mode!r}; valid: {self.metadata['render_modes']}")
+        self.problem = make_problem(
+            task,
+            robot=robot,
+            plant=plant,
+            controller=controller,
+            sim=sim,
+            bounds=bounds,
+            initial_offset=initial_offset,
+            task_kwargs=task_kwargs,
+        )
+        self.reward_mode = reward_mode
+        self.render_mode = render_mode
+        self.action_space = spaces.Box(-1.0, 1.0, (len(GAIN_NAMES),), dtype=np.float32)
+        self.observation_space = spaces.Box(0.0, OBS_HIGH, (len(FEATURE_NAMES),), dtype=np.float32)
+        self._obs = self.problem.task.features()
+        self._traces = None
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        return self._obs.copy(), {}
+
+    def step(self, action):
+        a, clipped = check_action(action, self.action_space.shape)
+        gains = action_to_gains(a, self.problem.bounds)[None, :]
+        episode_seed = int(self.np_random.integers(2**63 - 1))
+        seeds = [episode_seed] if self.problem.plant.noisy else None
+        result = self.problem.evaluate(gains, seeds=seeds, record=self.render_mode is not None)
+        self._traces = result.traces
+        reward = float(reward_from_cost(result.cost, self.reward_mode)[0])
+        info = step_info(result, 0, gains, clipped[None, :])
+        return self._obs.copy(), reward, True, False, info
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without render_mode='rgb_array'")
+            return None
+        from wmr_gym.rendering import render_path
+
+        if self._traces is None:
+            return np.zeros((480, 480, 3), dtype=np.uint8)
+        return render_path(self._traces, 0, title=f"WMRTrack-v0: {self.problem.task.name}")

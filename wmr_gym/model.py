@@ -1,0 +1,127 @@
+"""The robot model: kinematics (paper eq. 6) and dynamics (paper eq. 22).
+
+State order (DESIGN section 3): the dynamic state is
+``x = [V, omega, omega_L, omega_R]`` and the input ``u = [F_L, F_R, tau_L, tau_R]``.
+Eq. (9) prints x3, x4 as [omega_R, omega_L], but eqs. (11), (18), (19) and (23) all
+pair x3 with the left wheel; we follow the equations. The pose is
+``q = [X, Y, theta]``.
+
+The model has no no-slip coupling between the body speeds and the wheel speeds:
+that is the paper's model, kept as the default plant.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wmr_gym.config import RobotParams
+
+__all__ = ["dynamics_matrices", "kinematics", "state_derivative", "wheel_speeds", "PlantStep"]
+
+
+def dynamics_matrices(robot: RobotParams) -> tuple[np.ndarray, np.ndarray]:
+    """A and B of the dynamic model xdot = A x + B u (paper eq. 22).
+
+    Returns
+    -------
+    A, B : ndarray, shape (4, 4)
+    """
+    r, d, m, inertia, f = (
+        robot.wheel_radius,
+        robot.track_width,
+        robot.mass,
+        robot.inertia,
+        robot.friction,
+    )
+    a = np.diag([0.0, 0.0, -f / inertia, -f / inertia])
+    b = np.array(
+        [
+            [1.0 / m, 1.0 / m, 0.0, 0.0],
+            [-d / (2.0 * inertia), d / (2.0 * inertia), 0.0, 0.0],
+            [-r / inertia, 0.0, 1.0 / inertia, 0.0],
+            [0.0, -r / inertia, 0.0, 1.0 / inertia],
+        ]
+    )
+    return a, b
+
+
+def kinematics(pose: np.ndarray, v: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """Pose derivative [Xdot, Ydot, thetadot] = [V cos theta, V sin theta, omega] (eq. 6).
+
+    ``pose`` has shape (..., 3); ``v`` and ``omega`` shape (...).
+    """
+    theta = pose[..., 2]
+    return np.stack([v * np.cos(theta), v * np.sin(theta), omega], axis=-1)
+
+
+def state_derivative(pose: np.ndarray, x: np.ndarray, u: np.ndarray, a: np.ndarray, b: np.ndarray):
+    """Continuous-time right-hand side of the whole plant (eq. 6 and eq. 22).
+
+    Returns (pose_dot, x_dot) for pose (..., 3), x (..., 4), u (..., 4).
+    """
+    x_dot = x @ a.T + u @ b.T
+    return kinematics(pose, x[..., 0], x[..., 1]), x_dot
+
+
+def wheel_speeds(v: np.ndarray, omega: np.ndarray, robot: RobotParams) -> np.ndarray:
+    """Wheel speeds [omega_L, omega_R] that realise body speeds (V, omega) (eq. 1-4).
+
+    Eq. (4) of the paper prints omega = (V_R + V_L) / D; the correct relation,
+    which eq. (5) uses, is V = (V_R + V_L) / 2.
+    """
+    half = 0.5 * robot.track_width * omega
+    return np.stack([(v - half) / robot.wheel_radius, (v + half) / robot.wheel_radius], axis=-1)
+
+
+class PlantStep:
+    """Zero-order-hold step of the plant over one control period.
+
+    With u held constant over [0, h] the dynamic state has a closed form because A
+    is diagonal (eq. 22): ``x(s) = x0 e^{a s} + (B u) phi(a, s)`` with
+    ``phi(a, s) = (e^{a s} - 1) / a`` (= s for a = 0): exact. The body speeds V and
+    omega have a = 0, so they are linear in s and the heading is exactly
+    quadratic. The position, the integral of V (cos theta, sin theta), is taken as
+    an arc of the mean speed and mean turn rate, ``mean(V) h sinc(dtheta / 2)
+    (cos, sin)(theta_mid)``: exact when V and omega are constant over the period and
+    O(h^3) per step otherwise (``tests/test_simulator.py`` holds the whole loop to
+    a solve_ivp integration at rtol 1e-10). The plant may differ per run (``b`` of
+    shape (n, 4, 4), ``a_diag`` (n, 4)) or be shared ((4, 4) and (4,)).
+    """
+
+    def __init__(self, a_diag: np.ndarray, b: np.ndarray, h: float) -> None:
+        a_diag = np.asarray(a_diag, dtype=float)
+        if np.any(a_diag[..., :2] != 0.0):
+            raise ValueError("PlantStep needs an undamped body: A[0, 0] = A[1, 1] = 0 (eq. 22)")
+        self.b = np.asarray(b, dtype=float)
+        self._bt = self.b.T if self.b.ndim == 2 else None
+        self.h = float(h)
+        self._decay = np.exp(a_diag * h)
+        self._phi = _phi(a_diag, h)
+
+    def forced(self, u: np.ndarray) -> np.ndarray:
+        """B u for a batch of inputs u (n, 4)."""
+        if self._bt is not None:
+            return u @ self._bt
+        return np.einsum("nij,nj->ni", self.b, u)
+
+    def __call__(self, pose: np.ndarray, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Advance pose (n, 3) and x (n, 4) by one period under inputs u (n, 4)."""
+        bu = self.forced(u)
+        h = self.h
+        dtheta = h * x[:, 1] + (0.5 * h * h) * bu[:, 1]
+        dist = h * x[:, 0] + (0.5 * h * h) * bu[:, 0]
+        mid = pose[:, 2] + 0.5 * dtheta
+        chord = dist * np.sinc(dtheta * (0.5 / np.pi))
+        new_pose = np.empty_like(pose)
+        new_pose[:, 0] = pose[:, 0] + chord * np.cos(mid)
+        new_pose[:, 1] = pose[:, 1] + chord * np.sin(mid)
+        new_pose[:, 2] = pose[:, 2] + dtheta
+        new_x = x * self._decay + bu * self._phi
+        return new_pose, new_x
+
+
+def _phi(a: np.ndarray, h: float) -> np.ndarray:
+    """(e^{a h} - 1) / a, equal to h where a = 0."""
+    a = np.asarray(a, dtype=float)
+    safe = np.where(a == 0.0, 1.0, a)
+    return np.where(a == 0.0, h, np.expm1(a * h) / safe)
