@@ -9,7 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from wmr_gym.gains import GAIN_NAMES, action_to_gains
-from wmr_gym.problem import make_problem
+from wmr_gym.problem import PROBLEM_OPTIONS, TuningProblem, make_problem
 from wmr_gym.simulator import SimResult
 from wmr_gym.trajectories import FEATURE_NAMES
 
@@ -113,7 +113,7 @@ class WMRTrackEnv(gym.Env):
     ```python
     gym.make("WMRTrack-v0", task="s_shape", robot=None, plant=None, controller=None,
              sim=None, bounds=None, initial_offset=None, task_kwargs=None,
-             reward_mode="cost", render_mode=None)
+             reward_mode="cost", render_mode=None, problem=None)
     ```
 
     * ``task``: a registered task name (``wmr_gym.available_tasks()``) or a Task.
@@ -123,6 +123,8 @@ class WMRTrackEnv(gym.Env):
     * ``bounds``: (11, 2) physical gain bounds.
     * ``initial_offset``: [dX, dY, dtheta] added to the start pose.
     * ``render_mode``: ``"rgb_array"`` for a picture of the last episode's path.
+    * ``problem``: a prebuilt :class:`wmr_gym.TuningProblem` instead of the
+      options above (what ``make_objective(...).problem`` holds).
 
     ``gym.make_vec("WMRTrack-v0", num_envs=N)`` returns :class:`WMRTrackVectorEnv`,
     which simulates N gain vectors in one batched pass.
@@ -143,21 +145,30 @@ class WMRTrackEnv(gym.Env):
         task_kwargs=None,
         reward_mode: str = "cost",
         render_mode: str | None = None,
+        problem: TuningProblem | None = None,
     ) -> None:
         if reward_mode not in REWARD_MODES:
             raise ValueError(f"unknown reward_mode {reward_mode!r}; valid: {list(REWARD_MODES)}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; valid: {self.metadata['render_modes']}")
-        self.problem = make_problem(
-            task,
-            robot=robot,
-            plant=plant,
-            controller=controller,
-            sim=sim,
-            bounds=bounds,
-            initial_offset=initial_offset,
-            task_kwargs=task_kwargs,
-        )
+        if problem is not None:
+            if not isinstance(problem, TuningProblem):
+                raise ValueError(f"problem must be a TuningProblem, got {type(problem).__name__}")
+            given = [k for k, v in locals().items() if k in PROBLEM_OPTIONS[1:] and v is not None]
+            if given or task_kwargs is not None:
+                raise ValueError(f"pass either problem= or the problem options, not both (got {given})")
+            self.problem = problem
+        else:
+            self.problem = make_problem(
+                task,
+                robot=robot,
+                plant=plant,
+                controller=controller,
+                sim=sim,
+                bounds=bounds,
+                initial_offset=initial_offset,
+                task_kwargs=task_kwargs,
+            )
         self.reward_mode = reward_mode
         self.render_mode = render_mode
         self.action_space = spaces.Box(-1.0, 1.0, (len(GAIN_NAMES),), dtype=np.float32)

@@ -1,0 +1,39 @@
+"""Interchangeable tuners of batched objectives, one leaderboard, and the compare harness.
+
+>>> from tuners import make_tuner, available_tuners
+>>> available_tuners()
+('cma', 'de', 'gwo', 'igwo', 'ppo', 'pso', 'random', 'sobol')
+>>> result = make_tuner("igwo", seed=0).minimize(objective, bounds, budget=600)
+
+Every tuner maps ``objective(X (n, d)) -> (n,)`` costs over ``bounds (d, 2)`` within
+``budget`` evaluations; see :class:`tuners.base.Tuner`.
+"""
+
+from tuners.base import BudgetExhausted, PopulationTuner, Tuner, TunerResult
+from tuners.gwo import GWO, IGWO
+from tuners.pso import PSO
+from tuners.reference_optimizers import CMAES, DifferentialEvolution, RandomSearch, SobolSearch
+from tuners.registry import available_tuners, make_tuner, register_tuner, tuner_class
+
+__all__ = [
+    "Tuner",
+    "PopulationTuner",
+    "TunerResult",
+    "BudgetExhausted",
+    "make_tuner",
+    "available_tuners",
+    "register_tuner",
+    "tuner_class",
+]
+
+
+def _ppo(seed: int = 0, **options) -> Tuner:
+    # imported on first use: stable-baselines3 and torch are the optional `rl` extra
+    from tuners.ppo import PPOTuner
+
+    return PPOTuner(seed=seed, **options)
+
+
+for _cls in (IGWO, GWO, PSO, CMAES, DifferentialEvolution, RandomSearch, SobolSearch):
+    register_tuner(_cls.name, _cls)
+register_tuner("ppo", _ppo)

@@ -1,0 +1,290 @@
+"""The tuner interface, its result, and the one budget boundary every tuner goes through.
+
+A tuner minimises a batched objective: ``objective(X)`` maps an (n, d) array of
+points to n costs (lower is better). :meth:`Tuner.minimize` wraps the objective in
+a :class:`BudgetedObjective` before the algorithm sees it, so the budget is
+enforced in one place for all tuners, not trusted to each algorithm:
+
+* every evaluated row counts, the initial population included;
+* a call that asks for more rows than remain evaluates only the rows that fit
+  (the last iteration is cut) and further calls raise :class:`BudgetExhausted`,
+  which :meth:`Tuner.minimize` catches: ``evaluations <= budget`` always;
+* non-finite costs (NaN, inf) are replaced by +inf, the worst value, so they
+  never propagate into an algorithm's arithmetic;
+* every evaluated point must lie inside the bounds (a tuner that leaves them is
+  a bug, and raises).
+"""
+
+from __future__ import annotations
+
+import time
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+
+__all__ = [
+    "Tuner",
+    "PopulationTuner",
+    "TunerResult",
+    "EvaluationBudget",
+    "BudgetedObjective",
+    "BudgetExhausted",
+    "check_problem",
+    "uniform_population",
+]
+
+Objective = Callable[[np.ndarray], np.ndarray]
+
+
+class BudgetExhausted(Exception):
+    """Raised by :class:`BudgetedObjective` once no evaluation is left."""
+
+
+class EvaluationBudget:
+    """Counts evaluations against a budget and keeps the best point and the history.
+
+    ``history`` is a list of (evaluations used, best cost so far) pairs, one per
+    batch evaluated.
+    """
+
+    def __init__(self, budget: int, progress: Callable[[int], None] | None = None) -> None:
+        if not isinstance(budget, (int, np.integer)) or isinstance(budget, bool) or budget < 1:
+            raise ValueError(f"budget must be an integer >= 1, got {budget!r}")
+        self.budget = int(budget)
+        self.used = 0
+        self.best_cost = np.inf
+        self.best_x: np.ndarray | None = None
+        self.history: list[tuple[int, float]] = []
+        self._progress = progress
+
+    @property
+    def remaining(self) -> int:
+        return self.budget - self.used
+
+    def take(self, n: int) -> int:
+        """Reserve up to n evaluations; return how many were granted (0 when exhausted)."""
+        k = max(0, min(int(n), self.remaining))
+        self.used += k
+        return k
+
+    def record(self, x: np.ndarray, costs: np.ndarray) -> None:
+        """Record evaluated points x (k, d) and their (finite or +inf) costs (k,)."""
+        if costs.size:
+            i = int(np.argmin(costs))
+            if self.best_x is None or costs[i] < self.best_cost:
+                self.best_cost = float(costs[i])
+                self.best_x = np.array(x[i], dtype=float)
+            self.history.append((self.used, self.best_cost))
+            if self._progress is not None:
+                self._progress(costs.size)
+
+
+class BudgetedObjective:
+    """The objective as every tuner sees it: budgeted, bounds-checked, NaN-safe.
+
+    Calling it with X (n, d) returns n costs; rows beyond the remaining budget are
+    not evaluated and come back as +inf (the call that exhausts the budget still
+    returns; the next one raises :class:`BudgetExhausted`).
+    """
+
+    def __init__(self, objective: Objective, bounds: np.ndarray, budget: EvaluationBudget) -> None:
+        self.objective = objective
+        self.bounds = bounds
+        self.budget = budget
+        self.dim = bounds.shape[0]
+
+    @property
+    def remaining(self) -> int:
+        return self.budget.remaining
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        if x.ndim != 2 or x.shape[1] != self.dim:
+            raise ValueError(f"the tuner passed points of shape {x.shape}, expected (n, {self.dim})")
+        lo, hi = self.bounds[:, 0], self.bounds[:, 1]
+        if not (np.all(np.isfinite(x)) and np.all(x >= lo) and np.all(x <= hi)):
+            raise RuntimeError("the tuner evaluated points outside the bounds (a bug in the tuner)")
+        if self.budget.remaining <= 0:
+            raise BudgetExhausted
+        k = self.budget.take(x.shape[0])
+        costs = np.full(x.shape[0], np.inf)
+        if k:
+            raw = np.asarray(self.objective(x[:k]), dtype=float).reshape(-1)
+            if raw.shape != (k,):
+                raise ValueError(f"the objective returned shape {raw.shape} for {k} points")
+            costs[:k] = np.where(np.isfinite(raw), raw, np.inf)
+            self.budget.record(x[:k], costs[:k])
+        return costs
+
+
+def check_problem(bounds, budget) -> np.ndarray:
+    """Validate bounds (d, 2) (finite, lower < upper) and the budget; return the bounds."""
+    b = np.array(bounds, dtype=float)
+    if b.ndim != 2 or b.shape[1] != 2 or b.shape[0] < 1:
+        raise ValueError(f"bounds must have shape (d, 2), got {b.shape}")
+    if not np.all(np.isfinite(b)) or np.any(b[:, 0] >= b[:, 1]):
+        raise ValueError("bounds must be finite with lower < upper in every dimension")
+    if not isinstance(budget, (int, np.integer)) or isinstance(budget, bool) or budget < 1:
+        raise ValueError(f"budget must be an integer >= 1, got {budget!r}")
+    return b
+
+
+@dataclass
+class TunerResult:
+    """What a tuner found.
+
+    Attributes
+    ----------
+    best_x : ndarray (d,)
+        Best point evaluated.
+    best_cost : float
+        Its cost (+inf only if every evaluation was non-finite).
+    evaluations : int
+        Evaluations used, <= budget.
+    history : ndarray (k, 2)
+        Columns: evaluations used, best cost so far; one row per evaluated batch.
+    wall_time : float
+        Seconds spent in :meth:`Tuner.minimize`.
+    name : str
+    options : dict
+        The tuner's options (seed included).
+    budget : int
+    extra : dict
+        Tuner-specific outcomes (e.g. PPO's final policy).
+    """
+
+    best_x: np.ndarray
+    best_cost: float
+    evaluations: int
+    history: np.ndarray
+    wall_time: float
+    name: str
+    options: dict[str, Any]
+    budget: int
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def evaluations_per_second(self) -> float:
+        return self.evaluations / self.wall_time if self.wall_time > 0 else float("inf")
+
+
+class Tuner(ABC):
+    """A minimiser of batched objectives under an evaluation budget.
+
+    Subclasses implement :meth:`_minimize`, which may loop until the budgeted
+    objective raises :class:`BudgetExhausted`. Randomness comes only from
+    ``self.rng``, a Generator made from ``seed`` at each :meth:`minimize` call, so
+    the same seed gives the same result and no global RNG is touched.
+    """
+
+    name: str = "tuner"
+    #: The options a tuner takes and their defaults; ``make_tuner`` rejects others.
+    defaults: ClassVar[dict[str, Any]] = {}
+
+    def __init__(self, seed: int = 0, **options: Any) -> None:
+        if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool):
+            raise ValueError(f"seed must be an integer, got {seed!r}")
+        unknown = sorted(set(options) - set(self.defaults))
+        if unknown:
+            raise ValueError(
+                f"unknown option(s) {unknown} for tuner {self.name!r}; valid options: {sorted(self.defaults)}"
+            )
+        self.seed = int(seed)
+        self.options = {**self.defaults, **options}
+        self._check_options(self.options)
+        self.rng = np.random.default_rng(self.seed)
+
+    def _check_options(self, options: dict[str, Any]) -> None:
+        """Raise ValueError for a bad option value (override in subclasses)."""
+
+    def get_options(self) -> dict[str, Any]:
+        """The options that define this tuner's run, seed included."""
+        return {"seed": self.seed, **self.options}
+
+    def minimize(
+        self,
+        objective: Objective,
+        bounds,
+        budget: int,
+        *,
+        progress: Callable[[int], None] | None = None,
+    ) -> TunerResult:
+        """Minimise ``objective`` over the box ``bounds`` with at most ``budget`` evaluations.
+
+        ``progress``, if given, is called with the number of rows of every
+        evaluated batch (for a progress bar).
+        """
+        b = check_problem(bounds, budget)
+        self.rng = np.random.default_rng(self.seed)
+        counter = EvaluationBudget(int(budget), progress)
+        budgeted = BudgetedObjective(objective, b, counter)
+        t0 = time.perf_counter()
+        extra: dict[str, Any] = {}
+        try:
+            extra = self._minimize(budgeted, b) or {}
+        except BudgetExhausted:
+            pass
+        wall = time.perf_counter() - t0
+        if counter.best_x is None:
+            raise RuntimeError(f"tuner {self.name!r} evaluated nothing")
+        history = np.array(counter.history, dtype=float).reshape(-1, 2)
+        return TunerResult(
+            best_x=counter.best_x,
+            best_cost=counter.best_cost,
+            evaluations=counter.used,
+            history=history,
+            wall_time=wall,
+            name=self.name,
+            options=self.get_options(),
+            budget=int(budget),
+            extra=extra,
+        )
+
+    @abstractmethod
+    def _minimize(self, objective: BudgetedObjective, bounds: np.ndarray) -> dict[str, Any] | None:
+        """Run the algorithm on the budgeted objective; may return extra outcomes."""
+
+    def __repr__(self) -> str:
+        opts = ", ".join(f"{k}={v!r}" for k, v in self.get_options().items())
+        return f"{type(self).__name__}({opts})"
+
+
+def check_int_option(options: dict[str, Any], name: str, minimum: int) -> None:
+    """Raise ValueError unless options[name] is an integer >= minimum."""
+    v = options[name]
+    if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < minimum:
+        raise ValueError(f"option {name!r} must be an integer >= {minimum}, got {v!r}")
+
+
+def check_float_option(options: dict[str, Any], name: str, low: float, high: float = np.inf) -> None:
+    """Raise ValueError unless options[name] is a real number in [low, high]."""
+    v = options[name]
+    if not isinstance(v, (int, float, np.floating, np.integer)) or isinstance(v, bool) or not (low <= v <= high):
+        raise ValueError(f"option {name!r} must be a number in [{low}, {high}], got {v!r}")
+
+
+class PopulationTuner(Tuner):
+    """A tuner that evaluates a population of ``population`` points per iteration."""
+
+    defaults: ClassVar[dict[str, Any]] = {"population": 20}
+
+    def _check_options(self, options: dict[str, Any]) -> None:
+        check_int_option(options, "population", 1)
+
+    @property
+    def population(self) -> int:
+        return int(self.options["population"])
+
+    @staticmethod
+    def iterations(budget: int, population: int) -> int:
+        """Iterations a budget allows, the initial population being iteration 0 (last one cut)."""
+        return max(1, -(-budget // population))
+
+
+def uniform_population(rng: np.random.Generator, bounds: np.ndarray, n: int) -> np.ndarray:
+    """n points drawn uniformly in the box."""
+    lo, hi = bounds[:, 0], bounds[:, 1]
+    return lo + rng.random((n, bounds.shape[0])) * (hi - lo)
