@@ -199,6 +199,7 @@ class Tuner(ABC):
 
     def _check_options(self, options: dict[str, Any]) -> None:
         """Raise ValueError for a bad option value (override in subclasses)."""
+        return None
 
     def get_options(self) -> dict[str, Any]:
         """The options that define this tuner's run, seed included."""

@@ -1,0 +1,67 @@
+"""One cell of a comparison: a tuner on a task with a seed and a budget.
+
+:func:`run_cell` is what every execution backend (in-process, joblib processes,
+a Dask cluster) runs: a pure function of its :class:`CellSpec`, so the same seeds
+give the same rows on any backend.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from tuners.leaderboard import LeaderboardRow, cell_key
+from tuners.registry import make_tuner
+
+__all__ = ["CellSpec", "run_cell"]
+
+
+@dataclass(frozen=True)
+class CellSpec:
+    """What to run. ``problem`` holds ``wmr_gym.make_objective`` options (e.g. ``sim``)."""
+
+    tuner: str
+    task: str
+    seed: int
+    budget: int
+    tuner_options: dict[str, Any] = field(default_factory=dict)
+    problem: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def key(self) -> str:
+        return cell_key(self.tuner, self.task, self.seed, self.budget, self.recorded_options)
+
+    @property
+    def recorded_options(self) -> dict[str, Any]:
+        return {**self.tuner_options, **({"problem": self.problem} if self.problem else {})}
+
+
+def run_cell(spec: CellSpec, progress=None) -> LeaderboardRow:
+    """Tune, then re-simulate the best gains for their MSE triple (outside the budget)."""
+    from wmr_gym import make_objective
+
+    objective = make_objective(spec.task, **spec.problem)
+    tuner = make_tuner(spec.tuner, seed=spec.seed, **spec.tuner_options)
+    result = tuner.minimize(objective, objective.bounds, spec.budget, progress=progress)
+    check = objective.evaluate(result.best_x[None, :])
+    if not np.isclose(check.cost[0], result.best_cost, rtol=1e-9, atol=0):
+        raise RuntimeError(f"re-simulation of the best gains gave {check.cost[0]}, the tuner saw {result.best_cost}")
+    extra = dict(result.extra)
+    extra["evaluations_per_second"] = result.evaluations_per_second
+    return LeaderboardRow(
+        tuner=spec.tuner,
+        task=spec.task,
+        seed=spec.seed,
+        budget=spec.budget,
+        best_cost=float(result.best_cost),
+        mse=[float(v) for v in check.mse[0]],
+        evaluations=result.evaluations,
+        wall_time=result.wall_time,
+        best_gains=[float(v) for v in result.best_x],
+        history=result.history.tolist(),
+        options=spec.recorded_options,
+        extra=extra,
+        diverged=bool(check.diverged[0]),
+    )

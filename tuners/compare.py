@@ -1,0 +1,212 @@
+"""Equal-budget comparison of tuners across seeds and tasks: ``python -m tuners.compare``.
+
+With no flags it runs the default experiment (IGWO, GWO, PSO, PPO and the
+reference optimisers CMA-ES, DE and random search on the S-shape, 5 seeds, 600
+episodes each, on all cores) in a few minutes and prints the leaderboard.
+Results go to ``--out`` (default ``runs/compare``):
+
+* ``leaderboard.jsonl``: one row per finished cell, appended as cells finish;
+* ``summary.md``, ``summary.csv``: the per-task statistics;
+* ``convergence_<task>_<budget>.png``: best cost against episodes, per tuner.
+
+Interrupting keeps every finished row; ``--resume`` then skips the finished
+cells and never duplicates a row. Bad flags print a message and exit with 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import time
+from pathlib import Path
+
+from tuners.cells import CellSpec, run_cell
+from tuners.leaderboard import LeaderboardRow, LeaderboardStore
+from tuners.registry import available_tuners
+from tuners.summary import plot_convergence, summarise, to_csv, to_markdown, to_text
+
+DEFAULT_TUNERS = ("igwo", "gwo", "pso", "ppo", "cma", "de", "random")
+DEFAULT_TASKS = ("s_shape",)
+DEFAULT_SEEDS = "0-4"
+DEFAULT_BUDGET = 600
+
+
+def parse_seeds(text: str) -> list[int]:
+    """'0-4' -> [0, 1, 2, 3, 4]; '1,3,9' -> [1, 3, 9]; '5' -> [5]."""
+    seeds: list[int] = []
+    for part in text.split(","):
+        part = part.strip()
+        if not part:
+            continue
+        if "-" in part[1:]:
+            lo, hi = part.split("-", 1) if not part.startswith("-") else (part, part)
+            a, b = int(lo), int(hi)
+            if b < a:
+                raise ValueError(f"empty seed range {part!r}")
+            seeds.extend(range(a, b + 1))
+        else:
+            seeds.append(int(part))
+    if not seeds:
+        raise ValueError("no seeds given")
+    if any(s < 0 for s in seeds):
+        raise ValueError("seeds must be >= 0")
+    return sorted(set(seeds))
+
+
+def _names(text: str) -> list[str]:
+    return [t.strip() for t in text.split(",") if t.strip()]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m tuners.compare",
+        description="Equal-budget comparison of tuners of the WMR hybrid controller's gains.",
+    )
+    p.add_argument("--tuners", default=",".join(DEFAULT_TUNERS), help="comma-separated tuner names")
+    p.add_argument("--tasks", default=",".join(DEFAULT_TASKS), help="comma-separated task names")
+    p.add_argument("--seeds", default=DEFAULT_SEEDS, help="e.g. 0-4 or 0,1,7 (default 0-4)")
+    p.add_argument("--budget", default=str(DEFAULT_BUDGET), help="evaluations per cell; several: 300,600")
+    p.add_argument("--population", type=int, default=None, help="population of the population-based tuners")
+    p.add_argument("--dt", type=float, default=None, help="control period of the simulation, s (default 0.02)")
+    p.add_argument("--out", default="runs/compare", help="output folder (default runs/compare)")
+    p.add_argument("--jobs", type=int, default=-1, help="parallel worker processes (joblib); -1: all cores")
+    p.add_argument("--resume", action="store_true", help="continue the store in --out, skipping finished cells")
+    p.add_argument("--fresh", action="store_true", help="discard an existing store in --out first")
+    p.add_argument("--plugin", action="append", default=[], help="import MODULE first (it may register tuners)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    return p
+
+
+def parse_args(argv=None) -> tuple[argparse.Namespace, list[CellSpec]]:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    for module in args.plugin:
+        try:
+            importlib.import_module(module)
+        except ImportError as exc:
+            parser.error(f"--plugin {module}: {exc}")
+    from wmr_gym import available_tasks
+
+    tuners, tasks = _names(args.tuners), _names(args.tasks)
+    bad = [t for t in tuners if t not in available_tuners()]
+    if bad or not tuners:
+        parser.error(f"unknown tuner(s) {bad}; available: {', '.join(available_tuners())}")
+    bad = [t for t in tasks if t not in available_tasks()]
+    if bad or not tasks:
+        parser.error(f"unknown task(s) {bad}; available: {', '.join(available_tasks())}")
+    try:
+        seeds = parse_seeds(args.seeds)
+    except ValueError as exc:
+        parser.error(f"--seeds: {exc}")
+    try:
+        budgets = sorted({int(b) for b in args.budget.split(",") if b.strip()})
+    except ValueError:
+        parser.error(f"--budget must be integers, got {args.budget!r}")
+    if not budgets or min(budgets) < 1:
+        parser.error("--budget must be >= 1")
+    if args.population is not None and args.population < 1:
+        parser.error("--population must be >= 1")
+    if args.dt is not None and not (0 < args.dt <= 0.5):
+        parser.error("--dt must be in (0, 0.5] s")
+    if args.jobs == 0 or args.jobs < -1:
+        parser.error("--jobs must be >= 1, or -1 for all cores")
+    if args.resume and args.fresh:
+        parser.error("--resume and --fresh exclude each other")
+    problem = {"sim": {"dt": args.dt}} if args.dt is not None else {}
+    cells = []
+    for task in tasks:
+        for budget in budgets:
+            for tuner in tuners:
+                opts = {}
+                if args.population is not None and tuner != "ppo":
+                    opts["population"] = args.population
+                for seed in seeds:
+                    cells.append(CellSpec(tuner, task, seed, budget, opts, problem))
+    return args, cells
+
+
+def _report(rows: list[LeaderboardRow], out: Path) -> str:
+    summaries = summarise(rows)
+    (out / "summary.md").write_text("# Leaderboard\n\n" + to_markdown(summaries), encoding="utf-8")
+    (out / "summary.csv").write_text(to_csv(summaries), encoding="utf-8")
+    for task, budget in sorted({(r.task, r.budget) for r in rows}):
+        plot_convergence(rows, task, budget, out / f"convergence_{task}_{budget}.png")
+    return to_text(summaries)
+
+
+def run(args: argparse.Namespace, cells: list[CellSpec]) -> int:
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    store = LeaderboardStore(out / "leaderboard.jsonl")
+    if args.fresh and store.path.exists():
+        store.path.unlink()
+    existing = store.keys()
+    if existing and not args.resume:
+        print(
+            f"error: {store.path} already holds {len(existing)} rows; pass --resume to continue it "
+            "or --fresh to start over",
+            file=sys.stderr,
+        )
+        return 2
+    todo = [c for c in cells if c.key not in existing]
+    skipped = len(cells) - len(todo)
+    print(f"{len(cells)} cells ({skipped} already done), writing to {store.path}", flush=True)
+    t0 = time.perf_counter()
+    try:
+        for row in execute(todo, jobs=args.jobs, progress=not args.no_progress):
+            store.append(row)
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: {len(store)} rows kept in {store.path}; rerun with --resume", file=sys.stderr)
+        return 130
+    wall = time.perf_counter() - t0
+    rows = [r for r in store.rows() if r.key in {c.key for c in cells}]
+    print()
+    print(_report(rows, out))
+    print(f"{len(todo)} cells run in {wall:.1f} s; results in {out}/ (summary.md, summary.csv, convergence_*.png)")
+    return 0
+
+
+def execute(cells: list[CellSpec], *, jobs: int = 1, progress: bool = True):
+    """Run cells, yielding rows as they finish (in-process for jobs=1, joblib processes otherwise)."""
+    from tqdm.auto import tqdm
+
+    if not cells:
+        return
+    bar = tqdm(total=len(cells), desc="cells", unit="cell", disable=not progress, file=sys.stderr)
+    try:
+        if jobs == 1:
+            for cell in cells:
+                inner = tqdm(
+                    total=cell.budget,
+                    desc=f"{cell.tuner}/{cell.task}/seed {cell.seed}",
+                    unit="ep",
+                    leave=False,
+                    disable=not progress,
+                    file=sys.stderr,
+                )
+                try:
+                    row = run_cell(cell, progress=inner.update)
+                finally:
+                    inner.close()
+                bar.update(1)
+                yield row
+        else:
+            from joblib import Parallel, delayed, parallel_config
+
+            with parallel_config(backend="loky", n_jobs=jobs, inner_max_num_threads=1):
+                results = Parallel(return_as="generator_unordered")(delayed(run_cell)(c) for c in cells)
+                for row in results:
+                    bar.update(1)
+                    yield row
+    finally:
+        bar.close()
+
+
+def main(argv=None) -> int:
+    args, cells = parse_args(argv)
+    return run(args, cells)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
