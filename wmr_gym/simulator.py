@@ -183,6 +183,7 @@ def simulate(
     peak_u = np.zeros((n, 4))
     peak_x = np.zeros((n, 2))
     alive = np.ones(n, dtype=bool)
+    all_alive = True
     t_div = np.full(n, float(task.duration))
     bound2 = sim.max_position_error**2
     actuate = Actuation(plant)
@@ -198,24 +199,32 @@ def simulate(
                 u = controller.step(ref, pose, x)
             else:
                 u = controller.step(ref, pose + noise[k, :, :3], x + noise[k, :, 3:])
-            bad = ~(np.isfinite(u).all(axis=1) & (np.abs(u).max(axis=1) <= sim.max_control))
+            # NaN and inf fail the comparisons, so these also catch non-finite values
+            bad = ~(np.abs(u).max(axis=1) <= sim.max_control)
             bad |= ~(err[:, 0] ** 2 + err[:, 1] ** 2 <= bound2)
-            bad &= alive
             if bad.any():
+                bad &= alive
                 alive &= ~bad
                 t_div[bad] = t[k]
+                all_alive = False
                 u = np.where(alive[:, None], u, 0.0)
             u = actuate(u)
-            sq += np.where(alive[:, None], err * err, 0.0)
-            effort += np.where(alive, (u * u).sum(axis=1), 0.0)
-            np.maximum(peak_u, np.where(alive[:, None], np.abs(u), 0.0), out=peak_u)
-            np.maximum(peak_x, np.where(alive[:, None], np.abs(x[:, :2]), 0.0), out=peak_x)
+            if all_alive:
+                sq += err * err
+                effort += (u * u).sum(axis=1)
+                np.maximum(peak_u, np.abs(u), out=peak_u)
+                np.maximum(peak_x, np.abs(x[:, :2]), out=peak_x)
+            else:
+                sq += np.where(alive[:, None], err * err, 0.0)
+                effort += np.where(alive, (u * u).sum(axis=1), 0.0)
+                np.maximum(peak_u, np.where(alive[:, None], np.abs(u), 0.0), out=peak_u)
+                np.maximum(peak_x, np.where(alive[:, None], np.abs(x[:, :2]), 0.0), out=peak_x)
             if record:
                 rec["pose"][k], rec["errors"][k], rec["state"][k], rec["inputs"][k] = pose, err, x, u
                 if controller.command is not None:
                     rec["command"][k] = controller.command
             new_pose, new_x = advance(pose, x, u)
-            if alive.all():
+            if all_alive:
                 pose, x = new_pose, new_x
             else:
                 if not alive.any():

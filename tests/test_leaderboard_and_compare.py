@@ -1,0 +1,155 @@
+import json
+
+import numpy as np
+import pytest
+
+from tuners import compare
+from tuners.cells import CellSpec, run_cell
+from tuners.leaderboard import LeaderboardRow, LeaderboardStore
+from tuners.summary import best_so_far, summarise, to_csv, to_markdown, to_text
+
+
+def row(tuner, seed, cost, task="t", budget=10, history=None):
+    return LeaderboardRow(
+        tuner=tuner,
+        task=task,
+        seed=seed,
+        budget=budget,
+        best_cost=cost,
+        mse=[cost, 0.0, 0.0],
+        evaluations=budget,
+        wall_time=1.0,
+        best_gains=[0.0] * 11,
+        history=history or [[5, 2 * cost], [10, cost]],
+    )
+
+
+def test_store_appends_whole_lines_and_skips_a_torn_one(tmp_path):
+    store = LeaderboardStore(tmp_path / "lb.jsonl")
+    store.append(row("igwo", 0, 1.0))
+    store.append(row("gwo", 0, 2.0))
+    with open(store.path, "a") as fh:
+        fh.write('{"tuner": "pso", "task": "t", "se')  # a crash mid-write
+    rows = store.rows()
+    assert [r.tuner for r in rows] == ["igwo", "gwo"]
+    assert all(line.endswith("}") for line in store.path.read_text().splitlines()[:2])
+
+
+def test_stores_concatenate(tmp_path):
+    a, b = LeaderboardStore(tmp_path / "a.jsonl"), LeaderboardStore(tmp_path / "b.jsonl")
+    a.append(row("igwo", 0, 1.0))
+    b.append(row("igwo", 1, 3.0))
+    (tmp_path / "all.jsonl").write_text(a.path.read_text() + b.path.read_text())
+    assert [r.seed for r in LeaderboardStore(tmp_path / "all.jsonl").rows()] == [0, 1]
+
+
+def test_non_finite_values_round_trip(tmp_path):
+    store = LeaderboardStore(tmp_path / "lb.jsonl")
+    r = row("igwo", 0, float("inf"))
+    store.append(r)
+    json.loads(store.path.read_text())  # valid JSON, no bare Infinity
+    assert store.rows()[0].best_cost == float("inf")
+
+
+def test_summary_statistics_ranks_and_test_against_igwo():
+    rows = []
+    for seed in range(6):
+        rows.append(row("igwo", seed, 1.0 + seed * 0.01))
+        rows.append(row("gwo", seed, 2.0 + seed * 0.01))
+        rows.append(row("pso", seed, 0.5 + seed * 0.001, history=[[2, 0.5 + seed * 0.001]]))
+    s = {x.tuner: x for x in summarise(rows)}
+    assert s["pso"].mean_rank == 1.0 and s["igwo"].mean_rank == 2.0 and s["gwo"].mean_rank == 3.0
+    assert s["igwo"].median == pytest.approx(1.025)
+    assert s["gwo"].sd == pytest.approx(np.std([2 + i * 0.01 for i in range(6)], ddof=1))
+    assert s["gwo"].test == "wilcoxon" and s["gwo"].p_vs_igwo < 0.05
+    assert np.isnan(s["igwo"].p_vs_igwo)
+    # within 5 % of the best cost any tuner found (0.5): only pso, at its 2nd evaluation
+    assert s["pso"].evals_to_5pct == 2 and s["pso"].reached_5pct == 6
+    assert s["gwo"].evals_to_5pct == float("inf") and s["gwo"].reached_5pct == 0
+    text, md, csv = to_text(list(s.values())), to_markdown(list(s.values())), to_csv(list(s.values()))
+    assert "pso" in text and md.count("|") > 30 and csv.splitlines()[0].startswith("task,budget,tuner")
+
+
+def test_best_so_far_is_a_step_function():
+    h = np.array([[10, 5.0], [20, 3.0], [30, 1.0]])
+    np.testing.assert_array_equal(best_so_far(h, np.array([5, 10, 25, 40])), [np.nan, 5.0, 3.0, 1.0])
+
+
+def test_bad_flags_exit_with_2(capsys):
+    for argv in (
+        ["--tuners", "nope"],
+        ["--tasks", "spiral"],
+        ["--seeds", "3-1"],
+        ["--budget", "zero"],
+        ["--jobs", "0"],
+        ["--resume", "--fresh"],
+        ["--bogus"],
+    ):
+        with pytest.raises(SystemExit) as exc:
+            compare.main(argv)
+        assert exc.value.code == 2, argv
+    assert "available: " in capsys.readouterr().err
+
+
+def test_parse_seeds():
+    assert compare.parse_seeds("0-3") == [0, 1, 2, 3]
+    assert compare.parse_seeds("5,1,1") == [1, 5]
+
+
+ARGS = ["--tuners", "random,igwo", "--tasks", "circle", "--seeds", "0-1", "--budget", "16", "--population", "8"]
+FAST = ["--dt", "0.1", "--no-progress"]
+
+
+def test_compare_runs_resumes_and_never_duplicates(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert compare.main([*ARGS, *FAST, "--jobs", "1", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "task circle, budget 16" in printed and "igwo" in printed
+    for name in ("leaderboard.jsonl", "summary.md", "summary.csv", "convergence_circle_16.png"):
+        assert (out / name).stat().st_size > 0
+    store = LeaderboardStore(out / "leaderboard.jsonl")
+    assert len(store) == 4
+    # without --resume an existing store is refused
+    assert compare.main([*ARGS, *FAST, "--out", str(out)]) == 2
+    # a lost row (an interrupted run) is redone by --resume, and only it
+    lines = store.path.read_text().splitlines()
+    store.path.write_text("\n".join(lines[:3]) + "\n")
+    assert compare.main([*ARGS, *FAST, "--jobs", "1", "--out", str(out), "--resume"]) == 0
+    rows = store.rows()
+    assert len(rows) == 4 and len({r.key for r in rows}) == 4
+    assert "1 cells run" in capsys.readouterr().out
+
+
+def test_interrupt_keeps_finished_rows(tmp_path, monkeypatch):
+    out = tmp_path / "run"
+    calls = {"n": 0}
+    real = compare.run_cell
+
+    def flaky(spec, progress=None):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt
+        return real(spec, progress)
+
+    monkeypatch.setattr(compare, "run_cell", flaky)
+    assert compare.main([*ARGS, *FAST, "--jobs", "1", "--out", str(out)]) == 130
+    assert len(LeaderboardStore(out / "leaderboard.jsonl")) == 2
+
+
+def test_parallel_jobs_give_the_same_rows_as_in_process(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert compare.main([*ARGS, *FAST, "--jobs", "1", "--out", str(a)]) == 0
+    assert compare.main([*ARGS, *FAST, "--jobs", "2", "--out", str(b)]) == 0
+    ra = {r.key: r for r in LeaderboardStore(a / "leaderboard.jsonl").rows()}
+    rb = {r.key: r for r in LeaderboardStore(b / "leaderboard.jsonl").rows()}
+    assert ra.keys() == rb.keys()
+    for k in ra:
+        assert ra[k].best_cost == rb[k].best_cost and ra[k].history == rb[k].history
+        assert ra[k].best_gains == rb[k].best_gains and ra[k].mse == rb[k].mse
+
+
+def test_a_cell_reports_the_mse_of_its_best_gains():
+    r = run_cell(CellSpec("random", "circle", 0, 12, {"population": 6}, {"sim": {"dt": 0.1}}))
+    assert r.evaluations == 12 and len(r.mse) == 3 and len(r.best_gains) == 11
+    assert r.best_cost == pytest.approx(sum(r.mse))
+    assert r.history[-1] == [12.0, r.best_cost]

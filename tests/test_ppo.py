@@ -1,0 +1,62 @@
+import gymnasium as gym
+import numpy as np
+
+import wmr_gym
+from tuners import make_tuner
+from tuners.base import BudgetedObjective, EvaluationBudget
+from tuners.one_step_env import ObjectiveVectorEnv, SB3VecEnvAdapter
+from tuners.testing import sphere
+from wmr_gym.envs import WMRTrackVectorEnv
+
+FAST = {"sim": {"dt": 0.1}}
+
+
+def test_ppo_uses_wmrtrack_native_vector_env_for_the_robot():
+    tuner = make_tuner("ppo", seed=0)
+    obj = wmr_gym.make_objective("circle", **FAST)
+    f = BudgetedObjective(obj, obj.bounds, EvaluationBudget(10))
+    env, key = tuner._vector_env(f, 4)
+    assert isinstance(env, WMRTrackVectorEnv) and key == "gains" and env.problem is obj.problem
+    g = BudgetedObjective(sphere, np.tile([-1.0, 1.0], (3, 1)), EvaluationBudget(10))
+    env, key = tuner._vector_env(g, 4)
+    assert isinstance(env, ObjectiveVectorEnv) and key == "x"
+
+
+def test_objective_env_and_wmrtrack_vector_env_score_actions_alike():
+    obj = wmr_gym.make_objective("circle", **FAST)
+    actions = np.random.default_rng(0).uniform(-1, 1, (4, 11))
+    a = ObjectiveVectorEnv(obj, obj.bounds, 4).step(actions)[4]["cost"]
+    venv = WMRTrackVectorEnv(4, problem=obj.problem)
+    venv.reset(seed=0)
+    b = venv.step(actions)[4]["cost"]
+    np.testing.assert_allclose(a, b, rtol=1e-12)
+
+
+def test_ppo_on_the_robot_stays_in_budget_and_reports_its_policy():
+    obj = wmr_gym.make_objective("circle", **FAST)
+    res = make_tuner("ppo", seed=1, n_envs=8, n_steps=2).minimize(obj, obj.bounds, 50)
+    assert res.evaluations <= 50 and res.extra["rollouts"] == 3  # 3 x 16 episodes + the policy's mean
+    assert res.evaluations == 3 * 16 + 1
+    x = res.extra["policy_mean_x"]
+    assert np.all(x >= obj.bounds[:, 0]) and np.all(x <= obj.bounds[:, 1])
+    assert res.extra["policy_mean_cost"] == obj(x[None])[0]
+    assert res.best_cost <= res.extra["policy_mean_cost"]
+
+
+def test_sb3_adapter_trains_ppo_on_gym_make_vec_wmrtrack():
+    from stable_baselines3 import PPO
+
+    venv = gym.make_vec("WMRTrack-v0", num_envs=4, task="circle", reward_mode="log_cost", **FAST)
+    budget = EvaluationBudget(24)
+    adapter = SB3VecEnvAdapter(venv, budget, reward_shape="raw", point_key="gains")
+    model = PPO("MlpPolicy", adapter, n_steps=2, batch_size=8, n_epochs=1, seed=0, device="cpu")
+    model.learn(total_timesteps=16)
+    assert budget.used == 16 and len(budget.history) == 4
+    assert np.isfinite(budget.best_cost)
+    adapter.step_async(np.zeros((4, 11)))
+    adapter.step_wait()
+    adapter.step_async(np.zeros((4, 11)))
+    adapter.step_wait()
+    adapter.step_async(np.zeros((4, 11)))
+    _, rewards, _, _ = adapter.step_wait()  # 24 used: the third batch no longer fits
+    assert budget.used == 24 and adapter.exhausted and np.all(rewards == 0)
