@@ -154,7 +154,7 @@ def run(args: argparse.Namespace, cells: list[CellSpec]) -> int:
     print(f"{len(cells)} cells ({skipped} already done), writing to {store.path}", flush=True)
     t0 = time.perf_counter()
     try:
-        for row in execute(todo, jobs=args.jobs, progress=not args.no_progress):
+        for row in execute(todo, jobs=args.jobs, progress=not args.no_progress, runner=run_cell):
             store.append(row)
     except KeyboardInterrupt:
         print(f"\ninterrupted: {len(store)} rows kept in {store.path}; rerun with --resume", file=sys.stderr)
@@ -167,10 +167,15 @@ def run(args: argparse.Namespace, cells: list[CellSpec]) -> int:
     return 0
 
 
-def execute(cells: list[CellSpec], *, jobs: int = 1, progress: bool = True):
-    """Run cells, yielding rows as they finish (in-process for jobs=1, joblib processes otherwise)."""
+def execute(cells: list, *, jobs: int = 1, progress: bool = True, runner=None):
+    """Run cells, yielding rows as they finish (in-process for jobs=1, joblib processes otherwise).
+
+    ``runner(cell, progress=None) -> LeaderboardRow`` runs one cell (default
+    :func:`tuners.cells.run_cell`); it must be importable by the worker processes.
+    """
     from tqdm.auto import tqdm
 
+    runner = runner or run_cell
     if not cells:
         return
     bar = tqdm(total=len(cells), desc="cells", unit="cell", disable=not progress, file=sys.stderr)
@@ -186,7 +191,7 @@ def execute(cells: list[CellSpec], *, jobs: int = 1, progress: bool = True):
                     file=sys.stderr,
                 )
                 try:
-                    row = run_cell(cell, progress=inner.update)
+                    row = runner(cell, progress=inner.update)
                 finally:
                     inner.close()
                 bar.update(1)
@@ -195,7 +200,7 @@ def execute(cells: list[CellSpec], *, jobs: int = 1, progress: bool = True):
             from joblib import Parallel, delayed, parallel_config
 
             with parallel_config(backend="loky", n_jobs=jobs, inner_max_num_threads=1):
-                results = Parallel(return_as="generator_unordered")(delayed(run_cell)(c) for c in cells)
+                results = Parallel(return_as="generator_unordered")(delayed(runner)(c) for c in cells)
                 for row in results:
                     bar.update(1)
                     yield row

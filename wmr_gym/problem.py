@@ -12,6 +12,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from wmr_gym.config import ControllerConfig, PlantOptions, RobotParams, SimConfig, check_config_kwargs
+from wmr_gym.controllers.base import Controller
 from wmr_gym.controllers.hybrid import HybridController
 from wmr_gym.gains import DEFAULT_GAIN_BOUNDS, check_bounds, check_gains
 from wmr_gym.simulator import SimResult, simulate
@@ -46,9 +47,12 @@ class TuningProblem:
     def evaluate(self, gains: np.ndarray, *, seeds=None, record: bool = False) -> SimResult:
         """Simulate (n, 11) physical gain vectors; ``seeds`` (n,) for a noisy plant."""
         g = check_gains(gains)
-        ctrl = HybridController.from_gains(g, self.robot, self.controller)
+        return self.run(HybridController.from_gains(g, self.robot, self.controller), seeds=seeds, record=record)
+
+    def run(self, controller: Controller, *, seeds=None, record: bool = False) -> SimResult:
+        """Simulate any batched :class:`Controller` on this problem's task, plant and config."""
         return simulate(
-            ctrl,
+            controller,
             self.task,
             robot=self.robot,
             plant=self.plant,

@@ -58,7 +58,7 @@ class DynamicLaw(ABC):
     """Commanded speeds (n, 2) and measured state x (n, 4) -> input u (n, 4)."""
 
     @abstractmethod
-    def reset(self, *, dt: float, x: np.ndarray) -> None: ...
+    def reset(self, *, dt: float, horizon: float, x: np.ndarray) -> None: ...
 
     @abstractmethod
     def __call__(self, command: np.ndarray, x: np.ndarray) -> np.ndarray: ...
@@ -74,7 +74,7 @@ class CascadeController(Controller):
 
     def reset(self, *, dt: float, horizon: float, pose: np.ndarray, x: np.ndarray) -> None:
         self.kinematic.reset(dt=dt, horizon=horizon, n_runs=self.n_runs)
-        self.dynamic.reset(dt=dt, x=x)
+        self.dynamic.reset(dt=dt, horizon=horizon, x=x)
         self.command = None
 
     def step(self, ref: np.ndarray, pose: np.ndarray, x: np.ndarray) -> np.ndarray:

@@ -43,7 +43,7 @@ class LQRDynamics(DynamicLaw):
         self.k = lqr_gains(self.a, self.b, q_diag, r_diag)  # (n, 4, 4)
         self._filter_state: np.ndarray | None = None
 
-    def reset(self, *, dt: float, x: np.ndarray) -> None:
+    def reset(self, *, dt: float, horizon: float, x: np.ndarray) -> None:
         self._filter_state = np.array(x, dtype=float, copy=True)
         self._alpha = -np.expm1(-dt / self.config.derivative_filter)
         self._inv_dt = 1.0 / dt

@@ -1,0 +1,125 @@
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from baselines import available_baselines, make_baseline, make_baseline_objective
+from baselines import reproduce
+from tuners.leaderboard import LeaderboardStore
+
+TASKS = ("s_shape", "circle", "figure8")
+
+
+@pytest.mark.parametrize("task", TASKS)
+@pytest.mark.parametrize("name", available_baselines())
+def test_each_baseline_tracks_each_task_on_its_default_gains(name, task):
+    b = make_baseline(name)
+    res = make_baseline_objective(name, task).evaluate(np.array([b.default]), record=True)
+    assert not res.diverged[0]
+    err = res.traces.errors[0]
+    assert np.hypot(err[:, 0], err[:, 1]).max() < 0.05  # metres
+    assert np.isfinite(res.cost[0]) and res.cost[0] < 5e-3
+
+
+@pytest.mark.parametrize("name", [n for n in available_baselines() if make_baseline(n).tunable])
+def test_absurd_gains_diverge_cleanly(name):
+    b = make_baseline(name)
+    absurd = -50.0 * np.abs(np.array(b.default)) - 50.0
+    absurd[[i for i, p in enumerate(b.param_names) if p.startswith(("q", "r_", "lambda", "mu"))]] = 0.5
+    obj = make_baseline_objective(name, "circle", sim={"dt": 0.05})
+    res = obj.evaluate(absurd[None])
+    assert res.diverged[0]
+    assert np.isfinite(res.cost[0]) and res.cost[0] > obj.problem.sim.worst_tracking_cost
+    assert np.all(np.isfinite(res.peak_torque))
+
+
+def test_unknown_baseline_lists_the_valid_ones():
+    with pytest.raises(ValueError, match="available baselines: .*kanayama_lqr"):
+        make_baseline("lyapunov")
+
+
+def test_paper_gains_baseline_runs_the_13_published_values_exactly():
+    from wmr_gym import PAPER_HYBRID_PARAMS, HybridController, make_task, simulate
+
+    b = make_baseline("paper_gains")
+    assert not b.tunable
+    ours = make_baseline_objective("paper_gains", "s_shape").evaluate(np.array([b.default]))
+    direct = simulate(HybridController(PAPER_HYBRID_PARAMS[None]), make_task("s_shape"))
+    assert ours.cost[0] == direct.cost[0]
+
+
+def test_the_ablation_fixes_the_orders():
+    from wmr_gym import make_objective
+
+    p = np.array(make_baseline("pid_lqr").default)
+    ablation = make_baseline_objective("pid_lqr", "circle")(p[None])
+    full = make_objective("circle")(np.r_[p[:3], 0.0, 0.0, p[3:]][None])
+    assert ablation[0] == full[0]
+
+
+def test_wmr_gym_imports_neither_tuners_nor_baselines():
+    code = (
+        "import sys, wmr_gym; bad = [m for m in sys.modules if m.split('.')[0] in ('tuners', 'baselines')]; print(bad)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+
+
+EXPECTED = [
+    "report.md",
+    "all_tasks.csv",
+    "s_shape_vs_paper.csv",
+    "circle_vs_11.csv",
+    "figure8_table3.csv",
+    "fig4_path.png",
+    "fig5_errors.png",
+    "fig6_velocities.png",
+    "fig7_torques.png",
+    "fig8_circle_paths.png",
+    "fig9_circle_errors.png",
+    "fig10_figure8_paths.png",
+    "tuning.jsonl",
+]
+
+
+def test_quick_reproduction_writes_every_table_and_figure(tmp_path):
+    assert reproduce.main(["--quick", "--out", str(tmp_path), "--jobs", "1", "--no-progress"]) == 0
+    for name in EXPECTED:
+        assert (tmp_path / name).stat().st_size > 0, name
+    report = (tmp_path / "report.md").read_text()
+    for heading in ("All baselines on all tasks", "S-shape", "Circle", "Table 3", "claims hold"):
+        assert heading in report
+    tunable = [n for n in available_baselines() if make_baseline(n).tunable]
+    assert len(LeaderboardStore(tmp_path / "tuning.jsonl")) == 3 * len(tunable)
+
+
+def test_interrupted_reproduction_resumes_without_duplicates(tmp_path, monkeypatch):
+    real = reproduce.run_tune_cell
+    calls = {"n": 0}
+
+    def flaky(cell, progress=None):
+        calls["n"] += 1
+        if calls["n"] == 4:
+            raise KeyboardInterrupt
+        return real(cell, progress)
+
+    args = ["--quick", "--out", str(tmp_path), "--jobs", "1", "--no-progress", "--baselines", "lqr_fopid,kanayama_lqr"]
+    monkeypatch.setattr(reproduce, "run_tune_cell", flaky)
+    assert reproduce.main(args) == 130
+    store = LeaderboardStore(tmp_path / "tuning.jsonl")
+    assert len(store) == 3
+    monkeypatch.setattr(reproduce, "run_tune_cell", real)
+    assert reproduce.main(args) == 2  # refuses to mix without --resume
+    assert reproduce.main([*args, "--resume"]) == 0
+    rows = store.rows()
+    assert len(rows) == 6 and len({r.key for r in rows}) == 6
+    assert (tmp_path / "report.md").exists()
+
+
+def test_reproduce_rejects_unknown_names(capsys):
+    for argv in (["--baselines", "nope"], ["--tuner", "nope"]):
+        with pytest.raises(SystemExit) as exc:
+            reproduce.main(argv)
+        assert exc.value.code == 2
+    assert "available" in capsys.readouterr().err
