@@ -4,8 +4,7 @@ import sys
 import numpy as np
 import pytest
 
-from baselines import available_baselines, make_baseline, make_baseline_objective
-from baselines import reproduce
+from baselines import available_baselines, make_baseline, make_baseline_objective, reproduce
 from tuners.leaderboard import LeaderboardStore
 
 TASKS = ("s_shape", "circle", "figure8")
