@@ -130,3 +130,26 @@ def test_cost_weights_and_effort_term(short_task):
     assert wt.cost[0] == pytest.approx(base.mse[0, 2])
     eff = simulate(HybridController.from_gains(g), short_task, sim=SimConfig(effort_weight=1e-3))
     assert eff.cost[0] == pytest.approx(base.cost[0] + 1e-3 * base.effort[0])
+
+
+def test_per_run_tasks_equal_separate_runs():
+    tasks = [make_task("circle"), make_task("s_shape"), make_task("figure8", period=30.0)]
+    g = random_gains(3, seed=4)
+    batch = simulate(HybridController.from_gains(g), tasks, record=True)
+    assert batch.traces.reference.shape[:2] == (3, batch.traces.t.size)
+    for i, task in enumerate(tasks):
+        one = simulate(HybridController.from_gains(g[i : i + 1]), task)
+        np.testing.assert_allclose(batch.cost[i], one.cost[0], rtol=1e-9)
+        np.testing.assert_allclose(batch.mse[i], one.mse[0], rtol=1e-9)
+        assert batch.diverge_time[i] == task.duration
+
+
+def test_per_run_plants_equal_separate_runs(short_task):
+    plants = [PlantOptions(), PlantOptions(mass_factor=1.4, torque_limit=20.0), PlantOptions(disturbance_torque=-0.3)]
+    g = np.tile(random_gains(1, seed=5), (3, 1))
+    batch = simulate(HybridController.from_gains(g), short_task, plant=plants)
+    for i, plant in enumerate(plants):
+        one = simulate(HybridController.from_gains(g[i : i + 1]), short_task, plant=plant)
+        np.testing.assert_allclose(batch.cost[i], one.cost[0], rtol=1e-12)
+        np.testing.assert_allclose(batch.peak_torque[i], one.peak_torque[0], rtol=1e-12)
+    assert len(set(batch.cost)) == 3

@@ -46,7 +46,11 @@ __all__ = ["soe_nodes", "soe_weights", "FractionalMemory"]
 
 _LOG_STEP = 1.0  # trapezoid step in log(rho)
 _TAIL = 1e-3  # rho_min * horizon: where the lumped low-frequency tail starts
-_TOP = 36.0  # rho_max * h: exp(-40) is negligible
+_TOP = 36.0  # rho_max * h: exp(-36) is negligible
+#: The memory is built for at least this long a horizon, s, so that runs of
+#: different episode lengths share the same nodes (and give identical results
+#: alone or batched together); longer episodes extend it.
+MIN_HORIZON = 128.0
 
 
 def soe_nodes(h: float, horizon: float) -> np.ndarray:
@@ -103,7 +107,8 @@ class FractionalMemory:
     h : float
         Sample period, s.
     horizon : float
-        Longest time the memory must represent, s (the episode length).
+        Longest time the memory must represent, s (the episode length); at
+        least :data:`MIN_HORIZON` is used.
     """
 
     def __init__(self, lam: np.ndarray, mu: np.ndarray, n_channels: int, h: float, horizon: float) -> None:
@@ -112,7 +117,7 @@ class FractionalMemory:
         if lam.shape != mu.shape:
             raise ValueError(f"lambda and mu shapes differ: {lam.shape} vs {mu.shape}")
         self.n_runs, self.n_channels, self.h = lam.shape[0], int(n_channels), float(h)
-        rho = soe_nodes(h, max(horizon, h))
+        rho = soe_nodes(h, max(horizon, MIN_HORIZON, h))
         z = rho * h
         decay = np.exp(-z)
         m0 = h * np.where(z > 0, -np.expm1(-z) / np.where(z > 0, z, 1.0), 1.0)

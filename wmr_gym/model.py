@@ -102,7 +102,7 @@ class PlantStep:
         """B u for a batch of inputs u (n, 4)."""
         if self._bt is not None:
             return u @ self._bt
-        return np.einsum("nij,nj->ni", self.b, u)
+        return (self.b * u[:, None, :]).sum(axis=2)  # row by row: independent of the batch size
 
     def __call__(self, pose: np.ndarray, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Advance pose (n, 3) and x (n, 4) by one period under inputs u (n, 4)."""

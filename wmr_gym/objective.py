@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from wmr_gym.controllers.hybrid import HybridController
+from wmr_gym.gains import check_gains
 from wmr_gym.problem import TuningProblem, make_problem
+from wmr_gym.scenarios import Scenario, ScenarioDistribution, make_scenarios
 from wmr_gym.simulator import SimResult
 
-__all__ = ["Objective", "make_objective"]
+__all__ = ["Objective", "RobustObjective", "make_objective", "make_robust_objective"]
 
 
 class Objective:
@@ -54,3 +57,69 @@ def make_objective(task="s_shape", *, seed: int = 0, **options) -> Objective:
     initial_offset (3,), task_kwargs; ``seed`` fixes the noise of a noisy plant.
     """
     return Objective(make_problem(task, **options), seed=seed)
+
+
+RISKS = ("mean", "cvar")
+
+
+class RobustObjective:
+    """Cost of gain vectors over K sampled scenarios (mean or CVaR).
+
+    The K scenarios (:class:`wmr_gym.scenarios.Scenario`: plant, initial offset,
+    noise seed) are drawn once from ``seed``; every candidate of every call meets
+    the same K (common random numbers), so tuners compare fairly. ``risk="mean"``
+    averages the K costs; ``risk="cvar"`` averages the worst ``ceil(alpha K)``.
+    One call simulates n x K closed loops in one batch.
+    """
+
+    def __init__(
+        self,
+        problem: TuningProblem,
+        scenarios: ScenarioDistribution,
+        k: int = 8,
+        *,
+        risk: str = "mean",
+        alpha: float = 0.2,
+        seed: int = 0,
+    ) -> None:
+        if not isinstance(k, int) or k < 1:
+            raise ValueError(f"k (number of scenarios) must be an integer >= 1, got {k!r}")
+        if risk not in RISKS:
+            raise ValueError(f"unknown risk {risk!r}; valid: {list(RISKS)}")
+        if not 0 < alpha <= 1:
+            raise ValueError(f"alpha must be in (0, 1], got {alpha!r}")
+        if problem.plant != type(problem.plant)():
+            raise ValueError("give the plant variation as scenarios, not as plant options too")
+        self.problem = problem
+        self.bounds = problem.bounds.copy()
+        self.distribution = scenarios
+        self.risk, self.alpha, self.k = risk, float(alpha), k
+        rng = np.random.default_rng(seed)
+        self.scenarios: list[Scenario] = [scenarios.sample(rng) for _ in range(k)]
+
+    def scenario_costs(self, gains: np.ndarray) -> np.ndarray:
+        """Costs (n, K) of n gain vectors in each scenario."""
+        g = check_gains(gains)
+        n, k = g.shape[0], self.k
+        plants = [sc.plant for sc in self.scenarios] * n
+        offsets = np.tile(np.array([sc.initial_offset for sc in self.scenarios]), (n, 1))
+        noisy = any(p.noisy for p in plants)
+        seeds = [sc.noise_seed for sc in self.scenarios] * n if noisy else None
+        ctrl = HybridController.from_gains(np.repeat(g, k, axis=0), self.problem.robot, self.problem.controller)
+        return self.problem.run(ctrl, seeds=seeds, plant=plants, initial_offset=offsets).cost.reshape(n, k)
+
+    def __call__(self, gains: np.ndarray) -> np.ndarray:
+        costs = self.scenario_costs(gains)
+        if self.risk == "mean":
+            return costs.mean(axis=1)
+        worst = int(np.ceil(self.alpha * self.k))
+        return np.sort(costs, axis=1)[:, -worst:].mean(axis=1)
+
+
+def make_robust_objective(
+    task="s_shape", *, scenarios="robust", k: int = 8, risk: str = "mean", alpha: float = 0.2, seed: int = 0, **options
+) -> RobustObjective:
+    """A :class:`RobustObjective` with the options of :func:`make_objective`."""
+    return RobustObjective(
+        make_problem(task, **options), make_scenarios(scenarios), k, risk=risk, alpha=alpha, seed=seed
+    )

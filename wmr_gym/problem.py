@@ -49,16 +49,33 @@ class TuningProblem:
         g = check_gains(gains)
         return self.run(HybridController.from_gains(g, self.robot, self.controller), seeds=seeds, record=record)
 
-    def run(self, controller: Controller, *, seeds=None, record: bool = False) -> SimResult:
-        """Simulate any batched :class:`Controller` on this problem's task, plant and config."""
+    def run(
+        self,
+        controller: Controller,
+        *,
+        seeds=None,
+        record: bool = False,
+        task=None,
+        plant=None,
+        initial_offset=None,
+    ) -> SimResult:
+        """Simulate any batched :class:`Controller` on this problem's task, plant and config.
+
+        ``task``, ``plant`` (one or one per run) and ``initial_offset`` ((3,) or
+        (n, 3), added to the problem's own offset) override the problem's for
+        scenarios and contexts.
+        """
+        offset = np.zeros(3) if self.initial_offset is None else np.asarray(self.initial_offset, dtype=float)
+        if initial_offset is not None:
+            offset = offset + np.asarray(initial_offset, dtype=float)
         return simulate(
             controller,
-            self.task,
+            self.task if task is None else task,
             robot=self.robot,
-            plant=self.plant,
+            plant=self.plant if plant is None else plant,
             sim=self.sim,
             seeds=seeds,
-            initial_offset=self.initial_offset,
+            initial_offset=offset if np.any(offset) else None,
             record=record,
         )
 

@@ -21,7 +21,8 @@ def render_path(traces: Traces, run: int = 0, *, title: str | None = None, size=
     fig = Figure(figsize=(size[0] / dpi, size[1] / dpi), dpi=dpi)
     canvas = FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
-    ref, pose = traces.reference, traces.pose[run]
+    ref = traces.reference if traces.reference.ndim == 2 else traces.reference[run]
+    pose = traces.pose[run]
     ax.plot(ref[:, 0], ref[:, 1], color="tab:blue", lw=2, label="reference")
     ax.plot(pose[:, 0], pose[:, 1], color="tab:red", lw=1.2, ls="--", label="robot")
     ax.plot(pose[0, 0], pose[0, 1], "ko", ms=4)

@@ -36,7 +36,8 @@ __all__ = ["Traces", "SimResult", "Actuation", "simulate", "sample_times"]
 class Traces:
     """Time traces of a batch, for plotting. Shapes: n runs, T samples.
 
-    t (T,) s; reference (T, 5) [X_d, Y_d, theta_d, v_d, omega_d]; pose (n, T, 3);
+    t (T,) s; reference (T, 5) [X_d, Y_d, theta_d, v_d, omega_d] (or (n, T, 5) when
+    the runs have their own tasks); pose (n, T, 3);
     errors (n, T, 3) world-frame [e_x, e_y, e_theta]; state (n, T, 4)
     [V, omega, omega_L, omega_R]; command (n, T, 2) [V_c, omega_c]; inputs (n, T, 4)
     [F_L, F_R, tau_L, tau_R] as applied. Samples after a run diverged repeat its
@@ -91,15 +92,22 @@ class SimResult:
 
 class Actuation:
     """What reaches the plant: u saturated at the force and torque limits, plus the
-    disturbance torque (:class:`PlantOptions`). The identity by default."""
+    disturbance torque (:class:`PlantOptions`). The identity by default.
 
-    def __init__(self, plant: PlantOptions) -> None:
-        lim_f = np.inf if plant.force_limit is None else plant.force_limit
-        lim_t = np.inf if plant.torque_limit is None else plant.torque_limit
-        self.saturate = bool(np.isfinite(lim_f) or np.isfinite(lim_t))
-        self.limits = np.array([lim_f, lim_f, lim_t, lim_t])
-        self.disturbance = np.array([0.0, 0.0, plant.disturbance_torque, plant.disturbance_torque])
-        self.disturbed = plant.disturbance_torque != 0.0
+    ``plant`` is one :class:`PlantOptions` for every run, or a sequence of n (one a run).
+    """
+
+    def __init__(self, plant: PlantOptions | Sequence[PlantOptions]) -> None:
+        plants = [plant] if isinstance(plant, PlantOptions) else list(plant)
+        lim_f = np.array([np.inf if p.force_limit is None else p.force_limit for p in plants])
+        lim_t = np.array([np.inf if p.torque_limit is None else p.torque_limit for p in plants])
+        dist = np.array([p.disturbance_torque for p in plants])
+        self.limits = np.stack([lim_f, lim_f, lim_t, lim_t], axis=1)
+        self.disturbance = np.stack([0 * dist, 0 * dist, dist, dist], axis=1)
+        if isinstance(plant, PlantOptions):
+            self.limits, self.disturbance = self.limits[0], self.disturbance[0]
+        self.saturate = bool(np.isfinite(self.limits).any())
+        self.disturbed = bool(np.any(self.disturbance != 0.0))
 
     def __call__(self, u: np.ndarray) -> np.ndarray:
         if self.saturate:
@@ -109,14 +117,25 @@ class Actuation:
         return u
 
 
+def plant_matrices(robot: RobotParams, plant: PlantOptions | Sequence[PlantOptions]):
+    """Diagonal of A and B of the simulated plant: (4,), (4, 4) shared, or (n, 4), (n, 4, 4)."""
+    if isinstance(plant, PlantOptions):
+        a, b = dynamics_matrices(plant.plant_params(robot))
+        return np.diag(a).copy(), b
+    mats = [dynamics_matrices(p.plant_params(robot)) for p in plant]
+    return np.stack([np.diag(a) for a, _ in mats]), np.stack([b for _, b in mats])
+
+
 def sample_times(duration: float, dt: float) -> np.ndarray:
     """Control sample times 0, dt, ..., (N - 1) dt with N = floor(duration / dt)."""
     n = max(int(np.floor(duration / dt + 1e-9)), 1)
     return np.arange(n) * dt
 
 
-def _noise(plant: PlantOptions, seeds, n_runs: int, n_steps: int) -> np.ndarray | None:
-    if not plant.noisy:
+def _noise(plants: list[PlantOptions], seeds, n_runs: int, n_steps: int) -> np.ndarray | None:
+    pose_sd = np.array([p.pose_noise_sd for p in plants])
+    vel_sd = np.array([p.velocity_noise_sd for p in plants])
+    if not (np.any(pose_sd > 0) or np.any(vel_sd > 0)):
         return None
     if seeds is None:
         raise ValueError("a noisy plant needs explicit seeds (one per run)")
@@ -124,17 +143,17 @@ def _noise(plant: PlantOptions, seeds, n_runs: int, n_steps: int) -> np.ndarray 
         raise ValueError(f"need {n_runs} seeds, got {len(seeds)}")
     gens = [s if isinstance(s, np.random.Generator) else np.random.default_rng(int(s)) for s in seeds]
     z = np.stack([g.standard_normal((n_steps, 7)) for g in gens], axis=1)
-    z[..., :3] *= plant.pose_noise_sd
-    z[..., 3:] *= plant.velocity_noise_sd
+    z[..., :3] *= pose_sd[None, :, None]
+    z[..., 3:] *= vel_sd[None, :, None]
     return z
 
 
 def simulate(
     controller: Controller,
-    task: Task,
+    task: Task | Sequence[Task],
     *,
     robot: RobotParams | None = None,
-    plant: PlantOptions | None = None,
+    plant: PlantOptions | Sequence[PlantOptions] | None = None,
     sim: SimConfig | None = None,
     seeds: Sequence[int] | Sequence[np.random.Generator] | None = None,
     initial_offset: np.ndarray | None = None,
@@ -146,10 +165,13 @@ def simulate(
     ----------
     controller : Controller
         A batch of n controllers (its own nominal model inside).
-    task : Task
+    task : Task or sequence of n Tasks
+        One task for every run, or one per run (then each run is scored over its
+        own duration, and the batch runs as long as the longest).
     robot : RobotParams
         The nominal robot; the plant applies ``plant``'s factors to it.
-    plant : PlantOptions
+    plant : PlantOptions or sequence of n PlantOptions
+        One plant for every run, or one per run (scenarios).
     sim : SimConfig
     seeds : sequence of n ints or Generators, optional
         Per-run noise streams; required when the plant is noisy.
@@ -163,19 +185,36 @@ def simulate(
     sim = sim or SimConfig()
     n = controller.n_runs
     dt = sim.dt
-    t = sample_times(task.duration, dt)
+    plants = [plant] * n if isinstance(plant, PlantOptions) else list(plant)
+    if len(plants) != n:
+        raise ValueError(f"need one PlantOptions or {n}, got {len(plants)}")
+    if all(p == plants[0] for p in plants):
+        plant = plants[0]  # one plant for all: the shared (faster) path
+    if isinstance(task, Task):
+        duration = float(task.duration)
+        t = sample_times(duration, dt)
+        run_steps = np.full(n, t.size)
+        refs = task.reference(t)
+        pose = np.tile(task.start_pose, (n, 1))
+    else:
+        tasks = list(task)
+        if len(tasks) != n:
+            raise ValueError(f"need one Task or {n}, got {len(tasks)}")
+        duration = np.array([tk.duration for tk in tasks], dtype=float)
+        run_steps = np.array([sample_times(d, dt).size for d in duration])
+        t = np.arange(run_steps.max()) * dt
+        refs = np.stack([tk.reference(t) for tk in tasks], axis=1)  # (T, n, 5)
+        pose = np.stack([tk.start_pose for tk in tasks])
     n_steps = t.size
-    refs = task.reference(t)
-    pose = np.tile(task.start_pose, (n, 1))
+    ragged = bool(np.any(run_steps != n_steps))
     if initial_offset is not None:
         off = np.asarray(initial_offset, dtype=float)
         if off.shape not in ((3,), (n, 3)) or not np.all(np.isfinite(off)):
             raise ValueError(f"initial_offset must be finite with shape (3,) or ({n}, 3), got {off.shape}")
         pose = pose + off
     x = np.zeros((n, 4))
-    a, b = dynamics_matrices(plant.plant_params(robot))
-    advance = PlantStep(np.diag(a), b, dt)
-    noise = _noise(plant, seeds, n, n_steps)
+    advance = PlantStep(*plant_matrices(robot, plant), dt)
+    noise = _noise(plants, seeds, n, n_steps)
     controller.reset(dt=dt, horizon=n_steps * dt, pose=pose, x=x)
 
     sq = np.zeros((n, 3))
@@ -184,7 +223,7 @@ def simulate(
     peak_x = np.zeros((n, 2))
     alive = np.ones(n, dtype=bool)
     all_alive = True
-    t_div = np.full(n, float(task.duration))
+    t_div = np.broadcast_to(np.asarray(duration, dtype=float), (n,)).copy()
     bound2 = sim.max_position_error**2
     actuate = Actuation(plant)
     if record:
@@ -203,28 +242,31 @@ def simulate(
             bad = ~(np.abs(u).max(axis=1) <= sim.max_control)
             bad |= ~(err[:, 0] ** 2 + err[:, 1] ** 2 <= bound2)
             if bad.any():
-                bad &= alive
+                bad &= alive if not ragged else alive & (k < run_steps)
                 alive &= ~bad
                 t_div[bad] = t[k]
                 all_alive = False
                 u = np.where(alive[:, None], u, 0.0)
             u = actuate(u)
+            if ragged and k == run_steps.min():
+                all_alive = False  # from here on some runs are past their end
             if all_alive:
                 sq += err * err
                 effort += (u * u).sum(axis=1)
                 np.maximum(peak_u, np.abs(u), out=peak_u)
                 np.maximum(peak_x, np.abs(x[:, :2]), out=peak_x)
             else:
-                sq += np.where(alive[:, None], err * err, 0.0)
-                effort += np.where(alive, (u * u).sum(axis=1), 0.0)
-                np.maximum(peak_u, np.where(alive[:, None], np.abs(u), 0.0), out=peak_u)
-                np.maximum(peak_x, np.where(alive[:, None], np.abs(x[:, :2]), 0.0), out=peak_x)
+                live = alive & (k < run_steps) if ragged else alive
+                sq += np.where(live[:, None], err * err, 0.0)
+                effort += np.where(live, (u * u).sum(axis=1), 0.0)
+                np.maximum(peak_u, np.where(live[:, None], np.abs(u), 0.0), out=peak_u)
+                np.maximum(peak_x, np.where(live[:, None], np.abs(x[:, :2]), 0.0), out=peak_x)
             if record:
                 rec["pose"][k], rec["errors"][k], rec["state"][k], rec["inputs"][k] = pose, err, x, u
                 if controller.command is not None:
                     rec["command"][k] = controller.command
             new_pose, new_x = advance(pose, x, u)
-            if all_alive:
+            if alive.all():
                 pose, x = new_pose, new_x
             else:
                 if not alive.any():
@@ -236,13 +278,13 @@ def simulate(
                 x = np.where(alive[:, None], new_x, x)
 
     diverged = ~alive
-    mse = sq / n_steps
-    effort = effort / (4 * n_steps)
-    cost = tracking_cost(mse, effort, diverged, t_div, task.duration, sim)
+    mse = sq / run_steps[:, None]
+    effort = effort / (4 * run_steps)
+    cost = tracking_cost(mse, effort, diverged, t_div, duration, sim)
     traces = None
     if record:
         tr = {key: np.ascontiguousarray(np.swapaxes(v, 0, 1)) for key, v in rec.items()}
-        traces = Traces(t=t, reference=refs, **tr)
+        traces = Traces(t=t, reference=refs if refs.ndim == 2 else np.swapaxes(refs, 0, 1), **tr)
     return SimResult(
         cost=cost,
         mse=np.where(diverged[:, None], np.nan_to_num(mse, nan=np.inf, posinf=np.inf), mse),

@@ -176,9 +176,16 @@ def _segments_from_table(table, v, w) -> list[Segment]:
     return segments
 
 
-def s_shape() -> SegmentTask:
-    """The paper's S-shape (Table 2, DESIGN section 5): 9 segments, ~24.14 s."""
-    return SegmentTask("s_shape", S_SHAPE_TABLE[0][1], _segments_from_table(S_SHAPE_TABLE, V_S, W_S))
+def s_shape(speed: float = V_S, radius: float = V_S / W_S) -> SegmentTask:
+    """The paper's S-shape (Table 2, DESIGN section 5): 9 segments, ~24.14 s.
+
+    ``speed`` (m/s) and the arc ``radius`` (m) default to the paper's 0.15 and
+    0.25; other values give the same line lengths with other arcs (a family of
+    S-shapes for contextual tuning).
+    """
+    if speed <= 0 or radius <= 0:
+        raise ValueError("s_shape speed and radius must be > 0")
+    return SegmentTask("s_shape", S_SHAPE_TABLE[0][1], _segments_from_table(S_SHAPE_TABLE, speed, speed / radius))
 
 
 def circle(radius: float = 0.5, speed: float = 0.15) -> SegmentTask:

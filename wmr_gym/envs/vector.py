@@ -44,9 +44,16 @@ class WMRTrackVectorEnv(VectorEnv):
         self.single_observation_space = self._template.observation_space
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self._obs = np.tile(self._template.problem.task.features(), (self.num_envs, 1))
+        self.episodes = self._template.episodes
         self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
+        self._contexts = [None] * self.num_envs
+        self._obs = np.tile(self.episodes.observation(None), (self.num_envs, 1))
         self.render_mode = None
+
+    def _draw_contexts(self) -> None:
+        if self.episodes.contextual:
+            self._contexts = [self.episodes.draw_context(rng) for rng in self._rngs]
+            self._obs = np.stack([self.episodes.observation(c) for c in self._contexts])
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
         if seed is not None:
@@ -54,14 +61,14 @@ class WMRTrackVectorEnv(VectorEnv):
             if len(seeds) != self.num_envs:
                 raise ValueError(f"need {self.num_envs} seeds, got {len(seeds)}")
             self._rngs = [seeding.np_random(int(s))[0] for s in seeds]
+        self._draw_contexts()
         return self._obs.copy(), {}
 
     def step(self, actions):
         a, clipped = check_action(actions, self.action_space.shape)
         gains = action_to_gains(a, self.problem.bounds)
         episode_seeds = [int(rng.integers(2**63 - 1)) for rng in self._rngs]
-        seeds = episode_seeds if self.problem.plant.noisy else None
-        result = self.problem.evaluate(gains, seeds=seeds)
+        result = self.episodes.run(gains, self._contexts, episode_seeds)
         rewards = reward_from_cost(result.cost, self.reward_mode).astype(np.float64)
         n = self.num_envs
         infos = {
@@ -80,6 +87,10 @@ class WMRTrackVectorEnv(VectorEnv):
             infos["_" + key] = np.ones(n, dtype=bool)
         terminated = np.ones(n, dtype=bool)
         truncated = np.zeros(n, dtype=bool)
+        if self.episodes.contextual:
+            infos["context"] = np.array(self._contexts, dtype=object)
+            infos["_context"] = np.ones(n, dtype=bool)
+            self._draw_contexts()  # same-step autoreset: the next episodes' contexts
         return self._obs.copy(), rewards, terminated, truncated, infos
 
     def close_extras(self, **kwargs) -> None:

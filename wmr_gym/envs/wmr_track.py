@@ -8,6 +8,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from wmr_gym.contexts import CONTEXT_FEATURES
+from wmr_gym.envs.episodes import EpisodeSource
 from wmr_gym.gains import GAIN_NAMES, action_to_gains
 from wmr_gym.problem import PROBLEM_OPTIONS, TuningProblem, make_problem
 from wmr_gym.simulator import SimResult
@@ -90,6 +92,12 @@ class WMRTrackEnv(gym.Env):
     duration (s), path length (m), mean and max reference speed (m/s), mean and
     max |reference turn rate| (rad/s). Constant for a fixed task.
 
+    With ``contexts`` (contextual tuning) it is ``Box(0, 1e4, (7,), float32)``:
+    the episode's context, drawn at reset from the ``split`` of a
+    :class:`wmr_gym.contexts.ContextDistribution`: trajectory family (one-hot
+    S-shape, circle, figure-8), speed (m/s), size factor, payload (mass factor),
+    duration (min). ``info["context"]`` holds the :class:`Context`.
+
     ## Rewards
 
     ``-cost`` (``reward_mode="cost"``, default) or ``-log10(cost)``
@@ -113,7 +121,8 @@ class WMRTrackEnv(gym.Env):
     ```python
     gym.make("WMRTrack-v0", task="s_shape", robot=None, plant=None, controller=None,
              sim=None, bounds=None, initial_offset=None, task_kwargs=None,
-             reward_mode="cost", render_mode=None, problem=None)
+             reward_mode="cost", render_mode=None, problem=None,
+             scenarios=None, contexts=None, split="train")
     ```
 
     * ``task``: a registered task name (``wmr_gym.available_tasks()``) or a Task.
@@ -125,6 +134,12 @@ class WMRTrackEnv(gym.Env):
     * ``render_mode``: ``"rgb_array"`` for a picture of the last episode's path.
     * ``problem``: a prebuilt :class:`wmr_gym.TuningProblem` instead of the
       options above (what ``make_objective(...).problem`` holds).
+    * ``scenarios``: a preset name (``"robust"``), a
+      :class:`wmr_gym.scenarios.ScenarioDistribution` or a dict: each episode
+      draws its plant variation, initial offset and sensor noise from its seed.
+    * ``contexts``: ``True``, a :class:`wmr_gym.contexts.ContextDistribution` or a
+      dict of its fields: contextual tuning (see Observation Space); ``split``
+      ``"train"`` (default) or ``"test"`` (the held-out contexts).
 
     ``gym.make_vec("WMRTrack-v0", num_envs=N)`` returns :class:`WMRTrackVectorEnv`,
     which simulates N gain vectors in one batched pass.
@@ -146,6 +161,9 @@ class WMRTrackEnv(gym.Env):
         reward_mode: str = "cost",
         render_mode: str | None = None,
         problem: TuningProblem | None = None,
+        scenarios=None,
+        contexts=None,
+        split: str = "train",
     ) -> None:
         if reward_mode not in REWARD_MODES:
             raise ValueError(f"unknown reward_mode {reward_mode!r}; valid: {list(REWARD_MODES)}")
@@ -171,24 +189,31 @@ class WMRTrackEnv(gym.Env):
             )
         self.reward_mode = reward_mode
         self.render_mode = render_mode
+        self.episodes = EpisodeSource(self.problem, scenarios, contexts, split)
         self.action_space = spaces.Box(-1.0, 1.0, (len(GAIN_NAMES),), dtype=np.float32)
-        self.observation_space = spaces.Box(0.0, OBS_HIGH, (len(FEATURE_NAMES),), dtype=np.float32)
-        self._obs = self.problem.task.features()
+        n_obs = len(CONTEXT_FEATURES) if self.episodes.contextual else len(FEATURE_NAMES)
+        self.observation_space = spaces.Box(0.0, OBS_HIGH, (n_obs,), dtype=np.float32)
+        self.context = None
+        self._obs = self.episodes.observation(None)
         self._traces = None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        return self._obs.copy(), {}
+        self.context = self.episodes.draw_context(self.np_random)
+        self._obs = self.episodes.observation(self.context)
+        info = {"context": self.context} if self.context is not None else {}
+        return self._obs.copy(), info
 
     def step(self, action):
         a, clipped = check_action(action, self.action_space.shape)
         gains = action_to_gains(a, self.problem.bounds)[None, :]
         episode_seed = int(self.np_random.integers(2**63 - 1))
-        seeds = [episode_seed] if self.problem.plant.noisy else None
-        result = self.problem.evaluate(gains, seeds=seeds, record=self.render_mode is not None)
+        result = self.episodes.run(gains, [self.context], [episode_seed], record=self.render_mode is not None)
         self._traces = result.traces
         reward = float(reward_from_cost(result.cost, self.reward_mode)[0])
         info = step_info(result, 0, gains, clipped[None, :])
+        if self.context is not None:
+            info["context"] = self.context
         return self._obs.copy(), reward, True, False, info
 
     def render(self):
@@ -199,4 +224,5 @@ class WMRTrackEnv(gym.Env):
 
         if self._traces is None:
             return np.zeros((480, 480, 3), dtype=np.uint8)
-        return render_path(self._traces, 0, title=f"WMRTrack-v0: {self.problem.task.name}")
+        name = self.context.family if self.context is not None else self.problem.task.name
+        return render_path(self._traces, 0, title=f"WMRTrack-v0: {name}")
