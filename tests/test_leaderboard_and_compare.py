@@ -153,3 +153,38 @@ def test_a_cell_reports_the_mse_of_its_best_gains():
     assert r.evaluations == 12 and len(r.mse) == 3 and len(r.best_gains) == 11
     assert r.best_cost == pytest.approx(sum(r.mse))
     assert r.history[-1] == [12.0, r.best_cost]
+
+
+def test_dask_local_cluster_gives_the_same_rows_as_the_local_run(tmp_path):
+    pytest.importorskip("distributed")
+    a, b = tmp_path / "local", tmp_path / "dask"
+    assert compare.main([*ARGS, *FAST, "--jobs", "1", "--out", str(a)]) == 0
+    assert compare.main([*ARGS, *FAST, "--jobs", "2", "--scheduler", "local", "--out", str(b)]) == 0
+    ra = {r.key: r for r in LeaderboardStore(a / "leaderboard.jsonl").rows()}
+    rb = {r.key: r for r in LeaderboardStore(b / "leaderboard.jsonl").rows()}
+    assert ra.keys() == rb.keys() and len(ra) == 4
+    for k in ra:
+        assert (ra[k].best_cost, ra[k].history, ra[k].best_gains) == (rb[k].best_cost, rb[k].history, rb[k].best_gains)
+
+
+def test_unreachable_scheduler_fails_fast_and_writes_no_row(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    import time
+
+    t0 = time.perf_counter()
+    code = compare.main([*ARGS, *FAST, "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path)])
+    assert code == 2 and time.perf_counter() - t0 < 30
+    assert "cannot reach the Dask scheduler" in capsys.readouterr().err
+    assert len(LeaderboardStore(tmp_path / "leaderboard.jsonl")) == 0
+
+
+def test_contextual_experiment_quick_writes_its_table(tmp_path):
+    from tuners import contextual
+
+    assert contextual.main(["--quick", "--out", str(tmp_path)]) == 0
+    text = (tmp_path / "results.md").read_text()
+    for method in ("PPO policy, one shot", "IGWO per task, 10 ep", "IGWO on nominal S-shape", "paper's gains"):
+        assert method in text
+    assert (tmp_path / "amortisation.png").stat().st_size > 0
+    lines = (tmp_path / "per_context.csv").read_text().splitlines()
+    assert len(lines) == 1 + 5 * 3

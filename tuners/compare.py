@@ -71,6 +71,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dt", type=float, default=None, help="control period of the simulation, s (default 0.02)")
     p.add_argument("--out", default="runs/compare", help="output folder (default runs/compare)")
     p.add_argument("--jobs", type=int, default=-1, help="parallel worker processes (joblib); -1: all cores")
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        help="run the cells on a Dask cluster: a scheduler address (tcp://host:8786) or 'local' for a "
+        "LocalCluster of --jobs workers (needs the 'dist' extra)",
+    )
     p.add_argument("--resume", action="store_true", help="continue the store in --out, skipping finished cells")
     p.add_argument("--fresh", action="store_true", help="discard an existing store in --out first")
     p.add_argument("--plugin", action="append", default=[], help="import MODULE first (it may register tuners)")
@@ -151,11 +157,16 @@ def run(args: argparse.Namespace, cells: list[CellSpec]) -> int:
         return 2
     todo = [c for c in cells if c.key not in existing]
     skipped = len(cells) - len(todo)
-    print(f"{len(cells)} cells ({skipped} already done), writing to {store.path}", flush=True)
+    where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{args.jobs} joblib job(s)"
+    print(f"{len(cells)} cells ({skipped} already done) on {where}, writing to {store.path}", flush=True)
     t0 = time.perf_counter()
     try:
-        for row in execute(todo, jobs=args.jobs, progress=not args.no_progress, runner=run_cell):
+        rows = execute(todo, jobs=args.jobs, progress=not args.no_progress, runner=run_cell, scheduler=args.scheduler)
+        for row in rows:
             store.append(row)
+    except SchedulerUnreachable as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print(f"\ninterrupted: {len(store)} rows kept in {store.path}; rerun with --resume", file=sys.stderr)
         return 130
@@ -167,16 +178,58 @@ def run(args: argparse.Namespace, cells: list[CellSpec]) -> int:
     return 0
 
 
-def execute(cells: list, *, jobs: int = 1, progress: bool = True, runner=None):
-    """Run cells, yielding rows as they finish (in-process for jobs=1, joblib processes otherwise).
+class SchedulerUnreachable(RuntimeError):
+    """The Dask scheduler could not be reached (nothing was run)."""
 
-    ``runner(cell, progress=None) -> LeaderboardRow`` runs one cell (default
-    :func:`tuners.cells.run_cell`); it must be importable by the worker processes.
+
+def _dask_client(scheduler: str, jobs: int, timeout: float = 5.0):
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError as exc:  # pragma: no cover - the dist extra is missing
+        raise SchedulerUnreachable("--scheduler needs dask.distributed: pip install -e '.[dist]'") from exc
+    if scheduler == "local":
+        import os
+
+        n = (os.cpu_count() or 1) if jobs == -1 else jobs
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+        return Client(cluster), cluster
+    try:
+        return Client(scheduler, timeout=f"{timeout}s"), None
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise SchedulerUnreachable(f"cannot reach the Dask scheduler {scheduler!r}: {exc}") from exc
+
+
+def execute(cells: list, *, jobs: int = 1, progress: bool = True, runner=None, scheduler: str | None = None):
+    """Run cells, yielding rows as they finish.
+
+    In-process for ``jobs=1``, joblib processes otherwise, or the tasks of a Dask
+    cluster with ``scheduler`` (an address, or ``"local"``). Every backend runs the
+    same ``runner(cell, progress=None) -> LeaderboardRow`` (default
+    :func:`tuners.cells.run_cell`, a pure function of the cell), and the caller
+    stores each row as it arrives, so the backends give the same rows and a lost
+    worker loses only the cell it was running (Dask reruns it elsewhere).
     """
     from tqdm.auto import tqdm
 
     runner = runner or run_cell
     if not cells:
+        return
+    if scheduler is not None:
+        client, cluster = _dask_client(scheduler, jobs)
+        bar = tqdm(total=len(cells), desc="cells", unit="cell", disable=not progress, file=sys.stderr)
+        try:
+            from distributed import as_completed
+
+            futures = client.map(runner, cells, pure=False)
+            for future in as_completed(futures):
+                row = future.result()
+                bar.update(1)
+                yield row
+        finally:
+            bar.close()
+            client.close()
+            if cluster is not None:
+                cluster.close()
         return
     bar = tqdm(total=len(cells), desc="cells", unit="cell", disable=not progress, file=sys.stderr)
     try:
