@@ -11,6 +11,17 @@ from baselines.registry import make_baseline, make_baseline_objective
 from baselines.reproduce import PAPER, SETTLE_TOL, TASKS, trace_metrics, write_csv
 
 OURS = "lqr_fopid"
+KINEMATIC_CAUSE = (
+    "with the paper's order ranges the FOPID is nearly a proportional law on e1 and on e3 + atan(e2 / L), "
+    "while backstepping feeds the cross-track error through v_r k2 e2 with its own tuned gain; both run on the "
+    "same LQR dynamic loop here, so the kinematic law decides, and the paper's [11] ran its own model and gains"
+)
+DYNAMIC_CAUSE = (
+    "our BSC-FOPID inverts the model on its dynamic loop, so its velocity FOPIDs (gains up to 20 1/s) make the "
+    "body speeds follow the backstepping commands almost at once, while the LQR loop of ours follows them "
+    "through the 0.1 s feed-forward filter and an LQR whose closed-loop time constants are seconds (I = 2.5, "
+    "R in [0.1, 20]); it pays with several times the torque. [5]'s own dynamic loop is not available"
+)
 TORQUE_CAUSE = (
     "eqs. (16)-(19) give each wheel the inertia I = 2.5 kg m^2 of Table 1, so spinning a wheel up to "
     "V/r = 3 rad/s within the 0.1 s feed-forward filter needs ~2.5 x 3 / 0.1 = 75 N m, and each arc entry "
@@ -270,9 +281,11 @@ def _figure8(out, md, runs, verdicts):
     md.extend(f"![{f.stem}]({f.name})" for f in figs)
     md.append("")
     better = mo < mb
+    to, tb = np.mean([r["peak_torque"] for r in ours]), np.mean([r["peak_torque"] for r in bsc])
     verdicts.append(
         "8-shape (Table 3), ours better than BSC-FOPID after [5] in every MSE component: "
         + ("holds" if better.all() else f"holds in {int(better.sum())} of 3 components")
+        + ("" if better.all() else f". Likeliest cause: {DYNAMIC_CAUSE} (peak torque {tb:.0f} N m against {to:.0f})")
         + f" (ours [{mo[0]:.2e}, {mo[1]:.2e}, {mo[2]:.2e}], after [5] [{mb[0]:.2e}, {mb[1]:.2e}, {mb[2]:.2e}]; "
         "our 8-shape is DESIGN's x = sin(2 pi t/40), y = 0.5 sin(4 pi t/40), since [5]'s is not available)."
     )

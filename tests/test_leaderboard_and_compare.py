@@ -188,3 +188,13 @@ def test_contextual_experiment_quick_writes_its_table(tmp_path):
     assert (tmp_path / "amortisation.png").stat().st_size > 0
     lines = (tmp_path / "per_context.csv").read_text().splitlines()
     assert len(lines) == 1 + 5 * 3
+
+
+def test_robust_experiment_quick_writes_its_table(tmp_path):
+    from tuners import robust
+
+    assert robust.main(["--quick", "--out", str(tmp_path), "--k", "2", "--test-k", "3"]) == 0
+    text = (tmp_path / "robust.md").read_text()
+    assert "tuned on nominal" in text and "tuned robust" in text and "paper's gains" in text
+    rows = (tmp_path / "robust.csv").read_text().splitlines()
+    assert len(rows) == 1 + 3

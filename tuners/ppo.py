@@ -20,7 +20,9 @@ class PPOTuner(Tuner):
     [-1, 1]^d mapped onto the bounds), the objective scores it, the episode ends.
     For a ``wmr_gym`` objective the environment is ``WMRTrack-v0``'s native vector
     env over the same problem (through :class:`SB3VecEnvAdapter`); for any other
-    objective an :class:`ObjectiveVectorEnv`. The budget counts episodes; one
+    objective an :class:`ObjectiveVectorEnv` (with a noisy plant the env draws
+    each episode's own noise, as ``WMRTrack-v0`` does, rather than the
+    objective's common noise). The budget counts episodes; one
     evaluation is kept for the final policy's mean action, evaluated at the end
     (``extra["policy_mean_x"]``, ``extra["policy_mean_cost"]``); ``best_x`` is the
     best point seen over all episodes.
@@ -69,19 +71,13 @@ class PPOTuner(Tuner):
             raise ValueError(f"option 'reward_shape' must be one of {list(REWARD_SHAPES)}")
 
     def _vector_env(self, f: BudgetedObjective, n_envs: int):
+        """WMRTrack-v0's native vector env for a wmr_gym objective, else an ObjectiveVectorEnv."""
+        from wmr_gym.envs.vector import WMRTrackVectorEnv
+        from wmr_gym.objective import Objective
+
         objective = f.objective
-        problem = getattr(objective, "problem", None)
-        try:
-            from wmr_gym.envs.vector import WMRTrackVectorEnv
-            from wmr_gym.problem import TuningProblem
-        except ImportError:  # pragma: no cover - wmr_gym ships with tuners
-            TuningProblem = None
-        if (
-            TuningProblem is not None
-            and isinstance(problem, TuningProblem)
-            and np.array_equal(problem.bounds, f.bounds)
-        ):
-            return WMRTrackVectorEnv(n_envs, problem=problem), "gains"
+        if isinstance(objective, Objective) and np.array_equal(objective.bounds, f.bounds):
+            return WMRTrackVectorEnv(n_envs, problem=objective.problem), "gains"
         return ObjectiveVectorEnv(objective, f.bounds, n_envs), "x"
 
     def _minimize(self, f: BudgetedObjective, bounds: np.ndarray) -> dict[str, Any]:

@@ -11,7 +11,7 @@ from gymnasium import spaces
 from wmr_gym.contexts import CONTEXT_FEATURES
 from wmr_gym.envs.episodes import EpisodeSource
 from wmr_gym.gains import GAIN_NAMES, action_to_gains
-from wmr_gym.problem import PROBLEM_OPTIONS, TuningProblem, make_problem
+from wmr_gym.problem import TuningProblem, make_problem
 from wmr_gym.simulator import SimResult
 from wmr_gym.trajectories import FEATURE_NAMES
 
@@ -172,7 +172,8 @@ class WMRTrackEnv(gym.Env):
         if problem is not None:
             if not isinstance(problem, TuningProblem):
                 raise ValueError(f"problem must be a TuningProblem, got {type(problem).__name__}")
-            given = [k for k, v in locals().items() if k in PROBLEM_OPTIONS[1:] and v is not None]
+            options = {"robot": robot, "plant": plant, "controller": controller, "sim": sim, "bounds": bounds}
+            given = [k for k, v in {**options, "initial_offset": initial_offset}.items() if v is not None]
             if given or task_kwargs is not None:
                 raise ValueError(f"pass either problem= or the problem options, not both (got {given})")
             self.problem = problem
