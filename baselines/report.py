@@ -239,6 +239,7 @@ def _circle(out, md, runs, verdicts):
         "Circle, ours better than integral backstepping after [11]: "
         + ("holds" if co < cb else "does not hold")
         + f" (mean cost {co:.3e} against {cb:.3e}, both tuned with the same harness and budget)."
+        + ("" if co < cb else f" Likeliest cause: {KINEMATIC_CAUSE}.")
     )
     lo = min(r["ex_range_after_2s"][0] for r in ib), min(r["ey_range_after_2s"][0] for r in ib)
     hi = max(r["ex_range_after_2s"][1] for r in ib), max(r["ey_range_after_2s"][1] for r in ib)
@@ -285,9 +286,9 @@ def _figure8(out, md, runs, verdicts):
     verdicts.append(
         "8-shape (Table 3), ours better than BSC-FOPID after [5] in every MSE component: "
         + ("holds" if better.all() else f"holds in {int(better.sum())} of 3 components")
-        + ("" if better.all() else f". Likeliest cause: {DYNAMIC_CAUSE} (peak torque {tb:.0f} N m against {to:.0f})")
         + f" (ours [{mo[0]:.2e}, {mo[1]:.2e}, {mo[2]:.2e}], after [5] [{mb[0]:.2e}, {mb[1]:.2e}, {mb[2]:.2e}]; "
         "our 8-shape is DESIGN's x = sin(2 pi t/40), y = 0.5 sin(4 pi t/40), since [5]'s is not available)."
+        + ("" if better.all() else f" Likeliest cause: {DYNAMIC_CAUSE} (peak torque {tb:.0f} N m against {to:.0f}).")
     )
 
 
