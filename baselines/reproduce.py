@@ -31,8 +31,9 @@ from pathlib import Path
 import numpy as np
 
 from baselines.registry import available_baselines, make_baseline, make_baseline_objective
+from tuners.cells import result_row
 from tuners.compare import execute, parse_seeds
-from tuners.leaderboard import LeaderboardRow, LeaderboardStore, cell_key
+from tuners.leaderboard import LeaderboardRow, StoreNotEmpty, cell_key, open_store
 from tuners.registry import available_tuners, make_tuner
 
 TASKS = ("s_shape", "circle", "figure8")
@@ -73,22 +74,7 @@ def run_tune_cell(cell: TuneCell, progress=None) -> LeaderboardRow:
     objective = make_baseline_objective(cell.baseline, cell.task, **cell.problem)
     tuner = make_tuner(cell.tuner, seed=cell.seed, population=cell.population)
     res = tuner.minimize(objective, objective.bounds, cell.budget, progress=progress)
-    check = objective.evaluate(res.best_x[None])
-    return LeaderboardRow(
-        tuner=cell.tuner,
-        task=cell.task,
-        seed=cell.seed,
-        budget=cell.budget,
-        best_cost=float(res.best_cost),
-        mse=[float(v) for v in check.mse[0]],
-        evaluations=res.evaluations,
-        wall_time=res.wall_time,
-        best_gains=[float(v) for v in res.best_x],
-        history=res.history.tolist(),
-        options=cell.options,
-        extra={"baseline": cell.baseline},
-        diverged=bool(check.diverged[0]),
-    )
+    return result_row(res, objective, tuner=cell.tuner, task=cell.task, seed=cell.seed, options=cell.options)
 
 
 def trace_metrics(result, task) -> dict:
@@ -159,13 +145,10 @@ def main(argv=None) -> int:
         parser.error("--resume and --fresh exclude each other")
     problem = {"sim": {"dt": dt}} if dt else {}
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    store = LeaderboardStore(out / "tuning.jsonl")
-    if args.fresh and store.path.exists():
-        store.path.unlink()
-    done = store.keys()
-    if done and not args.resume:
-        print(f"error: {store.path} holds {len(done)} rows; pass --resume or --fresh", file=sys.stderr)
+    try:
+        store, done = open_store(out / "tuning.jsonl", resume=args.resume, fresh=args.fresh)
+    except StoreNotEmpty as exc:
+        print(f"error: {exc}", file=sys.stderr)
         return 2
     cells = [
         TuneCell(b, task, s, budget, args.tuner, population, problem)

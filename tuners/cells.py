@@ -12,10 +12,11 @@ from typing import Any
 
 import numpy as np
 
+from tuners.base import TunerResult
 from tuners.leaderboard import LeaderboardRow, cell_key
 from tuners.registry import make_tuner
 
-__all__ = ["CellSpec", "run_cell"]
+__all__ = ["CellSpec", "run_cell", "result_row"]
 
 
 @dataclass(frozen=True)
@@ -45,23 +46,37 @@ def run_cell(spec: CellSpec, progress=None) -> LeaderboardRow:
     objective = make_objective(spec.task, **spec.problem)
     tuner = make_tuner(spec.tuner, seed=spec.seed, **spec.tuner_options)
     result = tuner.minimize(objective, objective.bounds, spec.budget, progress=progress)
+    return result_row(
+        result, objective, tuner=spec.tuner, task=spec.task, seed=spec.seed, options=spec.recorded_options
+    )
+
+
+def result_row(
+    result: TunerResult, objective, *, tuner: str, task: str, seed: int, options: dict[str, Any]
+) -> LeaderboardRow:
+    """The leaderboard row of a tuning result; re-simulates the best point for its MSE triple.
+
+    ``objective`` must have ``evaluate(points) -> SimResult`` (a wmr_gym or a
+    baseline objective); the re-simulation is outside the budget and must give
+    the cost the tuner saw.
+    """
     check = objective.evaluate(result.best_x[None, :])
     if not np.isclose(check.cost[0], result.best_cost, rtol=1e-9, atol=0):
-        raise RuntimeError(f"re-simulation of the best gains gave {check.cost[0]}, the tuner saw {result.best_cost}")
+        raise RuntimeError(f"re-simulation of the best point gave {check.cost[0]}, the tuner saw {result.best_cost}")
     extra = dict(result.extra)
     extra["evaluations_per_second"] = result.evaluations_per_second
     return LeaderboardRow(
-        tuner=spec.tuner,
-        task=spec.task,
-        seed=spec.seed,
-        budget=spec.budget,
+        tuner=tuner,
+        task=task,
+        seed=seed,
+        budget=result.budget,
         best_cost=float(result.best_cost),
         mse=[float(v) for v in check.mse[0]],
         evaluations=result.evaluations,
         wall_time=result.wall_time,
         best_gains=[float(v) for v in result.best_x],
         history=result.history.tolist(),
-        options=spec.recorded_options,
+        options=options,
         extra=extra,
         diverged=bool(check.diverged[0]),
     )

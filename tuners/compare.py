@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 from tuners.cells import CellSpec, run_cell
-from tuners.leaderboard import LeaderboardRow, LeaderboardStore
+from tuners.leaderboard import LeaderboardRow, StoreNotEmpty, open_store
 from tuners.registry import available_tuners
 from tuners.summary import plot_convergence, summarise, to_csv, to_markdown, to_text
 
@@ -143,17 +143,10 @@ def _report(rows: list[LeaderboardRow], out: Path) -> str:
 
 def run(args: argparse.Namespace, cells: list[CellSpec]) -> int:
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    store = LeaderboardStore(out / "leaderboard.jsonl")
-    if args.fresh and store.path.exists():
-        store.path.unlink()
-    existing = store.keys()
-    if existing and not args.resume:
-        print(
-            f"error: {store.path} already holds {len(existing)} rows; pass --resume to continue it "
-            "or --fresh to start over",
-            file=sys.stderr,
-        )
+    try:
+        store, existing = open_store(out / "leaderboard.jsonl", resume=args.resume, fresh=args.fresh)
+    except StoreNotEmpty as exc:
+        print(f"error: {exc}", file=sys.stderr)
         return 2
     todo = [c for c in cells if c.key not in existing]
     skipped = len(cells) - len(todo)

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["LeaderboardRow", "LeaderboardStore", "cell_key"]
+__all__ = ["LeaderboardRow", "LeaderboardStore", "StoreNotEmpty", "cell_key", "open_store"]
 
 SCHEMA = 1
 
@@ -129,3 +129,28 @@ class LeaderboardStore:
 
     def __len__(self) -> int:
         return len(self.rows())
+
+
+class StoreNotEmpty(RuntimeError):
+    """A store already holds rows and the caller asked neither to resume nor to start fresh."""
+
+
+def open_store(path: str | os.PathLike, *, resume: bool, fresh: bool) -> tuple[LeaderboardStore, set[str]]:
+    """Open the store of a run: (store, keys of the finished cells).
+
+    ``fresh`` discards an existing store; ``resume`` continues it; with neither, a
+    store that already holds rows raises :class:`StoreNotEmpty` (so that two
+    experiments never mix in one file by accident).
+    """
+    if resume and fresh:
+        raise ValueError("resume and fresh exclude each other")
+    store = LeaderboardStore(path)
+    store.path.parent.mkdir(parents=True, exist_ok=True)
+    if fresh and store.path.exists():
+        store.path.unlink()
+    done = store.keys()
+    if done and not resume:
+        raise StoreNotEmpty(
+            f"{store.path} already holds {len(done)} rows; pass --resume to continue it or --fresh to start over"
+        )
+    return store, done
