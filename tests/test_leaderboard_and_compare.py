@@ -1,4 +1,5 @@
 import json
+import os
 
 import numpy as np
 import pytest
@@ -198,3 +199,34 @@ def test_robust_experiment_quick_writes_its_table(tmp_path):
     assert "tuned on nominal" in text and "tuned robust" in text and "paper's gains" in text
     rows = (tmp_path / "robust.csv").read_text().splitlines()
     assert len(rows) == 1 + 3
+
+
+def test_a_plugin_registers_a_tuner_without_editing_the_harness(tmp_path, monkeypatch):
+    (tmp_path / "my_tuner_plugin.py").write_text(
+        "import numpy as np\n"
+        "from tuners import Tuner, register_tuner\n"
+        "class Centre(Tuner):\n"
+        "    name = 'centre'\n"
+        "    def _minimize(self, f, bounds):\n"
+        "        f(bounds.mean(axis=1)[None, :])\n"
+        "register_tuner('centre', Centre, overwrite=True)\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")]))
+    argv = ["--plugin", "my_tuner_plugin", "--tuners", "centre", "--tasks", "circle", "--seeds", "0-1", "--budget", "5"]
+    for jobs in ("1", "2"):  # the worker processes import the plugin too
+        out = tmp_path / f"run{jobs}"
+        assert compare.main([*argv, *FAST, "--jobs", jobs, "--out", str(out)]) == 0
+        rows = LeaderboardStore(out / "leaderboard.jsonl").rows()
+        assert [r.tuner for r in rows] == ["centre", "centre"] and rows[0].evaluations == 1
+
+
+def test_unknown_tuner_options_list_the_valid_ones():
+    from tuners import make_tuner
+
+    with pytest.raises(ValueError, match="valid options: .*population"):
+        make_tuner("igwo", populaton=10)
+    with pytest.raises(ValueError, match="population"):
+        make_tuner("pso", population=0)
+    with pytest.raises(ValueError, match="available tuners"):
+        make_tuner("bat")

@@ -29,6 +29,7 @@ class CellSpec:
     budget: int
     tuner_options: dict[str, Any] = field(default_factory=dict)
     problem: dict[str, Any] = field(default_factory=dict)
+    plugins: tuple[str, ...] = ()  # modules to import first (they may register tuners), in any worker
 
     @property
     def key(self) -> str:
@@ -41,8 +42,12 @@ class CellSpec:
 
 def run_cell(spec: CellSpec, progress=None) -> LeaderboardRow:
     """Tune, then re-simulate the best gains for their MSE triple (outside the budget)."""
+    import importlib
+
     from wmr_gym import make_objective
 
+    for module in spec.plugins:
+        importlib.import_module(module)
     objective = make_objective(spec.task, **spec.problem)
     tuner = make_tuner(spec.tuner, seed=spec.seed, **spec.tuner_options)
     result = tuner.minimize(objective, objective.bounds, spec.budget, progress=progress)

@@ -128,7 +128,7 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, list[CellSpec]]:
                 if args.population is not None and tuner != "ppo":
                     opts["population"] = args.population
                 for seed in seeds:
-                    cells.append(CellSpec(tuner, task, seed, budget, opts, problem))
+                    cells.append(CellSpec(tuner, task, seed, budget, opts, problem, tuple(args.plugin)))
     return args, cells
 
 
