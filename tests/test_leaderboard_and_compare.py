@@ -1,5 +1,4 @@
 import json
-import os
 
 import numpy as np
 import pytest
@@ -201,7 +200,7 @@ def test_robust_experiment_quick_writes_its_table(tmp_path):
     assert len(rows) == 1 + 3
 
 
-def test_a_plugin_registers_a_tuner_without_editing_the_harness(tmp_path, monkeypatch):
+def test_a_plugin_registers_a_tuner_without_editing_the_harness(tmp_path):
     (tmp_path / "my_tuner_plugin.py").write_text(
         "import numpy as np\n"
         "from tuners import Tuner, register_tuner\n"
@@ -211,10 +210,9 @@ def test_a_plugin_registers_a_tuner_without_editing_the_harness(tmp_path, monkey
         "        f(bounds.mean(axis=1)[None, :])\n"
         "register_tuner('centre', Centre, overwrite=True)\n"
     )
-    monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")]))
-    argv = ["--plugin", "my_tuner_plugin", "--tuners", "centre", "--tasks", "circle", "--seeds", "0-1", "--budget", "5"]
-    for jobs in ("1", "2"):  # the worker processes import the plugin too
+    plugin = str(tmp_path / "my_tuner_plugin.py")
+    argv = ["--plugin", plugin, "--tuners", "centre", "--tasks", "circle", "--seeds", "0-1", "--budget", "5"]
+    for jobs in ("1", "2"):  # the worker processes load the plugin too
         out = tmp_path / f"run{jobs}"
         assert compare.main([*argv, *FAST, "--jobs", jobs, "--out", str(out)]) == 0
         rows = LeaderboardStore(out / "leaderboard.jsonl").rows()

@@ -14,7 +14,7 @@ import numpy as np
 
 from tuners.base import TunerResult
 from tuners.leaderboard import LeaderboardRow, cell_key
-from tuners.registry import make_tuner
+from tuners.registry import load_plugin, make_tuner
 
 __all__ = ["CellSpec", "run_cell", "result_row"]
 
@@ -42,12 +42,10 @@ class CellSpec:
 
 def run_cell(spec: CellSpec, progress=None) -> LeaderboardRow:
     """Tune, then re-simulate the best gains for their MSE triple (outside the budget)."""
-    import importlib
-
     from wmr_gym import make_objective
 
-    for module in spec.plugins:
-        importlib.import_module(module)
+    for plugin in spec.plugins:
+        load_plugin(plugin)
     objective = make_objective(spec.task, **spec.problem)
     tuner = make_tuner(spec.tuner, seed=spec.seed, **spec.tuner_options)
     result = tuner.minimize(objective, objective.bounds, spec.budget, progress=progress)

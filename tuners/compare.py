@@ -16,14 +16,13 @@ cells and never duplicates a row. Bad flags print a message and exit with 2.
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 import time
 from pathlib import Path
 
 from tuners.cells import CellSpec, run_cell
 from tuners.leaderboard import LeaderboardRow, StoreNotEmpty, open_store
-from tuners.registry import available_tuners
+from tuners.registry import available_tuners, load_plugin
 from tuners.summary import plot_convergence, summarise, to_csv, to_markdown, to_text
 
 DEFAULT_TUNERS = ("igwo", "gwo", "pso", "ppo", "cma", "de", "random")
@@ -79,7 +78,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--resume", action="store_true", help="continue the store in --out, skipping finished cells")
     p.add_argument("--fresh", action="store_true", help="discard an existing store in --out first")
-    p.add_argument("--plugin", action="append", default=[], help="import MODULE first (it may register tuners)")
+    p.add_argument(
+        "--plugin",
+        action="append",
+        default=[],
+        help="import a MODULE or a FILE.py first, here and in every worker (it may register tuners)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return p
 
@@ -87,11 +91,12 @@ def build_parser() -> argparse.ArgumentParser:
 def parse_args(argv=None) -> tuple[argparse.Namespace, list[CellSpec]]:
     parser = build_parser()
     args = parser.parse_args(argv)
-    for module in args.plugin:
+    plugins = []
+    for plugin in args.plugin:
         try:
-            importlib.import_module(module)
+            plugins.append(load_plugin(plugin))
         except ImportError as exc:
-            parser.error(f"--plugin {module}: {exc}")
+            parser.error(f"--plugin {plugin}: {exc}")
     from wmr_gym import available_tasks
 
     tuners, tasks = _names(args.tuners), _names(args.tasks)
@@ -128,7 +133,7 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, list[CellSpec]]:
                 if args.population is not None and tuner != "ppo":
                     opts["population"] = args.population
                 for seed in seeds:
-                    cells.append(CellSpec(tuner, task, seed, budget, opts, problem, tuple(args.plugin)))
+                    cells.append(CellSpec(tuner, task, seed, budget, opts, problem, tuple(plugins)))
     return args, cells
 
 

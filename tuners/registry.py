@@ -17,11 +17,15 @@ that registers it with ``--plugin module``).
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
+import sys
 from collections.abc import Callable
+from pathlib import Path
 
 from tuners.base import Tuner
 
-__all__ = ["register_tuner", "make_tuner", "available_tuners", "tuner_class"]
+__all__ = ["register_tuner", "make_tuner", "available_tuners", "tuner_class", "load_plugin"]
 
 _REGISTRY: dict[str, Callable[..., Tuner]] = {}
 
@@ -50,3 +54,28 @@ def tuner_class(name: str) -> Callable[..., Tuner]:
 def make_tuner(name: str, seed: int = 0, **options) -> Tuner:
     """Build the tuner registered under ``name`` with ``seed`` and its options."""
     return tuner_class(name)(seed=seed, **options)
+
+
+def load_plugin(plugin: str) -> str:
+    """Import a module that registers tuners: a module name, or the path of a ``.py`` file.
+
+    Returns the plugin as worker processes should load it (a file path made
+    absolute). Loading the same plugin twice does nothing.
+    """
+    if plugin.endswith(".py"):
+        path = Path(plugin).resolve()
+        if not path.is_file():
+            raise ImportError(f"no plugin file {path}")
+        name = f"tuners_plugin_{path.stem}"
+        if name not in sys.modules:
+            spec = importlib.util.spec_from_file_location(name, path)
+            module = importlib.util.module_from_spec(spec)
+            sys.modules[name] = module
+            try:
+                spec.loader.exec_module(module)
+            except BaseException:
+                del sys.modules[name]
+                raise
+        return str(path)
+    importlib.import_module(plugin)
+    return plugin
