@@ -8,7 +8,7 @@ from wmr_gym.config import RobotParams
 from wmr_gym.controllers.base import DynamicLaw
 from wmr_gym.controllers.fopid import fopid
 from wmr_gym.fractional import FractionalMemory
-from wmr_gym.model import dynamics_matrices, wheel_speeds
+from wmr_gym.model import InverseDynamics, wheel_speeds
 
 __all__ = ["FOPIDVelocityDynamics"]
 
@@ -41,9 +41,7 @@ class FOPIDVelocityDynamics(DynamicLaw):
             raise ValueError(f"FOPIDVelocityDynamics params must have shape (n, 10), got {p.shape}")
         self.p = p
         self.robot = robot
-        a, b = dynamics_matrices(robot)
-        self.a_diag = np.diag(a).copy()
-        self.b_inv_t = np.linalg.inv(b).T
+        self.inverse = InverseDynamics(robot)
         self._memories: list[FractionalMemory] = []
 
     def reset(self, *, dt: float, horizon: float, x: np.ndarray) -> None:
@@ -58,4 +56,4 @@ class FOPIDVelocityDynamics(DynamicLaw):
             acc[:, c] = fopid(e, e_int, e_der, g[:, 0:1], g[:, 1:2], g[:, 2:3])[:, 0]
         wheel_acc = wheel_speeds(acc[:, 0], acc[:, 1], self.robot)
         xdot_des = np.concatenate([acc, wheel_acc], axis=1)
-        return (xdot_des - self.a_diag * x) @ self.b_inv_t
+        return self.inverse(xdot_des, x)

@@ -16,7 +16,7 @@ import numpy as np
 
 from wmr_gym.config import RobotParams
 
-__all__ = ["dynamics_matrices", "kinematics", "state_derivative", "wheel_speeds", "PlantStep"]
+__all__ = ["dynamics_matrices", "kinematics", "state_derivative", "wheel_speeds", "InverseDynamics", "PlantStep"]
 
 
 def dynamics_matrices(robot: RobotParams) -> tuple[np.ndarray, np.ndarray]:
@@ -71,6 +71,22 @@ def wheel_speeds(v: np.ndarray, omega: np.ndarray, robot: RobotParams) -> np.nda
     """
     half = 0.5 * robot.track_width * omega
     return np.stack([(v - half) / robot.wheel_radius, (v + half) / robot.wheel_radius], axis=-1)
+
+
+class InverseDynamics:
+    """The input that gives a wanted state derivative: ``u = B^-1 (xdot - A x)`` (eq. 22 inverted).
+
+    B is invertible for any positive parameters; A is diagonal.
+    """
+
+    def __init__(self, robot: RobotParams) -> None:
+        a, b = dynamics_matrices(robot)
+        self.a_diag = np.diag(a).copy()
+        self.b_inv_t = np.linalg.inv(b).T
+
+    def __call__(self, xdot: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """u (n, 4) for wanted derivatives xdot (n, 4) at states x (n, 4)."""
+        return (xdot - self.a_diag * x) @ self.b_inv_t
 
 
 class PlantStep:

@@ -7,7 +7,7 @@ import numpy as np
 from wmr_gym.config import ControllerConfig, RobotParams
 from wmr_gym.controllers.base import DynamicLaw
 from wmr_gym.lqr import lqr_gains
-from wmr_gym.model import dynamics_matrices, wheel_speeds
+from wmr_gym.model import InverseDynamics, dynamics_matrices, wheel_speeds
 
 __all__ = ["LQRDynamics"]
 
@@ -38,8 +38,7 @@ class LQRDynamics(DynamicLaw):
         self.robot = robot
         self.config = config
         self.a, self.b = dynamics_matrices(robot)
-        self.a_diag = np.diag(self.a).copy()
-        self.b_inv_t = np.linalg.inv(self.b).T
+        self.inverse = InverseDynamics(robot)
         self.k = lqr_gains(self.a, self.b, q_diag, r_diag)  # (n, 4, 4)
         self._filter_state: np.ndarray | None = None
 
@@ -57,9 +56,7 @@ class LQRDynamics(DynamicLaw):
         x_ref = self.reference_state(command)
         w = self._filter_state
         step = self._alpha * (x_ref - w)
-        ff = -self.a_diag * x_ref
-        if self.config.feedforward:
-            ff += step * self._inv_dt
+        xdot_ref = step * self._inv_dt if self.config.feedforward else np.zeros_like(x_ref)
         w += step
-        dx = x - x_ref
-        return ff @ self.b_inv_t - np.einsum("nij,nj->ni", self.k, dx)
+        u_ff = self.inverse(xdot_ref, x_ref)
+        return u_ff - np.einsum("nij,nj->ni", self.k, x - x_ref)
