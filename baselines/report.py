@@ -94,6 +94,11 @@ def _fmt(x, digits=3):
     return f"{x:.{digits}e}"
 
 
+def _cell(text: str) -> str:
+    """Text safe inside a Markdown table cell (its pipes escaped)."""
+    return str(text).replace("|", "\\|")
+
+
 def _pm(values):
     m, s = _stat(values)
     return f"{m:.3e} ± {s:.1e}" if len(values) > 1 else f"{m:.3e}"
@@ -177,7 +182,7 @@ def _s_shape(out, md, names, runs, verdicts):
     csv_rows = []
     for q, fn, paper in quantities:
         vals = [float(np.mean([fn(r) for r in rs])) for _, rs in cols]
-        md.append(f"| {q} | " + " | ".join(_fmt(v) for v in vals) + f" | {paper:.3e} |")
+        md.append(f"| {_cell(q)} | " + " | ".join(_fmt(v) for v in vals) + f" | {paper:.3e} |")
         csv_rows.append([q, *vals, paper])
     md.append("")
     write_csv(out / "s_shape_vs_paper.csv", ["quantity", *[c for c, _ in cols], "paper"], csv_rows)
@@ -226,7 +231,7 @@ def _circle(out, md, runs, verdicts):
         ("max |e_y| (m)", lambda r: r["max_abs_ey"], "[11]: within [-0.01, 0] m"),
     ]:
         a, b = float(np.mean([fn(r) for r in ours])), float(np.mean([fn(r) for r in ib]))
-        md.append(f"| {q} | {_fmt(a)} | {_fmt(b)} | {paper} |")
+        md.append(f"| {_cell(q)} | {_fmt(a)} | {_fmt(b)} | {_cell(paper)} |")
         rows.append([q, a, b, paper])
     md.append("")
     write_csv(out / "circle_vs_11.csv", ["quantity", "lqr_fopid", "integral_backstepping", "paper"], rows)
