@@ -228,3 +228,22 @@ def test_unknown_tuner_options_list_the_valid_ones():
         make_tuner("pso", population=0)
     with pytest.raises(ValueError, match="available tuners"):
         make_tuner("bat")
+
+
+def test_variants_compare_a_tuner_with_other_options(tmp_path):
+    assert compare.parse_variant("igwo2=igwo:shared_draw=false,population=6") == (
+        "igwo2",
+        "igwo",
+        {"shared_draw": False, "population": 6},
+    )
+    out = tmp_path / "run"
+    argv = ["--variant", "igwo2=igwo:shared_draw=false", "--tuners", "igwo,igwo2", "--tasks", "circle"]
+    assert compare.main([*argv, "--seeds", "0", "--budget", "16", *FAST, "--jobs", "1", "--out", str(out)]) == 0
+    rows = {r.tuner: r for r in LeaderboardStore(out / "leaderboard.jsonl").rows()}
+    problem = {"problem": {"sim": {"dt": 0.1}}}
+    assert rows["igwo2"].options == {"shared_draw": False, "algorithm": "igwo", **problem}
+    assert rows["igwo"].options == problem
+    for bad in (["--variant", "x"], ["--variant", "v=igwo:nope=1"], ["--variant", "v=bat"]):
+        with pytest.raises(SystemExit) as exc:
+            compare.main([*bad, "--out", str(tmp_path / "bad")])
+        assert exc.value.code == 2

@@ -30,6 +30,7 @@ class CellSpec:
     tuner_options: dict[str, Any] = field(default_factory=dict)
     problem: dict[str, Any] = field(default_factory=dict)
     plugins: tuple[str, ...] = ()  # modules to import first (they may register tuners), in any worker
+    algorithm: str | None = None  # the registered tuner when ``tuner`` is a variant's label
 
     @property
     def key(self) -> str:
@@ -37,7 +38,12 @@ class CellSpec:
 
     @property
     def recorded_options(self) -> dict[str, Any]:
-        return {**self.tuner_options, **({"problem": self.problem} if self.problem else {})}
+        out = dict(self.tuner_options)
+        if self.algorithm and self.algorithm != self.tuner:
+            out["algorithm"] = self.algorithm
+        if self.problem:
+            out["problem"] = self.problem
+        return out
 
 
 def run_cell(spec: CellSpec, progress=None) -> LeaderboardRow:
@@ -47,7 +53,7 @@ def run_cell(spec: CellSpec, progress=None) -> LeaderboardRow:
     for plugin in spec.plugins:
         load_plugin(plugin)
     objective = make_objective(spec.task, **spec.problem)
-    tuner = make_tuner(spec.tuner, seed=spec.seed, **spec.tuner_options)
+    tuner = make_tuner(spec.algorithm or spec.tuner, seed=spec.seed, **spec.tuner_options)
     result = tuner.minimize(objective, objective.bounds, spec.budget, progress=progress)
     return result_row(
         result, objective, tuner=spec.tuner, task=spec.task, seed=spec.seed, options=spec.recorded_options

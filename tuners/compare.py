@@ -22,7 +22,7 @@ from pathlib import Path
 
 from tuners.cells import CellSpec, run_cell
 from tuners.leaderboard import LeaderboardRow, StoreNotEmpty, open_store
-from tuners.registry import available_tuners, load_plugin
+from tuners.registry import available_tuners, load_plugin, make_tuner, tuner_class
 from tuners.summary import plot_convergence, summarise, to_csv, to_markdown, to_text
 
 DEFAULT_TUNERS = ("igwo", "gwo", "pso", "ppo", "cma", "de", "random")
@@ -53,6 +53,26 @@ def parse_seeds(text: str) -> list[int]:
     return sorted(set(seeds))
 
 
+def parse_variant(text: str) -> tuple[str, str, dict]:
+    """'igwo2=igwo:shared_draw=false,population=30' -> ('igwo2', 'igwo', {...}); values read as JSON."""
+    import json
+
+    label, sep, rest = text.partition("=")
+    if not sep or not label.strip() or not rest.strip():
+        raise ValueError("expected LABEL=TUNER[:KEY=VALUE,...]")
+    algorithm, _, opts = rest.partition(":")
+    options = {}
+    for item in filter(None, (o.strip() for o in opts.split(","))):
+        key, eq, value = item.partition("=")
+        if not eq or not key:
+            raise ValueError(f"bad option {item!r}; expected KEY=VALUE")
+        try:
+            options[key.strip()] = json.loads(value)
+        except json.JSONDecodeError:
+            options[key.strip()] = value
+    return label.strip(), algorithm.strip(), options
+
+
 def _names(text: str) -> list[str]:
     return [t.strip() for t in text.split(",") if t.strip()]
 
@@ -62,7 +82,14 @@ def build_parser() -> argparse.ArgumentParser:
         prog="python -m tuners.compare",
         description="Equal-budget comparison of tuners of the WMR hybrid controller's gains.",
     )
-    p.add_argument("--tuners", default=",".join(DEFAULT_TUNERS), help="comma-separated tuner names")
+    p.add_argument("--tuners", default=",".join(DEFAULT_TUNERS), help="comma-separated tuner names (or variants)")
+    p.add_argument(
+        "--variant",
+        action="append",
+        default=[],
+        metavar="LABEL=TUNER[:KEY=VALUE,...]",
+        help="a named variant of a tuner for --tuners, e.g. igwo2=igwo:shared_draw=false",
+    )
     p.add_argument("--tasks", default=",".join(DEFAULT_TASKS), help="comma-separated task names")
     p.add_argument("--seeds", default=DEFAULT_SEEDS, help="e.g. 0-4 or 0,1,7 (default 0-4)")
     p.add_argument("--budget", default=str(DEFAULT_BUDGET), help="evaluations per cell; several: 300,600")
@@ -99,10 +126,23 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, list[CellSpec]]:
             parser.error(f"--plugin {plugin}: {exc}")
     from wmr_gym import available_tasks
 
+    variants = {}
+    for text in args.variant:
+        try:
+            label, algorithm, options = parse_variant(text)
+        except ValueError as exc:
+            parser.error(f"--variant {text!r}: {exc}")
+        if algorithm not in available_tuners():
+            parser.error(f"--variant {text!r}: unknown tuner {algorithm!r}; available: {', '.join(available_tuners())}")
+        try:
+            make_tuner(algorithm, **options)
+        except ValueError as exc:
+            parser.error(f"--variant {text!r}: {exc}")
+        variants[label] = (algorithm, options)
     tuners, tasks = _names(args.tuners), _names(args.tasks)
-    bad = [t for t in tuners if t not in available_tuners()]
+    bad = [t for t in tuners if t not in available_tuners() and t not in variants]
     if bad or not tuners:
-        parser.error(f"unknown tuner(s) {bad}; available: {', '.join(available_tuners())}")
+        parser.error(f"unknown tuner(s) {bad}; available: {', '.join(available_tuners())} (and --variant labels)")
     bad = [t for t in tasks if t not in available_tasks()]
     if bad or not tasks:
         parser.error(f"unknown task(s) {bad}; available: {', '.join(available_tasks())}")
@@ -129,11 +169,12 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, list[CellSpec]]:
     for task in tasks:
         for budget in budgets:
             for tuner in tuners:
-                opts = {}
-                if args.population is not None and tuner != "ppo":
-                    opts["population"] = args.population
+                algorithm, opts = variants.get(tuner, (tuner, {}))
+                opts = dict(opts)
+                if args.population is not None and "population" in tuner_class(algorithm)(seed=0).options:
+                    opts.setdefault("population", args.population)
                 for seed in seeds:
-                    cells.append(CellSpec(tuner, task, seed, budget, opts, problem, tuple(plugins)))
+                    cells.append(CellSpec(tuner, task, seed, budget, opts, problem, tuple(plugins), algorithm))
     return args, cells
 
 
