@@ -23,6 +23,7 @@ from scipy.stats import rankdata
 from stable_baselines3.common.vec_env import VecEnv
 
 from tuners.base import EvaluationBudget
+from wmr_gym.gains import action_to_gains
 
 __all__ = ["ObjectiveVectorEnv", "SB3VecEnvAdapter", "REWARD_SHAPES"]
 
@@ -30,9 +31,8 @@ REWARD_SHAPES = ("rank", "raw")
 
 
 def to_box(action: np.ndarray, bounds: np.ndarray) -> np.ndarray:
-    """[-1, 1]^d -> the box (clipped), the convention of WMRTrack-v0."""
-    a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
-    return bounds[:, 0] + 0.5 * (a + 1.0) * (bounds[:, 1] - bounds[:, 0])
+    """[-1, 1]^d -> the box (clipped first), the mapping of WMRTrack-v0's actions."""
+    return action_to_gains(np.clip(np.asarray(action, dtype=float), -1.0, 1.0), bounds)
 
 
 class ObjectiveVectorEnv(VectorEnv):
