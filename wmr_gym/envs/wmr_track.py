@@ -169,25 +169,24 @@ class WMRTrackEnv(gym.Env):
             raise ValueError(f"unknown reward_mode {reward_mode!r}; valid: {list(REWARD_MODES)}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; valid: {self.metadata['render_modes']}")
+        options = {
+            "robot": robot,
+            "plant": plant,
+            "controller": controller,
+            "sim": sim,
+            "bounds": bounds,
+            "initial_offset": initial_offset,
+            "task_kwargs": task_kwargs,
+        }
         if problem is not None:
             if not isinstance(problem, TuningProblem):
                 raise ValueError(f"problem must be a TuningProblem, got {type(problem).__name__}")
-            options = {"robot": robot, "plant": plant, "controller": controller, "sim": sim, "bounds": bounds}
-            given = [k for k, v in {**options, "initial_offset": initial_offset}.items() if v is not None]
-            if given or task_kwargs is not None:
+            given = [k for k, v in options.items() if v is not None]
+            if given:
                 raise ValueError(f"pass either problem= or the problem options, not both (got {given})")
             self.problem = problem
         else:
-            self.problem = make_problem(
-                task,
-                robot=robot,
-                plant=plant,
-                controller=controller,
-                sim=sim,
-                bounds=bounds,
-                initial_offset=initial_offset,
-                task_kwargs=task_kwargs,
-            )
+            self.problem = make_problem(task, **options)
         self.reward_mode = reward_mode
         self.render_mode = render_mode
         self.episodes = EpisodeSource(self.problem, scenarios, contexts, split)
