@@ -18,10 +18,11 @@ def world_errors(ref: np.ndarray, pose: np.ndarray) -> np.ndarray:
     ``ref`` holds at least [X_d, Y_d, theta_d] in its last axis; ``pose`` is
     [X, Y, theta]; shapes broadcast.
     """
-    ex = ref[..., 0] - pose[..., 0]
-    ey = ref[..., 1] - pose[..., 1]
-    et = wrap_angle(ref[..., 2] - pose[..., 2])
-    return np.stack([ex, ey, et], axis=-1)
+    out = np.empty(np.broadcast_shapes(ref.shape[:-1], pose.shape[:-1]) + (3,))
+    np.subtract(ref[..., 0], pose[..., 0], out=out[..., 0])
+    np.subtract(ref[..., 1], pose[..., 1], out=out[..., 1])
+    out[..., 2] = wrap_angle(ref[..., 2] - pose[..., 2])
+    return out
 
 
 def robot_frame_errors(err: np.ndarray, theta: np.ndarray) -> np.ndarray:
@@ -32,6 +33,8 @@ def robot_frame_errors(err: np.ndarray, theta: np.ndarray) -> np.ndarray:
     e3 = e_theta.
     """
     c, s = np.cos(theta), np.sin(theta)
-    e1 = c * err[..., 0] + s * err[..., 1]
-    e2 = -s * err[..., 0] + c * err[..., 1]
-    return np.stack([e1, e2, err[..., 2]], axis=-1)
+    out = np.empty_like(err)
+    out[..., 0] = c * err[..., 0] + s * err[..., 1]
+    out[..., 1] = c * err[..., 1] - s * err[..., 0]
+    out[..., 2] = err[..., 2]
+    return out

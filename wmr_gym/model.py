@@ -69,8 +69,12 @@ def wheel_speeds(v: np.ndarray, omega: np.ndarray, robot: RobotParams) -> np.nda
     Eq. (4) of the paper prints omega = (V_R + V_L) / D; the correct relation,
     which eq. (5) uses, is V = (V_R + V_L) / 2.
     """
-    half = 0.5 * robot.track_width * omega
-    return np.stack([(v - half) / robot.wheel_radius, (v + half) / robot.wheel_radius], axis=-1)
+    half = 0.5 * robot.track_width * np.asarray(omega)
+    out = np.empty(np.broadcast_shapes(np.shape(v), half.shape) + (2,))
+    np.subtract(v, half, out=out[..., 0])
+    np.add(v, half, out=out[..., 1])
+    out /= robot.wheel_radius
+    return out
 
 
 class InverseDynamics:
@@ -126,8 +130,10 @@ class PlantStep:
         h = self.h
         dtheta = h * x[:, 1] + (0.5 * h * h) * bu[:, 1]
         dist = h * x[:, 0] + (0.5 * h * h) * bu[:, 0]
-        mid = pose[:, 2] + 0.5 * dtheta
-        chord = dist * np.sinc(dtheta * (0.5 / np.pi))
+        half = 0.5 * dtheta
+        mid = pose[:, 2] + half
+        # chord of the arc: dist * sin(half) / half (= dist for a straight step)
+        chord = dist * np.divide(np.sin(half), half, out=np.ones_like(half), where=half != 0.0)
         new_pose = np.empty_like(pose)
         new_pose[:, 0] = pose[:, 0] + chord * np.cos(mid)
         new_pose[:, 1] = pose[:, 1] + chord * np.sin(mid)
