@@ -7,7 +7,7 @@ share, so that all three run the same simulator with the same options. It maps
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -18,7 +18,7 @@ from wmr_gym.gains import DEFAULT_GAIN_BOUNDS, check_bounds, check_gains
 from wmr_gym.simulator import SimResult, simulate
 from wmr_gym.trajectories import Task, make_task
 
-__all__ = ["TuningProblem", "make_problem", "PROBLEM_OPTIONS"]
+__all__ = ["TuningProblem", "make_problem"]
 
 
 def _as_config(cls, value, name):
@@ -80,9 +80,6 @@ class TuningProblem:
         )
 
 
-PROBLEM_OPTIONS = ("task", "robot", "plant", "controller", "sim", "bounds", "initial_offset")
-
-
 def make_problem(
     task: str | Task = "s_shape",
     *,
@@ -117,6 +114,3 @@ def make_problem(
         bounds=check_bounds(DEFAULT_GAIN_BOUNDS if bounds is None else bounds),
         initial_offset=off,
     )
-
-
-assert {f.name for f in fields(TuningProblem)} == set(PROBLEM_OPTIONS)

@@ -266,7 +266,7 @@ def simulate(
                 if controller.command is not None:
                     rec["command"][k] = controller.command
             new_pose, new_x = advance(pose, x, u)
-            if alive.all():
+            if all_alive or alive.all():  # all_alive skips the check in the usual case
                 pose, x = new_pose, new_x
             else:
                 if not alive.any():
