@@ -1,23 +1,13 @@
-"""Baseline controllers the paper compares against, on the WMRTrack simulator.
+"""The paper's comparisons on the WMRTrack simulator: which controllers, and their reproduction.
 
->>> from baselines import available_baselines, make_baseline_objective
->>> objective = make_baseline_objective("kanayama_lqr", "circle")
+The controllers themselves are registered in ``wmr_gym`` (``wmr_gym.available_controllers()``):
+
+>>> import wmr_gym
+>>> objective = wmr_gym.make_objective("circle", controller="kanayama_lqr")
+
+``python -m baselines.reproduce`` tunes and compares them as the paper does.
 """
 
-from baselines.registry import (
-    Baseline,
-    BaselineObjective,
-    available_baselines,
-    make_baseline,
-    make_baseline_objective,
-    register_baseline,
-)
+from baselines.registry import PAPER_COMPARISON, available_baselines, make_baseline
 
-__all__ = [
-    "Baseline",
-    "BaselineObjective",
-    "available_baselines",
-    "make_baseline",
-    "make_baseline_objective",
-    "register_baseline",
-]
+__all__ = ["PAPER_COMPARISON", "available_baselines", "make_baseline"]

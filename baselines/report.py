@@ -7,8 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from baselines.registry import make_baseline, make_baseline_objective
+from baselines.registry import make_baseline
 from baselines.reproduce import PAPER, SETTLE_TOL, TASKS, trace_metrics, write_csv
+from wmr_gym import make_objective
 
 OURS = "lqr_fopid"
 KINEMATIC_CAUSE = (
@@ -36,7 +37,7 @@ def _evaluate(names, seeds, tuned, problem):
     for task in TASKS:
         for name in names:
             b = make_baseline(name)
-            obj = make_baseline_objective(name, task, **problem)
+            obj = make_objective(task, controller=name, **problem)
             if b.tunable:
                 params = np.array([tuned[(name, task, s)].best_gains for s in seeds])
                 used = list(seeds)
@@ -46,36 +47,12 @@ def _evaluate(names, seeds, tuned, problem):
             res = obj.evaluate(params, record=True)
             per_seed = []
             for i, seed in enumerate(used):
-                one = _slice(res, i)
+                one = res.take(i)
                 per_seed.append(
                     {"seed": seed, "params": params[i], "result": one, **trace_metrics(one, obj.problem.task)}
                 )
             runs[(name, task)] = per_seed
     return runs
-
-
-def _slice(res, i):
-    from dataclasses import replace
-
-    from wmr_gym.simulator import Traces
-
-    tr = res.traces
-    traces = Traces(
-        t=tr.t,
-        reference=tr.reference,
-        pose=tr.pose[i : i + 1],
-        errors=tr.errors[i : i + 1],
-        state=tr.state[i : i + 1],
-        command=tr.command[i : i + 1],
-        inputs=tr.inputs[i : i + 1],
-    )
-    fields = ("cost", "mse", "effort", "diverged", "diverge_time", "peak_torque", "peak_force", "peak_speed")
-    return replace(
-        res,
-        traces=traces,
-        peak_turn_rate=res.peak_turn_rate[i : i + 1],
-        **{f: getattr(res, f)[i : i + 1] for f in fields},
-    )
 
 
 def _median_run(runs):

@@ -30,11 +30,12 @@ from pathlib import Path
 
 import numpy as np
 
-from baselines.registry import available_baselines, make_baseline, make_baseline_objective
+from baselines.registry import available_baselines, make_baseline
 from tuners.cells import result_row
 from tuners.compare import execute, parse_seeds
 from tuners.leaderboard import LeaderboardRow, StoreNotEmpty, cell_key, open_store
 from tuners.registry import available_tuners, make_tuner
+from wmr_gym import make_objective
 
 TASKS = ("s_shape", "circle", "figure8")
 PAPER = {
@@ -71,7 +72,7 @@ class TuneCell:
 
 def run_tune_cell(cell: TuneCell, progress=None) -> LeaderboardRow:
     """Tune one baseline on one task with one seed (same harness as tuners.compare)."""
-    objective = make_baseline_objective(cell.baseline, cell.task, **cell.problem)
+    objective = make_objective(cell.task, controller=cell.baseline, **cell.problem)
     tuner = make_tuner(cell.tuner, seed=cell.seed, population=cell.population)
     res = tuner.minimize(objective, objective.bounds, cell.budget, progress=progress)
     return result_row(res, objective, tuner=cell.tuner, task=cell.task, seed=cell.seed, options=cell.options)

@@ -4,7 +4,8 @@ import sys
 import numpy as np
 import pytest
 
-from baselines import available_baselines, make_baseline, make_baseline_objective, reproduce
+from baselines import available_baselines, make_baseline, reproduce
+from wmr_gym import make_objective
 from tuners.leaderboard import LeaderboardStore
 
 TASKS = ("s_shape", "circle", "figure8")
@@ -14,7 +15,7 @@ TASKS = ("s_shape", "circle", "figure8")
 @pytest.mark.parametrize("name", available_baselines())
 def test_each_baseline_tracks_each_task_on_its_default_gains(name, task):
     b = make_baseline(name)
-    res = make_baseline_objective(name, task).evaluate(np.array([b.default]), record=True)
+    res = make_objective(task, controller=name).evaluate(np.array([b.default]), record=True)
     assert not res.diverged[0]
     err = res.traces.errors[0]
     assert np.hypot(err[:, 0], err[:, 1]).max() < 0.05  # metres
@@ -26,7 +27,7 @@ def test_absurd_gains_diverge_cleanly(name):
     b = make_baseline(name)
     absurd = -50.0 * np.abs(np.array(b.default)) - 50.0
     absurd[[i for i, p in enumerate(b.param_names) if p.startswith(("q", "r_", "lambda", "mu"))]] = 0.5
-    obj = make_baseline_objective(name, "circle", sim={"dt": 0.05})
+    obj = make_objective("circle", controller=name, sim={"dt": 0.05})
     res = obj.evaluate(absurd[None])
     assert res.diverged[0]
     assert np.isfinite(res.cost[0]) and res.cost[0] > obj.problem.sim.worst_tracking_cost
@@ -43,16 +44,14 @@ def test_paper_gains_baseline_runs_the_13_published_values_exactly():
 
     b = make_baseline("paper_gains")
     assert not b.tunable
-    ours = make_baseline_objective("paper_gains", "s_shape").evaluate(np.array([b.default]))
+    ours = make_objective("s_shape", controller="paper_gains").evaluate(np.array([b.default]))
     direct = simulate(HybridController(PAPER_HYBRID_PARAMS[None]), make_task("s_shape"))
     assert ours.cost[0] == direct.cost[0]
 
 
 def test_the_ablation_fixes_the_orders():
-    from wmr_gym import make_objective
-
     p = np.array(make_baseline("pid_lqr").default)
-    ablation = make_baseline_objective("pid_lqr", "circle")(p[None])
+    ablation = make_objective("circle", controller="pid_lqr")(p[None])
     full = make_objective("circle")(np.r_[p[:3], 0.0, 0.0, p[3:]][None])
     assert ablation[0] == full[0]
 

@@ -8,7 +8,14 @@ mobile robot", FME Transactions 51 (2023) 140-148, doi 10.5937/fme2302140H.
 from gymnasium.envs.registration import register
 
 from wmr_gym.config import ControllerConfig, PlantOptions, RobotParams, SimConfig
-from wmr_gym.controllers import Controller, HybridController
+from wmr_gym.controllers import (
+    Controller,
+    ControllerSpec,
+    HybridController,
+    available_controllers,
+    controller_spec,
+    register_controller,
+)
 from wmr_gym.gains import DEFAULT_GAIN_BOUNDS, GAIN_NAMES, PAPER_HYBRID_PARAMS
 from wmr_gym.objective import Objective, make_objective
 from wmr_gym.problem import TuningProblem, make_problem
@@ -24,6 +31,10 @@ __all__ = [
     "SimConfig",
     "Controller",
     "HybridController",
+    "ControllerSpec",
+    "available_controllers",
+    "controller_spec",
+    "register_controller",
     "GAIN_NAMES",
     "DEFAULT_GAIN_BOUNDS",
     "PAPER_HYBRID_PARAMS",

@@ -39,10 +39,27 @@ References: Jiang, Zhang, Zhang and Zhang, Commun. Comput. Phys. 21 (2017) 650
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from scipy.special import gamma
 
-__all__ = ["soe_nodes", "soe_weights", "FractionalMemory"]
+from wmr_gym.jit import kernel
+
+__all__ = [
+    "soe_nodes",
+    "soe_weights",
+    "mode_constants",
+    "memory_horizon",
+    "pack_channel",
+    "n_modes",
+    "channel_block_size",
+    "channel_state_size",
+    "fractional_step",
+    "fractional_step2",
+    "channel_state_len",
+    "FractionalMemory",
+]
 
 _LOG_STEP = 1.0  # trapezoid step in log(rho)
 _TAIL = 1e-3  # rho_min * horizon: where the lumped low-frequency tail starts
@@ -82,6 +99,53 @@ def soe_weights(order: np.ndarray, rho: np.ndarray) -> np.ndarray:
     return np.concatenate([tail, trap], axis=1)
 
 
+def memory_horizon(h: float, horizon: float) -> float:
+    """The horizon the memory is built for: at least :data:`MIN_HORIZON` and one period."""
+    return float(max(horizon, MIN_HORIZON, h))
+
+
+@lru_cache(maxsize=64)
+def mode_constants(h: float, horizon: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per-mode constants of the recursion: rho_j, exp(-rho_j h) and the two quadrature moments.
+
+    Over one period, a mode driven by the linear interpolant of (e_prev, e) moves
+    by ``U <- decay U + m1 e_prev + (m0 - m1) e`` with ``m0 = int_0^h exp(-rho s) ds``
+    and ``m1 = int_0^h (1 - s/h) exp(-rho s) ds``. Cached per (h, horizon); read-only.
+    """
+    rho = soe_nodes(h, horizon)
+    z = rho * h
+    decay = np.exp(-z)
+    m0 = h * np.where(z > 0, -np.expm1(-z) / np.where(z > 0, z, 1.0), 1.0)
+    small = z < 1e-2
+    zs = np.where(small, 1.0, z)
+    m1 = h * np.where(small, 0.5 - z / 3 + z * z / 8 - z**3 / 30, (1 - decay - z * decay) / (zs * zs))
+    for arr in (rho, decay, m0, m1):
+        arr.setflags(write=False)
+    return rho, decay, m0, m1
+
+
+#: Per-channel parameter block of the compiled operator (see :func:`pack_channel`):
+#: lambda, c_int, c_der, sum_der, identity flag, h, J, then 7 arrays of J.
+_BLOCK_HEAD = 7
+#: Per-channel state of the compiled operator: sample count, e(0), previous e, J modes.
+_STATE_HEAD = 3
+
+
+def n_modes(h: float, horizon: float) -> int:
+    """J, the number of exponential modes of the memory for period h and an episode of horizon s."""
+    return int(mode_constants(float(h), memory_horizon(h, horizon))[0].size)
+
+
+def channel_block_size(n_modes: int) -> int:
+    """Length of one channel's packed parameters for J modes."""
+    return _BLOCK_HEAD + 7 * n_modes
+
+
+def channel_state_size(n_modes: int) -> int:
+    """Length of one channel's state for J modes."""
+    return _STATE_HEAD + n_modes
+
+
 def _check_orders(name: str, order: np.ndarray) -> np.ndarray:
     order = np.asarray(order, dtype=float)
     if order.ndim != 1:
@@ -89,6 +153,137 @@ def _check_orders(name: str, order: np.ndarray) -> np.ndarray:
     if not np.all(np.isfinite(order)) or np.any(order < 0) or np.any(order > 1):
         raise ValueError(f"{name} orders must lie in [0, 1], got {order}")
     return order
+
+
+def pack_channel(lam: np.ndarray, mu: np.ndarray, h: float, horizon: float) -> np.ndarray:
+    """The compiled operator's parameters for n runs with their own orders: (n, block size).
+
+    The coefficients :class:`FractionalMemory` uses, laid out per run for
+    :func:`fractional_step`: a head [lambda, c_int, c_der, sum_der, identity, h, J],
+    then per mode j the 7 numbers [w_int decay, -w_der decay rho, w_der, rho, decay,
+    m1, m0 - m1] side by side, so that one pass over the modes reads contiguous memory.
+    """
+    lam = _check_orders("lambda", lam)
+    mu = _check_orders("mu", mu)
+    rho, decay, m0, m1 = mode_constants(float(h), memory_horizon(h, horizon))
+    n, j = lam.shape[0], rho.size
+    w_int = soe_weights(lam, rho)
+    w_der = soe_weights(1.0 - mu, rho)
+    out = np.empty((n, channel_block_size(j)))
+    out[:, 0] = lam
+    out[:, 1] = h**lam / gamma(lam + 2.0)
+    out[:, 2] = h ** (-mu) / gamma(2.0 - mu)
+    out[:, 3] = (w_der * decay).sum(axis=1)
+    out[:, 4] = lam == 0.0
+    out[:, 5] = h
+    out[:, 6] = j
+    per_mode = np.stack(
+        np.broadcast_arrays(w_int * decay, -(w_der * decay * rho), w_der, rho, decay, m1, m0 - m1), axis=2
+    )  # (n, J, 7)
+    out[:, _BLOCK_HEAD:] = per_mode.reshape(n, 7 * j)
+    return out
+
+
+@kernel(inline="always")
+def channel_state_len(p, po):
+    """Compiled: the state length of the channel whose block starts at ``p[po]``."""
+    return _STATE_HEAD + int(p[po + 6])
+
+
+@kernel(inline="always")
+def _history_tail(p, po, k, e0):
+    """Caputo's correction for e(0) != 0: e(0) sum_j w_der,j exp(-rho_j t_k)."""
+    t = k * p[po + 5]
+    tail0 = 0.0
+    for m in range(int(p[po + 6])):
+        c = po + _BLOCK_HEAD + 7 * m
+        tail0 += p[c + 2] * np.exp(-p[c + 3] * t)
+    return tail0 * e0
+
+
+@kernel(inline="always")
+def fractional_step(p, po, s, so, e):
+    """Compiled twin of :meth:`FractionalMemory.__call__` for one channel of one run.
+
+    ``p[po:]`` is the channel's block (:func:`pack_channel`), ``s[so:]`` its state
+    (zeros before the first sample); returns (D^-lambda e, D^mu e) at the sample
+    e and advances the state. The same operations in the same order as the numpy
+    path (the history sums run over j = 0..J-1), fused into one pass over the modes.
+    """
+    k = s[so]
+    if k == 0.0:
+        s[so] = 1.0
+        s[so + 1] = e
+        s[so + 2] = e
+        return (e if p[po + 4] != 0.0 else 0.0), 0.0
+    prev = s[so + 2]
+    integral = 0.0
+    derivative = 0.0
+    modes = so + _STATE_HEAD
+    for m in range(int(p[po + 6])):
+        c = po + _BLOCK_HEAD + 7 * m
+        u = s[modes + m]
+        integral += u * p[c]
+        derivative += u * p[c + 1]
+        u = u * p[c + 4]
+        u += p[c + 5] * prev
+        u += p[c + 6] * e
+        s[modes + m] = u
+    integral += p[po + 1] * (e + p[po] * prev)
+    derivative += p[po + 3] * prev + p[po + 2] * (e - prev)
+    e0 = s[so + 1]
+    if e0 != 0.0:
+        derivative -= _history_tail(p, po, k, e0)
+    s[so + 2] = e
+    s[so] = k + 1.0
+    return integral, derivative
+
+
+@kernel(inline="always")
+def fractional_step2(p, po, s, so, e_a, e_b):
+    """:func:`fractional_step` for two channels with the same orders (one block, two memories).
+
+    The second channel's state follows the first's; one pass over the modes serves both.
+    """
+    k = s[so]
+    sb = so + channel_state_len(p, po)
+    if k == 0.0:
+        s[so], s[so + 1], s[so + 2] = 1.0, e_a, e_a
+        s[sb], s[sb + 1], s[sb + 2] = 1.0, e_b, e_b
+        ident = p[po + 4] != 0.0
+        return (e_a if ident else 0.0), 0.0, (e_b if ident else 0.0), 0.0
+    prev_a, prev_b = s[so + 2], s[sb + 2]
+    int_a = der_a = int_b = der_b = 0.0
+    ma, mb = so + _STATE_HEAD, sb + _STATE_HEAD
+    for m in range(int(p[po + 6])):
+        c = po + _BLOCK_HEAD + 7 * m
+        w_i, w_d, dec, m1, m01 = p[c], p[c + 1], p[c + 4], p[c + 5], p[c + 6]
+        u = s[ma + m]
+        v = s[mb + m]
+        int_a += u * w_i
+        der_a += u * w_d
+        int_b += v * w_i
+        der_b += v * w_d
+        u = u * dec
+        u += m1 * prev_a
+        u += m01 * e_a
+        v = v * dec
+        v += m1 * prev_b
+        v += m01 * e_b
+        s[ma + m] = u
+        s[mb + m] = v
+    c_int, lam, c_der, sum_der = p[po + 1], p[po], p[po + 2], p[po + 3]
+    int_a += c_int * (e_a + lam * prev_a)
+    int_b += c_int * (e_b + lam * prev_b)
+    der_a += sum_der * prev_a + c_der * (e_a - prev_a)
+    der_b += sum_der * prev_b + c_der * (e_b - prev_b)
+    if s[so + 1] != 0.0:
+        der_a -= _history_tail(p, po, k, s[so + 1])
+    if s[sb + 1] != 0.0:
+        der_b -= _history_tail(p, po, k, s[sb + 1])
+    s[so + 2], s[sb + 2] = e_a, e_b
+    s[so], s[sb] = k + 1.0, k + 1.0
+    return int_a, der_a, int_b, der_b
 
 
 class FractionalMemory:
@@ -117,13 +312,7 @@ class FractionalMemory:
         if lam.shape != mu.shape:
             raise ValueError(f"lambda and mu shapes differ: {lam.shape} vs {mu.shape}")
         self.n_runs, self.n_channels, self.h = lam.shape[0], int(n_channels), float(h)
-        rho = soe_nodes(h, max(horizon, MIN_HORIZON, h))
-        z = rho * h
-        decay = np.exp(-z)
-        m0 = h * np.where(z > 0, -np.expm1(-z) / np.where(z > 0, z, 1.0), 1.0)
-        small = z < 1e-2
-        zs = np.where(small, 1.0, z)
-        m1 = h * np.where(small, 0.5 - z / 3 + z * z / 8 - z**3 / 30, (1 - decay - z * decay) / (zs * zs))
+        rho, decay, m0, m1 = mode_constants(self.h, memory_horizon(h, horizon))
         # Memory layout (J, C * n): the mode axis outermost keeps numpy's inner loops long.
         self._rho = rho
         self._decay = decay[:, None]

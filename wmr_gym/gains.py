@@ -17,7 +17,10 @@ index name      meaning                               bounds (physical)
 ===== ========= ===================================== ==================
 
 The controller itself takes the 13 values kp, ki, kd, lambda, mu, q1..q4, r1..r4
-(full diagonal R), so the paper's published optimum runs exactly.
+(full diagonal R), so the paper's published optimum runs exactly. The domain the
+simulator accepts (orders in [0, 1], q >= 0, r > 0) and the checks of a parameter
+matrix live in the controller's spec (:mod:`wmr_gym.controllers.catalog`,
+``controller_spec("lqr_fopid").check_params``).
 """
 
 from __future__ import annotations
@@ -29,8 +32,6 @@ __all__ = [
     "HYBRID_PARAM_NAMES",
     "DEFAULT_GAIN_BOUNDS",
     "PAPER_HYBRID_PARAMS",
-    "check_bounds",
-    "check_gains",
     "expand_gains",
     "action_to_gains",
     "gains_to_action",
@@ -71,65 +72,6 @@ DEFAULT_GAIN_BOUNDS: tuple[tuple[float, float], ...] = (
 PAPER_HYBRID_PARAMS: np.ndarray = np.array(
     [0.8215, 0.09875, 0.3265, 0.02267, 0.0] + [2.895, 5.1181, 1.1147, 4.6028] + [12.5569, 11.2897, 3.6584, 7.5619]
 )
-
-_ORDERS = (3, 4)
-_Q = slice(5, 9)
-_R = slice(9, 11)
-
-
-def check_bounds(bounds) -> np.ndarray:
-    """Validate gain bounds (11, 2) and return them as a float array.
-
-    Lower < upper and finite; the fractional orders within [0, 1]; Q weights >= 0;
-    R weights > 0.
-    """
-    b = np.array(bounds, dtype=float)
-    if b.shape != (len(GAIN_NAMES), 2):
-        raise ValueError(f"gain bounds must have shape ({len(GAIN_NAMES)}, 2), got {b.shape}")
-    bad = [GAIN_NAMES[i] for i in range(len(GAIN_NAMES)) if not (np.isfinite(b[i]).all() and b[i, 0] < b[i, 1])]
-    if bad:
-        raise ValueError(f"gain bounds must be finite with lower < upper; bad entries: {bad}")
-    for i in _ORDERS:
-        if b[i, 0] < 0 or b[i, 1] > 1:
-            raise ValueError(f"bounds of {GAIN_NAMES[i]!r} must lie within [0, 1], got {tuple(b[i])}")
-    if np.any(b[_Q, 0] < 0):
-        raise ValueError("lower bounds of q1..q4 must be >= 0")
-    if np.any(b[_R, 0] <= 0):
-        raise ValueError("lower bounds of r_force, r_torque must be > 0")
-    return b
-
-
-def check_gains(gains, bounds=None, *, name: str = "gains") -> np.ndarray:
-    """Return ``gains`` as an (n, 11) float array; raise ValueError on bad shape or values.
-
-    Non-finite entries, fractional orders outside [0, 1], negative Q weights and
-    non-positive R weights are named in the message. With ``bounds``, values
-    outside them are an error too.
-    """
-    g = np.array(gains, dtype=float)
-    if g.ndim == 1:
-        g = g[None, :]
-    if g.ndim != 2 or g.shape[1] != len(GAIN_NAMES):
-        raise ValueError(f"{name} must have shape (n, {len(GAIN_NAMES)}), got {np.shape(gains)}")
-    bad = np.argwhere(~np.isfinite(g))
-    if bad.size:
-        where = ", ".join(f"[{r}, {GAIN_NAMES[c]}]={g[r, c]}" for r, c in bad[:10])
-        raise ValueError(f"{name} has non-finite entries: {where}")
-    domain = np.zeros_like(g, dtype=bool)
-    domain[:, list(_ORDERS)] = (g[:, list(_ORDERS)] < 0) | (g[:, list(_ORDERS)] > 1)
-    domain[:, _Q] = g[:, _Q] < 0
-    domain[:, _R] = g[:, _R] <= 0
-    out = np.argwhere(domain)
-    if out.size:
-        where = ", ".join(f"[{r}, {GAIN_NAMES[c]}]={g[r, c]:.6g}" for r, c in out[:10])
-        raise ValueError(f"{name} outside the controller's domain (orders in [0, 1], q >= 0, r > 0): {where}")
-    if bounds is not None:
-        b = np.asarray(bounds, dtype=float)
-        out = np.argwhere((g < b[:, 0]) | (g > b[:, 1]))
-        if out.size:
-            where = ", ".join(f"[{r}, {GAIN_NAMES[c]}]={g[r, c]:.6g}" for r, c in out[:10])
-            raise ValueError(f"{name} outside the gain bounds: {where}")
-    return g
 
 
 def expand_gains(gains: np.ndarray) -> np.ndarray:

@@ -15,8 +15,18 @@ from __future__ import annotations
 import numpy as np
 
 from wmr_gym.config import RobotParams
+from wmr_gym.jit import kernel
 
-__all__ = ["dynamics_matrices", "kinematics", "state_derivative", "wheel_speeds", "InverseDynamics", "PlantStep"]
+__all__ = [
+    "dynamics_matrices",
+    "kinematics",
+    "state_derivative",
+    "wheel_speeds",
+    "InverseDynamics",
+    "PlantStep",
+    "inverse_dynamics_step",
+    "wheel_speed_pair",
+]
 
 
 def dynamics_matrices(robot: RobotParams) -> tuple[np.ndarray, np.ndarray]:
@@ -92,6 +102,27 @@ class InverseDynamics:
         """u (n, 4) for wanted derivatives xdot (n, 4) at states x (n, 4)."""
         return (xdot - self.a_diag * x) @ self.b_inv_t
 
+    def packed(self) -> np.ndarray:
+        """[A diagonal (4), B^-T row-major (16)] for :func:`inverse_dynamics_step`."""
+        return np.concatenate([self.a_diag, self.b_inv_t.ravel()])
+
+
+@kernel(inline="always")
+def inverse_dynamics_step(p, po, xdot, x, out):
+    """Compiled :class:`InverseDynamics` for one run; ``p[po:]`` is its :meth:`~InverseDynamics.packed` form."""
+    for j in range(4):
+        acc = 0.0
+        for i in range(4):
+            acc += (xdot[i] - p[po + i] * x[i]) * p[po + 4 + 4 * i + j]
+        out[j] = acc
+
+
+@kernel(inline="always")
+def wheel_speed_pair(v, omega, radius, track):
+    """Compiled :func:`wheel_speeds` for one (V, omega): (omega_L, omega_R)."""
+    half = 0.5 * track * omega
+    return (v - half) / radius, (v + half) / radius
+
 
 class PlantStep:
     """Zero-order-hold step of the plant over one control period.
@@ -117,6 +148,11 @@ class PlantStep:
         self.h = float(h)
         self._decay = np.exp(a_diag * h)
         self._phi = _phi(a_diag, h)
+
+    def packed(self, n: int) -> np.ndarray:
+        """[exp(a h) (4), phi (4), B row-major (16)] per run, (n, 24), for the compiled loop."""
+        b = np.broadcast_to(self.b, (n, 4, 4)).reshape(n, 16)
+        return np.concatenate([np.broadcast_to(self._decay, (n, 4)), np.broadcast_to(self._phi, (n, 4)), b], axis=1)
 
     def forced(self, u: np.ndarray) -> np.ndarray:
         """B u for a batch of inputs u (n, 4)."""

@@ -1,11 +1,13 @@
-"""A plain batched objective for optimisers: (n, 11) physical gains -> (n,) costs."""
+"""A plain batched objective for optimisers: (n, k) physical parameters -> (n,) costs.
+
+k is the tuned controller's parameter count (11 for the default hybrid, see
+``wmr_gym.available_controllers()``).
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
-from wmr_gym.controllers.hybrid import HybridController
-from wmr_gym.gains import check_gains
 from wmr_gym.problem import TuningProblem, make_problem
 from wmr_gym.scenarios import Scenario, ScenarioDistribution, make_scenarios
 from wmr_gym.simulator import SimResult
@@ -14,9 +16,9 @@ __all__ = ["Objective", "RobustObjective", "make_objective", "make_robust_object
 
 
 class Objective:
-    """Cost of gain vectors on one :class:`TuningProblem` (the env's simulator and options).
+    """Cost of parameter vectors on one :class:`TuningProblem` (the env's simulator and options).
 
-    Calling it with an (n, 11) array of physical gains returns the (n,) costs
+    Calling it with an (n, k) array of physical parameters returns the (n,) costs
     (lower is better; finite for any finite input). Rows outside ``bounds`` are
     simulated as given: the bounds are the search box, not a constraint of the
     simulator. With a noisy plant every call uses the same noise for every row
@@ -24,8 +26,9 @@ class Objective:
 
     Attributes
     ----------
-    bounds : ndarray (11, 2)
+    bounds : ndarray (k, 2)
     problem : TuningProblem
+    param_names : tuple of k str
     """
 
     def __init__(self, problem: TuningProblem, seed: int = 0) -> None:
@@ -37,9 +40,13 @@ class Objective:
     def dim(self) -> int:
         return self.bounds.shape[0]
 
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        return self.problem.controller.param_names
+
     def evaluate(self, gains: np.ndarray, *, record: bool = False) -> SimResult:
         """The full :class:`SimResult` (costs, MSE triples, peaks, optional traces)."""
-        g = np.atleast_2d(np.asarray(gains, dtype=float))
+        g = self.problem.controller.check_params(gains, name="parameters")
         seeds = [self.seed] * g.shape[0] if self.problem.plant.noisy else None
         return self.problem.evaluate(g, seeds=seeds, record=record)
 
@@ -47,14 +54,17 @@ class Objective:
         return self.evaluate(gains).cost
 
     def __repr__(self) -> str:
-        return f"Objective(task={self.problem.task.name!r}, dt={self.problem.sim.dt})"
+        p = self.problem
+        return f"Objective(task={p.task.name!r}, controller={p.controller.name!r}, dt={p.sim.dt})"
 
 
 def make_objective(task="s_shape", *, seed: int = 0, **options) -> Objective:
     """``make_objective(task=..., **options)`` with the options of ``gym.make("WMRTrack-v0")``.
 
-    Options: robot, plant, controller, sim (dataclass or dict), bounds (11, 2),
-    initial_offset (3,), task_kwargs; ``seed`` fixes the noise of a noisy plant.
+    Options: controller (a registered name, default ``"lqr_fopid"``), robot, plant,
+    controller_config, sim (dataclass or dict), bounds (k, 2), initial_offset (3,),
+    task_kwargs, backend (``"compiled"`` or ``"numpy"``); ``seed`` fixes the noise of
+    a noisy plant.
     """
     return Objective(make_problem(task, **options), seed=seed)
 
@@ -99,13 +109,13 @@ class RobustObjective:
 
     def scenario_costs(self, gains: np.ndarray) -> np.ndarray:
         """Costs (n, K) of n gain vectors in each scenario."""
-        g = check_gains(gains)
+        g = self.problem.controller.check_params(gains, name="parameters")
         n, k = g.shape[0], self.k
         plants = [sc.plant for sc in self.scenarios] * n
         offsets = np.tile(np.array([sc.initial_offset for sc in self.scenarios]), (n, 1))
         noisy = any(p.noisy for p in plants)
         seeds = [sc.noise_seed for sc in self.scenarios] * n if noisy else None
-        ctrl = HybridController.from_gains(np.repeat(g, k, axis=0), self.problem.robot, self.problem.controller)
+        ctrl = self.problem.build(np.repeat(g, k, axis=0))
         return self.problem.run(ctrl, seeds=seeds, plant=plants, initial_offset=offsets).cost.reshape(n, k)
 
     def __call__(self, gains: np.ndarray) -> np.ndarray:

@@ -1,8 +1,10 @@
-"""One tuning problem: task + robot + plant + controller config + cost, for gain vectors.
+"""One tuning problem: task + controller + robot + plant + config + cost, for parameter vectors.
 
 :class:`TuningProblem` is what the env, the vector env and the plain objective
-share, so that all three run the same simulator with the same options. It maps
-(n, 11) physical gain vectors to a :class:`SimResult`.
+share, so that all three run the same simulator with the same options. It holds
+a registered :class:`~wmr_gym.controllers.registry.ControllerSpec` (the paper's
+11-gain hybrid by default) and maps (n, k) physical parameter vectors of that
+controller to a :class:`SimResult`.
 """
 
 from __future__ import annotations
@@ -12,9 +14,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from wmr_gym.config import ControllerConfig, PlantOptions, RobotParams, SimConfig, check_config_kwargs
+from wmr_gym.controllers import DEFAULT_CONTROLLER, ControllerSpec, controller_spec
 from wmr_gym.controllers.base import Controller
-from wmr_gym.controllers.hybrid import HybridController
-from wmr_gym.gains import DEFAULT_GAIN_BOUNDS, check_bounds, check_gains
+from wmr_gym.jit import BACKENDS
 from wmr_gym.simulator import SimResult, simulate
 from wmr_gym.trajectories import Task, make_task
 
@@ -32,22 +34,46 @@ def _as_config(cls, value, name):
     raise ValueError(f"{name} must be a {cls.__name__} or a dict of its fields, got {type(value).__name__}")
 
 
+def _default_spec() -> ControllerSpec:
+    return controller_spec(DEFAULT_CONTROLLER)
+
+
 @dataclass(frozen=True)
 class TuningProblem:
-    """The closed loop of the hybrid controller on one task, as a function of the gains."""
+    """The closed loop of one controller on one task, as a function of its parameters.
+
+    ``controller`` is the spec being tuned; ``controller_config`` its fixed
+    settings; ``bounds`` (k, 2) the search box; ``backend`` the simulator
+    (``"compiled"``, ``"numpy"`` or None for the default, see :mod:`wmr_gym.jit`).
+    """
 
     task: Task
+    controller: ControllerSpec = field(default_factory=_default_spec)
     robot: RobotParams = field(default_factory=RobotParams)
     plant: PlantOptions = field(default_factory=PlantOptions)
-    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    controller_config: ControllerConfig = field(default_factory=ControllerConfig)
     sim: SimConfig = field(default_factory=SimConfig)
-    bounds: np.ndarray = field(default_factory=lambda: np.array(DEFAULT_GAIN_BOUNDS))
+    bounds: np.ndarray | None = None
     initial_offset: tuple[float, float, float] | None = None
+    backend: str | None = None
 
-    def evaluate(self, gains: np.ndarray, *, seeds=None, record: bool = False) -> SimResult:
-        """Simulate (n, 11) physical gain vectors; ``seeds`` (n,) for a noisy plant."""
-        g = check_gains(gains)
-        return self.run(HybridController.from_gains(g, self.robot, self.controller), seeds=seeds, record=record)
+    def __post_init__(self) -> None:
+        b = self.controller.bounds if self.bounds is None else self.bounds
+        object.__setattr__(self, "bounds", self.controller.check_bounds(b))
+        if self.backend is not None and self.backend not in BACKENDS:
+            raise ValueError(f"unknown backend {self.backend!r}; valid: {list(BACKENDS)} or None")
+
+    @property
+    def dim(self) -> int:
+        return self.controller.dim
+
+    def build(self, params: np.ndarray) -> Controller:
+        """The batched controller of (n, k) parameters (checked against the domain)."""
+        return self.controller.controller(params, self.robot, self.controller_config)
+
+    def evaluate(self, params: np.ndarray, *, seeds=None, record: bool = False) -> SimResult:
+        """Simulate (n, k) physical parameter vectors; ``seeds`` (n,) for a noisy plant."""
+        return self.run(self.build(params), seeds=seeds, record=record)
 
     def run(
         self,
@@ -77,27 +103,44 @@ class TuningProblem:
             seeds=seeds,
             initial_offset=offset if np.any(offset) else None,
             record=record,
+            backend=self.backend,
         )
+
+
+def _as_spec(controller) -> ControllerSpec:
+    if controller is None:
+        return _default_spec()
+    if isinstance(controller, (ControllerConfig, dict)):
+        raise ValueError(
+            "controller= names a registered controller (wmr_gym.available_controllers()) or is a ControllerSpec; "
+            "pass the fixed settings (lookahead, feedforward, derivative_filter) as controller_config="
+        )
+    return controller_spec(controller)
 
 
 def make_problem(
     task: str | Task = "s_shape",
     *,
+    controller=None,
     robot=None,
     plant=None,
-    controller=None,
+    controller_config=None,
     sim=None,
     bounds=None,
     initial_offset=None,
     task_kwargs: dict | None = None,
+    backend: str | None = None,
 ) -> TuningProblem:
     """Build a :class:`TuningProblem` from names and dicts (or config objects).
 
-    ``robot``, ``plant``, ``controller`` and ``sim`` each take the dataclass
+    ``controller`` is a registered name (``wmr_gym.available_controllers()``,
+    default ``"lqr_fopid"``) or a :class:`ControllerSpec`. ``robot``, ``plant``,
+    ``controller_config`` and ``sim`` each take the dataclass
     (:class:`RobotParams`, :class:`PlantOptions`, :class:`ControllerConfig`,
     :class:`SimConfig`) or a dict of its fields; a bad field raises ValueError
-    listing the valid ones.
+    listing the valid ones. ``bounds`` (k, 2) defaults to the spec's box.
     """
+    spec = _as_spec(controller)
     t = make_task(task, **(task_kwargs or {}))
     off = None
     if initial_offset is not None:
@@ -107,10 +150,12 @@ def make_problem(
         off = tuple(float(v) for v in arr)
     return TuningProblem(
         task=t,
+        controller=spec,
         robot=_as_config(RobotParams, robot, "robot"),
         plant=_as_config(PlantOptions, plant, "plant"),
-        controller=_as_config(ControllerConfig, controller, "controller"),
+        controller_config=_as_config(ControllerConfig, controller_config, "controller_config"),
         sim=_as_config(SimConfig, sim, "sim"),
-        bounds=check_bounds(DEFAULT_GAIN_BOUNDS if bounds is None else bounds),
+        bounds=bounds,
         initial_offset=off,
+        backend=backend,
     )

@@ -13,23 +13,44 @@ on one task in a single vectorised pass over time. Per control sample it
 
 The controller sees the nominal robot; the plant is the robot with the
 :class:`PlantOptions` mismatch factors.
+
+Two backends run that loop (``backend=``, see :mod:`wmr_gym.jit`): ``"compiled"``,
+the default, one numba kernel over runs and samples (:mod:`wmr_gym.compiled_loop`),
+for every controller whose laws have compiled forms; ``"numpy"``, the readable
+reference below (:func:`numpy_loop`), vectorised over the runs. They agree to
+1e-9 relative (``tests/test_compiled.py``). :func:`simulate` is four steps: task
+preparation (:func:`prepare_batch`), the loop, the metrics (:func:`batch_result`)
+and, with ``record=True``, the traces.
 """
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from wmr_gym.compiled_loop import RECORD_FIELDS, LoopInputs, LoopOutputs, run_loop
 from wmr_gym.config import PlantOptions, RobotParams, SimConfig
 from wmr_gym.controllers.base import Controller
 from wmr_gym.cost import tracking_cost
 from wmr_gym.errors import world_errors
+from wmr_gym.jit import resolve_backend
 from wmr_gym.model import PlantStep, dynamics_matrices
 from wmr_gym.trajectories import Task
 
-__all__ = ["Traces", "SimResult", "Actuation", "simulate", "sample_times"]
+__all__ = [
+    "Traces",
+    "SimResult",
+    "Actuation",
+    "Batch",
+    "simulate",
+    "sample_times",
+    "prepare_batch",
+    "numpy_loop",
+    "batch_result",
+]
 
 
 @dataclass(frozen=True)
@@ -67,6 +88,20 @@ class Traces:
         """[tau_L, tau_R] (n, T, 2), N m."""
         return self.inputs[..., 2:4]
 
+    def take(self, index) -> Traces:
+        """The traces of runs ``index`` (an int keeps a leading axis of 1)."""
+        idx = np.atleast_1d(np.asarray(index, dtype=int))
+        ref = self.reference if self.reference.ndim == 2 else self.reference[idx]
+        return Traces(
+            t=self.t,
+            reference=ref,
+            pose=self.pose[idx],
+            errors=self.errors[idx],
+            state=self.state[idx],
+            command=self.command[idx],
+            inputs=self.inputs[idx],
+        )
+
 
 @dataclass(frozen=True)
 class SimResult:
@@ -89,6 +124,25 @@ class SimResult:
     peak_turn_rate: np.ndarray
     traces: Traces | None = None
 
+    def __len__(self) -> int:
+        return int(self.cost.shape[0])
+
+    def take(self, index) -> SimResult:
+        """The results of runs ``index`` (an int or indices; an int keeps a leading axis of 1)."""
+        idx = np.atleast_1d(np.asarray(index, dtype=int))
+        return SimResult(
+            cost=self.cost[idx],
+            mse=self.mse[idx],
+            effort=self.effort[idx],
+            diverged=self.diverged[idx],
+            diverge_time=self.diverge_time[idx],
+            peak_torque=self.peak_torque[idx],
+            peak_force=self.peak_force[idx],
+            peak_speed=self.peak_speed[idx],
+            peak_turn_rate=self.peak_turn_rate[idx],
+            traces=None if self.traces is None else self.traces.take(idx),
+        )
+
 
 class Actuation:
     """What reaches the plant: u saturated at the force and torque limits, plus the
@@ -109,6 +163,10 @@ class Actuation:
         self.saturate = bool(np.isfinite(self.limits).any())
         self.disturbed = bool(np.any(self.disturbance != 0.0))
 
+    def packed(self, n: int) -> np.ndarray:
+        """[limits (4), disturbance (4)] per run, (n, 8), for the compiled loop."""
+        return np.concatenate([np.broadcast_to(self.limits, (n, 4)), np.broadcast_to(self.disturbance, (n, 4))], axis=1)
+
     def __call__(self, u: np.ndarray) -> np.ndarray:
         if self.saturate:
             u = np.clip(u, -self.limits, self.limits)
@@ -124,6 +182,24 @@ def plant_matrices(robot: RobotParams, plant: PlantOptions | Sequence[PlantOptio
         return np.diag(a).copy(), b
     mats = [dynamics_matrices(p.plant_params(robot)) for p in plant]
     return np.stack([np.diag(a) for a, _ in mats]), np.stack([b for _, b in mats])
+
+
+_REFERENCE_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def reference_samples(task: Task, dt: float, n_steps: int) -> np.ndarray:
+    """``task.reference`` at the n_steps control samples of period dt, (T, 5); cached per task, read-only."""
+    try:
+        per_task = _REFERENCE_CACHE.setdefault(task, {})
+    except TypeError:  # a task that cannot be weakly referenced: no cache
+        per_task = {}
+    key = (float(dt), int(n_steps))
+    ref = per_task.get(key)
+    if ref is None:
+        ref = np.ascontiguousarray(task.reference(np.arange(n_steps) * dt), dtype=float)
+        ref.setflags(write=False)
+        per_task[key] = ref
+    return ref
 
 
 def sample_times(duration: float, dt: float) -> np.ndarray:
@@ -148,6 +224,104 @@ def _noise(plants: list[PlantOptions], seeds, n_runs: int, n_steps: int) -> np.n
     return z
 
 
+@dataclass(frozen=True)
+class Batch:
+    """A batch of n closed loops, prepared: what both loops read.
+
+    t (T,) sample times; refs (T, 5), or (T, n, 5) when the runs were given their
+    own tasks; unique_refs (n_tasks, T, 5) and task_index (n,) the same samples per
+    distinct task; run_steps (n,); duration (float or (n,)); pose0 (n, 3); x0 (n,
+    4); plant (:class:`PlantOptions` shared, or the list of n); advance, the
+    plant step; actuate; noise (T, n, 7) or None.
+    """
+
+    n: int
+    dt: float
+    t: np.ndarray
+    refs: np.ndarray
+    unique_refs: np.ndarray
+    task_index: np.ndarray
+    run_steps: np.ndarray
+    duration: float | np.ndarray
+    pose0: np.ndarray
+    x0: np.ndarray
+    advance: PlantStep
+    actuate: Actuation
+    noise: np.ndarray | None
+
+    @property
+    def ragged(self) -> bool:
+        return bool(np.any(self.run_steps != self.t.size))
+
+
+def _batch_tasks(task, n: int, dt: float):
+    """(t, refs, unique_refs, task_index, run_steps, duration, pose0) for one task or one per run."""
+    if isinstance(task, Task):
+        duration = float(task.duration)
+        t = sample_times(duration, dt)
+        refs = reference_samples(task, dt, t.size)
+        pose = np.tile(task.start_pose, (n, 1))
+        return t, refs, refs[None], np.zeros(n, dtype=np.int64), np.full(n, t.size), duration, pose
+    tasks = list(task)
+    if len(tasks) != n:
+        raise ValueError(f"need one Task or {n}, got {len(tasks)}")
+    duration = np.array([tk.duration for tk in tasks], dtype=float)
+    run_steps = np.array([sample_times(d, dt).size for d in duration])
+    t = np.arange(run_steps.max()) * dt
+    first: dict[int, int] = {}
+    distinct: list[Task] = []
+    index = np.empty(n, dtype=np.int64)
+    for i, tk in enumerate(tasks):
+        if id(tk) not in first:
+            first[id(tk)] = len(distinct)
+            distinct.append(tk)
+        index[i] = first[id(tk)]
+    unique = np.stack([reference_samples(tk, dt, t.size) for tk in distinct])  # (n_tasks, T, 5)
+    refs = np.ascontiguousarray(np.swapaxes(unique[index], 0, 1))  # (T, n, 5)
+    pose = np.stack([tk.start_pose for tk in tasks])
+    return t, refs, unique, index, run_steps, duration, pose
+
+
+def prepare_batch(
+    n: int,
+    task: Task | Sequence[Task],
+    *,
+    robot: RobotParams,
+    plant: PlantOptions | Sequence[PlantOptions],
+    sim: SimConfig,
+    seeds=None,
+    initial_offset: np.ndarray | None = None,
+) -> Batch:
+    """Task preparation: reference samples (cached per task and dt), start poses, plant and noise."""
+    dt = sim.dt
+    plants = [plant] * n if isinstance(plant, PlantOptions) else list(plant)
+    if len(plants) != n:
+        raise ValueError(f"need one PlantOptions or {n}, got {len(plants)}")
+    if all(p == plants[0] for p in plants):
+        plant = plants[0]  # one plant for all: the shared (faster) path
+    t, refs, unique, index, run_steps, duration, pose = _batch_tasks(task, n, dt)
+    if initial_offset is not None:
+        off = np.asarray(initial_offset, dtype=float)
+        if off.shape not in ((3,), (n, 3)) or not np.all(np.isfinite(off)):
+            raise ValueError(f"initial_offset must be finite with shape (3,) or ({n}, 3), got {off.shape}")
+        pose = pose + off
+    return Batch(
+        n=n,
+        dt=dt,
+        t=t,
+        refs=refs,
+        unique_refs=unique,
+        task_index=index,
+        run_steps=run_steps,
+        duration=duration,
+        pose0=pose,
+        x0=np.zeros((n, 4)),
+        advance=PlantStep(*plant_matrices(robot, plant), dt),
+        actuate=Actuation(plant),
+        noise=_noise(plants, seeds, n, t.size),
+    )
+
+
 def simulate(
     controller: Controller,
     task: Task | Sequence[Task],
@@ -158,6 +332,7 @@ def simulate(
     seeds: Sequence[int] | Sequence[np.random.Generator] | None = None,
     initial_offset: np.ndarray | None = None,
     record: bool = False,
+    backend: str | None = None,
 ) -> SimResult:
     """Simulate ``controller.n_runs`` closed loops on ``task``.
 
@@ -179,65 +354,75 @@ def simulate(
         Added to the task's start pose [X, Y, theta].
     record : bool
         Return :class:`Traces` as well.
+    backend : "compiled", "numpy" or None
+        None: ``$WMRTRACK_BACKEND`` or "compiled". A controller without compiled
+        laws (:meth:`Controller.kernels` returns None) runs on numpy unless
+        "compiled" is asked for explicitly, which is then a ValueError.
     """
     robot = robot or RobotParams()
     plant = plant or PlantOptions()
     sim = sim or SimConfig()
-    n = controller.n_runs
-    dt = sim.dt
-    plants = [plant] * n if isinstance(plant, PlantOptions) else list(plant)
-    if len(plants) != n:
-        raise ValueError(f"need one PlantOptions or {n}, got {len(plants)}")
-    if all(p == plants[0] for p in plants):
-        plant = plants[0]  # one plant for all: the shared (faster) path
-    if isinstance(task, Task):
-        duration = float(task.duration)
-        t = sample_times(duration, dt)
-        run_steps = np.full(n, t.size)
-        refs = task.reference(t)
-        pose = np.tile(task.start_pose, (n, 1))
-    else:
-        tasks = list(task)
-        if len(tasks) != n:
-            raise ValueError(f"need one Task or {n}, got {len(tasks)}")
-        duration = np.array([tk.duration for tk in tasks], dtype=float)
-        run_steps = np.array([sample_times(d, dt).size for d in duration])
-        t = np.arange(run_steps.max()) * dt
-        refs = np.stack([tk.reference(t) for tk in tasks], axis=1)  # (T, n, 5)
-        pose = np.stack([tk.start_pose for tk in tasks])
-    n_steps = t.size
-    ragged = bool(np.any(run_steps != n_steps))
-    if initial_offset is not None:
-        off = np.asarray(initial_offset, dtype=float)
-        if off.shape not in ((3,), (n, 3)) or not np.all(np.isfinite(off)):
-            raise ValueError(f"initial_offset must be finite with shape (3,) or ({n}, 3), got {off.shape}")
-        pose = pose + off
-    x = np.zeros((n, 4))
-    advance = PlantStep(*plant_matrices(robot, plant), dt)
-    noise = _noise(plants, seeds, n, n_steps)
-    controller.reset(dt=dt, horizon=n_steps * dt, pose=pose, x=x)
+    chosen = resolve_backend(backend)
+    batch = prepare_batch(
+        controller.n_runs, task, robot=robot, plant=plant, sim=sim, seeds=seeds, initial_offset=initial_offset
+    )
+    out = None
+    if chosen == "compiled":
+        kernels = controller.kernels(dt=batch.dt, horizon=batch.t.size * batch.dt, x=batch.x0)
+        if kernels is None and backend == "compiled":
+            raise ValueError(f"{type(controller).__name__} has no compiled form; use backend='numpy'")
+        if kernels is not None:
+            try:
+                out = run_loop(*kernels, _loop_inputs(batch, sim), record=record)
+            except RuntimeError:
+                out = None  # the kernel could not be built: warned once, numpy from here on
+    if out is None:
+        out = numpy_loop(controller, batch, sim, record=record)
+    return batch_result(out, batch, sim, single_task=isinstance(task, Task))
 
-    sq = np.zeros((n, 3))
-    effort = np.zeros(n)
-    peak_u = np.zeros((n, 4))
-    peak_x = np.zeros((n, 2))
+
+def _loop_inputs(batch: Batch, sim: SimConfig) -> LoopInputs:
+    n = batch.n
+    noise = None if batch.noise is None else np.ascontiguousarray(np.swapaxes(batch.noise, 0, 1))
+    return LoopInputs(
+        refs=batch.unique_refs,
+        task_index=batch.task_index,
+        run_steps=batch.run_steps,
+        duration=np.broadcast_to(np.asarray(batch.duration, dtype=float), (n,)),
+        t=batch.t,
+        pose0=batch.pose0,
+        x0=batch.x0,
+        plant=batch.advance.packed(n),
+        actuation=batch.actuate.packed(n),
+        noise=noise,
+        dt=batch.dt,
+        max_control=sim.max_control,
+        max_position_error=sim.max_position_error,
+    )
+
+
+def numpy_loop(controller: Controller, batch: Batch, sim: SimConfig, *, record: bool = False) -> LoopOutputs:
+    """The reference loop: one vectorised pass over the runs per control sample."""
+    n, t, refs, run_steps, noise = batch.n, batch.t, batch.refs, batch.run_steps, batch.noise
+    n_steps, ragged = t.size, batch.ragged
+    pose, x = batch.pose0.copy(), batch.x0.copy()
+    controller.reset(dt=batch.dt, horizon=n_steps * batch.dt, pose=pose, x=x)
+    sq, effort = np.zeros((n, 3)), np.zeros(n)
+    peak_u, peak_x = np.zeros((n, 4)), np.zeros((n, 2))
     alive = np.ones(n, dtype=bool)
     all_alive = True
-    t_div = np.broadcast_to(np.asarray(duration, dtype=float), (n,)).copy()
+    t_div = np.broadcast_to(np.asarray(batch.duration, dtype=float), (n,)).copy()
     bound2 = sim.max_position_error**2
-    actuate = Actuation(plant)
-    if record:
-        fields = (("pose", 3), ("errors", 3), ("state", 4), ("command", 2), ("inputs", 4))
-        rec = {key: np.zeros((n_steps, n, d)) for key, d in fields}
+    rec = np.zeros((n_steps, n, sum(w for _, w in RECORD_FIELDS))) if record else None
 
     with np.errstate(all="ignore"):
         for k in range(n_steps):
-            ref = refs[k]
-            err = world_errors(ref, pose)
+            was_alive = alive.copy() if record and not all_alive else None
+            err = world_errors(refs[k], pose)
             if noise is None:
-                u = controller.step(ref, pose, x)
+                u = controller.step(refs[k], pose, x)
             else:
-                u = controller.step(ref, pose + noise[k, :, :3], x + noise[k, :, 3:])
+                u = controller.step(refs[k], pose + noise[k, :, :3], x + noise[k, :, 3:])
             # NaN and inf fail the comparisons, so these also catch non-finite values
             bad = ~(np.abs(u).max(axis=1) <= sim.max_control)
             bad |= ~(err[:, 0] ** 2 + err[:, 1] ** 2 <= bound2)
@@ -246,54 +431,72 @@ def simulate(
                 alive &= ~bad
                 t_div[bad] = t[k]
                 all_alive = False
+            if not all_alive:
                 u = np.where(alive[:, None], u, 0.0)
-            u = actuate(u)
+            u = batch.actuate(u)
             if ragged and k == run_steps.min():
                 all_alive = False  # from here on some runs are past their end
+            live = alive if not ragged else alive & (k < run_steps)
             if all_alive:
                 sq += err * err
                 effort += (u * u).sum(axis=1)
                 np.maximum(peak_u, np.abs(u), out=peak_u)
                 np.maximum(peak_x, np.abs(x[:, :2]), out=peak_x)
             else:
-                live = alive & (k < run_steps) if ragged else alive
                 sq += np.where(live[:, None], err * err, 0.0)
                 effort += np.where(live, (u * u).sum(axis=1), 0.0)
                 np.maximum(peak_u, np.where(live[:, None], np.abs(u), 0.0), out=peak_u)
                 np.maximum(peak_x, np.where(live[:, None], np.abs(x[:, :2]), 0.0), out=peak_x)
             if record:
-                rec["pose"][k], rec["errors"][k], rec["state"][k], rec["inputs"][k] = pose, err, x, u
-                if controller.command is not None:
-                    rec["command"][k] = controller.command
-            new_pose, new_x = advance(pose, x, u)
+                command = controller.command if controller.command is not None else np.zeros((n, 2))
+                rec[k] = np.concatenate([pose, err, x, command, u], axis=1)
+                if was_alive is not None:  # a diverged run repeats the sample at which it diverged
+                    rec[k] = np.where(was_alive[:, None], rec[k], rec[k - 1])
+            if not alive.any():
+                if record:
+                    rec[k + 1 :] = rec[k]
+                break
+            new_pose, new_x = batch.advance(pose, x, u)
             if all_alive or alive.all():  # all_alive skips the check in the usual case
                 pose, x = new_pose, new_x
             else:
-                if not alive.any():
-                    if record:
-                        for key in rec:
-                            rec[key][k + 1 :] = rec[key][k]
-                    break
                 pose = np.where(alive[:, None], new_pose, pose)
                 x = np.where(alive[:, None], new_x, x)
+    return LoopOutputs(
+        sq=sq,
+        effort=effort,
+        peak_u=peak_u,
+        peak_x=peak_x,
+        alive=alive,
+        t_div=t_div,
+        rec=None if rec is None else np.ascontiguousarray(np.swapaxes(rec, 0, 1)),
+    )
 
-    diverged = ~alive
-    mse = sq / run_steps[:, None]
-    effort = effort / (4 * run_steps)
-    cost = tracking_cost(mse, effort, diverged, t_div, duration, sim)
+
+def batch_result(out: LoopOutputs, batch: Batch, sim: SimConfig, *, single_task: bool = True) -> SimResult:
+    """Metrics (MSE, effort, cost, peaks) and traces of a finished loop."""
+    diverged = ~out.alive
+    with np.errstate(all="ignore"):
+        mse = out.sq / batch.run_steps[:, None]
+        effort = out.effort / (4 * batch.run_steps)
+        cost = tracking_cost(mse, effort, diverged, out.t_div, batch.duration, sim)
     traces = None
-    if record:
-        tr = {key: np.ascontiguousarray(np.swapaxes(v, 0, 1)) for key, v in rec.items()}
-        traces = Traces(t=t, reference=refs if refs.ndim == 2 else np.swapaxes(refs, 0, 1), **tr)
+    if out.rec is not None:
+        fields, start = {}, 0
+        for key, width in RECORD_FIELDS:
+            fields[key] = np.ascontiguousarray(out.rec[:, :, start : start + width])
+            start += width
+        reference = batch.refs if single_task else np.swapaxes(batch.refs, 0, 1)
+        traces = Traces(t=batch.t, reference=np.array(reference), **fields)
     return SimResult(
         cost=cost,
         mse=np.where(diverged[:, None], np.nan_to_num(mse, nan=np.inf, posinf=np.inf), mse),
         effort=np.nan_to_num(effort, nan=np.inf),
         diverged=diverged,
-        diverge_time=t_div,
-        peak_torque=peak_u[:, 2:].max(axis=1),
-        peak_force=peak_u[:, :2].max(axis=1),
-        peak_speed=peak_x[:, 0],
-        peak_turn_rate=peak_x[:, 1],
+        diverge_time=out.t_div,
+        peak_torque=out.peak_u[:, 2:].max(axis=1),
+        peak_force=out.peak_u[:, :2].max(axis=1),
+        peak_speed=out.peak_x[:, 0],
+        peak_turn_rate=out.peak_x[:, 1],
         traces=traces,
     )

@@ -13,12 +13,45 @@ Most tracking controllers of a WMR are a :class:`CascadeController`: a
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
 from wmr_gym.errors import robot_frame_errors, world_errors
 
-__all__ = ["Controller", "KinematicLaw", "DynamicLaw", "CascadeController"]
+__all__ = ["Controller", "KinematicLaw", "DynamicLaw", "CascadeController", "LawKernel"]
+
+
+@dataclass(frozen=True)
+class LawKernel:
+    """The compiled form of a batched law: a step function and packed per-run rows.
+
+    ``step`` is a function compiled with :func:`wmr_gym.jit.kernel`, called once a
+    run and control sample as ``step(params[i], state[i], inp, aux, out)``:
+
+    * a kinematic law: ``inp`` the robot-frame errors [e1, e2, e3], ``aux`` the
+      reference sample [X_d, Y_d, theta_d, v_d, omega_d], ``out`` (V_c, omega_c);
+    * a dynamic law: ``inp`` the command (V_c, omega_c), ``aux`` the measured
+      state x (4,), ``out`` the input u (4,).
+
+    ``params`` (n, P) holds what the law reads (gains, LQR gains, quadrature
+    weights), ``state`` (n, S) its memory at the first sample; the kernel updates
+    a copy of ``state`` in place. Both are float64; P and S may be 0.
+    """
+
+    step: Callable
+    params: np.ndarray
+    state: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name in ("params", "state"):
+            arr = np.ascontiguousarray(getattr(self, name), dtype=np.float64)
+            if arr.ndim != 2:
+                raise ValueError(f"LawKernel.{name} must be 2-D (n, k), got shape {arr.shape}")
+            object.__setattr__(self, name, arr)
+        if self.params.shape[0] != self.state.shape[0]:
+            raise ValueError(f"LawKernel params and state rows differ: {self.params.shape} vs {self.state.shape}")
 
 
 class Controller(ABC):
@@ -43,6 +76,10 @@ class Controller(ABC):
     def step(self, ref: np.ndarray, pose: np.ndarray, x: np.ndarray) -> np.ndarray:
         """Input u (n, 4) from the reference sample ref (5,) and the measurements."""
 
+    def kernels(self, *, dt: float, horizon: float, x: np.ndarray) -> tuple[LawKernel, LawKernel] | None:
+        """The compiled (kinematic, dynamic) pair that runs this controller, or None (numpy only)."""
+        return None
+
 
 class KinematicLaw(ABC):
     """Robot-frame errors [e1, e2, e3] (n, 3) and reference -> (V_c, omega_c) (n, 2)."""
@@ -53,6 +90,10 @@ class KinematicLaw(ABC):
     @abstractmethod
     def __call__(self, err: np.ndarray, ref: np.ndarray) -> np.ndarray: ...
 
+    def kernel(self, *, dt: float, horizon: float, n_runs: int) -> LawKernel | None:
+        """The compiled form of this law (see :class:`LawKernel`), or None if it has none."""
+        return None
+
 
 class DynamicLaw(ABC):
     """Commanded speeds (n, 2) and measured state x (n, 4) -> input u (n, 4)."""
@@ -62,6 +103,10 @@ class DynamicLaw(ABC):
 
     @abstractmethod
     def __call__(self, command: np.ndarray, x: np.ndarray) -> np.ndarray: ...
+
+    def kernel(self, *, dt: float, horizon: float, x: np.ndarray) -> LawKernel | None:
+        """The compiled form of this law (see :class:`LawKernel`), or None if it has none."""
+        return None
 
 
 class CascadeController(Controller):
@@ -81,3 +126,8 @@ class CascadeController(Controller):
         err = robot_frame_errors(world_errors(ref, pose), pose[:, 2])
         self.command = self.kinematic(err, ref)
         return self.dynamic(self.command, x)
+
+    def kernels(self, *, dt: float, horizon: float, x: np.ndarray) -> tuple[LawKernel, LawKernel] | None:
+        kin = self.kinematic.kernel(dt=dt, horizon=horizon, n_runs=self.n_runs)
+        dyn = self.dynamic.kernel(dt=dt, horizon=horizon, x=x)
+        return None if kin is None or dyn is None else (kin, dyn)

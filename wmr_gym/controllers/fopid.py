@@ -2,12 +2,21 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from wmr_gym.controllers.base import KinematicLaw
-from wmr_gym.fractional import FractionalMemory
+from wmr_gym.controllers.base import KinematicLaw, LawKernel
+from wmr_gym.fractional import (
+    FractionalMemory,
+    channel_state_size,
+    fractional_step2,
+    n_modes,
+    pack_channel,
+)
+from wmr_gym.jit import kernel
 
-__all__ = ["fopid", "FOPIDKinematics"]
+__all__ = ["fopid", "FOPIDKinematics", "fopid_kinematics_step"]
 
 
 def fopid(e: np.ndarray, e_int: np.ndarray, e_der: np.ndarray, kp, ki, kd) -> np.ndarray:
@@ -41,6 +50,14 @@ class FOPIDKinematics(KinematicLaw):
     def reset(self, *, dt: float, horizon: float, n_runs: int) -> None:
         self._memory = FractionalMemory(self.lam, self.mu, 2, dt, horizon)
 
+    def kernel(self, *, dt: float, horizon: float, n_runs: int) -> LawKernel:
+        """Rows [kp, ki, kd, L, channel block (shared by both loops)]; state: two channel memories."""
+        n = self.lam.shape[0]
+        head = np.column_stack([self.kp[:, 0], self.ki[:, 0], self.kd[:, 0], np.full(n, self.lookahead)])
+        params = np.concatenate([head, pack_channel(self.lam, self.mu, dt, horizon)], axis=1)
+        state = np.zeros((n, 2 * channel_state_size(n_modes(dt, horizon))))
+        return LawKernel(fopid_kinematics_step, params, state)
+
     def __call__(self, err: np.ndarray, ref: np.ndarray) -> np.ndarray:
         e = np.empty((err.shape[0], 2))
         e[:, 0] = err[:, 0]
@@ -50,3 +67,14 @@ class FOPIDKinematics(KinematicLaw):
         c[:, 0] += ref[..., 3] * np.cos(err[:, 2])
         c[:, 1] += ref[..., 4]
         return c
+
+
+@kernel
+def fopid_kinematics_step(p, s, err, ref, out):
+    """Compiled :meth:`FOPIDKinematics.__call__` for one run (rows of :meth:`FOPIDKinematics.kernel`)."""
+    kp, ki, kd, lookahead = p[0], p[1], p[2], p[3]
+    e_v = err[0]
+    e_w = err[2] + math.atan(err[1] / lookahead)
+    i_v, d_v, i_w, d_w = fractional_step2(p, 4, s, 0, e_v, e_w)  # both loops share the orders
+    out[0] = kp * e_v + ki * i_v + kd * d_v + ref[3] * math.cos(err[2])
+    out[1] = kp * e_w + ki * i_w + kd * d_w + ref[4]

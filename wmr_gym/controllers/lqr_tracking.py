@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 
 from wmr_gym.config import ControllerConfig, RobotParams
-from wmr_gym.controllers.base import DynamicLaw
+from wmr_gym.controllers.base import DynamicLaw, LawKernel
+from wmr_gym.jit import kernel
 from wmr_gym.lqr import lqr_gains
-from wmr_gym.model import InverseDynamics, dynamics_matrices, wheel_speeds
+from wmr_gym.model import InverseDynamics, dynamics_matrices, inverse_dynamics_step, wheel_speed_pair, wheel_speeds
 
-__all__ = ["LQRDynamics"]
+__all__ = ["LQRDynamics", "lqr_dynamics_step"]
 
 
 class LQRDynamics(DynamicLaw):
@@ -47,6 +48,22 @@ class LQRDynamics(DynamicLaw):
         self._alpha = -np.expm1(-dt / self.config.derivative_filter)
         self._inv_dt = 1.0 / dt
 
+    def kernel(self, *, dt: float, horizon: float, x: np.ndarray) -> LawKernel:
+        """Rows [r, D, alpha, 1/dt, feedforward, K (16, row-major), inverse dynamics (20)].
+
+        State: the filter w (4), then scratch for x_ref and xdot_ref (no allocation per step).
+        """
+        n = self.k.shape[0]
+        alpha = -np.expm1(-dt / self.config.derivative_filter)
+        head = np.tile(
+            [self.robot.wheel_radius, self.robot.track_width, alpha, 1.0 / dt, self.config.feedforward], (n, 1)
+        )
+        inverse = np.tile(self.inverse.packed(), (n, 1))
+        params = np.concatenate([head, self.k.reshape(n, 16), inverse], axis=1)
+        state = np.zeros((n, 12))
+        state[:, :4] = x
+        return LawKernel(lqr_dynamics_step, params, state)
+
     def reference_state(self, command: np.ndarray) -> np.ndarray:
         """x_ref (n, 4) for commanded body speeds (n, 2)."""
         wheels = wheel_speeds(command[:, 0], command[:, 1], self.robot)
@@ -60,3 +77,21 @@ class LQRDynamics(DynamicLaw):
         w += step
         u_ff = self.inverse(xdot_ref, x_ref)
         return u_ff - np.einsum("nij,nj->ni", self.k, x - x_ref)
+
+
+@kernel
+def lqr_dynamics_step(p, s, command, x, out):
+    """Compiled :meth:`LQRDynamics.__call__` for one run (rows of :meth:`LQRDynamics.kernel`)."""
+    w, x_ref, xdot_ref = s[0:4], s[4:8], s[8:12]
+    x_ref[0], x_ref[1] = command[0], command[1]
+    x_ref[2], x_ref[3] = wheel_speed_pair(command[0], command[1], p[0], p[1])
+    for i in range(4):
+        step = p[2] * (x_ref[i] - w[i])
+        xdot_ref[i] = step * p[3] if p[4] != 0.0 else 0.0
+        w[i] += step
+    inverse_dynamics_step(p, 21, xdot_ref, x_ref, out)
+    for i in range(4):
+        fb = 0.0
+        for j in range(4):
+            fb += p[5 + 4 * i + j] * (x[j] - x_ref[j])
+        out[i] -= fb

@@ -14,7 +14,6 @@ from functools import lru_cache
 import numpy as np
 
 from wmr_gym.contexts import Context, ContextDistribution
-from wmr_gym.controllers.hybrid import HybridController
 from wmr_gym.problem import TuningProblem
 from wmr_gym.scenarios import ScenarioDistribution, make_scenarios
 from wmr_gym.simulator import SimResult
@@ -64,10 +63,10 @@ class EpisodeSource:
         return (_context_features(context) if context is not None else self._task_features).copy()
 
     def run(self, gains: np.ndarray, contexts, episode_seeds, *, record: bool = False) -> SimResult:
-        """Simulate n episodes: gains (n, 11), their contexts (or None) and episode seeds."""
+        """Simulate n episodes: parameters (n, k), their contexts (or None) and episode seeds."""
         p = self.problem
         n = gains.shape[0]
-        ctrl = HybridController.from_gains(gains, p.robot, p.controller)
+        ctrl = p.build(gains)
         if not self.contextual and self.scenarios is None:
             return p.run(ctrl, seeds=list(episode_seeds) if p.plant.noisy else None, record=record)
         tasks = [_context_task(c) for c in contexts] if self.contextual else None

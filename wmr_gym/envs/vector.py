@@ -23,9 +23,9 @@ class WMRTrackVectorEnv(VectorEnv):
     a single :class:`WMRTrackEnv` seeded the same way.
 
     ``infos`` holds, per key, an array over the sub-envs (and Gymnasium's ``_key``
-    masks): ``cost``, ``mse`` (N, 3), ``gains`` (N, 11), ``diverged``,
+    masks): ``cost``, ``mse`` (N, 3), ``gains`` (N, k), ``diverged``,
     ``diverge_time``, ``peak_torque``, ``peak_force``, ``peak_speed``,
-    ``peak_turn_rate``, ``clipped`` (N, 11) bool.
+    ``peak_turn_rate``, ``clipped`` (N, k) bool.
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.SAME_STEP}
@@ -65,7 +65,7 @@ class WMRTrackVectorEnv(VectorEnv):
         return self._obs.copy(), {}
 
     def step(self, actions):
-        a, clipped = check_action(actions, self.action_space.shape)
+        a, clipped = check_action(actions, self.action_space.shape, self._template.param_names)
         gains = action_to_gains(a, self.problem.bounds)
         episode_seeds = [int(rng.integers(2**63 - 1)) for rng in self._rngs]
         result = self.episodes.run(gains, self._contexts, episode_seeds)

@@ -1,4 +1,4 @@
-"""WMRTrack-v0: episodic tuning of the hybrid controller's gains."""
+"""WMRTrack-v0: episodic tuning of a controller's gains (the paper's hybrid by default)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from gymnasium import spaces
 
 from wmr_gym.contexts import CONTEXT_FEATURES
 from wmr_gym.envs.episodes import EpisodeSource
-from wmr_gym.gains import GAIN_NAMES, action_to_gains
+from wmr_gym.gains import action_to_gains
 from wmr_gym.problem import TuningProblem, make_problem
 from wmr_gym.simulator import SimResult
 from wmr_gym.trajectories import FEATURE_NAMES
@@ -29,27 +29,30 @@ def reward_from_cost(cost: np.ndarray, mode: str) -> np.ndarray:
     return -np.log10(np.maximum(cost, _COST_FLOOR))
 
 
-def check_action(action, shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+def check_action(action, shape: tuple[int, ...], names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
     """Validate actions; return (clipped float64 actions, mask of clipped entries).
 
-    Raises ValueError for a wrong shape or non-finite entries, naming them.
+    Raises ValueError for a wrong shape or non-finite entries, naming them
+    (``names`` are the parameters of the last axis).
     """
     a = np.asarray(action, dtype=float)
     if a.shape != shape:
-        raise ValueError(f"action must have shape {shape}, got {a.shape}")
+        raise ValueError(f"action must have shape {shape} ({', '.join(names)}), got {a.shape}")
     bad = np.argwhere(~np.isfinite(a))
     if bad.size:
-        names = []
+        where = []
         for idx in bad[:10]:
             idx = tuple(int(i) for i in idx)
-            names.append(f"{list(idx)} ({GAIN_NAMES[idx[-1]]}) = {a[idx]}")
-        raise ValueError(f"action has non-finite entries: {', '.join(names)}")
+            where.append(f"{list(idx)} ({names[idx[-1]]}) = {a[idx]}")
+        raise ValueError(f"action has non-finite entries: {', '.join(where)}")
     clipped = np.clip(a, -1.0, 1.0)
     return clipped, clipped != a
 
 
-def step_info(result: SimResult, i: int, gains: np.ndarray, clipped: np.ndarray) -> dict[str, Any]:
-    """The info dict of run i of a batch."""
+def step_info(
+    result: SimResult, i: int, gains: np.ndarray, clipped: np.ndarray, names: tuple[str, ...]
+) -> dict[str, Any]:
+    """The info dict of run i of a batch (``names``: the controller's parameters)."""
     return {
         "cost": float(result.cost[i]),
         "mse": result.mse[i].copy(),
@@ -60,12 +63,12 @@ def step_info(result: SimResult, i: int, gains: np.ndarray, clipped: np.ndarray)
         "peak_force": float(result.peak_force[i]),
         "peak_speed": float(result.peak_speed[i]),
         "peak_turn_rate": float(result.peak_turn_rate[i]),
-        "clipped": [GAIN_NAMES[j] for j in np.flatnonzero(clipped[i])],
+        "clipped": [names[j] for j in np.flatnonzero(clipped[i])],
     }
 
 
 class WMRTrackEnv(gym.Env):
-    """Tune the 11 gains of the paper's LQR-FOPID controller, one closed loop per episode.
+    """Tune the gains of a tracking controller (the paper's LQR-FOPID by default), one closed loop per episode.
 
     ## Description
 
@@ -80,11 +83,13 @@ class WMRTrackEnv(gym.Env):
 
     ## Action Space
 
-    ``Box(-1, 1, (11,), float32)``, mapped affinely onto the physical gain bounds
-    (SB3's convention): kp, ki, kd, lambda, mu, q1..q4, r_force, r_torque (see
-    :mod:`wmr_gym.gains`). The physical vector is ``info["gains"]``. Finite actions
-    outside [-1, 1] are clipped and named in ``info["clipped"]``; non-finite
-    actions raise ``ValueError``.
+    ``Box(-1, 1, (k,), float32)``, mapped affinely onto the physical bounds of the
+    controller's k parameters (SB3's convention). For the default ``lqr_fopid``,
+    k = 11: kp, ki, kd, lambda, mu, q1..q4, r_force, r_torque (see
+    :mod:`wmr_gym.gains`); ``controller="kanayama_lqr"`` has 9, and so on
+    (``wmr_gym.available_controllers()``, ``env.unwrapped.problem.controller``).
+    The physical vector is ``info["gains"]``. Finite actions outside [-1, 1] are
+    clipped and named in ``info["clipped"]``; non-finite actions raise ``ValueError``.
 
     ## Observation Space
 
@@ -104,7 +109,7 @@ class WMRTrackEnv(gym.Env):
     (``reward_mode="log_cost"``, better scaled for RL). The cost is the weighted
     sum of MSE(e_x), MSE(e_y), MSE(e_theta) over the control samples (plus an
     optional effort term); a run that diverges gets a finite cost worse than any
-    run that did not. ``info`` holds ``cost`` (raw), ``mse`` (3,), ``gains`` (11,),
+    run that did not. ``info`` holds ``cost`` (raw), ``mse`` (3,), ``gains`` (k,),
     ``diverged``, ``diverge_time``, ``peak_torque`` (N m), ``peak_force`` (N),
     ``peak_speed`` (m/s), ``peak_turn_rate`` (rad/s), ``clipped``.
 
@@ -119,17 +124,21 @@ class WMRTrackEnv(gym.Env):
     ## Arguments
 
     ```python
-    gym.make("WMRTrack-v0", task="s_shape", robot=None, plant=None, controller=None,
-             sim=None, bounds=None, initial_offset=None, task_kwargs=None,
-             reward_mode="cost", render_mode=None, problem=None,
-             scenarios=None, contexts=None, split="train")
+    gym.make("WMRTrack-v0", task="s_shape", controller="lqr_fopid", robot=None, plant=None,
+             controller_config=None, sim=None, bounds=None, initial_offset=None,
+             task_kwargs=None, reward_mode="cost", render_mode=None, problem=None,
+             scenarios=None, contexts=None, split="train", backend=None)
     ```
 
     * ``task``: a registered task name (``wmr_gym.available_tasks()``) or a Task.
-    * ``robot``, ``plant``, ``controller``, ``sim``: :class:`RobotParams`,
+    * ``controller``: a registered controller (``wmr_gym.available_controllers()``)
+      or a :class:`wmr_gym.ControllerSpec`; the action has its parameter count.
+    * ``robot``, ``plant``, ``controller_config``, ``sim``: :class:`RobotParams`,
       :class:`PlantOptions`, :class:`ControllerConfig`, :class:`SimConfig` or dicts
       of their fields.
-    * ``bounds``: (11, 2) physical gain bounds.
+    * ``bounds``: (k, 2) physical parameter bounds (default: the controller's).
+    * ``backend``: ``"compiled"`` (the default: one numba kernel) or ``"numpy"``
+      (the readable reference); ``WMRTRACK_BACKEND`` sets the default.
     * ``initial_offset``: [dX, dY, dtheta] added to the start pose.
     * ``render_mode``: ``"rgb_array"`` for a picture of the last episode's path.
     * ``problem``: a prebuilt :class:`wmr_gym.TuningProblem` instead of the
@@ -151,9 +160,10 @@ class WMRTrackEnv(gym.Env):
         self,
         task="s_shape",
         *,
+        controller=None,
         robot=None,
         plant=None,
-        controller=None,
+        controller_config=None,
         sim=None,
         bounds=None,
         initial_offset=None,
@@ -164,19 +174,22 @@ class WMRTrackEnv(gym.Env):
         scenarios=None,
         contexts=None,
         split: str = "train",
+        backend: str | None = None,
     ) -> None:
         if reward_mode not in REWARD_MODES:
             raise ValueError(f"unknown reward_mode {reward_mode!r}; valid: {list(REWARD_MODES)}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; valid: {self.metadata['render_modes']}")
         options = {
+            "controller": controller,
             "robot": robot,
             "plant": plant,
-            "controller": controller,
+            "controller_config": controller_config,
             "sim": sim,
             "bounds": bounds,
             "initial_offset": initial_offset,
             "task_kwargs": task_kwargs,
+            "backend": backend,
         }
         if problem is not None:
             if not isinstance(problem, TuningProblem):
@@ -190,7 +203,8 @@ class WMRTrackEnv(gym.Env):
         self.reward_mode = reward_mode
         self.render_mode = render_mode
         self.episodes = EpisodeSource(self.problem, scenarios, contexts, split)
-        self.action_space = spaces.Box(-1.0, 1.0, (len(GAIN_NAMES),), dtype=np.float32)
+        self.param_names = self.problem.controller.param_names
+        self.action_space = spaces.Box(-1.0, 1.0, (self.problem.dim,), dtype=np.float32)
         n_obs = len(CONTEXT_FEATURES) if self.episodes.contextual else len(FEATURE_NAMES)
         self.observation_space = spaces.Box(0.0, OBS_HIGH, (n_obs,), dtype=np.float32)
         self.context = None
@@ -205,13 +219,13 @@ class WMRTrackEnv(gym.Env):
         return self._obs.copy(), info
 
     def step(self, action):
-        a, clipped = check_action(action, self.action_space.shape)
+        a, clipped = check_action(action, self.action_space.shape, self.param_names)
         gains = action_to_gains(a, self.problem.bounds)[None, :]
         episode_seed = int(self.np_random.integers(2**63 - 1))
         result = self.episodes.run(gains, [self.context], [episode_seed], record=self.render_mode is not None)
         self._traces = result.traces
         reward = float(reward_from_cost(result.cost, self.reward_mode)[0])
-        info = step_info(result, 0, gains, clipped[None, :])
+        info = step_info(result, 0, gains, clipped[None, :], self.param_names)
         if self.context is not None:
             info["context"] = self.context
         return self._obs.copy(), reward, True, False, info

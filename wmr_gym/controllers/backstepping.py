@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from wmr_gym.controllers.base import KinematicLaw
+from wmr_gym.controllers.base import KinematicLaw, LawKernel
+from wmr_gym.jit import kernel
 
-__all__ = ["BacksteppingKinematics"]
+__all__ = ["BacksteppingKinematics", "backstepping_step"]
 
 
 class BacksteppingKinematics(KinematicLaw):
@@ -45,6 +48,12 @@ class BacksteppingKinematics(KinematicLaw):
         self._z = np.zeros((n_runs, 2))
         self._prev = None
 
+    def kernel(self, *, dt: float, horizon: float, n_runs: int) -> LawKernel:
+        """Rows [k1, k2, k3, ki1, ki2, dt]; state [started, z1, z2, e1_prev, e2_prev]."""
+        n = self.k1.shape[0]
+        params = np.column_stack([self.k1, self.k2, self.k3, self.ki1, self.ki2, np.full(n, float(dt))])
+        return LawKernel(backstepping_step, params, np.zeros((n, 5)))
+
     def __call__(self, err: np.ndarray, ref: np.ndarray) -> np.ndarray:
         e12 = err[:, :2]
         if self._prev is not None:
@@ -55,3 +64,17 @@ class BacksteppingKinematics(KinematicLaw):
         v = v_r * np.cos(e3) + self.k1 * (e12[:, 0] + self.ki1 * self._z[:, 0])
         w = w_r + v_r * (self.k2 * (e12[:, 1] + self.ki2 * self._z[:, 1]) + self.k3 * np.sin(e3))
         return np.stack([v, w], axis=1)
+
+
+@kernel
+def backstepping_step(p, s, err, ref, out):
+    """Compiled :meth:`BacksteppingKinematics.__call__` for one run."""
+    k1, k2, k3, ki1, ki2, dt = p[0], p[1], p[2], p[3], p[4], p[5]
+    if s[0] != 0.0:
+        s[1] += 0.5 * dt * (err[0] + s[3])
+        s[2] += 0.5 * dt * (err[1] + s[4])
+    s[0] = 1.0
+    s[3], s[4] = err[0], err[1]
+    v_r, w_r, e3 = ref[3], ref[4], err[2]
+    out[0] = v_r * math.cos(e3) + k1 * (err[0] + ki1 * s[1])
+    out[1] = w_r + v_r * (k2 * (err[1] + ki2 * s[2]) + k3 * math.sin(e3))

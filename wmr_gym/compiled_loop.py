@@ -1,0 +1,326 @@
+"""The compiled closed loop: every control step of every run in one numba kernel.
+
+The same loop as the numpy reference in :mod:`wmr_gym.simulator`, written per run
+instead of per batch: for each run (in parallel over runs with ``prange`` when the
+batch is large enough to pay for the threads) and each control sample it
+
+1. takes the true world errors (eq. 25) for the metrics,
+2. measures the pose and state (plus the pre-drawn sensor noise), rotates the
+   measured errors into the robot frame,
+3. calls the kinematic law, then the dynamic law (first-class compiled functions:
+   :class:`wmr_gym.controllers.base.LawKernel`, so a new controller needs no edit here),
+4. checks for divergence, zeroes the input of a diverged run,
+5. saturates, adds the disturbance torque, accumulates the metrics and the trace,
+6. advances the plant exactly over the period (the ZOH step of :class:`wmr_gym.model.PlantStep`).
+
+The kernel is compiled once for the law signature (numba ``FunctionType``) and
+cached on disk (``cache=True``): a second process loads it instead of compiling.
+The Python side (:func:`run_loop`) checks every shape and dtype before the call.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from dataclasses import dataclass
+
+import numpy as np
+
+from wmr_gym.controllers.base import LawKernel
+from wmr_gym.jit import HAVE_NUMBA, KERNEL_OPTIONS, disable_compiled, kernel
+
+if HAVE_NUMBA:
+    from numba import prange
+else:  # pragma: no cover - the numpy backend runs instead
+    prange = range
+
+__all__ = ["LoopInputs", "LoopOutputs", "run_loop", "RECORD_FIELDS", "PARALLEL_MIN_RUNS", "compile_time"]
+
+#: Trace columns of the kernel's record array, in order, with their widths.
+RECORD_FIELDS = (("pose", 3), ("errors", 3), ("state", 4), ("command", 2), ("inputs", 4))
+_REC_WIDTH = sum(w for _, w in RECORD_FIELDS)
+#: Batches at least this large run on all of numba's threads (``prange``); smaller ones on one.
+PARALLEL_MIN_RUNS = 8
+
+
+@dataclass(frozen=True)
+class LoopInputs:
+    """Everything the kernel reads, one row a run (built by the simulator's task preparation).
+
+    refs (n_tasks, T, 5) reference samples; task_index (n,) which row of refs a run
+    follows; run_steps (n,) its scored samples; duration (n,) s; t (T,) sample
+    times; pose0 (n, 3), x0 (n, 4) start; plant (n, 24) [exp(a h) (4), phi (4), B
+    row-major (16)]; actuation (n, 8) [limits (4), disturbance (4)]; noise (n, T, 7)
+    or None; dt; max_control; max_position_error.
+    """
+
+    refs: np.ndarray
+    task_index: np.ndarray
+    run_steps: np.ndarray
+    duration: np.ndarray
+    t: np.ndarray
+    pose0: np.ndarray
+    x0: np.ndarray
+    plant: np.ndarray
+    actuation: np.ndarray
+    noise: np.ndarray | None
+    dt: float
+    max_control: float
+    max_position_error: float
+
+
+@dataclass(frozen=True)
+class LoopOutputs:
+    """Per-run accumulators: sq (n, 3) sums of squared errors, effort (n,) sum |u|^2,
+    peak_u (n, 4), peak_x (n, 2) (|V|, |omega|), alive (n,) bool, t_div (n,), rec (n, T, 16) or None."""
+
+    sq: np.ndarray
+    effort: np.ndarray
+    peak_u: np.ndarray
+    peak_x: np.ndarray
+    alive: np.ndarray
+    t_div: np.ndarray
+    rec: np.ndarray | None
+
+
+@kernel(inline="always")
+def _wrap(a):
+    """wrap_angle of :mod:`wmr_gym.errors`, bit for bit; the modulo only when a is out of range."""
+    y = a + math.pi
+    if 0.0 <= y < 2.0 * math.pi:
+        return y - math.pi
+    return y % (2.0 * math.pi) - math.pi
+
+
+@kernel
+def _run_one(i, kin, dyn, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec):
+    """Run i, all its samples: ints[i] = [task, run_steps, samples to simulate],
+    reals[i] = [duration, pose0 (3), x0 (4)], scal = [dt, max_control, max_position_error^2]."""
+    dt, max_control, bound2 = scal[0], scal[1], scal[2]
+    task, run_steps, n_loop = ints[i, 0], ints[i, 1], ints[i, 2]
+    noisy = noise.shape[1] > 0
+    recording = rec.shape[1] > 0
+    pk, sk, pd, sd = kin_p[i], kin_s[i], dyn_p[i], dyn_s[i]
+    pl, ac, out = plant[i], act[i], acc[i]
+    pose = np.empty(3)
+    x = np.empty(4)
+    mpose = np.empty(3)
+    mx = np.empty(4)
+    err = np.empty(3)
+    cmd = np.empty(2)
+    u = np.empty(4)
+    bu = np.empty(4)
+    for j in range(3):
+        pose[j] = reals[i, 1 + j]
+    for j in range(4):
+        x[j] = reals[i, 4 + j]
+    alive = True
+    t_div = reals[i, 0]
+    half_h2 = 0.5 * dt * dt
+    for k in range(n_loop):
+        ref = refs[task, k]
+        ex = ref[0] - pose[0]
+        ey = ref[1] - pose[1]
+        eth = _wrap(ref[2] - pose[2])
+        if noisy:
+            nz = noise[i, k]
+            for j in range(3):
+                mpose[j] = pose[j] + nz[j]
+            for j in range(4):
+                mx[j] = x[j] + nz[3 + j]
+            cx = ref[0] - mpose[0]
+            cy = ref[1] - mpose[1]
+            cth = _wrap(ref[2] - mpose[2])
+        else:
+            for j in range(3):
+                mpose[j] = pose[j]
+            for j in range(4):
+                mx[j] = x[j]
+            cx, cy, cth = ex, ey, eth
+        c, s = math.cos(mpose[2]), math.sin(mpose[2])
+        err[0] = c * cx + s * cy
+        err[1] = c * cy - s * cx
+        err[2] = cth
+        kin(pk, sk, err, ref, cmd)
+        dyn(pd, sd, cmd, mx, u)
+        scored = k < run_steps
+        if alive and scored:
+            bad = not (ex * ex + ey * ey <= bound2)
+            for j in range(4):
+                if not (abs(u[j]) <= max_control):
+                    bad = True
+            if bad:
+                alive = False
+                t_div = k * dt
+        for j in range(4):
+            v = u[j] if alive else 0.0
+            lim = ac[j]
+            if v > lim:
+                v = lim
+            elif v < -lim:
+                v = -lim
+            u[j] = v + ac[4 + j]
+        if alive and scored:
+            out[0] += ex * ex
+            out[1] += ey * ey
+            out[2] += eth * eth
+            out[3] += u[0] * u[0] + u[1] * u[1] + u[2] * u[2] + u[3] * u[3]
+            for j in range(4):
+                out[4 + j] = max(out[4 + j], abs(u[j]))
+            out[8] = max(out[8], abs(x[0]))
+            out[9] = max(out[9], abs(x[1]))
+        if recording:
+            row = rec[i, k]
+            row[0], row[1], row[2] = pose[0], pose[1], pose[2]
+            row[3], row[4], row[5] = ex, ey, eth
+            for j in range(4):
+                row[6 + j] = x[j]
+            row[10], row[11] = cmd[0], cmd[1]
+            for j in range(4):
+                row[12 + j] = u[j]
+        if not alive:
+            if recording:
+                for kk in range(k + 1, rec.shape[1]):
+                    rec[i, kk, :] = rec[i, k, :]
+            break
+        # exact ZOH step of the plant (PlantStep): B u, linear speeds, arc of the mean speed
+        for r in range(4):
+            a = 0.0
+            for j in range(4):
+                a += pl[8 + 4 * r + j] * u[j]
+            bu[r] = a
+        dtheta = dt * x[1] + half_h2 * bu[1]
+        dist = dt * x[0] + half_h2 * bu[0]
+        half = 0.5 * dtheta
+        mid = pose[2] + half
+        chord = dist * (math.sin(half) / half) if half != 0.0 else dist
+        pose[0] = pose[0] + chord * math.cos(mid)
+        pose[1] = pose[1] + chord * math.sin(mid)
+        pose[2] = pose[2] + dtheta
+        for j in range(4):
+            x[j] = x[j] * pl[j] + bu[j] * pl[4 + j]
+    out[10] = 1.0 if alive else 0.0
+    out[11] = t_div
+
+
+def _loop_body(kin, dyn, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec):
+    for i in range(kin_p.shape[0]):
+        _run_one(i, kin, dyn, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec)
+
+
+def _loop_body_parallel(kin, dyn, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec):
+    for i in prange(kin_p.shape[0]):
+        _run_one(i, kin, dyn, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec)
+
+
+_LOOPS: dict[bool, object] = {}
+_LOCK = threading.Lock()
+_COMPILE_SECONDS: dict[bool, float] = {}
+
+
+def _signature():
+    from numba import types
+
+    f2, f3 = types.float64[:, ::1], types.float64[:, :, ::1]
+    f1 = types.float64[::1]
+    law = types.FunctionType(types.void(f1, f1, f1, f1, f1))
+    return types.void(law, law, f2, f2, f2, f2, f3, types.int64[:, ::1], f2, f1, f2, f2, f3, f2, f3)
+
+
+def _loop(parallel: bool):
+    """The loop kernel (serial or over threads), compiled or loaded from the cache on first use."""
+    fn = _LOOPS.get(parallel)
+    if fn is not None:
+        return fn
+    with _LOCK:
+        if parallel not in _LOOPS:
+            import time
+
+            import numba
+
+            t0 = time.perf_counter()
+            body = _loop_body_parallel if parallel else _loop_body
+            _LOOPS[parallel] = numba.njit(_signature(), **KERNEL_OPTIONS, parallel=parallel)(body)
+            _COMPILE_SECONDS[parallel] = time.perf_counter() - t0
+    return _LOOPS[parallel]
+
+
+def compile_time() -> dict[str, float]:
+    """Seconds spent building (compiling or loading) each loop kernel in this process."""
+    return {("parallel" if k else "serial"): v for k, v in _COMPILE_SECONDS.items()}
+
+
+_LAW_SIG = None
+
+
+def _law(step):
+    """A law's step compiled for the first-class signature (from the cache after the first time)."""
+    global _LAW_SIG
+    if _LAW_SIG is None:
+        from numba import types
+
+        f1 = types.float64[::1]
+        _LAW_SIG = types.void(f1, f1, f1, f1, f1)
+    if not hasattr(step, "compile"):
+        raise TypeError(f"{step!r} is not a compiled kernel (decorate it with wmr_gym.jit.kernel)")
+    step.compile(_LAW_SIG)
+    return step
+
+
+def _check(name: str, arr: np.ndarray, shape: tuple, dtype=np.float64) -> np.ndarray:
+    a = np.ascontiguousarray(arr, dtype=dtype)
+    if a.shape != shape:
+        raise ValueError(f"compiled loop: {name} must have shape {shape}, got {a.shape}")
+    return a
+
+
+def run_loop(kin: LawKernel, dyn: LawKernel, inputs: LoopInputs, *, record: bool) -> LoopOutputs:
+    """Run the compiled loop for one batch; every array is checked before entering compiled code.
+
+    Raises :class:`RuntimeError` if the kernel cannot be built (the caller falls back to numpy).
+    """
+    n = inputs.pose0.shape[0]
+    n_tasks, n_steps = inputs.refs.shape[0], inputs.t.shape[0]
+    refs = _check("refs", inputs.refs, (n_tasks, n_steps, 5))
+    if not refs.flags.writeable:  # cached samples are read-only; the kernel's type is a plain array
+        refs = refs.copy()
+    task_index = np.asarray(inputs.task_index)
+    if task_index.shape != (n,) or np.any(task_index < 0) or np.any(task_index >= n_tasks):
+        raise ValueError(f"compiled loop: task_index must be ({n},) in [0, {n_tasks}), got {task_index!r}")
+    run_steps = np.asarray(inputs.run_steps)
+    if run_steps.shape != (n,) or np.any(run_steps < 1) or np.any(run_steps > n_steps):
+        raise ValueError(f"compiled loop: run_steps must be ({n},) in [1, {n_steps}]")
+    for name, law in (("kinematic", kin), ("dynamic", dyn)):
+        if law.params.shape[0] != n:
+            raise ValueError(f"compiled loop: the {name} law has {law.params.shape[0]} rows for {n} runs")
+    ints = np.empty((n, 3), dtype=np.int64)
+    ints[:, 0] = task_index
+    ints[:, 1] = run_steps
+    ints[:, 2] = n_steps if record else run_steps
+    reals = np.empty((n, 8))
+    reals[:, 0] = _check("duration", inputs.duration, (n,))
+    reals[:, 1:4] = _check("pose0", inputs.pose0, (n, 3))
+    reals[:, 4:8] = _check("x0", inputs.x0, (n, 4))
+    scal = np.array([inputs.dt, inputs.max_control, inputs.max_position_error**2], dtype=np.float64)
+    plant = _check("plant", inputs.plant, (n, 24))
+    act = _check("actuation", inputs.actuation, (n, 8))
+    noise = np.zeros((n, 0, 7)) if inputs.noise is None else _check("noise", inputs.noise, (n, n_steps, 7))
+    acc = np.zeros((n, 12))
+    rec = np.zeros((n, n_steps if record else 0, _REC_WIDTH))
+    kin_s, dyn_s = kin.state.copy(), dyn.state.copy()
+    try:
+        loop = _loop(n >= PARALLEL_MIN_RUNS)
+        kin_step, dyn_step = _law(kin.step), _law(dyn.step)
+    except Exception as exc:  # numba present but failing: one warning, then the numpy path
+        disable_compiled(f"{type(exc).__name__}: {exc}")
+        raise RuntimeError("compiled loop unavailable") from exc
+    loop(kin_step, dyn_step, kin.params, kin_s, dyn.params, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec)
+    return LoopOutputs(
+        sq=acc[:, 0:3],
+        effort=acc[:, 3],
+        peak_u=acc[:, 4:8],
+        peak_x=acc[:, 8:10],
+        alive=acc[:, 10] != 0.0,
+        t_div=acc[:, 11].copy(),
+        rec=rec if record else None,
+    )

@@ -1,0 +1,162 @@
+"""The built-in controllers: the paper's hybrid LQR-FOPID and the controllers it is compared with.
+
+Each is a :class:`~wmr_gym.controllers.registry.ControllerSpec` registered here
+(the baselines' sources and readings: ``docs/design.md``, "Baselines"):
+
+================== ====== =============================================================
+name               k      controller
+================== ====== =============================================================
+lqr_fopid          11     the paper's hybrid, gains of :mod:`wmr_gym.gains` (the default)
+paper_gains        13     the paper's published optimum (mu, not printed, = 0); fixed
+kanayama_lqr       9      Kanayama et al. 1990 kinematics + the same LQR dynamic loop
+integral_backstepping 11  integral action on Kanayama's errors (after [11]) + LQR
+bsc_fopid          13     backstepping kinematics + a FOPID per velocity channel (after [5])
+pid_lqr            9      the hybrid with lambda = mu = 0 (D^0 = identity)
+pid_lqr_integer    9      the hybrid with lambda = mu = 1 (a true PID)
+================== ====== =============================================================
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wmr_gym.controllers.backstepping import BacksteppingKinematics
+from wmr_gym.controllers.base import CascadeController
+from wmr_gym.controllers.fopid_velocity import FOPIDVelocityDynamics
+from wmr_gym.controllers.hybrid import HybridController
+from wmr_gym.controllers.lqr_tracking import LQRDynamics
+from wmr_gym.controllers.registry import ControllerSpec, register_controller
+from wmr_gym.gains import DEFAULT_GAIN_BOUNDS, GAIN_NAMES, HYBRID_PARAM_NAMES, PAPER_HYBRID_PARAMS, expand_gains
+
+__all__: list[str] = []
+
+_ANY, _ORDER, _WEIGHT, _POSITIVE = "(-inf, inf)", "[0, 1]", "[0, inf)", "(0, inf)"
+_B = np.array(DEFAULT_GAIN_BOUNDS)
+_P = PAPER_HYBRID_PARAMS
+_HYBRID_DOMAIN = (_ANY,) * 3 + (_ORDER,) * 2 + (_WEIGHT,) * 4 + (_POSITIVE,) * 2
+_LQR_NAMES = GAIN_NAMES[5:]
+_LQR_BOUNDS = tuple(map(tuple, _B[5:]))
+_LQR_DOMAIN = _HYBRID_DOMAIN[5:]
+_LQR_DEFAULT = tuple(_P[5:9]) + ((_P[9] + _P[10]) / 2, (_P[11] + _P[12]) / 2)
+_BS_NAMES = ("k1", "k2", "k3")
+_BS_BOUNDS = ((0.0, 5.0), (0.0, 400.0), (0.0, 40.0))
+_BS_DEFAULT = (1.0, 100.0, 10.0)
+_FOPID_CH = (
+    ("kp", (0.0, 20.0), 5.0, _ANY),
+    ("ki", (0.0, 20.0), 1.0, _ANY),
+    ("kd", (0.0, 2.0), 0.05, _ANY),
+    ("lambda", (0.0, 1.0), 0.5, _ORDER),
+    ("mu", (0.0, 1.0), 0.5, _ORDER),
+)
+_PID = tuple(zip(GAIN_NAMES[:3], map(tuple, _B[:3]), _P[:3], strict=True))
+
+
+def _lqr(p: np.ndarray, robot, config) -> LQRDynamics:
+    """The LQR loop from (n, 6) [q1..q4, r_force, r_torque]."""
+    full = expand_gains(np.concatenate([np.zeros((p.shape[0], 5)), p], axis=1))
+    return LQRDynamics(full[:, 5:9], full[:, 9:13], robot, config)
+
+
+def _kanayama(p, robot, config):
+    kin = np.concatenate([p[:, :3], np.zeros((p.shape[0], 2))], axis=1)
+    return CascadeController(BacksteppingKinematics(kin), _lqr(p[:, 3:], robot, config), p.shape[0])
+
+
+def _integral_backstepping(p, robot, config):
+    return CascadeController(BacksteppingKinematics(p[:, :5]), _lqr(p[:, 5:], robot, config), p.shape[0])
+
+
+def _bsc_fopid(p, robot, config):
+    kin = np.concatenate([p[:, :3], np.zeros((p.shape[0], 2))], axis=1)
+    return CascadeController(BacksteppingKinematics(kin), FOPIDVelocityDynamics(p[:, 3:], robot), p.shape[0])
+
+
+def _orders_fixed(order: float):
+    def build(p, robot, config):
+        g = np.concatenate([p[:, :3], np.full((p.shape[0], 2), order), p[:, 3:]], axis=1)
+        return HybridController.from_gains(g, robot, config)
+
+    return build
+
+
+def _ablation(name: str, label: str, description: str, order: float) -> ControllerSpec:
+    return ControllerSpec(
+        name=name,
+        label=label,
+        description=description,
+        param_names=GAIN_NAMES[:3] + _LQR_NAMES,
+        bounds=tuple(b for _, b, _ in _PID) + _LQR_BOUNDS,
+        default=tuple(d for _, _, d in _PID) + _LQR_DEFAULT,
+        domain=(_ANY,) * 3 + _LQR_DOMAIN,
+        build=_orders_fixed(order),
+    )
+
+
+_SPECS = (
+    ControllerSpec(
+        name="lqr_fopid",
+        label="LQR-FOPID (the paper's hybrid)",
+        description="FOPID kinematic loop + LQR dynamic loop with feed-forward; the 11-dim gain vector.",
+        param_names=GAIN_NAMES,
+        bounds=DEFAULT_GAIN_BOUNDS,
+        default=tuple(_P[:9]) + _LQR_DEFAULT[4:],
+        domain=_HYBRID_DOMAIN,
+        build=lambda p, robot, config: HybridController.from_gains(p, robot, config),
+    ),
+    ControllerSpec(
+        name="paper_gains",
+        label="LQR-FOPID, paper's published optimum",
+        description="The 13 published values (mu, not printed, taken as 0), run exactly; not tuned.",
+        param_names=HYBRID_PARAM_NAMES,
+        bounds=tuple(map(tuple, _B[:9])) + (tuple(_B[9]),) * 2 + (tuple(_B[10]),) * 2,
+        default=tuple(float(v) for v in _P),
+        domain=_HYBRID_DOMAIN[:9] + (_POSITIVE,) * 4,
+        build=lambda p, robot, config: HybridController(p, robot, config),
+        tunable=False,
+    ),
+    ControllerSpec(
+        name="kanayama_lqr",
+        label="Kanayama backstepping + LQR",
+        description="Kanayama et al. 1990 on the kinematic loop, the same LQR dynamic loop as the hybrid.",
+        param_names=_BS_NAMES + _LQR_NAMES,
+        bounds=_BS_BOUNDS + _LQR_BOUNDS,
+        default=_BS_DEFAULT + _LQR_DEFAULT,
+        domain=(_ANY,) * 3 + _LQR_DOMAIN,
+        build=_kanayama,
+    ),
+    ControllerSpec(
+        name="integral_backstepping",
+        label="integral backstepping + LQR (after [11])",
+        description="Integral action on Kanayama's errors (standing for Rabbani and Memon 2021), same LQR loop.",
+        param_names=_BS_NAMES + ("ki1", "ki2") + _LQR_NAMES,
+        bounds=_BS_BOUNDS + ((0.0, 2.0), (0.0, 2.0)) + _LQR_BOUNDS,
+        default=_BS_DEFAULT + (0.2, 0.2) + _LQR_DEFAULT,
+        domain=(_ANY,) * 5 + _LQR_DOMAIN,
+        build=_integral_backstepping,
+    ),
+    ControllerSpec(
+        name="bsc_fopid",
+        label="BSC-FOPID (after [5])",
+        description="Backstepping kinematic loop, one FOPID per velocity channel on the dynamic loop (Xu et al. 2022).",
+        param_names=_BS_NAMES + tuple(f"{n}_v" for n, *_ in _FOPID_CH) + tuple(f"{n}_w" for n, *_ in _FOPID_CH),
+        bounds=_BS_BOUNDS + tuple(b for _, b, _, _ in _FOPID_CH) * 2,
+        default=_BS_DEFAULT + tuple(d for _, _, d, _ in _FOPID_CH) * 2,
+        domain=(_ANY,) * 3 + tuple(dom for *_, dom in _FOPID_CH) * 2,
+        build=_bsc_fopid,
+    ),
+    _ablation(
+        "pid_lqr",
+        "PID-LQR ablation (lambda = mu = 0)",
+        "The hybrid with the fractional orders fixed at 0: D^0 is the identity.",
+        0.0,
+    ),
+    _ablation(
+        "pid_lqr_integer",
+        "PID-LQR ablation (lambda = mu = 1)",
+        "The hybrid with integer orders 1: a true integral and derivative, isolating the fractional orders.",
+        1.0,
+    ),
+)
+
+for _spec in _SPECS:
+    register_controller(_spec)

@@ -1,0 +1,208 @@
+"""Controllers as registered specs: what ``make_objective`` and ``WMRTrack-v0`` tune.
+
+A :class:`ControllerSpec` names a controller, its parameters, their default search
+box and the domain the simulator accepts, and says how an (n, k) parameter matrix
+becomes a batched :class:`~wmr_gym.controllers.base.Controller` (whose laws give
+their compiled kernels, :class:`~wmr_gym.controllers.base.LawKernel`). Specs are
+registered by name, in the manner of Gymnasium's ``register``:
+
+>>> import wmr_gym
+>>> "kanayama_lqr" in wmr_gym.available_controllers()
+True
+>>> objective = wmr_gym.make_objective("circle", controller="kanayama_lqr")
+
+Adding a controller is one file (its laws, each with a numpy ``__call__`` and a
+compiled ``kernel``) and one :func:`register_controller` call; the simulator is
+not edited (``docs/design.md``, "Adding a controller").
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from wmr_gym.config import ControllerConfig, RobotParams
+from wmr_gym.controllers.base import Controller
+
+__all__ = [
+    "ControllerSpec",
+    "Interval",
+    "register_controller",
+    "controller_spec",
+    "available_controllers",
+    "DEFAULT_CONTROLLER",
+]
+
+Builder = Callable[[np.ndarray, RobotParams, ControllerConfig], Controller]
+DEFAULT_CONTROLLER = "lqr_fopid"
+_INTERVAL = re.compile(r"^\s*([\[(])\s*([^,\s]+)\s*,\s*([^\])\s]+)\s*([\])])\s*$")
+
+
+@dataclass(frozen=True)
+class Interval:
+    """A parameter's domain, parsed from text such as ``"[0, 1]"``, ``"[0, inf)"`` or ``"(0, inf)"``."""
+
+    lo: float
+    hi: float
+    lo_open: bool
+    hi_open: bool
+
+    @classmethod
+    def parse(cls, text: str) -> Interval:
+        m = _INTERVAL.match(text)
+        if not m:
+            raise ValueError(f"not an interval: {text!r} (write e.g. '[0, 1]', '(0, inf)')")
+        lo, hi = float(m.group(2)), float(m.group(3))
+        if not lo <= hi:
+            raise ValueError(f"empty interval {text!r}")
+        return cls(lo, hi, m.group(1) == "(", m.group(4) == ")")
+
+    def contains(self, v: np.ndarray) -> np.ndarray:
+        above = v > self.lo if self.lo_open else v >= self.lo
+        below = v < self.hi if self.hi_open else v <= self.hi
+        return above & below
+
+    def __str__(self) -> str:
+        def num(x: float) -> str:
+            return "inf" if x == math.inf else "-inf" if x == -math.inf else f"{x:g}"
+
+        return f"{'(' if self.lo_open else '['}{num(self.lo)}, {num(self.hi)}{')' if self.hi_open else ']'}"
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """A tunable controller of the simulator.
+
+    Attributes
+    ----------
+    name : str
+        Registry key (``controller="..."``).
+    label, description : str
+        For tables and docs.
+    param_names : tuple of str
+        The k parameters, in order.
+    bounds : tuple of k (lo, hi)
+        The default search box.
+    default : tuple of k floats
+        Reasonable hand-picked values (for a fixed controller, its values).
+    domain : tuple of k interval strings
+        Where the simulator accepts each parameter (``"[0, 1]"``, ``"(0, inf)"``...).
+    build : callable (params (n, k), robot, config) -> Controller
+        The batched controller for checked parameters.
+    tunable : bool
+        False for a fixed controller (the paper's published optimum): evaluated, not tuned.
+    """
+
+    name: str
+    label: str
+    description: str
+    param_names: tuple[str, ...]
+    bounds: tuple[tuple[float, float], ...]
+    default: tuple[float, ...]
+    domain: tuple[str, ...]
+    build: Builder
+    tunable: bool = True
+
+    def __post_init__(self) -> None:
+        k = len(self.param_names)
+        if len(set(self.param_names)) != k:
+            raise ValueError(f"controller {self.name!r}: parameter names repeat: {self.param_names}")
+        for field_name in ("bounds", "default", "domain"):
+            if len(getattr(self, field_name)) != k:
+                raise ValueError(f"controller {self.name!r}: {field_name} needs {k} entries, one per parameter")
+        object.__setattr__(self, "_intervals", tuple(Interval.parse(d) for d in self.domain))
+        self.check_bounds(self.bounds)
+        self.check_params(np.array(self.default)[None], name=f"{self.name} default")
+
+    @property
+    def dim(self) -> int:
+        return len(self.param_names)
+
+    @property
+    def intervals(self) -> tuple[Interval, ...]:
+        return self._intervals  # type: ignore[attr-defined]
+
+    def check_bounds(self, bounds) -> np.ndarray:
+        """Validate a search box (k, 2): finite, lower < upper, inside the domain. Returns it as floats."""
+        b = np.array(bounds, dtype=float)
+        if b.shape != (self.dim, 2):
+            raise ValueError(f"{self.name} bounds must have shape ({self.dim}, 2), got {b.shape}")
+        bad = [self.param_names[i] for i in range(self.dim) if not (np.isfinite(b[i]).all() and b[i, 0] < b[i, 1])]
+        if bad:
+            raise ValueError(f"{self.name} bounds must be finite with lower < upper; bad entries: {bad}")
+        outside = [
+            f"{name} {tuple(b[i])} not within {iv}"
+            for i, (name, iv) in enumerate(zip(self.param_names, self.intervals, strict=True))
+            if not iv.contains(b[i]).all()
+        ]
+        if outside:
+            raise ValueError(f"{self.name} bounds outside the controller's domain: {'; '.join(outside)}")
+        return b
+
+    def check_params(self, params, bounds=None, *, name: str = "params") -> np.ndarray:
+        """Return ``params`` as an (n, k) float array, or raise ValueError naming the bad entries.
+
+        Wrong width names the expected parameters; non-finite entries and entries
+        outside the domain are listed (row, name, value); with ``bounds``, so are
+        entries outside them.
+        """
+        p = np.array(params, dtype=float)
+        if p.ndim == 1:
+            p = p[None, :]
+        if p.ndim != 2 or p.shape[1] != self.dim:
+            raise ValueError(
+                f"{name} must have shape (n, {self.dim}) for controller {self.name!r} "
+                f"({', '.join(self.param_names)}), got {np.shape(params)}"
+            )
+        bad = np.argwhere(~np.isfinite(p))
+        if bad.size:
+            where = ", ".join(f"[{r}, {self.param_names[c]}]={p[r, c]}" for r, c in bad[:10])
+            raise ValueError(f"{name} has non-finite entries: {where}")
+        inside = np.column_stack([iv.contains(p[:, i]) for i, iv in enumerate(self.intervals)])
+        out = np.argwhere(~inside)
+        if out.size:
+            where = ", ".join(
+                f"[{r}, {self.param_names[c]}]={p[r, c]:.6g} not in {self.intervals[c]}" for r, c in out[:10]
+            )
+            raise ValueError(f"{name} outside the controller's domain: {where}")
+        if bounds is not None:
+            b = np.asarray(bounds, dtype=float)
+            out = np.argwhere((p < b[:, 0]) | (p > b[:, 1]))
+            if out.size:
+                where = ", ".join(f"[{r}, {self.param_names[c]}]={p[r, c]:.6g}" for r, c in out[:10])
+                raise ValueError(f"{name} outside the bounds: {where}")
+        return p
+
+    def controller(self, params, robot: RobotParams | None = None, config: ControllerConfig | None = None):
+        """The batched :class:`Controller` of (n, k) parameters (checked first)."""
+        return self.build(self.check_params(params), robot or RobotParams(), config or ControllerConfig())
+
+
+_REGISTRY: dict[str, ControllerSpec] = {}
+
+
+def register_controller(spec: ControllerSpec, *, overwrite: bool = False) -> None:
+    """Add a controller to the registry (``overwrite=True`` to replace one)."""
+    if not isinstance(spec, ControllerSpec):
+        raise TypeError(f"register_controller takes a ControllerSpec, got {type(spec).__name__}")
+    if spec.name in _REGISTRY and not overwrite:
+        raise ValueError(f"controller {spec.name!r} is already registered (pass overwrite=True to replace it)")
+    _REGISTRY[spec.name] = spec
+
+
+def available_controllers() -> tuple[str, ...]:
+    """Names of the registered controllers."""
+    return tuple(_REGISTRY)
+
+
+def controller_spec(name: str | ControllerSpec) -> ControllerSpec:
+    """The registered spec of ``name`` (a spec is returned as it is)."""
+    if isinstance(name, ControllerSpec):
+        return name
+    if not isinstance(name, str) or name not in _REGISTRY:
+        raise ValueError(f"unknown controller {name!r}; available controllers: {list(available_controllers())}")
+    return _REGISTRY[name]

@@ -1,0 +1,105 @@
+"""The compiler backend: numba if it is there, and the choice between the two simulators.
+
+Two backends run the same closed loop (see :mod:`wmr_gym.simulator`):
+
+* ``"compiled"`` (the default): one numba kernel runs every control step of every
+  run (:mod:`wmr_gym.kernels`); the controllers' laws give their step functions
+  and packed per-run parameters (:class:`wmr_gym.controllers.base.LawKernel`).
+* ``"numpy"``: the readable reference, vectorised over the runs with one Python
+  iteration per control step.
+
+:func:`resolve_backend` turns a request (``None``, ``"compiled"``, ``"numpy"``) into
+the backend that runs. ``WMRTRACK_BACKEND=numpy`` in the environment forces the
+numpy path. If numba is missing or a kernel fails to compile, a warning says so
+once and the numpy path runs: ``import wmr_gym`` never fails for want of numba.
+
+:func:`kernel` is the decorator for the jitted pieces (a law's step function and
+its helpers): ``numba.njit(cache=True)`` with compilation deferred to first use,
+or the plain Python function when numba is absent.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from collections.abc import Callable
+
+__all__ = ["BACKENDS", "HAVE_NUMBA", "kernel", "resolve_backend", "disable_compiled", "compiled_available"]
+
+BACKENDS = ("compiled", "numpy")
+ENV_VAR = "WMRTRACK_BACKEND"
+
+try:  # pragma: no cover - exercised by the environment, not by a test branch
+    import numba as _numba
+
+    HAVE_NUMBA = True
+    _IMPORT_ERROR: str | None = None
+except Exception as exc:  # pragma: no cover - numba missing or broken
+    _numba = None
+    HAVE_NUMBA = False
+    _IMPORT_ERROR = f"{type(exc).__name__}: {exc}"
+
+_disabled_reason: str | None = None if HAVE_NUMBA else f"numba could not be imported ({_IMPORT_ERROR})"
+_warned = False
+
+
+#: Options of every compiled function: cached on disk; IEEE division (x / 0 is inf or NaN, as
+#: in numpy, so a diverging run is scored, not raised).
+KERNEL_OPTIONS = {"cache": True, "error_model": "numpy"}
+
+
+def kernel(fn: Callable | None = None, **options):
+    """Mark a function as compiled code: ``numba.njit(**KERNEL_OPTIONS, **options)``, compiled on first use.
+
+    Without numba the function is returned as it is (the numpy backend never calls it).
+    """
+
+    def wrap(f: Callable):
+        if _numba is None:
+            return f
+        return _numba.njit(**{**KERNEL_OPTIONS, **options})(f)
+
+    return wrap if fn is None else wrap(fn)
+
+
+def disable_compiled(reason: str) -> None:
+    """Switch the compiled backend off for this process (after a compile failure), with one warning."""
+    global _disabled_reason
+    _disabled_reason = reason
+    _warn_once()
+
+
+def _warn_once() -> None:
+    global _warned
+    if not _warned:
+        _warned = True
+        warnings.warn(
+            f"wmr_gym: the compiled simulator is unavailable ({_disabled_reason}); running the numpy path "
+            "(same results, ~50-500x slower). Install numba to get the compiled loop.",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+
+
+def compiled_available() -> bool:
+    """Whether the compiled backend can run in this process."""
+    return _disabled_reason is None
+
+
+def resolve_backend(backend: str | None) -> str:
+    """The backend that runs for a request: ``None`` (default), ``"compiled"`` or ``"numpy"``.
+
+    ``None`` means ``$WMRTRACK_BACKEND`` if set, else ``"compiled"``. A request for
+    ``"compiled"`` that cannot be met (numba missing or failing) warns once and
+    gives ``"numpy"``.
+    """
+    if backend is None:
+        backend = os.environ.get(ENV_VAR, "").strip().lower() or "compiled"
+        if backend not in BACKENDS:
+            raise ValueError(f"{ENV_VAR}={backend!r} is not a backend; valid: {list(BACKENDS)}")
+    elif backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; valid: {list(BACKENDS)}")
+    if backend == "compiled" and _disabled_reason is not None:
+        _warn_once()
+        return "numpy"
+    return backend
