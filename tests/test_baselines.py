@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from baselines import available_baselines, make_baseline, reproduce
-from wmr_gym import make_objective
 from tuners.leaderboard import LeaderboardStore
+from wmr_gym import make_objective
 
 TASKS = ("s_shape", "circle", "figure8")
 

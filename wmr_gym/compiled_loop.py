@@ -250,20 +250,21 @@ def compile_time() -> dict[str, float]:
     return {("parallel" if k else "serial"): v for k, v in _COMPILE_SECONDS.items()}
 
 
-_LAW_SIG = None
+_READY_LAWS: dict[int, object] = {}
 
 
 def _law(step):
-    """A law's step compiled for the first-class signature (from the cache after the first time)."""
-    global _LAW_SIG
-    if _LAW_SIG is None:
-        from numba import types
-
-        f1 = types.float64[::1]
-        _LAW_SIG = types.void(f1, f1, f1, f1, f1)
+    """A law's step compiled for the first-class signature (from the disk cache after the first time)."""
+    ready = _READY_LAWS.get(id(step))
+    if ready is not None:
+        return ready
     if not hasattr(step, "compile"):
         raise TypeError(f"{step!r} is not a compiled kernel (decorate it with wmr_gym.jit.kernel)")
-    step.compile(_LAW_SIG)
+    from numba import types
+
+    f1 = types.float64[::1]
+    step.compile(types.void(f1, f1, f1, f1, f1))
+    _READY_LAWS[id(step)] = step  # module-level functions: they live as long as the process
     return step
 
 

@@ -349,13 +349,14 @@ class FractionalMemory:
             return np.where(self._identity, flat, 0.0).reshape(self.n_channels, -1).T, np.zeros_like(e)
         prev = self._prev
         modes = self._modes
-        integral = np.einsum("jk,jk->k", modes, self._w_hist_int)
+        # sums over the modes j = 0..J-1 in order (not BLAS): batch-independent, equal to the compiled loop
+        integral = (modes * self._w_hist_int).sum(axis=0)
         integral += self._c_int * (flat + self._lam * prev)
         # Caputo history from the same modes: V_j = e(t) - e(0) exp(-rho_j t) - rho_j U_j.
-        derivative = np.einsum("jk,jk->k", modes, self._w_hist_der)
+        derivative = (modes * self._w_hist_der).sum(axis=0)
         derivative += self._sum_der * prev + self._c_der * (flat - prev)
         if np.any(self._e0):
-            tail0 = self._w_der @ np.exp(-self._rho * (self._k * self.h))  # (n,)
+            tail0 = (self._w_der.T * np.exp(-self._rho * (self._k * self.h))[:, None]).sum(axis=0)  # (n,)
             derivative -= np.tile(tail0, self.n_channels) * self._e0
         modes *= self._decay
         modes += self._m1 * prev

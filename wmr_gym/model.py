@@ -99,8 +99,13 @@ class InverseDynamics:
         self.b_inv_t = np.linalg.inv(b).T
 
     def __call__(self, xdot: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """u (n, 4) for wanted derivatives xdot (n, 4) at states x (n, 4)."""
-        return (xdot - self.a_diag * x) @ self.b_inv_t
+        """u (n, 4) for wanted derivatives xdot (n, 4) at states x (n, 4).
+
+        Summed term by term in a fixed order (not BLAS), so a run's input does not
+        depend on the batch it is in and equals the compiled loop's bit for bit.
+        """
+        d = xdot - self.a_diag * x
+        return (d[:, :, None] * self.b_inv_t[None]).sum(axis=1)
 
     def packed(self) -> np.ndarray:
         """[A diagonal (4), B^-T row-major (16)] for :func:`inverse_dynamics_step`."""
@@ -144,7 +149,6 @@ class PlantStep:
         if np.any(a_diag[..., :2] != 0.0):
             raise ValueError("PlantStep needs an undamped body: A[0, 0] = A[1, 1] = 0 (eq. 22)")
         self.b = np.asarray(b, dtype=float)
-        self._bt = self.b.T if self.b.ndim == 2 else None
         self.h = float(h)
         self._decay = np.exp(a_diag * h)
         self._phi = _phi(a_diag, h)
@@ -155,10 +159,9 @@ class PlantStep:
         return np.concatenate([np.broadcast_to(self._decay, (n, 4)), np.broadcast_to(self._phi, (n, 4)), b], axis=1)
 
     def forced(self, u: np.ndarray) -> np.ndarray:
-        """B u for a batch of inputs u (n, 4)."""
-        if self._bt is not None:
-            return u @ self._bt
-        return (self.b * u[:, None, :]).sum(axis=2)  # row by row: independent of the batch size
+        """B u for a batch of inputs u (n, 4), row by row in a fixed order (independent of the batch)."""
+        b = self.b if self.b.ndim == 3 else self.b[None]
+        return (b * u[:, None, :]).sum(axis=2)
 
     def __call__(self, pose: np.ndarray, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Advance pose (n, 3) and x (n, 4) by one period under inputs u (n, 4)."""

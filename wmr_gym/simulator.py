@@ -28,6 +28,7 @@ from __future__ import annotations
 import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -175,6 +176,18 @@ class Actuation:
         return u
 
 
+@lru_cache(maxsize=256)
+def _shared_plant_step(robot: RobotParams, plant: PlantOptions, dt: float) -> PlantStep:
+    return PlantStep(*plant_matrices(robot, plant), dt)
+
+
+def plant_step(robot: RobotParams, plant: PlantOptions | Sequence[PlantOptions], dt: float) -> PlantStep:
+    """The exact ZOH plant step of one shared plant (cached: configs are frozen) or of one per run."""
+    if isinstance(plant, PlantOptions):
+        return _shared_plant_step(robot, plant, float(dt))
+    return PlantStep(*plant_matrices(robot, plant), dt)
+
+
 def plant_matrices(robot: RobotParams, plant: PlantOptions | Sequence[PlantOptions]):
     """Diagonal of A and B of the simulated plant: (4,), (4, 4) shared, or (n, 4), (n, 4, 4)."""
     if isinstance(plant, PlantOptions):
@@ -187,12 +200,27 @@ def plant_matrices(robot: RobotParams, plant: PlantOptions | Sequence[PlantOptio
 _REFERENCE_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
+def _task_cache(task: Task) -> dict:
+    try:
+        return _REFERENCE_CACHE.setdefault(task, {})
+    except TypeError:  # a task that cannot be weakly referenced: no cache
+        return {}
+
+
+def start_pose(task: Task) -> np.ndarray:
+    """``task.start_pose``, cached per task (read-only)."""
+    per_task = _task_cache(task)
+    pose = per_task.get("start")
+    if pose is None:
+        pose = np.array(task.start_pose, dtype=float)
+        pose.setflags(write=False)
+        per_task["start"] = pose
+    return pose
+
+
 def reference_samples(task: Task, dt: float, n_steps: int) -> np.ndarray:
     """``task.reference`` at the n_steps control samples of period dt, (T, 5); cached per task, read-only."""
-    try:
-        per_task = _REFERENCE_CACHE.setdefault(task, {})
-    except TypeError:  # a task that cannot be weakly referenced: no cache
-        per_task = {}
+    per_task = _task_cache(task)
     key = (float(dt), int(n_steps))
     ref = per_task.get(key)
     if ref is None:
@@ -260,7 +288,7 @@ def _batch_tasks(task, n: int, dt: float):
         duration = float(task.duration)
         t = sample_times(duration, dt)
         refs = reference_samples(task, dt, t.size)
-        pose = np.tile(task.start_pose, (n, 1))
+        pose = np.tile(start_pose(task), (n, 1))
         return t, refs, refs[None], np.zeros(n, dtype=np.int64), np.full(n, t.size), duration, pose
     tasks = list(task)
     if len(tasks) != n:
@@ -278,7 +306,7 @@ def _batch_tasks(task, n: int, dt: float):
         index[i] = first[id(tk)]
     unique = np.stack([reference_samples(tk, dt, t.size) for tk in distinct])  # (n_tasks, T, 5)
     refs = np.ascontiguousarray(np.swapaxes(unique[index], 0, 1))  # (T, n, 5)
-    pose = np.stack([tk.start_pose for tk in tasks])
+    pose = np.stack([start_pose(tk) for tk in tasks])
     return t, refs, unique, index, run_steps, duration, pose
 
 
@@ -316,7 +344,7 @@ def prepare_batch(
         duration=duration,
         pose0=pose,
         x0=np.zeros((n, 4)),
-        advance=PlantStep(*plant_matrices(robot, plant), dt),
+        advance=plant_step(robot, plant, dt),
         actuate=Actuation(plant),
         noise=_noise(plants, seeds, n, t.size),
     )

@@ -76,7 +76,7 @@ class LQRDynamics(DynamicLaw):
         xdot_ref = step * self._inv_dt if self.config.feedforward else np.zeros_like(x_ref)
         w += step
         u_ff = self.inverse(xdot_ref, x_ref)
-        return u_ff - np.einsum("nij,nj->ni", self.k, x - x_ref)
+        return u_ff - (self.k * (x - x_ref)[:, None, :]).sum(axis=2)  # fixed order, as the compiled loop
 
 
 @kernel

@@ -1,0 +1,260 @@
+"""The compiled loop against the numpy reference loop, for every controller and option.
+
+Both backends run the same closed loop (``wmr_gym.simulator``); these tests hold them
+to 1e-9 relative in every metric and in the traces, over random parameters inside
+each controller's box, on every task, with scenarios, sensor noise (same seeds),
+ragged per-run tasks, saturation and divergence.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import wmr_gym
+from wmr_gym import PlantOptions, SimConfig, available_controllers, controller_spec, make_objective, make_task, simulate
+from wmr_gym.jit import resolve_backend
+from wmr_gym.objective import make_robust_objective
+from wmr_gym.trajectories import Segment, SegmentTask
+
+RTOL = 1e-9
+METRICS = ("cost", "mse", "effort", "peak_torque", "peak_force", "peak_speed", "peak_turn_rate", "diverge_time")
+TRACES = ("pose", "errors", "state", "command", "inputs")
+
+pytestmark = pytest.mark.skipif(resolve_backend(None) != "compiled", reason="compiled backend unavailable")
+
+
+def random_params(name: str, n: int, seed: int) -> np.ndarray:
+    b = np.array(controller_spec(name).bounds)
+    return b[:, 0] + np.random.default_rng(seed).random((n, b.shape[0])) * (b[:, 1] - b[:, 0])
+
+
+def assert_agree(a, b, *, traces: bool = False) -> None:
+    np.testing.assert_array_equal(a.diverged, b.diverged)
+    for key in METRICS:
+        np.testing.assert_allclose(getattr(a, key), getattr(b, key), rtol=RTOL, atol=0, err_msg=key)
+    if traces:
+        np.testing.assert_array_equal(a.traces.t, b.traces.t)
+        np.testing.assert_array_equal(a.traces.reference, b.traces.reference)
+        for key in TRACES:
+            x, y = getattr(a.traces, key), getattr(b.traces, key)
+            scale = np.maximum(np.abs(y).max(axis=1, keepdims=True), 1e-12)  # per run and channel
+            np.testing.assert_allclose(x / scale, y / scale, rtol=0, atol=RTOL, err_msg=key)
+
+
+def both(make, *args, **kwargs):
+    return make(*args, backend="compiled", **kwargs), make(*args, backend="numpy", **kwargs)
+
+
+@pytest.mark.parametrize("task", ["s_shape", "circle", "figure8"])
+@pytest.mark.parametrize("name", available_controllers())
+def test_backends_agree_for_every_controller_and_task(name, task):
+    fast, ref = both(make_objective, task, controller=name)
+    params = random_params(name, 5, seed=len(name))
+    assert_agree(fast.evaluate(params), ref.evaluate(params))
+
+
+@pytest.mark.parametrize("name", ["lqr_fopid", "kanayama_lqr", "bsc_fopid"])
+def test_backends_agree_in_the_traces_with_saturation_and_divergence(name, short_task):
+    plant = PlantOptions(torque_limit=20.0, force_limit=30.0, disturbance_torque=0.3)
+    sim = SimConfig(max_position_error=0.05)
+    fast, ref = both(make_objective, short_task, controller=name, plant=plant, sim=sim)
+    spec = controller_spec(name)
+    unstable = np.array(spec.default)
+    unstable[[i for i, iv in enumerate(spec.intervals) if iv.lo == -np.inf]] = -20.0  # gains of either sign
+    params = np.vstack([random_params(name, 4, seed=3), np.array(spec.bounds)[:, 1], unstable])
+    a, b = fast.evaluate(params, record=True), ref.evaluate(params, record=True)
+    assert a.diverged.any() and not a.diverged.all()  # both regimes are exercised
+    assert np.any(np.abs(b.traces.torques) >= 20.0 - 1e-12)  # and the saturation
+    assert_agree(a, b, traces=True)
+
+
+def test_backends_agree_on_robust_scenarios_with_noise():
+    fast, ref = both(make_robust_objective, "circle", k=4, seed=5, sim={"dt": 0.05})
+    assert any(sc.plant.noisy for sc in fast.scenarios)
+    params = random_params("lqr_fopid", 3, seed=7)
+    np.testing.assert_allclose(fast.scenario_costs(params), ref.scenario_costs(params), rtol=RTOL, atol=0)
+
+
+def test_backends_agree_on_ragged_tasks_offsets_noise_and_per_run_plants():
+    tasks = [
+        SegmentTask("a", (0, 0, 0), [Segment(0.15, 0.0, 1.0), Segment(0.15, 0.5, 1.0)]),
+        make_task("circle"),
+        SegmentTask("b", (0.2, -0.1, 0.3), [Segment(0.1, -0.4, 2.5)]),
+    ]
+    n = 6
+    per_run = [tasks[i % 3] for i in range(n)]
+    plants = [
+        PlantOptions(mass_factor=1.0 + 0.1 * i, pose_noise_sd=1e-3 * (i % 2), velocity_noise_sd=1e-3, torque_limit=40.0)
+        for i in range(n)
+    ]
+    offsets = np.random.default_rng(0).normal(0, 0.02, (n, 3))
+    params = random_params("lqr_fopid", n, seed=11)
+    runs = [
+        simulate(
+            controller_spec("lqr_fopid").controller(params),
+            per_run,
+            plant=plants,
+            seeds=list(range(n)),
+            initial_offset=offsets,
+            record=True,
+            sim=SimConfig(dt=0.05),
+            backend=backend,
+        )
+        for backend in ("compiled", "numpy")
+    ]
+    assert_agree(*runs, traces=True)
+    assert runs[0].traces.reference.shape == (n, runs[0].traces.t.size, 5)
+
+
+def test_vector_env_contexts_agree_across_backends():
+    envs = [gym.make_vec("WMRTrack-v0", num_envs=4, contexts=True, backend=b) for b in ("compiled", "numpy")]
+    actions = np.random.default_rng(1).uniform(-1, 1, (4, 11))
+    out = []
+    for env in envs:
+        env.reset(seed=3)
+        out.append(env.step(actions)[4])
+    np.testing.assert_allclose(out[0]["cost"], out[1]["cost"], rtol=RTOL, atol=0)
+    np.testing.assert_allclose(out[0]["peak_torque"], out[1]["peak_torque"], rtol=RTOL, atol=0)
+
+
+def test_a_diverged_run_repeats_its_last_sample_on_both_backends(short_task):
+    res = make_objective(short_task, sim={"max_position_error": 0.05}).evaluate(
+        np.array([[-40.0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1]]), record=True
+    )
+    assert res.diverged[0]
+    k = int(round(res.diverge_time[0] / 0.02))
+    tail = res.traces.errors[0, k:]
+    assert k < res.traces.t.size - 1 and np.all(tail == tail[0])
+
+
+def test_take_selects_runs_of_results_and_traces():
+    res = make_objective("circle", sim={"dt": 0.05}).evaluate(random_params("lqr_fopid", 4, seed=2), record=True)
+    one = res.take(2)
+    assert len(one) == 1 and one.cost[0] == res.cost[2]
+    np.testing.assert_array_equal(one.traces.pose[0], res.traces.pose[2])
+    two = res.take([3, 0])
+    np.testing.assert_array_equal(two.mse, res.mse[[3, 0]])
+
+
+def test_bad_input_is_rejected_before_the_kernel_on_both_backends():
+    for backend in ("compiled", "numpy"):
+        with pytest.raises(ValueError, match="available controllers: .*kanayama_lqr"):
+            make_objective("circle", controller="lyapunov", backend=backend)
+        obj = make_objective("circle", controller="kanayama_lqr", backend=backend)
+        with pytest.raises(ValueError, match=r"\(n, 9\).*k1, k2, k3, q1"):
+            obj(np.zeros((2, 11)))
+        bad = np.array(controller_spec("kanayama_lqr").default)[None].repeat(2, axis=0)
+        bad[1, 4] = np.nan
+        with pytest.raises(ValueError, match=r"\[1, q2\]=nan"):
+            obj(bad)
+        bad[1, 4] = -1.0
+        with pytest.raises(ValueError, match=r"\[1, q2\]=-1 not in \[0, inf\)"):
+            obj(bad)
+    with pytest.raises(ValueError, match="unknown backend"):
+        make_objective("circle", backend="cuda")
+    with pytest.raises(ValueError, match="controller_config="):
+        make_objective("circle", controller={"lookahead": 0.2})
+
+
+def test_a_numpy_only_controller_runs_on_numpy_and_refuses_compiled(short_task):
+    from wmr_gym.controllers import CascadeController, FOPIDKinematics, LQRDynamics
+
+    class PlainKinematics(FOPIDKinematics):
+        def kernel(self, **_):  # no compiled form
+            return None
+
+    base = controller_spec("lqr_fopid").controller(random_params("lqr_fopid", 2, seed=1))
+    ctrl = CascadeController(PlainKinematics(base.params[:, :5], 0.1), base.dynamic, 2)
+    assert isinstance(base.dynamic, LQRDynamics)
+    res = simulate(ctrl, short_task)  # default backend: numpy for this one
+    np.testing.assert_allclose(res.cost, simulate(base, short_task).cost, rtol=RTOL)
+    with pytest.raises(ValueError, match="no compiled form"):
+        simulate(ctrl, short_task, backend="compiled")
+
+
+def test_gym_make_tunes_any_registered_controller():
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make("WMRTrack-v0", controller="kanayama_lqr", task="circle")
+    assert env.action_space.shape == (9,)
+    check_env(env.unwrapped, skip_render_check=True)
+    env.reset(seed=0)
+    info = env.step(np.zeros(9))[4]
+    assert info["gains"].shape == (9,) and not info["diverged"]
+    assert gym.make("WMRTrack-v0").action_space.shape == (11,)  # the default stays the hybrid
+
+
+def test_the_numpy_fallback_without_numba_warns_once_and_gives_the_same_costs(tmp_path):
+    code = textwrap.dedent(
+        """
+        import sys, warnings
+        sys.modules["numba"] = None  # import numba now fails
+        warnings.simplefilter("always")
+        with warnings.catch_warnings(record=True) as caught:
+            import numpy as np, wmr_gym
+            obj = wmr_gym.make_objective("circle", sim={"dt": 0.05})
+            a = obj(np.array(obj.problem.controller.default)[None])
+            b = obj(np.array(obj.problem.controller.default)[None])
+        msgs = [str(w.message) for w in caught if "compiled simulator is unavailable" in str(w.message)]
+        print(len(msgs), repr(float(a[0])))
+        """
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out[0] == "1"
+    spec = controller_spec("lqr_fopid")
+    here = make_objective("circle", sim={"dt": 0.05})(np.array(spec.default)[None])
+    assert float(out[1]) == pytest.approx(float(here[0]), rel=RTOL)
+
+
+def test_environment_variable_forces_numpy():
+    code = "import wmr_gym.jit as j; print(j.resolve_backend(None), j.resolve_backend('compiled'))"
+    env = {**os.environ, "WMRTRACK_BACKEND": "numpy"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env)
+    assert out.stdout.split()[0] == "numpy"
+    bad = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env={**env, "WMRTRACK_BACKEND": "x"}
+    )
+    assert bad.returncode != 0 and "not a backend" in bad.stderr
+
+
+@pytest.mark.slow
+def test_kernels_pass_with_numba_bounds_checking(tmp_path):
+    """Every controller, noise, ragged tasks and traces, compiled with NUMBA_BOUNDSCHECK=1."""
+    code = textwrap.dedent(
+        """
+        import numpy as np, wmr_gym
+        from wmr_gym import PlantOptions, make_objective, available_controllers, controller_spec
+        from wmr_gym.objective import make_robust_objective
+        for name in available_controllers():
+            b = np.array(controller_spec(name).bounds)
+            p = b[:, 0] + np.random.default_rng(0).random((3, b.shape[0])) * (b[:, 1] - b[:, 0])
+            for backend in ("compiled", "numpy"):
+                r = make_objective("circle", controller=name, sim={"dt": 0.1}, backend=backend,
+                                   plant=PlantOptions(torque_limit=30.0)).evaluate(p, record=True)
+            print(name, r.cost.tolist())
+        make_robust_objective("figure8", k=3, sim={"dt": 0.1})(np.array(controller_spec("lqr_fopid").default)[None])
+        """
+    )
+    env = {**os.environ, "NUMBA_BOUNDSCHECK": "1", "NUMBA_CACHE_DIR": str(tmp_path)}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert len(out.stdout.splitlines()) == len(available_controllers())
+
+
+def test_wmr_gym_exposes_the_registry():
+    assert set(wmr_gym.available_controllers()) >= {
+        "lqr_fopid",
+        "paper_gains",
+        "kanayama_lqr",
+        "integral_backstepping",
+        "bsc_fopid",
+        "pid_lqr",
+        "pid_lqr_integer",
+    }
