@@ -1,84 +1,215 @@
-"""Benchmark of the simulator: ``python -m wmr_gym.bench [--repeat R] [--dt DT]``.
+"""Benchmark of the simulator: ``python -m wmr_gym.bench [--repeat R] [--dt DT] [--quick]``.
 
-Prints, on the S-shape with random gains inside the bounds, milliseconds per
-episode of
+Prints, on the S-shape with random gains inside the bounds (LQR solves included),
+the numpy and the compiled backends side by side in one run (medians of R
+repeats, the two timed alternately so that the machine's noise hits both):
 
-* the solve_ivp reference implementation (:mod:`wmr_gym.reference`),
-* one ``WMRTrack-v0`` step (one episode),
-* the batched simulator at N = 1, 30 and 300 (LQR solves included),
-
-with their speed-up over the reference, and the accuracy of the simulator
-against the reference (same control period), plus the cost of the paper's gains
-at several control periods (the controller is digital: its period is part of the
-closed loop, and dt -> 0 approaches the paper's continuous-time controller).
+* milliseconds per episode of one ``WMRTrack-v0`` step (N = 1) and of the batched
+  objective at N = 1, 20 and 300;
+* the compiled loop's thread scaling (numba threads 1 and all);
+* compile time: the first call in a fresh process with an empty numba cache, and
+  the first call of a second process that finds the cache;
+* the memory of a batch of 10,000 runs without traces;
+* stable-baselines3 PPO episodes per second on one plain env and on the native
+  vector env (skipped without the ``rl`` extra or with ``--skip-ppo``);
+* the solve_ivp reference's time and the simulator's accuracy against it, and the
+  cost of the paper's gains against the control period.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
 import time
 
+import gymnasium as gym
 import numpy as np
 
 from wmr_gym.config import SimConfig
-from wmr_gym.controllers.hybrid import HybridController
-from wmr_gym.envs.wmr_track import WMRTrackEnv
+from wmr_gym.controllers import HybridController
 from wmr_gym.gains import PAPER_HYBRID_PARAMS
+from wmr_gym.jit import BACKENDS
 from wmr_gym.objective import make_objective
 from wmr_gym.reference import simulate_reference
 from wmr_gym.simulator import simulate
 from wmr_gym.trajectories import make_task
 
+__all__ = ["main", "episode_times"]
 
-def _best(fn, repeat: int) -> float:
-    best = np.inf
+
+def _median_ms(fns: dict, repeat: int, per: int = 1) -> dict:
+    """Median wall time (ms / ``per``) of each function, timed alternately ``repeat`` times."""
+    times = {k: [] for k in fns}
+    for fn in fns.values():
+        fn()  # warm: compile or load, fill caches
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+        for key, fn in fns.items():
+            t0 = time.perf_counter()
+            fn()
+            times[key].append((time.perf_counter() - t0) * 1e3 / per)
+    return {k: float(np.median(v)) for k, v in times.items()}
+
+
+def episode_times(task: str, sim: SimConfig, gains: np.ndarray, repeat: int) -> list[tuple[str, dict]]:
+    """[(row label, {backend: ms per episode})] for env.step and the batched objective."""
+    rows = []
+    envs = {b: gym.make("WMRTrack-v0", task=task, sim=sim, backend=b) for b in BACKENDS}
+    action = np.zeros(gains.shape[1], dtype=np.float32)
+    for env in envs.values():
+        env.reset(seed=0)
+    rows.append(
+        ("WMRTrack-v0 env.step (N=1)", _median_ms({b: (lambda e=e: e.step(action)) for b, e in envs.items()}, repeat))
+    )
+    objectives = {b: make_objective(task, sim=sim, backend=b) for b in BACKENDS}
+    for n in (1, 20, 300):
+        fns = {b: (lambda o=o, n=n: o(gains[:n])) for b, o in objectives.items()}
+        rows.append(
+            (f"batched objective N={n}", _median_ms(fns, max(1, repeat if n < 300 else repeat // 2 + 1), per=n))
+        )
+    return rows
+
+
+def thread_scaling(task: str, sim: SimConfig, gains: np.ndarray, repeat: int) -> list[tuple[int, int, float]]:
+    """[(threads, N, ms per episode)] of the compiled backend."""
+    import numba
+
+    obj = make_objective(task, sim=sim, backend="compiled")
+    full = numba.get_num_threads()
+    out = []
+    try:
+        for threads in sorted({1, full}):
+            numba.set_num_threads(threads)
+            for n in (20, 300):
+                out.append((threads, n, _median_ms({"c": lambda n=n: obj(gains[:n])}, repeat, per=n)["c"]))
+    finally:
+        numba.set_num_threads(full)
+    return out
+
+
+_PROBE = """
+import json, resource, sys, time
+t0 = time.perf_counter()
+import numpy as np, wmr_gym
+t1 = time.perf_counter()
+obj = wmr_gym.make_objective("s_shape")
+g = np.array(obj.problem.controller.default)[None]
+obj(g)
+t2 = time.perf_counter()
+obj(g)
+t3 = time.perf_counter()
+n = int(sys.argv[1])
+before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+if n:
+    lo, hi = obj.bounds[:, 0], obj.bounds[:, 1]
+    obj(lo + np.random.default_rng(0).random((n, lo.size)) * (hi - lo))
+after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(json.dumps({"import": t1 - t0, "first": t2 - t1, "second": t3 - t2, "rss_mib": (after - before) / 1024}))
+"""
+
+
+def _probe(cache_dir: str, n: int = 0) -> dict:
+    env = {**os.environ, "NUMBA_CACHE_DIR": cache_dir}
+    env.pop("WMRTRACK_BACKEND", None)
+    out = subprocess.run([sys.executable, "-c", _PROBE, str(n)], capture_output=True, text=True, env=env, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def compile_and_memory(big: int) -> dict:
+    """Fresh-cache and warm-cache first calls in new processes; peak memory of a batch of ``big`` runs."""
+    with tempfile.TemporaryDirectory() as cache:
+        cold = _probe(cache)
+        warm = _probe(cache)
+        mem = _probe(cache, big)
+    return {"cold": cold, "warm": warm, "memory": mem}
+
+
+def ppo_episodes_per_second(task: str, sim: SimConfig, timesteps: dict) -> list[tuple[str, str, float]]:
+    """SB3 PPO learning throughput, episodes/s: one plain env (DummyVecEnv) and the native vector env."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from wmr_gym.envs.sb3 import WMRTrackSB3VecEnv
+
+    out = []
+    for backend in BACKENDS:
+        kw = {"task": task, "sim": sim, "backend": backend, "reward_mode": "log_cost"}
+        cases = (
+            ("one gym.make env (DummyVecEnv)", make_vec_env("WMRTrack-v0", n_envs=1, env_kwargs=kw), 64),
+            ("native vector env, 16 sub-envs", WMRTrackSB3VecEnv(16, **kw), 4),
+        )
+        for label, env, n_steps in cases:
+            model = PPO("MlpPolicy", env, n_steps=n_steps, batch_size=64, gamma=0.0, seed=0, device="cpu")
+            total = timesteps[backend]
+            t0 = time.perf_counter()
+            model.learn(total_timesteps=total)
+            out.append((label, backend, model.num_timesteps / (time.perf_counter() - t0)))
+    return out
+
+
+def _print_episode_table(rows) -> None:
+    print(f"{'ms per episode':<32} {'numpy':>10} {'compiled':>10} {'speed-up':>9}")
+    for label, t in rows:
+        print(f"{label:<32} {t['numpy']:>10.3f} {t['compiled']:>10.4f} {t['numpy'] / t['compiled']:>8.0f}x")
+
+
+def _accuracy(task_name: str, sim: SimConfig, gains: np.ndarray) -> None:
+    task = make_task(task_name)
+    t0 = time.perf_counter()
+    simulate_reference(HybridController.from_gains(gains[:1]), task, sim=sim)
+    print(f"\nsolve_ivp reference (N=1): {(time.perf_counter() - t0) * 1e3:.1f} ms per episode")
+    fast = simulate(HybridController(PAPER_HYBRID_PARAMS[None]), task, sim=sim).cost[0]
+    ref = simulate_reference(HybridController(PAPER_HYBRID_PARAMS[None]), task, sim=sim).cost[0]
+    print(f"accuracy (paper gains): simulator cost {fast:.6e}, reference {ref:.6e}, rel. diff {fast / ref - 1:+.2e}")
+    print("cost of the paper's gains against the control period (digital controller):")
+    for dt in (0.001, 0.005, 0.01, 0.02):
+        c = simulate(HybridController(PAPER_HYBRID_PARAMS[None]), task, sim=SimConfig(dt=dt)).cost[0]
+        print(f"  dt = {dt * 1e3:4.0f} ms: cost {c:.4e}")
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m wmr_gym.bench", description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=3, help="best of R timings (default 3)")
-    parser.add_argument("--dt", type=float, default=SimConfig().dt, help="control period, s")
-    parser.add_argument("--task", default="s_shape")
+    parser.add_argument("--repeat", type=int, default=7, help="repeats per timing, median reported (default 7)")
+    parser.add_argument("--dt", type=float, default=SimConfig().dt, help="control period, s (default 0.02)")
+    parser.add_argument("--task", default="s_shape", help="task (default s_shape)")
+    parser.add_argument("--quick", action="store_true", help="fewer repeats, no PPO, small memory probe")
+    parser.add_argument("--skip-ppo", action="store_true", help="skip the SB3 PPO throughput")
     args = parser.parse_args(argv)
     if args.repeat < 1:
         parser.error("--repeat must be >= 1")
-    sim = SimConfig(dt=args.dt)
-    task = make_task(args.task)
+    try:
+        sim = SimConfig(dt=args.dt)
+        make_task(args.task)
+    except ValueError as exc:
+        parser.error(str(exc))
+    repeat = 2 if args.quick else args.repeat
     obj = make_objective(args.task, sim=sim)
-    rng = np.random.default_rng(0)
     lo, hi = obj.bounds[:, 0], obj.bounds[:, 1]
-    gains = lo + rng.random((300, 11)) * (hi - lo)
-
-    rows = []
-    ref_s = _best(lambda: simulate_reference(HybridController.from_gains(gains[:1]), task, sim=sim), 1)
-    rows.append(("solve_ivp reference (N=1)", ref_s * 1e3))
-    env = WMRTrackEnv(args.task, sim=sim)
-    env.reset(seed=0)
-    action = env.action_space.sample()
-    rows.append(("WMRTrack-v0 env.step", _best(lambda: env.step(action), args.repeat) * 1e3))
-    for n in (1, 30, 300):
-        s = _best(lambda n=n: obj(gains[:n]), args.repeat)
-        rows.append((f"batched simulator N={n}", s * 1e3 / n))
-
-    print(f"task {args.task}, control period dt = {args.dt} s, {int(task.duration / args.dt)} samples per episode")
-    print(f"{'implementation':<30} {'ms / episode':>14} {'speed-up vs ref':>16}")
-    ref_ms = rows[0][1]
-    for name, ms in rows:
-        print(f"{name:<30} {ms:>14.3f} {ref_ms / ms:>15.1f}x")
-
-    paper = HybridController(PAPER_HYBRID_PARAMS[None])
-    fast = simulate(paper, task, sim=sim).cost[0]
-    ref = simulate_reference(HybridController(PAPER_HYBRID_PARAMS[None]), task, sim=sim).cost[0]
-    print(f"\naccuracy (paper gains): simulator cost {fast:.6e}, reference {ref:.6e}, rel. diff {fast / ref - 1:+.2e}")
-    print("\ncost of the paper's gains against the control period (digital controller):")
-    for dt in (0.001, 0.005, 0.01, 0.02):
-        c = simulate(HybridController(PAPER_HYBRID_PARAMS[None]), task, sim=SimConfig(dt=dt)).cost[0]
-        print(f"  dt = {dt * 1e3:4.0f} ms: cost {c:.4e}")
+    gains = lo + np.random.default_rng(0).random((300, lo.size)) * (hi - lo)
+    steps = int(round(make_task(args.task).duration / args.dt))
+    print(f"task {args.task}, dt = {args.dt} s, {steps} samples per episode, medians of {repeat} repeats\n")
+    _print_episode_table(episode_times(args.task, sim, gains, repeat))
+    print("\ncompiled loop, thread scaling (ms per episode):")
+    for threads, n, ms in thread_scaling(args.task, sim, gains, repeat):
+        print(f"  {threads} thread(s), N={n:<4} {ms:.4f}")
+    probe = compile_and_memory(1_000 if args.quick else 10_000)
+    c, w, m = probe["cold"], probe["warm"], probe["memory"]
+    print(f"\nfirst call, empty numba cache: {c['first']:.2f} s (import wmr_gym {c['import']:.2f} s)")
+    print(f"first call, second process with the cache: {w['first']:.3f} s (import {w['import']:.2f} s)")
+    print(f"peak memory added by a batch of {1_000 if args.quick else 10_000} runs (no traces): {m['rss_mib']:.0f} MiB")
+    if not (args.quick or args.skip_ppo):
+        try:
+            rates = ppo_episodes_per_second(args.task, sim, {"numpy": 128, "compiled": 2048})
+        except ImportError as exc:
+            print(f"\nPPO throughput skipped ({exc})")
+        else:
+            print("\nSB3 PPO learning, episodes per second:")
+            for label, backend, rate in rates:
+                print(f"  {label:<32} {backend:<9} {rate:8.1f}")
+    _accuracy(args.task, sim, gains)
     return 0
 
 

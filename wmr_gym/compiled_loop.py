@@ -254,18 +254,38 @@ _READY_LAWS: dict[int, object] = {}
 
 
 def _law(step):
-    """A law's step compiled for the first-class signature (from the disk cache after the first time)."""
+    """A law's step as a first-class function of the law signature, ready to pass to the loop.
+
+    Compiled (or loaded from the disk cache) once; the object handed to the kernel
+    carries the function's address (numba's wrapper-address protocol), which
+    costs a few microseconds a call instead of a signature lookup.
+    """
     ready = _READY_LAWS.get(id(step))
     if ready is not None:
         return ready
     if not hasattr(step, "compile"):
         raise TypeError(f"{step!r} is not a compiled kernel (decorate it with wmr_gym.jit.kernel)")
     from numba import types
+    from numba.core.types import WrapperAddressProtocol
+    from numba.experimental.function_type import _get_wrapper_address
 
     f1 = types.float64[::1]
-    step.compile(types.void(f1, f1, f1, f1, f1))
-    _READY_LAWS[id(step)] = step  # module-level functions: they live as long as the process
-    return step
+    signature = types.void(f1, f1, f1, f1, f1)
+    step.compile(signature)
+
+    class _Law(WrapperAddressProtocol):
+        def __init__(self) -> None:
+            self.step = step  # keeps the compiled code alive
+            self.address = _get_wrapper_address(step, signature)
+
+        def __wrapper_address__(self) -> int:
+            return self.address
+
+        def signature(self):
+            return signature
+
+    _READY_LAWS[id(step)] = ready = _Law()  # module-level functions: they live as long as the process
+    return ready
 
 
 def _check(name: str, arr: np.ndarray, shape: tuple, dtype=np.float64) -> np.ndarray:
