@@ -4,6 +4,7 @@ from scipy.integrate import solve_ivp
 
 from wmr_gym.config import RobotParams
 from wmr_gym.gains import DEFAULT_GAIN_BOUNDS
+from wmr_gym.jit import compiled_available
 from wmr_gym.lqr import lqr_gain, lqr_gains
 from wmr_gym.model import PlantStep, dynamics_matrices, state_derivative, wheel_speeds
 
@@ -50,14 +51,17 @@ def test_plant_step_matches_solve_ivp_for_held_inputs():
     np.testing.assert_allclose(new_pose, y[:, :3], atol=1e-7)  # O(h^3) arc approximation
 
 
-def test_batched_lqr_equals_control_lqr_over_random_weights():
+@pytest.mark.parametrize("compiled", [False, True], ids=["numpy-batch", "compiled-newton"])
+def test_batched_lqr_equals_control_lqr_over_random_weights(compiled):
+    if compiled and not compiled_available():
+        pytest.skip("numba unavailable")
     a, b = dynamics_matrices(RobotParams())
     bounds = np.array(DEFAULT_GAIN_BOUNDS)
     rng = np.random.default_rng(7)
     q = rng.uniform(bounds[5:9, 0], bounds[5:9, 1], size=(60, 4))
     rf_rt = rng.uniform(bounds[9:11, 0], bounds[9:11, 1], size=(60, 2))
     r = np.concatenate([rng.uniform(0.1, 20, size=(60, 2)), rf_rt], axis=1)
-    k = lqr_gains(a, b, q, r)
+    k = lqr_gains(a, b, q, r, compiled=compiled)
     for i in range(60):
         oracle = lqr_gain(a, b, np.diag(q[i]), np.diag(r[i]))
         scale = np.abs(oracle).max()
@@ -73,7 +77,9 @@ def test_lqr_rejects_invalid_weights():
         lqr_gains(a, b, -np.ones((1, 4)), np.ones((1, 4)))
 
 
-def test_lqr_marks_unsolvable_rows_as_nan_without_sinking_the_batch():
+@pytest.mark.parametrize("compiled", [False, True, None])
+def test_lqr_marks_unsolvable_rows_as_nan_without_sinking_the_batch(compiled):
     a, b = dynamics_matrices(RobotParams())
-    k = lqr_gains(a, b, np.array([[1, 1, 1, 1], [1e300, 1, 1, 1]]), np.array([[1, 1, 1, 1], [1, 1, 1, 1e-300]]))
+    q, r = np.array([[1, 1, 1, 1], [1e300, 1, 1, 1]]), np.array([[1, 1, 1, 1], [1, 1, 1, 1e-300]])
+    k = lqr_gains(a, b, q, r, compiled=compiled)
     assert np.all(np.isfinite(k[0])) and np.all(np.isnan(k[1]))

@@ -41,16 +41,29 @@ from wmr_gym.trajectories import make_task
 __all__ = ["main", "episode_times"]
 
 
+BLOCK_SECONDS = 0.2
+
+
 def _median_ms(fns: dict, repeat: int, per: int = 1) -> dict:
-    """Median wall time (ms / ``per``) of each function, timed alternately ``repeat`` times."""
+    """Median wall time (ms / ``per``) of each function over ``repeat`` blocks, the functions in turn.
+
+    A block calls one function back to back for about :data:`BLOCK_SECONDS` (at least
+    once) and counts the mean; alternating blocks lets the machine's noise hit every
+    function alike, and back-to-back calls measure the steady state a tuning loop sees.
+    """
     times = {k: [] for k in fns}
-    for fn in fns.values():
+    calls = {}
+    for key, fn in fns.items():
         fn()  # warm: compile or load, fill caches
+        t0 = time.perf_counter()
+        fn()
+        calls[key] = max(1, int(BLOCK_SECONDS / max(time.perf_counter() - t0, 1e-9)))
     for _ in range(repeat):
         for key, fn in fns.items():
             t0 = time.perf_counter()
-            fn()
-            times[key].append((time.perf_counter() - t0) * 1e3 / per)
+            for _ in range(calls[key]):
+                fn()
+            times[key].append((time.perf_counter() - t0) * 1e3 / (per * calls[key]))
     return {k: float(np.median(v)) for k, v in times.items()}
 
 

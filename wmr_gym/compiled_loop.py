@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import threading
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -67,6 +68,11 @@ class LoopInputs:
     dt: float
     max_control: float
     max_position_error: float
+
+    @cached_property
+    def kernel_arrays(self) -> tuple:
+        """The packed, checked arrays the kernel takes (built once; a cached batch reuses them)."""
+        return _pack(self)
 
 
 @dataclass(frozen=True)
@@ -265,16 +271,30 @@ def _law(step):
         return ready
     if not hasattr(step, "compile"):
         raise TypeError(f"{step!r} is not a compiled kernel (decorate it with wmr_gym.jit.kernel)")
+    _READY_LAWS[id(step)] = ready = _law_class()(step)  # module-level functions live as long as the process
+    return ready
+
+
+_LAW_CLASS = None
+
+
+def _law_class():
+    """A first-class law: numba's wrapper-address protocol, with its numba type computed once."""
+    global _LAW_CLASS
+    if _LAW_CLASS is not None:
+        return _LAW_CLASS
     from numba import types
     from numba.core.types import WrapperAddressProtocol
     from numba.experimental.function_type import _get_wrapper_address
+    from numba.extending import typeof_impl
 
     f1 = types.float64[::1]
     signature = types.void(f1, f1, f1, f1, f1)
-    step.compile(signature)
+    function_type = types.FunctionType(signature)
 
-    class _Law(WrapperAddressProtocol):
-        def __init__(self) -> None:
+    class CompiledLaw(WrapperAddressProtocol):
+        def __init__(self, step) -> None:
+            step.compile(signature)
             self.step = step  # keeps the compiled code alive
             self.address = _get_wrapper_address(step, signature)
 
@@ -284,8 +304,12 @@ def _law(step):
         def signature(self):
             return signature
 
-    _READY_LAWS[id(step)] = ready = _Law()  # module-level functions: they live as long as the process
-    return ready
+    @typeof_impl.register(CompiledLaw)
+    def _typeof_law(val, c):
+        return function_type
+
+    _LAW_CLASS = CompiledLaw
+    return CompiledLaw
 
 
 def _check(name: str, arr: np.ndarray, shape: tuple, dtype=np.float64) -> np.ndarray:
@@ -295,11 +319,8 @@ def _check(name: str, arr: np.ndarray, shape: tuple, dtype=np.float64) -> np.nda
     return a
 
 
-def run_loop(kin: LawKernel, dyn: LawKernel, inputs: LoopInputs, *, record: bool) -> LoopOutputs:
-    """Run the compiled loop for one batch; every array is checked before entering compiled code.
-
-    Raises :class:`RuntimeError` if the kernel cannot be built (the caller falls back to numpy).
-    """
+def _pack(inputs: LoopInputs) -> tuple:
+    """The kernel's arrays (refs, ints, reals, scal, plant, act, noise), every shape and dtype checked."""
     n = inputs.pose0.shape[0]
     n_tasks, n_steps = inputs.refs.shape[0], inputs.t.shape[0]
     refs = _check("refs", inputs.refs, (n_tasks, n_steps, 5))
@@ -311,13 +332,10 @@ def run_loop(kin: LawKernel, dyn: LawKernel, inputs: LoopInputs, *, record: bool
     run_steps = np.asarray(inputs.run_steps)
     if run_steps.shape != (n,) or np.any(run_steps < 1) or np.any(run_steps > n_steps):
         raise ValueError(f"compiled loop: run_steps must be ({n},) in [1, {n_steps}]")
-    for name, law in (("kinematic", kin), ("dynamic", dyn)):
-        if law.params.shape[0] != n:
-            raise ValueError(f"compiled loop: the {name} law has {law.params.shape[0]} rows for {n} runs")
     ints = np.empty((n, 3), dtype=np.int64)
     ints[:, 0] = task_index
     ints[:, 1] = run_steps
-    ints[:, 2] = n_steps if record else run_steps
+    ints[:, 2] = run_steps
     reals = np.empty((n, 8))
     reals[:, 0] = _check("duration", inputs.duration, (n,))
     reals[:, 1:4] = _check("pose0", inputs.pose0, (n, 3))
@@ -326,6 +344,22 @@ def run_loop(kin: LawKernel, dyn: LawKernel, inputs: LoopInputs, *, record: bool
     plant = _check("plant", inputs.plant, (n, 24))
     act = _check("actuation", inputs.actuation, (n, 8))
     noise = np.zeros((n, 0, 7)) if inputs.noise is None else _check("noise", inputs.noise, (n, n_steps, 7))
+    return refs, ints, reals, scal, plant, act, noise
+
+
+def run_loop(kin: LawKernel, dyn: LawKernel, inputs: LoopInputs, *, record: bool) -> LoopOutputs:
+    """Run the compiled loop for one batch; every array is checked before entering compiled code.
+
+    Raises :class:`RuntimeError` if the kernel cannot be built (the caller falls back to numpy).
+    """
+    refs, ints, reals, scal, plant, act, noise = inputs.kernel_arrays
+    n, n_steps = ints.shape[0], refs.shape[1]
+    for name, law in (("kinematic", kin), ("dynamic", dyn)):
+        if law.params.shape[0] != n:
+            raise ValueError(f"compiled loop: the {name} law has {law.params.shape[0]} rows for {n} runs")
+    if record:
+        ints = ints.copy()
+        ints[:, 2] = n_steps  # simulate every sample (past a run's own end too) for the traces
     acc = np.zeros((n, 12))
     rec = np.zeros((n, n_steps if record else 0, _REC_WIDTH))
     kin_s, dyn_s = kin.state.copy(), dyn.state.copy()

@@ -167,20 +167,27 @@ def pack_channel(lam: np.ndarray, mu: np.ndarray, h: float, horizon: float) -> n
     mu = _check_orders("mu", mu)
     rho, decay, m0, m1 = mode_constants(float(h), memory_horizon(h, horizon))
     n, j = lam.shape[0], rho.size
-    w_int = soe_weights(lam, rho)
-    w_der = soe_weights(1.0 - mu, rho)
+    w = soe_weights(np.concatenate([lam, 1.0 - mu]), rho)  # (2n, J): integral, then derivative weights
+    w_int, w_der = w[:n], w[n:]
+    orders = np.concatenate([lam + 2.0, 2.0 - mu])
+    g = gamma(orders)
     out = np.empty((n, channel_block_size(j)))
     out[:, 0] = lam
-    out[:, 1] = h**lam / gamma(lam + 2.0)
-    out[:, 2] = h ** (-mu) / gamma(2.0 - mu)
-    out[:, 3] = (w_der * decay).sum(axis=1)
+    out[:, 1] = h**lam / g[:n]
+    out[:, 2] = h ** (-mu) / g[n:]
+    w_der_decay = w_der * decay
+    out[:, 3] = w_der_decay.sum(axis=1)
     out[:, 4] = lam == 0.0
     out[:, 5] = h
     out[:, 6] = j
-    per_mode = np.stack(
-        np.broadcast_arrays(w_int * decay, -(w_der * decay * rho), w_der, rho, decay, m1, m0 - m1), axis=2
-    )  # (n, J, 7)
-    out[:, _BLOCK_HEAD:] = per_mode.reshape(n, 7 * j)
+    per_mode = out[:, _BLOCK_HEAD:].reshape(n, j, 7)
+    per_mode[:, :, 0] = w_int * decay
+    per_mode[:, :, 1] = -(w_der_decay * rho)
+    per_mode[:, :, 2] = w_der
+    per_mode[:, :, 3] = rho
+    per_mode[:, :, 4] = decay
+    per_mode[:, :, 5] = m1
+    per_mode[:, :, 6] = m0 - m1
     return out
 
 
@@ -312,22 +319,27 @@ class FractionalMemory:
         if lam.shape != mu.shape:
             raise ValueError(f"lambda and mu shapes differ: {lam.shape} vs {mu.shape}")
         self.n_runs, self.n_channels, self.h = lam.shape[0], int(n_channels), float(h)
-        rho, decay, m0, m1 = mode_constants(self.h, memory_horizon(h, horizon))
+        # One source of the coefficients for both simulators: the compiled operator's packed block.
+        block = pack_channel(lam, mu, h, horizon)
+        n, j = self.n_runs, int(block[0, 6]) if self.n_runs else n_modes(h, horizon)
+        per_mode = block[:, _BLOCK_HEAD:].reshape(n, j, 7)
+        rho, decay, m1, m0m1 = (
+            mode_constants(self.h, memory_horizon(h, horizon))[0],
+            *(per_mode[0, :, i] for i in (4, 5, 6)),
+        )
         # Memory layout (J, C * n): the mode axis outermost keeps numpy's inner loops long.
         self._rho = rho
         self._decay = decay[:, None]
-        self._m1, self._m0m1 = m1[:, None], (m0 - m1)[:, None]
-        w_int = soe_weights(lam, rho)  # (n, J)
-        w_der = soe_weights(1.0 - mu, rho)
-        self._w_der = w_der
+        self._m1, self._m0m1 = m1[:, None], m0m1[:, None]
+        self._w_der = per_mode[:, :, 2]
         c = self.n_channels
-        # History sums read the modes *before* the newest interval, so fold in decay.
-        self._w_hist_int = np.tile((w_int * decay).T, (1, c))  # (J, C n)
-        self._w_hist_der = np.tile((-(w_der * decay * rho)).T, (1, c))
-        self._sum_der = np.tile((w_der * decay).sum(axis=1), c)  # (C n,)
+        # History sums read the modes *before* the newest interval, so decay is folded in.
+        self._w_hist_int = np.tile(per_mode[:, :, 0].T, (1, c))  # (J, C n)
+        self._w_hist_der = np.tile(per_mode[:, :, 1].T, (1, c))
+        self._sum_der = np.tile(block[:, 3], c)  # (C n,)
         self._lam = np.tile(lam, c)
-        self._c_int = np.tile(h**lam / gamma(lam + 2.0), c)
-        self._c_der = np.tile(h ** (-mu) / gamma(2.0 - mu), c)
+        self._c_int = np.tile(block[:, 1], c)
+        self._c_der = np.tile(block[:, 2], c)
         self._identity = np.tile(lam == 0.0, c)
         self.reset()
 

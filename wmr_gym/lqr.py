@@ -11,12 +11,13 @@ Newton-Kleinman refinement step (a batched Lyapunov solve), which brings it to t
 oracle's precision; ``tests/test_model_and_lqr.py`` holds it to ``control.lqr`` at
 relative 1e-9 over random Q, R within the gain bounds.
 
-The same two steps are also compiled (:func:`riccati_rows`, numba, one row at a
-time). For small batches (at most :data:`COMPILED_MAX_ROWS` rows: a single env
-step, a small population) that is ~50 us against ~110-150 us of numpy call
-overhead; for larger batches the numpy batch is faster (~20 us a row). The choice
-depends on the batch size only, never on the simulator backend, so both backends
-see the same K. ``python -m wmr_gym.bench`` times both.
+Small batches (at most :data:`COMPILED_MAX_ROWS` rows: a single env step, a small
+population) are solved instead by compiled Newton-Kleinman iterations
+(:func:`riccati_rows`, numba; it needs B square and invertible, as the robot's
+is): ~10 us a row against ~110 us of numpy call overhead for a batch of one; the
+numpy batch is the faster for larger batches. The choice depends on the batch
+size only, never on the simulator backend, so both backends see the same K;
+``tests/test_model_and_lqr.py`` holds both to ``control.lqr``.
 """
 
 from __future__ import annotations
@@ -68,13 +69,12 @@ def lqr_gains(
         raise ValueError("R weights must be finite and > 0")
     if compiled is None:
         compiled = q_diag.shape[0] <= COMPILED_MAX_ROWS and compiled_available()
-    if compiled:
+    plant = _square_plant(a, b) if compiled else None
+    if plant is not None:
         k = np.empty((q_diag.shape[0], b.shape[1], a.shape[0]))
-        try:
-            riccati_rows(np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(b, dtype=float), q_diag, r_diag, k)
+        riccati_rows(*plant, np.ascontiguousarray(q_diag), np.ascontiguousarray(r_diag), k)
+        if np.isfinite(k).all():
             return k
-        except Exception:  # a singular row (or numba failing): the numpy batch, row by row where needed
-            pass
     with np.errstate(all="ignore"):
         try:
             k = _solve_batch(a, b, q_diag, r_diag)
@@ -87,6 +87,19 @@ def lqr_gains(
                 except np.linalg.LinAlgError:
                     pass
     return k
+
+
+_SQUARE: dict[bytes, tuple | None] = {}
+
+
+def _square_plant(a: np.ndarray, b: np.ndarray):
+    """(A, B, B^-1) as contiguous floats when B is square and well conditioned, else None; cached."""
+    key = a.tobytes() + b.tobytes() + bytes(str(a.shape + b.shape), "ascii")
+    if key not in _SQUARE:
+        a_, b_ = np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(b, dtype=float)
+        ok = a_.shape == b_.shape and a_.ndim == 2 and a_.shape[0] == a_.shape[1] and np.linalg.cond(b_) < 1e12
+        _SQUARE[key] = (a_, b_, np.linalg.inv(b_)) if ok else None
+    return _SQUARE[key]
 
 
 def _solve_batch(a, b, q_diag, r_diag):
@@ -130,33 +143,86 @@ def _newton_refine(a, b, q_diag, r_inv, p):
     return 0.5 * (sol + np.swapaxes(sol, 1, 2))
 
 
+@kernel(inline="always")
+def _solve_in_place(m, v):
+    """Gaussian elimination with partial pivoting: v <- m^-1 v (m is overwritten). False if singular."""
+    k = m.shape[0]
+    for col in range(k):
+        piv, best = col, abs(m[col, col])
+        for r in range(col + 1, k):
+            if abs(m[r, col]) > best:
+                piv, best = r, abs(m[r, col])
+        if not (best > 0.0 and best < np.inf):
+            return False
+        if piv != col:
+            for c in range(k):
+                m[col, c], m[piv, c] = m[piv, c], m[col, c]
+            v[col], v[piv] = v[piv], v[col]
+        for r in range(col + 1, k):
+            f = m[r, col] / m[col, col]
+            for c in range(col, k):
+                m[r, c] -= f * m[col, c]
+            v[r] -= f * v[col]
+    for r in range(k - 1, -1, -1):
+        acc = v[r]
+        for c in range(r + 1, k):
+            acc -= m[r, c] * v[c]
+        v[r] = acc / m[r, r]
+    return True
+
+
 @kernel
-def riccati_rows(a, b, q_diag, r_diag, out):
-    """Compiled :func:`_solve_batch` + :func:`_newton_refine`, one (Q, R) row at a time, into out (N, m, n)."""
-    n, m = a.shape[0], b.shape[1]
-    eye = np.eye(n)
+def riccati_rows(a, b, b_inv, q_diag, r_diag, out):
+    """Compiled CARE solve per (Q, R) row by Newton-Kleinman iterations, into out (N, m, n).
+
+    For a square invertible B, ``K0 = B^-1 (A + I)`` makes ``A - B K0 = -I`` stable,
+    and each step solves ``(A - B K)^T P + P (A - B K) = -(Q + K^T R K)`` (a 16 x 16
+    linear system) and sets ``K = R^-1 B^T P``: monotone, quadratic convergence to
+    the stabilising solution (Kleinman 1968), 8-16 steps here. A row that has not
+    converged in 60 steps is left NaN (the caller solves it with the numpy batch).
+    """
+    n = a.shape[0]
+    nn = n * n
+    lyap = np.empty((nn, nn))
+    rhs = np.empty(nn)
+    k = np.empty((n, n))
+    acl_t = np.empty((n, n))
     for row in range(q_diag.shape[0]):
-        r_inv = 1.0 / r_diag[row]
-        s = (b * r_inv) @ b.T  # B R^-1 B^T
-        ham = np.zeros((2 * n, 2 * n), dtype=np.complex128)
-        ham[:n, :n] = a
-        ham[:n, n:] = -s
-        ham[n:, n:] = -a.T
+        k[:, :] = b_inv @ (a + np.eye(n))
+        converged = False
+        for _ in range(60):
+            acl = a - b @ k
+            for i in range(n):
+                for j in range(n):
+                    acl_t[i, j] = acl[j, i]
+            for i in range(n):  # -(Q + K^T R K), row-major
+                for j in range(n):
+                    acc = 0.0
+                    for m in range(n):
+                        acc += k[m, i] * r_diag[row, m] * k[m, j]
+                    rhs[i * n + j] = -acc - (q_diag[row, i] if i == j else 0.0)
+            lyap[:, :] = 0.0  # vec(Acl^T P + P Acl) = (I kron Acl^T + Acl^T kron I) vec(P)
+            for i in range(n):
+                for j in range(n):
+                    for l in range(n):
+                        lyap[i * n + j, i * n + l] += acl_t[j, l]
+                        lyap[i * n + j, l * n + j] += acl_t[i, l]
+            if not _solve_in_place(lyap, rhs):
+                break
+            change, scale = 0.0, 0.0
+            for i in range(n):
+                for j in range(n):
+                    kij = 0.0
+                    for m in range(n):
+                        kij += b[m, i] * 0.5 * (rhs[m * n + j] + rhs[j * n + m])
+                    kij /= r_diag[row, i]
+                    change = max(change, abs(kij - k[i, j]))
+                    scale = max(scale, abs(kij))
+                    acl_t[i, j] = kij
+            k[:, :] = acl_t
+            if change <= 1e-14 * scale:
+                converged = True
+                break
         for i in range(n):
-            ham[n + i, i] = -q_diag[row, i]
-        w, v = np.linalg.eig(ham)
-        stable = np.argsort(w.real)[:n]
-        x1 = np.ascontiguousarray(v[:n][:, stable])
-        x2 = np.ascontiguousarray(v[n:][:, stable])
-        p = np.linalg.solve(x1.T.copy(), x2.T.copy()).T.real.copy()  # X2 X1^-1
-        p = 0.5 * (p + p.T)
-        # one Newton-Kleinman step: (A - B K)^T P' + P' (A - B K) = -(Q + K^T R K)
-        k = r_inv.reshape(m, 1) * (b.T @ p)
-        acl_t = (a - b @ k).T.copy()
-        rhs = -(k.T @ (k * r_diag[row].reshape(m, 1)))
-        for i in range(n):
-            rhs[i, i] -= q_diag[row, i]
-        lyap = np.kron(eye, acl_t) + np.kron(acl_t, eye)
-        sol = np.linalg.solve(lyap, rhs.reshape(n * n).copy()).reshape(n, n)
-        p = 0.5 * (sol + sol.T)
-        out[row] = r_inv.reshape(m, 1) * (b.T @ p)
+            for j in range(n):
+                out[row, i, j] = k[i, j] if converged else np.nan

@@ -12,6 +12,8 @@ that is the paper's model, kept as the default plant.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from wmr_gym.config import RobotParams
@@ -90,11 +92,18 @@ def wheel_speeds(v: np.ndarray, omega: np.ndarray, robot: RobotParams) -> np.nda
 class InverseDynamics:
     """The input that gives a wanted state derivative: ``u = B^-1 (xdot - A x)`` (eq. 22 inverted).
 
-    B is invertible for any positive parameters; A is diagonal.
+    B is invertible for any positive parameters; A is diagonal. :meth:`of` gives the
+    cached instance of a robot (configs are frozen).
     """
+
+    @staticmethod
+    @lru_cache(maxsize=256)
+    def of(robot: RobotParams) -> InverseDynamics:
+        return InverseDynamics(robot)
 
     def __init__(self, robot: RobotParams) -> None:
         a, b = dynamics_matrices(robot)
+        self._a, self._b = a, b
         self.a_diag = np.diag(a).copy()
         self.b_inv_t = np.linalg.inv(b).T
 
@@ -110,6 +119,11 @@ class InverseDynamics:
     def packed(self) -> np.ndarray:
         """[A diagonal (4), B^-T row-major (16)] for :func:`inverse_dynamics_step`."""
         return np.concatenate([self.a_diag, self.b_inv_t.ravel()])
+
+    @property
+    def matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """(A, B) of the robot (eq. 22)."""
+        return self._a, self._b
 
 
 @kernel(inline="always")

@@ -177,6 +177,11 @@ class Actuation:
 
 
 @lru_cache(maxsize=256)
+def _shared_actuation(plant: PlantOptions) -> Actuation:
+    return Actuation(plant)
+
+
+@lru_cache(maxsize=256)
 def _shared_plant_step(robot: RobotParams, plant: PlantOptions, dt: float) -> PlantStep:
     return PlantStep(*plant_matrices(robot, plant), dt)
 
@@ -345,7 +350,7 @@ def prepare_batch(
         pose0=pose,
         x0=np.zeros((n, 4)),
         advance=plant_step(robot, plant, dt),
-        actuate=Actuation(plant),
+        actuate=_shared_actuation(plant) if isinstance(plant, PlantOptions) else Actuation(plant),
         noise=_noise(plants, seeds, n, t.size),
     )
 
@@ -391,9 +396,7 @@ def simulate(
     plant = plant or PlantOptions()
     sim = sim or SimConfig()
     chosen = resolve_backend(backend)
-    batch = prepare_batch(
-        controller.n_runs, task, robot=robot, plant=plant, sim=sim, seeds=seeds, initial_offset=initial_offset
-    )
+    batch, inputs = _prepared(controller.n_runs, task, robot, plant, sim, seeds, initial_offset)
     out = None
     if chosen == "compiled":
         kernels = controller.kernels(dt=batch.dt, horizon=batch.t.size * batch.dt, x=batch.x0)
@@ -401,12 +404,43 @@ def simulate(
             raise ValueError(f"{type(controller).__name__} has no compiled form; use backend='numpy'")
         if kernels is not None:
             try:
-                out = run_loop(*kernels, _loop_inputs(batch, sim), record=record)
+                out = run_loop(*kernels, inputs or _loop_inputs(batch, sim), record=record)
             except RuntimeError:
                 out = None  # the kernel could not be built: warned once, numpy from here on
     if out is None:
         out = numpy_loop(controller, batch, sim, record=record)
     return batch_result(out, batch, sim, single_task=isinstance(task, Task))
+
+
+_MAX_CACHED_BATCHES = 16  # per task
+
+
+def _prepared(n, task, robot, plant, sim, seeds, initial_offset) -> tuple[Batch, LoopInputs | None]:
+    """The prepared batch, reused for the common case: one task and one noise-free plant for all runs.
+
+    The cached batch and its kernel arrays are never written to (the loops copy
+    what they change), so repeated calls, e.g. one env step after another, skip
+    the preparation.
+    """
+    shared = isinstance(task, Task) and isinstance(plant, PlantOptions) and not plant.noisy
+    if not shared:
+        return prepare_batch(
+            n, task, robot=robot, plant=plant, sim=sim, seeds=seeds, initial_offset=initial_offset
+        ), None
+    off = None if initial_offset is None else np.asarray(initial_offset, dtype=float)
+    key = ("batch", n, robot, plant, sim, None if off is None else (off.shape, off.tobytes()))
+    cache = _task_cache(task)
+    hit = cache.get(key)
+    if hit is None:
+        batch = prepare_batch(n, task, robot=robot, plant=plant, sim=sim, initial_offset=initial_offset)
+        for arr in (batch.pose0, batch.x0, batch.task_index, batch.run_steps):
+            arr.setflags(write=False)
+        hit = (batch, _loop_inputs(batch, sim))
+        if sum(1 for k in cache if isinstance(k, tuple) and k[0] == "batch") >= _MAX_CACHED_BATCHES:
+            for k in [k for k in cache if isinstance(k, tuple) and k[0] == "batch"]:
+                del cache[k]
+        cache[key] = hit
+    return hit
 
 
 def _loop_inputs(batch: Batch, sim: SimConfig) -> LoopInputs:
@@ -516,10 +550,13 @@ def batch_result(out: LoopOutputs, batch: Batch, sim: SimConfig, *, single_task:
             start += width
         reference = batch.refs if single_task else np.swapaxes(batch.refs, 0, 1)
         traces = Traces(t=batch.t, reference=np.array(reference), **fields)
+    if diverged.any() or not np.isfinite(effort).all():  # a diverged run's MSE and effort may be inf or NaN
+        mse = np.where(diverged[:, None], np.nan_to_num(mse, nan=np.inf, posinf=np.inf), mse)
+        effort = np.nan_to_num(effort, nan=np.inf)
     return SimResult(
         cost=cost,
-        mse=np.where(diverged[:, None], np.nan_to_num(mse, nan=np.inf, posinf=np.inf), mse),
-        effort=np.nan_to_num(effort, nan=np.inf),
+        mse=mse,
+        effort=effort,
         diverged=diverged,
         diverge_time=out.t_div,
         peak_torque=out.peak_u[:, 2:].max(axis=1),

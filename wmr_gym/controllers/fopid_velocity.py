@@ -50,7 +50,7 @@ class FOPIDVelocityDynamics(DynamicLaw):
             raise ValueError(f"FOPIDVelocityDynamics params must have shape (n, 10), got {p.shape}")
         self.p = p
         self.robot = robot
-        self.inverse = InverseDynamics(robot)
+        self.inverse = InverseDynamics.of(robot)
         self._memories: list[FractionalMemory] = []
 
     def reset(self, *, dt: float, horizon: float, x: np.ndarray) -> None:

@@ -8,7 +8,7 @@ from wmr_gym.config import ControllerConfig, RobotParams
 from wmr_gym.controllers.base import DynamicLaw, LawKernel
 from wmr_gym.jit import kernel
 from wmr_gym.lqr import lqr_gains
-from wmr_gym.model import InverseDynamics, dynamics_matrices, inverse_dynamics_step, wheel_speed_pair, wheel_speeds
+from wmr_gym.model import InverseDynamics, inverse_dynamics_step, wheel_speed_pair, wheel_speeds
 
 __all__ = ["LQRDynamics", "lqr_dynamics_step"]
 
@@ -38,8 +38,8 @@ class LQRDynamics(DynamicLaw):
     def __init__(self, q_diag: np.ndarray, r_diag: np.ndarray, robot: RobotParams, config: ControllerConfig) -> None:
         self.robot = robot
         self.config = config
-        self.a, self.b = dynamics_matrices(robot)
-        self.inverse = InverseDynamics(robot)
+        self.inverse = InverseDynamics.of(robot)
+        self.a, self.b = self.inverse.matrices
         self.k = lqr_gains(self.a, self.b, q_diag, r_diag)  # (n, 4, 4)
         self._filter_state: np.ndarray | None = None
 

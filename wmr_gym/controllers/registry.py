@@ -114,7 +114,12 @@ class ControllerSpec:
         for field_name in ("bounds", "default", "domain"):
             if len(getattr(self, field_name)) != k:
                 raise ValueError(f"controller {self.name!r}: {field_name} needs {k} entries, one per parameter")
-        object.__setattr__(self, "_intervals", tuple(Interval.parse(d) for d in self.domain))
+        intervals = tuple(Interval.parse(d) for d in self.domain)
+        object.__setattr__(self, "_intervals", intervals)
+        object.__setattr__(self, "_lo", np.array([iv.lo for iv in intervals]))
+        object.__setattr__(self, "_hi", np.array([iv.hi for iv in intervals]))
+        object.__setattr__(self, "_lo_open", np.array([iv.lo_open for iv in intervals]))
+        object.__setattr__(self, "_hi_open", np.array([iv.hi_open for iv in intervals]))
         self.check_bounds(self.bounds)
         self.check_params(np.array(self.default)[None], name=f"{self.name} default")
 
@@ -158,11 +163,13 @@ class ControllerSpec:
                 f"{name} must have shape (n, {self.dim}) for controller {self.name!r} "
                 f"({', '.join(self.param_names)}), got {np.shape(params)}"
             )
-        bad = np.argwhere(~np.isfinite(p))
-        if bad.size:
+        finite = np.isfinite(p)
+        if not finite.all():
+            bad = np.argwhere(~finite)
             where = ", ".join(f"[{r}, {self.param_names[c]}]={p[r, c]}" for r, c in bad[:10])
             raise ValueError(f"{name} has non-finite entries: {where}")
-        inside = np.column_stack([iv.contains(p[:, i]) for i, iv in enumerate(self.intervals)])
+        lo, hi = self._lo, self._hi  # type: ignore[attr-defined]
+        inside = np.where(self._lo_open, p > lo, p >= lo) & np.where(self._hi_open, p < hi, p <= hi)  # type: ignore
         out = np.argwhere(~inside)
         if out.size:
             where = ", ".join(
