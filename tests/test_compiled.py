@@ -8,6 +8,7 @@ ragged per-run tasks, saturation and divergence.
 
 from __future__ import annotations
 
+import math
 import os
 import subprocess
 import sys
@@ -19,7 +20,15 @@ import pytest
 
 import wmr_gym
 from wmr_gym import PlantOptions, SimConfig, available_controllers, controller_spec, make_objective, make_task, simulate
-from wmr_gym.jit import resolve_backend
+from wmr_gym.controllers import (
+    CascadeController,
+    ControllerSpec,
+    KinematicLaw,
+    LawKernel,
+    LQRDynamics,
+    register_controller,
+)
+from wmr_gym.jit import kernel, resolve_backend
 from wmr_gym.objective import make_robust_objective
 from wmr_gym.trajectories import Segment, SegmentTask
 
@@ -245,7 +254,7 @@ def test_kernels_pass_with_numba_bounds_checking(tmp_path):
     env = {**os.environ, "NUMBA_BOUNDSCHECK": "1", "NUMBA_CACHE_DIR": str(tmp_path)}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=900)
     assert out.returncode == 0, out.stderr[-3000:]
-    assert len(out.stdout.splitlines()) == len(available_controllers())
+    assert len(out.stdout.splitlines()) == 7  # the built-in controllers (a fresh process)
 
 
 def test_wmr_gym_exposes_the_registry():
@@ -258,3 +267,58 @@ def test_wmr_gym_exposes_the_registry():
         "pid_lqr",
         "pid_lqr_integer",
     }
+
+
+# --- a controller added from outside the package: one law, one registration ---------
+
+
+@kernel
+def _proportional_step(p, s, err, ref, out):
+    out[0] = ref[3] * math.cos(err[2]) + p[0] * err[0]
+    out[1] = ref[4] + p[1] * (err[2] + math.atan(err[1] / 0.1))
+
+
+class ProportionalKinematics(KinematicLaw):
+    """V_c = v_d cos e3 + k_v e1, omega_c = omega_d + k_w (e3 + atan(e2 / 0.1))."""
+
+    def __init__(self, params: np.ndarray) -> None:
+        self.p = np.atleast_2d(np.asarray(params, dtype=float))
+
+    def reset(self, *, dt, horizon, n_runs) -> None:
+        pass
+
+    def __call__(self, err, ref):
+        v = ref[..., 3] * np.cos(err[:, 2]) + self.p[:, 0] * err[:, 0]
+        w = ref[..., 4] + self.p[:, 1] * (err[:, 2] + np.arctan(err[:, 1] / 0.1))
+        return np.stack([v, w], axis=1)
+
+    def kernel(self, *, dt, horizon, n_runs) -> LawKernel:
+        return LawKernel(_proportional_step, self.p, np.zeros((self.p.shape[0], 0)))
+
+
+def _build_p_lqr(p, robot, config):
+    full = np.concatenate([p[:, 2:6], p[:, [6, 6, 7, 7]]], axis=1)
+    lqr = LQRDynamics(full[:, :4], full[:, 4:], robot, config)
+    return CascadeController(ProportionalKinematics(p[:, :2]), lqr, p.shape[0])
+
+
+def test_a_controller_registered_from_outside_tunes_through_gym_and_the_objective():
+    spec = ControllerSpec(
+        name="test_p_lqr",
+        label="P + LQR (test)",
+        description="a controller defined in a test file",
+        param_names=("k_v", "k_w", "q1", "q2", "q3", "q4", "r_force", "r_torque"),
+        bounds=((0.0, 3.0), (0.0, 3.0)) + ((0.1, 20.0),) * 6,
+        default=(1.0, 1.0, 3.0, 5.0, 1.0, 4.0, 12.0, 5.0),
+        domain=("(-inf, inf)",) * 2 + ("[0, inf)",) * 4 + ("(0, inf)",) * 2,
+        build=_build_p_lqr,
+    )
+    register_controller(spec, overwrite=True)
+    assert "test_p_lqr" in available_controllers()
+    env = gym.make("WMRTrack-v0", controller="test_p_lqr", task="circle")
+    assert env.action_space.shape == (8,)
+    env.reset(seed=0)
+    assert not env.step(np.zeros(8))[4]["diverged"]
+    fast, ref = both(make_objective, "circle", controller="test_p_lqr")
+    params = random_params("test_p_lqr", 4, seed=0)
+    assert_agree(fast.evaluate(params, record=True), ref.evaluate(params, record=True), traces=True)

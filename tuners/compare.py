@@ -1,8 +1,8 @@
 """Equal-budget comparison of tuners across seeds and tasks: ``python -m tuners.compare``.
 
 With no flags it runs the default experiment (IGWO, GWO, PSO, PPO and the
-reference optimisers CMA-ES, DE and random search on the S-shape, 5 seeds, 600
-episodes each, on all cores) in a few minutes and prints the leaderboard.
+reference optimisers CMA-ES, DE and random search on the S-shape, 30 seeds, 1,000
+episodes each, on all cores) in under two minutes and prints the leaderboard.
 Results go to ``--out`` (default ``runs/compare``):
 
 * ``leaderboard.jsonl``: one row per finished cell, appended as cells finish;
@@ -16,6 +16,7 @@ cells and never duplicates a row. Bad flags print a message and exit with 2.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -27,8 +28,8 @@ from tuners.summary import plot_convergence, summarise, to_csv, to_markdown, to_
 
 DEFAULT_TUNERS = ("igwo", "gwo", "pso", "ppo", "cma", "de", "random")
 DEFAULT_TASKS = ("s_shape",)
-DEFAULT_SEEDS = "0-4"
-DEFAULT_BUDGET = 600
+DEFAULT_SEEDS = "0-29"
+DEFAULT_BUDGET = 1000
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -91,7 +92,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="a named variant of a tuner for --tuners, e.g. igwo2=igwo:shared_draw=false",
     )
     p.add_argument("--tasks", default=",".join(DEFAULT_TASKS), help="comma-separated task names")
-    p.add_argument("--seeds", default=DEFAULT_SEEDS, help="e.g. 0-4 or 0,1,7 (default 0-4)")
+    p.add_argument("--seeds", default=DEFAULT_SEEDS, help=f"e.g. 0-4 or 0,1,7 (default {DEFAULT_SEEDS})")
     p.add_argument("--budget", default=str(DEFAULT_BUDGET), help="evaluations per cell; several: 300,600")
     p.add_argument("--population", type=int, default=None, help="population of the population-based tuners")
     p.add_argument("--dt", type=float, default=None, help="control period of the simulation, s (default 0.02)")
@@ -196,7 +197,8 @@ def run(args: argparse.Namespace, cells: list[CellSpec]) -> int:
         return 2
     todo = [c for c in cells if c.key not in existing]
     skipped = len(cells) - len(todo)
-    where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{args.jobs} joblib job(s)"
+    jobs = args.jobs if args.jobs > 0 else max(1, (os.cpu_count() or 1) + 1 + args.jobs)  # joblib's -1 = all cores
+    where = f"Dask scheduler {args.scheduler}" if args.scheduler else f"{jobs} joblib job(s)"
     print(f"{len(cells)} cells ({skipped} already done) on {where}, writing to {store.path}", flush=True)
     t0 = time.perf_counter()
     try:

@@ -1,4 +1,4 @@
-"""Frozen configuration objects of the simulator (DESIGN section 3, 4 and 6).
+"""Frozen configuration objects of the simulator (docs/design.md §3, §4 and §6).
 
 Every number the simulation depends on is a field of one of these dataclasses;
 they are passed in, never read from module globals. Each validates its fields on
@@ -133,7 +133,7 @@ class PlantOptions:
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """Fixed (untuned) settings of the hybrid controller (DESIGN section 4).
+    """Fixed (untuned) settings of the hybrid controller (docs/design.md §4).
 
     Attributes
     ----------
@@ -142,8 +142,8 @@ class ControllerConfig:
         error. Our addition to the paper (without it a robot beside the path never
         returns); 0.1 m, i.e. a 1 cm cross-track error asks for ~0.1 rad of heading.
     feedforward : bool
-        Use u_ff = B^-1 (xdot_ref - A x_ref) in the LQR tracking law. DESIGN
-        section 4 measured that the loop loses the S-shape without it.
+        Use u_ff = B^-1 (xdot_ref - A x_ref) in the LQR tracking law; without it
+        the loop loses the S-shape (docs/design.md §4).
     derivative_filter : float
         Time constant, s, of the first-order ("dirty") derivative that estimates
         xdot_ref from the sampled x_ref. 0.1 s removes the torque spikes of a raw
@@ -160,7 +160,7 @@ class ControllerConfig:
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Time discretisation, cost and divergence rule (DESIGN section 6).
+    """Time discretisation, cost and divergence rule (docs/design.md §6).
 
     Attributes
     ----------

@@ -150,7 +150,7 @@ def _check_orders(name: str, order: np.ndarray) -> np.ndarray:
     order = np.asarray(order, dtype=float)
     if order.ndim != 1:
         raise ValueError(f"{name} must have shape (n,), got {order.shape}")
-    if not np.all(np.isfinite(order)) or np.any(order < 0) or np.any(order > 1):
+    if not ((order >= 0.0) & (order <= 1.0)).all():  # NaN fails both comparisons
         raise ValueError(f"{name} orders must lie in [0, 1], got {order}")
     return order
 

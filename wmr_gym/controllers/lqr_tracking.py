@@ -1,4 +1,4 @@
-"""The LQR dynamic loop with feed-forward (paper eqs. 26-29, DESIGN section 4)."""
+"""The LQR dynamic loop with feed-forward (paper eqs. 26-29, docs/design.md §4)."""
 
 from __future__ import annotations
 
