@@ -42,6 +42,8 @@ RECORD_FIELDS = (("pose", 3), ("errors", 3), ("state", 4), ("command", 2), ("inp
 _REC_WIDTH = sum(w for _, w in RECORD_FIELDS)
 #: Batches at least this large run on all of numba's threads (``prange``); smaller ones on one.
 PARALLEL_MIN_RUNS = 8
+#: Runs a thread takes at a time from the shared queue (numba's dynamic scheduling).
+PARALLEL_CHUNK = 8
 
 
 @dataclass(frozen=True)
@@ -369,7 +371,45 @@ def run_loop(kin: LawKernel, dyn: LawKernel, inputs: LoopInputs, *, record: bool
     except Exception as exc:  # numba present but failing: one warning, then the numpy path
         disable_compiled(f"{type(exc).__name__}: {exc}")
         raise RuntimeError("compiled loop unavailable") from exc
-    loop(kin_step, dyn_step, kin.params, kin_s, dyn.params, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec)
+    if n >= PARALLEL_MIN_RUNS:  # dynamic scheduling, a few runs at a time: diverged runs end early
+        import numba
+
+        with numba.parallel_chunksize(PARALLEL_CHUNK):
+            loop(
+                kin_step,
+                dyn_step,
+                kin.params,
+                kin_s,
+                dyn.params,
+                dyn_s,
+                refs,
+                ints,
+                reals,
+                scal,
+                plant,
+                act,
+                noise,
+                acc,
+                rec,
+            )
+    else:
+        loop(
+            kin_step,
+            dyn_step,
+            kin.params,
+            kin_s,
+            dyn.params,
+            dyn_s,
+            refs,
+            ints,
+            reals,
+            scal,
+            plant,
+            act,
+            noise,
+            acc,
+            rec,
+        )
     return LoopOutputs(
         sq=acc[:, 0:3],
         effort=acc[:, 3],
