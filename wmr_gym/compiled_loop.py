@@ -35,7 +35,7 @@ if HAVE_NUMBA:
 else:  # pragma: no cover - the numpy backend runs instead
     prange = range
 
-__all__ = ["LoopInputs", "LoopOutputs", "run_loop", "RECORD_FIELDS", "PARALLEL_MIN_RUNS", "compile_time"]
+__all__ = ["LoopInputs", "LoopOutputs", "run_loop", "RECORD_FIELDS", "PARALLEL_MIN_RUNS", "PARALLEL_CHUNK"]
 
 #: Trace columns of the kernel's record array, in order, with their widths.
 RECORD_FIELDS = (("pose", 3), ("errors", 3), ("state", 4), ("command", 2), ("inputs", 4))
@@ -223,15 +223,21 @@ def _loop_body_parallel(kin, dyn, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals,
 
 _LOOPS: dict[bool, object] = {}
 _LOCK = threading.Lock()
-_COMPILE_SECONDS: dict[bool, float] = {}
+
+
+def _law_signature():
+    """``step(params_row, state_row, inp, aux, out)``: every law's compiled signature."""
+    from numba import types
+
+    f1 = types.float64[::1]
+    return types.void(f1, f1, f1, f1, f1)
 
 
 def _signature():
     from numba import types
 
-    f2, f3 = types.float64[:, ::1], types.float64[:, :, ::1]
-    f1 = types.float64[::1]
-    law = types.FunctionType(types.void(f1, f1, f1, f1, f1))
+    f1, f2, f3 = types.float64[::1], types.float64[:, ::1], types.float64[:, :, ::1]
+    law = types.FunctionType(_law_signature())
     return types.void(law, law, f2, f2, f2, f2, f3, types.int64[:, ::1], f2, f1, f2, f2, f3, f2, f3)
 
 
@@ -242,20 +248,11 @@ def _loop(parallel: bool):
         return fn
     with _LOCK:
         if parallel not in _LOOPS:
-            import time
-
             import numba
 
-            t0 = time.perf_counter()
             body = _loop_body_parallel if parallel else _loop_body
             _LOOPS[parallel] = numba.njit(_signature(), **KERNEL_OPTIONS, parallel=parallel)(body)
-            _COMPILE_SECONDS[parallel] = time.perf_counter() - t0
     return _LOOPS[parallel]
-
-
-def compile_time() -> dict[str, float]:
-    """Seconds spent building (compiling or loading) each loop kernel in this process."""
-    return {("parallel" if k else "serial"): v for k, v in _COMPILE_SECONDS.items()}
 
 
 _READY_LAWS: dict[int, object] = {}
@@ -290,8 +287,7 @@ def _law_class():
     from numba.experimental.function_type import _get_wrapper_address
     from numba.extending import typeof_impl
 
-    f1 = types.float64[::1]
-    signature = types.void(f1, f1, f1, f1, f1)
+    signature = _law_signature()
     function_type = types.FunctionType(signature)
 
     class CompiledLaw(WrapperAddressProtocol):

@@ -28,7 +28,7 @@ from __future__ import annotations
 import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -261,17 +261,17 @@ def _noise(plants: list[PlantOptions], seeds, n_runs: int, n_steps: int) -> np.n
 class Batch:
     """A batch of n closed loops, prepared: what both loops read.
 
-    t (T,) sample times; refs (T, 5), or (T, n, 5) when the runs were given their
-    own tasks; unique_refs (n_tasks, T, 5) and task_index (n,) the same samples per
-    distinct task; run_steps (n,); duration (float or (n,)); pose0 (n, 3); x0 (n,
-    4); plant (:class:`PlantOptions` shared, or the list of n); advance, the
-    plant step; actuate; noise (T, n, 7) or None.
+    t (T,) sample times; unique_refs (n_tasks, T, 5) the reference samples of each
+    distinct task and task_index (n,) the task of each run; single_task: one Task
+    was given for all runs; run_steps (n,); duration (float or (n,)); pose0 (n, 3);
+    x0 (n, 4); advance, the plant step; actuate, saturation and disturbance;
+    noise (T, n, 7) or None.
     """
 
     n: int
     dt: float
     t: np.ndarray
-    refs: np.ndarray
+    single_task: bool
     unique_refs: np.ndarray
     task_index: np.ndarray
     run_steps: np.ndarray
@@ -286,15 +286,22 @@ class Batch:
     def ragged(self) -> bool:
         return bool(np.any(self.run_steps != self.t.size))
 
+    @cached_property
+    def refs(self) -> np.ndarray:
+        """The references the numpy loop reads: (T, 5) for one task, else (T, n, 5) (built on first use)."""
+        if self.single_task:
+            return self.unique_refs[0]
+        return np.ascontiguousarray(np.swapaxes(self.unique_refs[self.task_index], 0, 1))
+
 
 def _batch_tasks(task, n: int, dt: float):
-    """(t, refs, unique_refs, task_index, run_steps, duration, pose0) for one task or one per run."""
+    """(t, unique_refs, task_index, run_steps, duration, pose0) for one task or one per run."""
     if isinstance(task, Task):
         duration = float(task.duration)
         t = sample_times(duration, dt)
         refs = reference_samples(task, dt, t.size)
         pose = np.tile(start_pose(task), (n, 1))
-        return t, refs, refs[None], np.zeros(n, dtype=np.int64), np.full(n, t.size), duration, pose
+        return t, refs[None], np.zeros(n, dtype=np.int64), np.full(n, t.size), duration, pose
     tasks = list(task)
     if len(tasks) != n:
         raise ValueError(f"need one Task or {n}, got {len(tasks)}")
@@ -310,9 +317,8 @@ def _batch_tasks(task, n: int, dt: float):
             distinct.append(tk)
         index[i] = first[id(tk)]
     unique = np.stack([reference_samples(tk, dt, t.size) for tk in distinct])  # (n_tasks, T, 5)
-    refs = np.ascontiguousarray(np.swapaxes(unique[index], 0, 1))  # (T, n, 5)
     pose = np.stack([start_pose(tk) for tk in tasks])
-    return t, refs, unique, index, run_steps, duration, pose
+    return t, unique, index, run_steps, duration, pose
 
 
 def prepare_batch(
@@ -332,7 +338,7 @@ def prepare_batch(
         raise ValueError(f"need one PlantOptions or {n}, got {len(plants)}")
     if all(p == plants[0] for p in plants):
         plant = plants[0]  # one plant for all: the shared (faster) path
-    t, refs, unique, index, run_steps, duration, pose = _batch_tasks(task, n, dt)
+    t, unique, index, run_steps, duration, pose = _batch_tasks(task, n, dt)
     if initial_offset is not None:
         off = np.asarray(initial_offset, dtype=float)
         if off.shape not in ((3,), (n, 3)) or not np.all(np.isfinite(off)):
@@ -342,7 +348,7 @@ def prepare_batch(
         n=n,
         dt=dt,
         t=t,
-        refs=refs,
+        single_task=isinstance(task, Task),
         unique_refs=unique,
         task_index=index,
         run_steps=run_steps,
@@ -409,7 +415,7 @@ def simulate(
                 out = None  # the kernel could not be built: warned once, numpy from here on
     if out is None:
         out = numpy_loop(controller, batch, sim, record=record)
-    return batch_result(out, batch, sim, single_task=isinstance(task, Task))
+    return batch_result(out, batch, sim)
 
 
 _MAX_CACHED_BATCHES = 16  # per task
@@ -535,7 +541,7 @@ def numpy_loop(controller: Controller, batch: Batch, sim: SimConfig, *, record: 
     )
 
 
-def batch_result(out: LoopOutputs, batch: Batch, sim: SimConfig, *, single_task: bool = True) -> SimResult:
+def batch_result(out: LoopOutputs, batch: Batch, sim: SimConfig) -> SimResult:
     """Metrics (MSE, effort, cost, peaks) and traces of a finished loop."""
     diverged = ~out.alive
     with np.errstate(all="ignore"):
@@ -548,7 +554,7 @@ def batch_result(out: LoopOutputs, batch: Batch, sim: SimConfig, *, single_task:
         for key, width in RECORD_FIELDS:
             fields[key] = np.ascontiguousarray(out.rec[:, :, start : start + width])
             start += width
-        reference = batch.refs if single_task else np.swapaxes(batch.refs, 0, 1)
+        reference = batch.unique_refs[0] if batch.single_task else batch.unique_refs[batch.task_index]
         traces = Traces(t=batch.t, reference=np.array(reference), **fields)
     if diverged.any() or not np.isfinite(effort).all():  # a diverged run's MSE and effort may be inf or NaN
         mse = np.where(diverged[:, None], np.nan_to_num(mse, nan=np.inf, posinf=np.inf), mse)
