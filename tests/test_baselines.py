@@ -56,6 +56,7 @@ def test_the_ablation_fixes_the_orders():
     assert ablation[0] == full[0]
 
 
+@pytest.mark.slow
 def test_wmr_gym_imports_neither_tuners_nor_baselines():
     code = (
         "import sys, wmr_gym; bad = [m for m in sys.modules if m.split('.')[0] in ('tuners', 'baselines')]; print(bad)"
@@ -81,6 +82,7 @@ EXPECTED = [
 ]
 
 
+@pytest.mark.slow
 def test_quick_reproduction_writes_every_table_and_figure(tmp_path):
     assert reproduce.main(["--quick", "--out", str(tmp_path), "--jobs", "1", "--no-progress"]) == 0
     for name in EXPECTED:

@@ -200,6 +200,7 @@ def test_gym_make_tunes_any_registered_controller():
     assert gym.make("WMRTrack-v0").action_space.shape == (11,)  # the default stays the hybrid
 
 
+@pytest.mark.slow
 def test_the_numpy_fallback_without_numba_warns_once_and_gives_the_same_costs(tmp_path):
     code = textwrap.dedent(
         """
@@ -222,6 +223,7 @@ def test_the_numpy_fallback_without_numba_warns_once_and_gives_the_same_costs(tm
     assert float(out[1]) == pytest.approx(float(here[0]), rel=RTOL)
 
 
+@pytest.mark.slow
 def test_environment_variable_forces_numpy():
     code = "import wmr_gym.jit as j; print(j.resolve_backend(None), j.resolve_backend('compiled'))"
     env = {**os.environ, "WMRTRACK_BACKEND": "numpy"}

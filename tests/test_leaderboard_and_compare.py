@@ -136,6 +136,7 @@ def test_interrupt_keeps_finished_rows(tmp_path, monkeypatch):
     assert len(LeaderboardStore(out / "leaderboard.jsonl")) == 2
 
 
+@pytest.mark.slow
 def test_parallel_jobs_give_the_same_rows_as_in_process(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     assert compare.main([*ARGS, *FAST, "--jobs", "1", "--out", str(a)]) == 0
@@ -155,6 +156,7 @@ def test_a_cell_reports_the_mse_of_its_best_gains():
     assert r.history[-1] == [12.0, r.best_cost]
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_same_rows_as_the_local_run(tmp_path):
     pytest.importorskip("distributed")
     a, b = tmp_path / "local", tmp_path / "dask"
@@ -167,6 +169,7 @@ def test_dask_local_cluster_gives_the_same_rows_as_the_local_run(tmp_path):
         assert (ra[k].best_cost, ra[k].history, ra[k].best_gains) == (rb[k].best_cost, rb[k].history, rb[k].best_gains)
 
 
+@pytest.mark.slow
 def test_unreachable_scheduler_fails_fast_and_writes_no_row(tmp_path, capsys):
     pytest.importorskip("distributed")
     import time
@@ -178,6 +181,7 @@ def test_unreachable_scheduler_fails_fast_and_writes_no_row(tmp_path, capsys):
     assert len(LeaderboardStore(tmp_path / "leaderboard.jsonl")) == 0
 
 
+@pytest.mark.slow
 def test_contextual_experiment_quick_writes_its_table(tmp_path):
     from tuners import contextual
 
