@@ -2,6 +2,7 @@ import json
 
 import numpy as np
 import pytest
+from scipy import stats
 
 from tuners import compare
 from tuners.cells import CellSpec, run_cell
@@ -61,13 +62,45 @@ def test_summary_statistics_ranks_and_test_against_igwo():
     assert s["pso"].mean_rank == 1.0 and s["igwo"].mean_rank == 2.0 and s["gwo"].mean_rank == 3.0
     assert s["igwo"].median == pytest.approx(1.025)
     assert s["gwo"].sd == pytest.approx(np.std([2 + i * 0.01 for i in range(6)], ddof=1))
-    assert s["gwo"].test == "wilcoxon" and s["gwo"].p_vs_igwo < 0.05
-    assert np.isnan(s["igwo"].p_vs_igwo)
+    # every gwo run is worse than every igwo run: P = 0, and unpaired U gives a small p
+    assert s["gwo"].p_improve == 0.0 and s["pso"].p_improve == 1.0
+    raw = stats.mannwhitneyu([2 + i * 0.01 for i in range(6)], [1 + i * 0.01 for i in range(6)]).pvalue
+    assert s["gwo"].p_mann_whitney == pytest.approx(raw)
+    assert s["gwo"].p_holm == pytest.approx(min(1.0, 2 * raw))  # two comparisons, equal p: Holm doubles both
+    assert np.isnan(s["igwo"].p_holm) and np.isnan(s["igwo"].p_improve)
+    lo, hi = s["gwo"].median_ci_low, s["gwo"].median_ci_high
+    assert 2.0 <= lo <= s["gwo"].median <= hi <= 2.05
     # within 5 % of the best cost any tuner found (0.5): only pso, at its 2nd evaluation
     assert s["pso"].evals_to_5pct == 2 and s["pso"].reached_5pct == 6
     assert s["gwo"].evals_to_5pct == float("inf") and s["gwo"].reached_5pct == 0
     text, md, csv = to_text(list(s.values())), to_markdown(list(s.values())), to_csv(list(s.values()))
     assert "pso" in text and md.count("|") > 30 and csv.splitlines()[0].startswith("task,budget,tuner")
+
+
+def test_summary_of_awkward_stores_prints_what_it_can_and_says_why():
+    rows = [row("igwo", 0, 1.0, task="a")]  # one run
+    rows += [row("gwo", s, float("inf"), task="a", history=[[10, float("inf")]]) for s in range(5)]  # all diverged
+    rows += [row("pso", s, 1.0, task="a") for s in range(5)]  # ties with igwo's run
+    rows += [row("cma", s, 0.5 + s, task="b") for s in range(3)]  # on one task only, no igwo there
+    s = {(x.task, x.tuner): x for x in summarise(rows)}
+    assert np.isnan(s[("a", "igwo")].sd) and np.isnan(s[("a", "igwo")].median_ci_low)
+    assert s[("a", "gwo")].median == float("inf") and np.isnan(s[("a", "gwo")].median_ci_low)
+    assert s[("a", "gwo")].p_improve == 0.0 and s[("a", "pso")].p_improve == 0.5
+    assert np.isnan(s[("a", "pso")].p_holm)  # a single igwo run: no test
+    assert np.isnan(s[("b", "cma")].p_improve)
+    text, md = to_text(list(s.values())), to_markdown(list(s.values()))
+    assert "nan" not in text.lower() and "nan" not in md.lower()
+    assert "no igwo runs in this table" in text and "fewer than 4 runs" in text and "infinite cost" in text
+    assert " inf " in text
+
+
+def test_evals_to_5pct_counts_exactly_half_the_runs():
+    rows = [row("igwo", s, 1.0, history=[[3, 1.0]]) for s in range(2)]
+    rows += [row("gwo", s, 2.0, history=[[4, 2.0]]) for s in range(2)]
+    rows += [row("pso", 0, 1.0, history=[[7, 1.0]]), row("pso", 1, 5.0, history=[[7, 5.0]])]
+    s = {x.tuner: x for x in summarise(rows)}
+    assert s["pso"].reached_5pct == 1 and s["pso"].evals_to_5pct == 7  # 1 of 2: half, reported
+    assert s["gwo"].evals_to_5pct == float("inf")
 
 
 def test_best_so_far_is_a_step_function():

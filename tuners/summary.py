@@ -1,12 +1,21 @@
 """Summaries of a leaderboard: statistics per task and tuner, tables and convergence plots.
 
-For each (task, budget) and tuner, over its seeds: median, mean, sd, best and
-worst cost; the mean rank (tuners ranked by cost within each seed, 1 = best,
-averaged); the median number of evaluations to reach within 5 % of the best cost
-that any tuner found on that task and budget (and how many runs reached it); and
-a two-sided test of the tuner against IGWO: the Wilcoxon signed-rank test paired
-by seed when at least 5 seeds pair up, else the Mann-Whitney U test
-(``scipy.stats``).
+For each (task, budget) and tuner, over its runs (one a seed): median cost with a
+bootstrap 95 % interval, interquartile mean (IQM) with its interval, mean, sd,
+best and worst; the mean rank (tuners ranked by cost within each seed, 1 = best,
+averaged: descriptive only); the median number of evaluations to come within 5 %
+of the best cost that any tuner found on that task and budget ("never" when fewer
+than half of the runs got there; the lower median, so exactly half is enough) and
+how many runs did; and the comparison with the reference tuner (IGWO):
+
+* ``p_improve``: P(a run of this tuner ends below a run of IGWO), ties one half;
+* ``p_holm``: the two-sided Mann-Whitney U test against IGWO, Holm-corrected over
+  the comparisons of the table (:mod:`tuners.statistics` says why unpaired: the
+  seed seeds only the tuner, so runs of two tuners share nothing to pair by).
+
+A statistic that cannot be computed (one run, no IGWO in the table, diverged runs
+in an interval) is printed as "-" and a note under the table says why; an infinite
+cost (every run diverged and scored inf) as "inf".
 """
 
 from __future__ import annotations
@@ -15,13 +24,14 @@ import csv
 import io
 import math
 from collections import defaultdict
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
 from scipy import stats
 
 from tuners.leaderboard import LeaderboardRow
+from tuners.statistics import bootstrap_ci, holm, iqm, mann_whitney, probability_of_improvement
 
 __all__ = ["TunerSummary", "summarise", "to_markdown", "to_csv", "to_text", "plot_convergence", "best_so_far"]
 
@@ -36,15 +46,21 @@ class TunerSummary:
     tuner: str
     runs: int
     median: float
+    median_ci_low: float
+    median_ci_high: float
+    iqm: float
+    iqm_ci_low: float
+    iqm_ci_high: float
     mean: float
-    sd: float
+    sd: float  # NaN with one run
     best: float
     worst: float
     mean_rank: float
-    evals_to_5pct: float  # median over runs; inf if fewer than half reached it
+    evals_to_5pct: float  # lower median over runs; inf if fewer than half reached it
     reached_5pct: int
-    p_vs_igwo: float  # NaN for IGWO itself or when no test applies
-    test: str
+    p_improve: float  # P(cost < IGWO's cost); NaN for IGWO itself or without IGWO
+    p_mann_whitney: float  # raw two-sided p against IGWO
+    p_holm: float  # Holm-corrected over the table's comparisons
     median_wall_time: float
     evals_per_second: float
 
@@ -63,18 +79,56 @@ def _evals_to_reach(history, target: float) -> float:
     return float(history[hit[0], 0]) if hit.size else math.inf
 
 
-def _test(ref: dict[int, float], other: dict[int, float]) -> tuple[float, str]:
-    common = sorted(set(ref) & set(other))
-    if len(common) >= 5:
-        a = np.array([ref[s] for s in common])
-        b = np.array([other[s] for s in common])
-        if np.any(a != b):
-            return float(stats.wilcoxon(a, b).pvalue), "wilcoxon"
-        return 1.0, "wilcoxon"
-    a, b = np.array(list(ref.values())), np.array(list(other.values()))
-    if len(a) >= 2 and len(b) >= 2:
-        return float(stats.mannwhitneyu(a, b, alternative="two-sided").pvalue), "mann-whitney"
-    return math.nan, "-"
+def _lower_median(x: np.ndarray) -> float:
+    """The lower median: finite when at least half of the values are (inf marks a run that never got there)."""
+    s = np.sort(np.asarray(x, dtype=float))
+    return float(s[(s.size - 1) // 2]) if s.size else math.nan
+
+
+def _mean_ranks(rs: list[LeaderboardRow]) -> dict[str, float]:
+    by_seed: dict[int, dict[str, float]] = defaultdict(dict)
+    for r in rs:
+        by_seed[r.seed][r.tuner] = r.best_cost
+    ranks: dict[str, list[float]] = defaultdict(list)
+    for costs in by_seed.values():
+        names = sorted(costs)
+        for name, rank in zip(names, stats.rankdata([costs[n] for n in names]), strict=True):
+            ranks[name].append(float(rank))
+    return {name: float(np.mean(v)) for name, v in ranks.items()}
+
+
+def _summary(task, budget, name, trs, target, rank, ref_costs) -> TunerSummary:
+    c = np.array([r.best_cost for r in trs], dtype=float)
+    reach = np.array([_evals_to_reach(r.history, target) for r in trs])
+    walls = np.array([r.wall_time for r in trs])
+    compare = ref_costs is not None and name != REFERENCE
+    with np.errstate(all="ignore"):
+        sd = float(np.std(c, ddof=1)) if c.size > 1 and np.all(np.isfinite(c)) else math.nan
+        mean = float(np.mean(c))
+    return TunerSummary(
+        task=task,
+        budget=budget,
+        tuner=name,
+        runs=len(trs),
+        median=float(np.median(c)),
+        median_ci_low=(ci := bootstrap_ci(c, "median"))[0],
+        median_ci_high=ci[1],
+        iqm=iqm(c),
+        iqm_ci_low=(ci := bootstrap_ci(c, "iqm"))[0],
+        iqm_ci_high=ci[1],
+        mean=mean,
+        sd=sd,
+        best=float(np.min(c)),
+        worst=float(np.max(c)),
+        mean_rank=rank,
+        evals_to_5pct=_lower_median(reach),
+        reached_5pct=int(np.isfinite(reach).sum()),
+        p_improve=probability_of_improvement(c, ref_costs) if compare else math.nan,
+        p_mann_whitney=mann_whitney(c, ref_costs) if compare else math.nan,
+        p_holm=math.nan,
+        median_wall_time=float(np.median(walls)),
+        evals_per_second=float(sum(r.evaluations for r in trs) / max(walls.sum(), 1e-12)),
+    )
 
 
 def summarise(rows: list[LeaderboardRow]) -> list[TunerSummary]:
@@ -84,78 +138,52 @@ def summarise(rows: list[LeaderboardRow]) -> list[TunerSummary]:
         groups[(r.task, r.budget)].append(r)
     out: list[TunerSummary] = []
     for (task, budget), rs in sorted(groups.items()):
-        best_any = min(r.best_cost for r in rs)
-        target = best_any + WITHIN * abs(best_any)
-        by_seed: dict[int, dict[str, float]] = defaultdict(dict)
-        for r in rs:
-            by_seed[r.seed][r.tuner] = r.best_cost
-        ranks: dict[str, list[float]] = defaultdict(list)
-        for costs in by_seed.values():
-            names = sorted(costs)
-            for name, rank in zip(names, stats.rankdata([costs[n] for n in names]), strict=True):
-                ranks[name].append(float(rank))
+        finite = [r.best_cost for r in rs if math.isfinite(r.best_cost)]
+        best_any = min(finite) if finite else math.inf
+        target = best_any + WITHIN * abs(best_any) if finite else -math.inf
+        ranks = _mean_ranks(rs)
         per_tuner: dict[str, list[LeaderboardRow]] = defaultdict(list)
         for r in rs:
             per_tuner[r.tuner].append(r)
-        ref = {r.seed: r.best_cost for r in per_tuner.get(REFERENCE, [])}
-        group = []
-        for name, trs in per_tuner.items():
-            c = np.array([r.best_cost for r in trs])
-            reach = np.array([_evals_to_reach(r.history, target) for r in trs])
-            if name == REFERENCE or not ref:
-                p, test = math.nan, "-"
-            else:
-                p, test = _test(ref, {r.seed: r.best_cost for r in trs})
-            walls = np.array([r.wall_time for r in trs])
-            group.append(
-                TunerSummary(
-                    task=task,
-                    budget=budget,
-                    tuner=name,
-                    runs=len(trs),
-                    median=float(np.median(c)),
-                    mean=float(np.mean(c)),
-                    sd=float(np.std(c, ddof=1)) if len(c) > 1 else 0.0,
-                    best=float(np.min(c)),
-                    worst=float(np.max(c)),
-                    mean_rank=float(np.mean(ranks[name])),
-                    evals_to_5pct=float(np.median(reach)),
-                    reached_5pct=int(np.isfinite(reach).sum()),
-                    p_vs_igwo=p,
-                    test=test,
-                    median_wall_time=float(np.median(walls)),
-                    evals_per_second=float(sum(r.evaluations for r in trs) / max(walls.sum(), 1e-12)),
-                )
-            )
+        ref = per_tuner.get(REFERENCE)
+        ref_costs = np.array([r.best_cost for r in ref]) if ref else None
+        group = [_summary(task, budget, n, trs, target, ranks[n], ref_costs) for n, trs in per_tuner.items()]
+        for s, p in zip(group, holm([s.p_mann_whitney for s in group]), strict=True):
+            s.p_holm = float(p)
         out.extend(sorted(group, key=lambda s: (s.mean_rank, s.median)))
     return out
 
 
+def _ci(lo: float, hi: float) -> str:
+    return "-" if math.isnan(lo) else f"[{lo:.3e}, {hi:.3e}]"
+
+
+# (header, cell) per column: what the terminal and Markdown tables show
 COLUMNS = (
-    ("tuner", "tuner", "{}"),
-    ("runs", "runs", "{}"),
-    ("median", "median cost", "{:.4e}"),
-    ("mean", "mean", "{:.4e}"),
-    ("sd", "sd", "{:.2e}"),
-    ("best", "best", "{:.4e}"),
-    ("worst", "worst", "{:.4e}"),
-    ("mean_rank", "mean rank", "{:.2f}"),
-    ("evals_to_5pct", "evals to 5%", "{:.0f}"),
-    ("reached_5pct", "reached", "{}"),
-    ("p_vs_igwo", "p vs igwo", "{:.3f}"),
-    ("evals_per_second", "evals/s", "{:.0f}"),
+    ("tuner", lambda s: s.tuner),
+    ("runs", lambda s: str(s.runs)),
+    ("median cost", lambda s: _num(s.median, "{:.4e}")),
+    ("median 95% CI", lambda s: _ci(s.median_ci_low, s.median_ci_high)),
+    ("IQM", lambda s: _num(s.iqm, "{:.4e}")),
+    ("IQM 95% CI", lambda s: _ci(s.iqm_ci_low, s.iqm_ci_high)),
+    ("sd", lambda s: _num(s.sd, "{:.2e}")),
+    ("best", lambda s: _num(s.best, "{:.4e}")),
+    ("worst", lambda s: _num(s.worst, "{:.4e}")),
+    ("mean rank", lambda s: _num(s.mean_rank, "{:.2f}")),
+    ("evals to 5%", lambda s: "never" if s.evals_to_5pct == math.inf else _num(s.evals_to_5pct, "{:.0f}")),
+    ("reached", lambda s: str(s.reached_5pct)),
+    (f"P(<{REFERENCE})", lambda s: _num(s.p_improve, "{:.2f}")),
+    ("p (Holm)", lambda s: _num(s.p_holm, "{:.2g}")),
+    ("evals/s", lambda s: _num(s.evals_per_second, "{:.0f}")),
 )
 
 
-def _cells(s: TunerSummary) -> list[str]:
-    out = []
-    for attr, _, fmt in COLUMNS:
-        v = getattr(s, attr)
-        if isinstance(v, float) and not math.isfinite(v):
-            out.append("-" if math.isnan(v) else "never")
-        else:
-            out.append(fmt.format(v))
-    return out
+def _num(v: float, fmt: str) -> str:
+    if math.isnan(v):
+        return "-"
+    if math.isinf(v):
+        return "inf" if v > 0 else "-inf"
+    return fmt.format(v)
 
 
 def _by_group(summaries):
@@ -165,35 +193,57 @@ def _by_group(summaries):
     return groups
 
 
+def _notes(ss: list[TunerSummary]) -> list[str]:
+    """What the table cannot show, and why."""
+    notes = []
+    tests = [s for s in ss if not math.isnan(s.p_holm)]
+    if not any(s.tuner == REFERENCE for s in ss):
+        notes.append(f"no {REFERENCE} runs in this table: no comparison with the reference")
+    elif tests:
+        notes.append(
+            f"P(<{REFERENCE}): probability that a run ends below a {REFERENCE} run; p: two-sided Mann-Whitney U "
+            f"against {REFERENCE}, unpaired (the seed seeds only the tuner), Holm-corrected over {len(tests)} tests"
+        )
+    few = sorted(s.tuner for s in ss if s.runs < 4)
+    if few:
+        notes.append(f"fewer than 4 runs ({', '.join(few)}): no bootstrap interval; one run: no sd and no test")
+    diverged = sorted(s.tuner for s in ss if not math.isfinite(s.worst))
+    if diverged:
+        notes.append(f"runs with an infinite cost ({', '.join(diverged)}): no interval, they count as the worst")
+    return notes
+
+
+def _fixed_width(header: list[str], body: list[list[str]]) -> list[str]:
+    widths = [max(len(h), *(len(r[i]) for r in body)) for i, h in enumerate(header)]
+
+    def line(cells):
+        return "  ".join(c.rjust(w) if i else c.ljust(w) for i, (c, w) in enumerate(zip(cells, widths, strict=True)))
+
+    return [line(header), "  ".join("-" * w for w in widths), *(line(r) for r in body)]
+
+
 def to_text(summaries: list[TunerSummary]) -> str:
-    """Fixed-width tables, one per (task, budget), for the terminal."""
+    """Fixed-width tables, one per (task, budget), for the terminal, each with its notes."""
     lines = []
     for (task, budget), ss in _by_group(summaries).items():
-        header = [h for _, h, _ in COLUMNS]
-        body = [_cells(s) for s in ss]
-        widths = [max(len(h), *(len(r[i]) for r in body)) for i, h in enumerate(header)]
         lines.append(f"task {task}, budget {budget} evaluations")
-        lines.append(
-            "  ".join(h.rjust(w) if i else h.ljust(w) for i, (h, w) in enumerate(zip(header, widths, strict=True)))
-        )
-        lines.append("  ".join("-" * w for w in widths))
-        for r in body:
-            lines.append(
-                "  ".join(c.rjust(w) if i else c.ljust(w) for i, (c, w) in enumerate(zip(r, widths, strict=True)))
-            )
+        lines.extend(_fixed_width([h for h, _ in COLUMNS], [[cell(s) for _, cell in COLUMNS] for s in ss]))
+        lines.extend(f"  note: {n}" for n in _notes(ss))
         lines.append("")
     return "\n".join(lines)
 
 
 def to_markdown(summaries: list[TunerSummary]) -> str:
-    """Markdown tables, one per (task, budget)."""
+    """Markdown tables, one per (task, budget), each with its notes."""
     lines = []
     for (task, budget), ss in _by_group(summaries).items():
         lines.append(f"### {task}, budget {budget} evaluations\n")
-        lines.append("| " + " | ".join(h for _, h, _ in COLUMNS) + " |")
+        lines.append("| " + " | ".join(h for h, _ in COLUMNS) + " |")
         lines.append("|" + "|".join("---" if i == 0 else "---:" for i in range(len(COLUMNS))) + "|")
         for s in ss:
-            lines.append("| " + " | ".join(_cells(s)) + " |")
+            lines.append("| " + " | ".join(cell(s).replace("|", "\\|") for _, cell in COLUMNS) + " |")
+        lines.append("")
+        lines.extend(f"- {n}" for n in _notes(ss))
         lines.append("")
     return "\n".join(lines)
 
@@ -201,11 +251,11 @@ def to_markdown(summaries: list[TunerSummary]) -> str:
 def to_csv(summaries: list[TunerSummary]) -> str:
     """All summaries as CSV (raw numbers, one row per task, budget and tuner)."""
     buf = io.StringIO()
-    fields = list(TunerSummary.__dataclass_fields__)
+    names = [f.name for f in fields(TunerSummary)]
     writer = csv.writer(buf)
-    writer.writerow(fields)
+    writer.writerow(names)
     for s in summaries:
-        writer.writerow([getattr(s, f) for f in fields])
+        writer.writerow([getattr(s, f) for f in names])
     return buf.getvalue()
 
 

@@ -367,45 +367,14 @@ def run_loop(kin: LawKernel, dyn: LawKernel, inputs: LoopInputs, *, record: bool
     except Exception as exc:  # numba present but failing: one warning, then the numpy path
         disable_compiled(f"{type(exc).__name__}: {exc}")
         raise RuntimeError("compiled loop unavailable") from exc
+    args = (kin_step, dyn_step, kin.params, kin_s, dyn.params, dyn_s, refs, ints, reals, scal, plant, act, noise)
     if n >= PARALLEL_MIN_RUNS:  # dynamic scheduling, a few runs at a time: diverged runs end early
         import numba
 
         with numba.parallel_chunksize(PARALLEL_CHUNK):
-            loop(
-                kin_step,
-                dyn_step,
-                kin.params,
-                kin_s,
-                dyn.params,
-                dyn_s,
-                refs,
-                ints,
-                reals,
-                scal,
-                plant,
-                act,
-                noise,
-                acc,
-                rec,
-            )
+            loop(*args, acc, rec)
     else:
-        loop(
-            kin_step,
-            dyn_step,
-            kin.params,
-            kin_s,
-            dyn.params,
-            dyn_s,
-            refs,
-            ints,
-            reals,
-            scal,
-            plant,
-            act,
-            noise,
-            acc,
-            rec,
-        )
+        loop(*args, acc, rec)
     return LoopOutputs(
         sq=acc[:, 0:3],
         effort=acc[:, 3],
