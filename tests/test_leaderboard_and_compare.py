@@ -94,6 +94,26 @@ def test_summary_of_awkward_stores_prints_what_it_can_and_says_why():
     assert " inf " in text
 
 
+def test_rows_carry_provenance_and_a_table_of_mixed_code_warns(tmp_path):
+    from dataclasses import replace
+
+    from tuners.provenance import fingerprint, provenance
+
+    here = provenance()
+    assert here["packages"]["numpy"] == np.__version__ and here["python"]
+    assert here["backend"] in ("compiled", "numpy") and here["machine"]["cpus"] >= 1
+    store = LeaderboardStore(tmp_path / "lb.jsonl")
+    store.append(replace(row("igwo", 0, 1.0), provenance=here))
+    (tmp_path / "lb.jsonl").open("a").write(
+        json.dumps({**json.loads(row("gwo", 0, 2.0).to_json()), "provenance": {}}) + "\n"
+    )
+    rows = store.rows()
+    assert rows[0].provenance == json.loads(json.dumps(here)) and rows[1].provenance == {}
+    text = to_text(summarise(rows))
+    assert "mixes rows from 2 code versions" in text and fingerprint(here) in text
+    assert "mixes" not in to_text(summarise(rows[:1]))
+
+
 def test_evals_to_5pct_counts_exactly_half_the_runs():
     rows = [row("igwo", s, 1.0, history=[[3, 1.0]]) for s in range(2)]
     rows += [row("gwo", s, 2.0, history=[[4, 2.0]]) for s in range(2)]

@@ -14,6 +14,7 @@ import numpy as np
 
 from tuners.base import TunerResult
 from tuners.leaderboard import LeaderboardRow, cell_key
+from tuners.provenance import provenance
 from tuners.registry import load_plugin, make_tuner
 
 __all__ = ["CellSpec", "run_cell", "result_row"]
@@ -88,4 +89,5 @@ def result_row(
         options=options,
         extra=extra,
         diverged=bool(check.diverged[0]),
+        provenance=provenance(),
     )

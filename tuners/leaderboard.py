@@ -54,7 +54,8 @@ class LeaderboardRow:
     """One finished cell.
 
     ``mse`` is the MSE triple [e_x, e_y, e_theta] (m^2, m^2, rad^2) of ``best_gains``;
-    ``history`` the best cost so far against evaluations, [[evals, cost], ...].
+    ``history`` the best cost so far against evaluations, [[evals, cost], ...];
+    ``provenance`` the code and machine that produced it (:mod:`tuners.provenance`).
     """
 
     tuner: str
@@ -70,6 +71,7 @@ class LeaderboardRow:
     options: dict[str, Any] = field(default_factory=dict)
     extra: dict[str, Any] = field(default_factory=dict)
     diverged: bool = False
+    provenance: dict[str, Any] = field(default_factory=dict)  # see tuners.provenance; empty in old stores
     host: str = field(default_factory=platform.node)
     finished_at: float = field(default_factory=time.time)
     schema: int = SCHEMA

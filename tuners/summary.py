@@ -15,7 +15,9 @@ how many runs did; and the comparison with the reference tuner (IGWO):
 
 A statistic that cannot be computed (one run, no IGWO in the table, diverged runs
 in an interval) is printed as "-" and a note under the table says why; an infinite
-cost (every run diverged and scored inf) as "inf".
+cost (every run diverged and scored inf) as "inf". A table whose rows come from
+different code (package versions, backend or git revision, :mod:`tuners.provenance`)
+says so in a warning under it.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ import numpy as np
 from scipy import stats
 
 from tuners.leaderboard import LeaderboardRow
+from tuners.provenance import fingerprint
 from tuners.statistics import bootstrap_ci, holm, iqm, mann_whitney, probability_of_improvement
 
 __all__ = ["TunerSummary", "summarise", "to_markdown", "to_csv", "to_text", "plot_convergence", "best_so_far"]
@@ -63,6 +66,7 @@ class TunerSummary:
     p_holm: float  # Holm-corrected over the table's comparisons
     median_wall_time: float
     evals_per_second: float
+    code_versions: tuple[str, ...] = ()  # distinct provenance fingerprints of the table's rows
 
 
 def best_so_far(history: np.ndarray, grid: np.ndarray) -> np.ndarray:
@@ -148,8 +152,10 @@ def summarise(rows: list[LeaderboardRow]) -> list[TunerSummary]:
         ref = per_tuner.get(REFERENCE)
         ref_costs = np.array([r.best_cost for r in ref]) if ref else None
         group = [_summary(task, budget, n, trs, target, ranks[n], ref_costs) for n, trs in per_tuner.items()]
+        versions = tuple(sorted({fingerprint(r.provenance) for r in rs}))
         for s, p in zip(group, holm([s.p_mann_whitney for s in group]), strict=True):
             s.p_holm = float(p)
+            s.code_versions = versions
         out.extend(sorted(group, key=lambda s: (s.mean_rank, s.median)))
     return out
 
@@ -210,6 +216,12 @@ def _notes(ss: list[TunerSummary]) -> list[str]:
     diverged = sorted(s.tuner for s in ss if not math.isfinite(s.worst))
     if diverged:
         notes.append(f"runs with an infinite cost ({', '.join(diverged)}): no interval, they count as the worst")
+    versions = ss[0].code_versions if ss else ()
+    if len(versions) > 1:
+        notes.append(
+            f"WARNING: this table mixes rows from {len(versions)} code versions: "
+            + "; ".join(f"({v})" for v in versions)
+        )
     return notes
 
 
