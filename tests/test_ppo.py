@@ -51,7 +51,8 @@ def test_sb3_adapter_trains_ppo_on_gym_make_vec_wmrtrack():
     adapter = SB3VecEnvAdapter(venv, budget, reward_shape="raw", point_key="gains")
     model = PPO("MlpPolicy", adapter, n_steps=2, batch_size=8, n_epochs=1, seed=0, device="cpu")
     model.learn(total_timesteps=16)
-    assert budget.used == 16 and len(budget.history) == 4
+    assert budget.used == 16 and budget.history[0][0] == 1  # the first evaluation, then every batch's end:
+    assert [e for e, _ in budget.history if e % 4 == 0] == [4, 8, 12, 16]
     assert np.isfinite(budget.best_cost)
     adapter.step_async(np.zeros((4, 11)))
     adapter.step_wait()

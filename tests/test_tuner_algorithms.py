@@ -53,3 +53,17 @@ def test_tuner_result_reports_name_options_and_speed():
     res = make_tuner("cma", seed=4, population=8).minimize(sphere, np.tile([-1.0, 1.0], (3, 1)), 40)
     assert res.name == "cma" and res.options == {"seed": 4, "population": 8, "sigma0": 0.3}
     assert res.wall_time > 0 and res.evaluations_per_second > 0 and res.budget == 40
+
+
+def test_history_has_evaluation_resolution():
+    from tuners.base import EvaluationBudget
+
+    budget = EvaluationBudget(10)
+    budget.take(4)
+    budget.record(np.zeros((4, 2)), np.array([5.0, 3.0, 4.0, 1.0]))
+    budget.take(3)
+    budget.record(np.zeros((3, 2)), np.array([2.0, 0.5, 0.7]))
+    budget.take(3)
+    budget.record(np.zeros((3, 2)), np.array([9.0, 9.0, 9.0]))
+    assert budget.history == [(1, 5.0), (2, 3.0), (4, 1.0), (6, 0.5), (7, 0.5), (10, 0.5)]
+    assert budget.best_cost == 0.5

@@ -46,8 +46,11 @@ class BudgetExhausted(Exception):
 class EvaluationBudget:
     """Counts evaluations against a budget and keeps the best point and the history.
 
-    ``history`` is a list of (evaluations used, best cost so far) pairs, one per
-    batch evaluated.
+    ``history`` is a list of (evaluations used, best cost so far) pairs at evaluation
+    resolution: the first evaluation, every evaluation that improved on the best
+    (a batch's rows count in the order they were passed), and the end of every
+    batch. So a best-so-far curve, a runtime to a target or an IOHprofiler log read
+    from it is exact to the evaluation.
     """
 
     def __init__(self, budget: int, progress: Callable[[int], None] | None = None) -> None:
@@ -71,13 +74,20 @@ class EvaluationBudget:
         return k
 
     def record(self, x: np.ndarray, costs: np.ndarray) -> None:
-        """Record evaluated points x (k, d) and their (finite or +inf) costs (k,)."""
+        """Record the k points x (k, d) just evaluated (the last k of ``used``) and their costs (k,)."""
         if costs.size:
+            start = self.used - costs.size  # evaluations before this batch
+            best = self.best_cost
+            for j, c in enumerate(costs):
+                if c < best or not self.history:
+                    best = min(best, float(c))
+                    self.history.append((start + j + 1, best))
             i = int(np.argmin(costs))
             if self.best_x is None or costs[i] < self.best_cost:
                 self.best_cost = float(costs[i])
                 self.best_x = np.array(x[i], dtype=float)
-            self.history.append((self.used, self.best_cost))
+            if self.history[-1][0] != self.used:
+                self.history.append((self.used, self.best_cost))
             if self._progress is not None:
                 self._progress(costs.size)
 

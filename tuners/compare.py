@@ -21,7 +21,10 @@ import sys
 import time
 from pathlib import Path
 
+from tuners.aggregate import aggregate_markdown, plot_profiles
+from tuners.anytime import anytime_markdown, plot_anytime
 from tuners.cells import CellSpec, run_cell
+from tuners.export import EXPORT_FORMATS, export
 from tuners.leaderboard import LeaderboardRow, StoreNotEmpty, open_store
 from tuners.registry import available_tuners, load_plugin, make_tuner, tuner_class
 from tuners.summary import plot_convergence, summarise, to_csv, to_markdown, to_text
@@ -112,6 +115,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=[],
         help="import a MODULE or a FILE.py first, here and in every worker (it may register tuners)",
     )
+    p.add_argument(
+        "--export",
+        default="",
+        metavar="FORMATS",
+        help="also write the whole store as: ioh (IOHprofiler files under OUT/ioh/, needs the 'bench' extra), "
+        "csv (OUT/best_so_far.csv, best so far per evaluation); comma-separated",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return p
 
@@ -165,6 +175,15 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, list[CellSpec]]:
         parser.error("--jobs must be >= 1, or -1 for all cores")
     if args.resume and args.fresh:
         parser.error("--resume and --fresh exclude each other")
+    args.export = _names(args.export)
+    bad = [f for f in args.export if f not in EXPORT_FORMATS]
+    if bad:
+        parser.error(f"unknown --export format(s) {bad}; valid: {', '.join(EXPORT_FORMATS)}")
+    if "ioh" in args.export:
+        try:
+            import ioh  # noqa: F401
+        except ImportError:
+            parser.error("--export ioh needs the 'ioh' package: pip install -e '.[bench]'")
     problem = {"sim": {"dt": args.dt}} if args.dt is not None else {}
     cells = []
     for task in tasks:
@@ -180,11 +199,17 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, list[CellSpec]]:
 
 
 def _report(rows: list[LeaderboardRow], out: Path) -> str:
+    """summary.md (per task, anytime, across tasks), summary.csv and the figures; returns the terminal table."""
     summaries = summarise(rows)
-    (out / "summary.md").write_text("# Leaderboard\n\n" + to_markdown(summaries), encoding="utf-8")
+    md = ["# Leaderboard\n", to_markdown(summaries), "## Anytime performance\n", anytime_markdown(rows)]
+    md += ["## Across tasks\n", aggregate_markdown(rows)]
+    (out / "summary.md").write_text("\n".join(md), encoding="utf-8")
     (out / "summary.csv").write_text(to_csv(summaries), encoding="utf-8")
     for task, budget in sorted({(r.task, r.budget) for r in rows}):
         plot_convergence(rows, task, budget, out / f"convergence_{task}_{budget}.png")
+        plot_anytime(rows, task, budget, out)
+    for budget in sorted({r.budget for r in rows}):
+        plot_profiles(rows, budget, out / f"profiles_{budget}.png")
     return to_text(summaries)
 
 
@@ -216,6 +241,8 @@ def run(args: argparse.Namespace, cells: list[CellSpec]) -> int:
     print()
     print(_report(rows, out))
     print(f"{len(todo)} cells run in {wall:.1f} s; results in {out}/ (summary.md, summary.csv, convergence_*.png)")
+    for path in export(rows, args.export, out) if args.export else []:
+        print(f"exported {path}")
     return 0
 
 

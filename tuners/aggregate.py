@@ -1,0 +1,141 @@
+"""Across tasks: normalised scores, their IQM with stratified-bootstrap intervals, performance profiles.
+
+After Agarwal et al., "Deep RL at the Edge of the Statistical Precipice" (NeurIPS
+2021), written with numpy and scipy (rliable is archived). Costs of different tasks
+are not comparable, so each run's final cost is normalised on its (task, budget):
+
+    score = (cost - best) / (reference - best)
+
+with ``best`` the lowest cost any run found there and ``reference`` the median
+final cost of random search (without random search in the table, of the worst
+tuner): 0 is the best found, 1 is random search's median; lower is better. Then,
+per tuner and budget, over all its runs on all tasks:
+
+* the interquartile mean (IQM) of the scores, with a 95 % interval from a
+  stratified bootstrap (runs resampled within each task);
+* the performance profile: the fraction of runs with score <= tau, for tau from 0
+  to 1.5 (:func:`plot_profiles`).
+
+Only tuners that ran on every task of a budget enter that budget's aggregate; the
+table says which were left out.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+from tuners.anytime import EASY_REFERENCE
+from tuners.leaderboard import LeaderboardRow
+from tuners.statistics import BOOTSTRAP_RESAMPLES, iqm
+
+__all__ = ["normalised_scores", "stratified_iqm", "aggregate_markdown", "plot_profiles", "TAUS"]
+
+TAUS = np.linspace(0.0, 1.5, 151)
+
+
+def normalised_scores(rows: list[LeaderboardRow]) -> dict[int, dict[str, dict[str, np.ndarray]]]:
+    """{budget: {tuner: {task: scores of its runs}}}; tasks without finite costs are left out."""
+    groups: dict[tuple[str, int], list[LeaderboardRow]] = defaultdict(list)
+    for r in rows:
+        groups[(r.task, r.budget)].append(r)
+    out: dict[int, dict[str, dict[str, np.ndarray]]] = defaultdict(lambda: defaultdict(dict))
+    for (task, budget), rs in groups.items():
+        finite = [r.best_cost for r in rs if math.isfinite(r.best_cost)]
+        if not finite:
+            continue
+        best = min(finite)
+        ref_rows = [r.best_cost for r in rs if r.tuner == EASY_REFERENCE and math.isfinite(r.best_cost)]
+        if ref_rows:
+            reference = float(np.median(ref_rows))
+        else:
+            medians = defaultdict(list)
+            for r in rs:
+                medians[r.tuner].append(r.best_cost)
+            reference = max(float(np.median(v)) for v in medians.values())
+        scale = reference - best if reference > best else max(abs(best), 1e-300)
+        for tuner in {r.tuner for r in rs}:
+            c = np.array([r.best_cost for r in rs if r.tuner == tuner], dtype=float)
+            out[budget][tuner][task] = np.maximum((np.where(np.isnan(c), np.inf, c) - best) / scale, 0.0)
+    return out
+
+
+def stratified_iqm(per_task: dict[str, np.ndarray], *, seed: int = 0, level: float = 0.95):
+    """(IQM, low, high) over the runs of all tasks; the interval resamples runs within each task."""
+    pooled = np.concatenate(list(per_task.values()))
+    point = iqm(pooled)
+    if pooled.size < 4 or not np.all(np.isfinite(pooled)):
+        return point, math.nan, math.nan
+    rng = np.random.default_rng(seed)
+    tasks = [np.sort(v) for _, v in sorted(per_task.items())]  # sorted: independent of the rows' order
+    samples = np.concatenate([t[rng.integers(0, t.size, (BOOTSTRAP_RESAMPLES, t.size))] for t in tasks], axis=1)
+    boot = stats.trim_mean(samples, 0.25, axis=1) if samples.shape[1] >= 4 else np.median(samples, axis=1)
+    return point, float(np.quantile(boot, (1 - level) / 2)), float(np.quantile(boot, (1 + level) / 2))
+
+
+def aggregate_markdown(rows: list[LeaderboardRow]) -> str:
+    """Markdown: per budget, the IQM of normalised scores across tasks with its interval, per tuner."""
+    lines = []
+    for budget, tuners in sorted(normalised_scores(rows).items()):
+        tasks = sorted({t for per in tuners.values() for t in per})
+        full = {n: per for n, per in tuners.items() if set(per) == set(tasks)}
+        lines += [f"### across tasks, budget {budget} ({len(tasks)} task(s): {', '.join(tasks)})\n"]
+        lines += [
+            "| tuner | runs | IQM of normalised scores | 95 % CI | runs with score <= 0.1 |",
+            "|---|---:|---:|---:|---:|",
+        ]
+        ranked = []
+        for name, per in full.items():
+            point, lo, hi = stratified_iqm(per)
+            pooled = np.concatenate(list(per.values()))
+            ranked.append((point, name, pooled.size, lo, hi, float(np.mean(pooled <= 0.1))))
+        for point, name, n, lo, hi, good in sorted(ranked):
+            ci = "-" if math.isnan(lo) else f"[{lo:.3f}, {hi:.3f}]"
+            lines.append(f"| {name} | {n} | {point:.3f} | {ci} | {good:.2f} |")
+        lines.append("")
+        lines.append(
+            "- score = (cost - best cost found) / (median random-search cost - best cost found), per task: "
+            "0 = the best found, 1 = random search's median; interval: stratified bootstrap over runs within tasks."
+        )
+        left = sorted(set(tuners) - set(full))
+        if left:
+            lines.append(f"- left out (not run on every task of this budget): {', '.join(left)}")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def plot_profiles(rows: list[LeaderboardRow], budget: int, path: str | Path) -> Path | None:
+    """PNG: performance profiles (fraction of runs with normalised score <= tau) of one budget."""
+    tuners = normalised_scores(rows).get(budget)
+    if not tuners:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7, 4.5), dpi=110)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    tasks = sorted({t for per in tuners.values() for t in per})
+    for name, per in sorted(tuners.items()):
+        if set(per) != set(tasks):
+            continue
+        pooled = np.concatenate(list(per.values()))
+        ax.plot(TAUS, (pooled[None, :] <= TAUS[:, None]).mean(axis=1), lw=1.6, label=name)
+    ax.set_xlabel("normalised score tau (0 = best found, 1 = random search's median)")
+    ax.set_ylabel("fraction of runs with score <= tau")
+    ax.set_title(f"performance profiles, budget {budget}, {len(tasks)} task(s)")
+    ax.set_ylim(0, 1)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    return path

@@ -1,0 +1,115 @@
+"""Results in the formats other tools read: IOHprofiler (IOHanalyzer, iohinspector) and a tidy CSV.
+
+* :func:`export_ioh` writes, per tuner, a folder of IOHprofiler files (a JSON
+  header per problem, a ``.dat`` file of improvements per dimension) that
+  IOHanalyzer and ``iohinspector`` load. It uses the ``ioh`` package's own
+  ``Analyzer`` logger (the ``bench`` extra): each leaderboard row is replayed
+  through an ``ioh`` problem, one call per evaluation, the improvements at the
+  evaluations where the row's history records them (histories have evaluation
+  resolution, :class:`tuners.base.EvaluationBudget`), so the logged runs are exact.
+  A (task, budget) is one IOH problem named ``<task>_b<budget>``; its dimension is
+  the length of the tuned vector; the instance is 1; the algorithm is the tuner's
+  label.
+* :func:`export_tidy_csv` writes one row per run and evaluation: tuner, task,
+  budget, seed, evaluation, best cost so far; for pandas
+  (``pandas.read_csv(path)``) or polars.
+"""
+
+from __future__ import annotations
+
+import csv
+import shutil
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from tuners.leaderboard import LeaderboardRow
+
+__all__ = ["EXPORT_FORMATS", "export_ioh", "export_tidy_csv", "export"]
+
+EXPORT_FORMATS = ("ioh", "csv")
+
+
+def _replay_values(row: LeaderboardRow) -> np.ndarray:
+    """The value each evaluation returns in the replay: the recorded best at improvements, else no better."""
+    h = np.asarray(row.history, dtype=float).reshape(-1, 2)
+    n = int(row.evaluations)
+    values = np.full(n, np.inf)
+    best = np.inf
+    marks = {int(e): c for e, c in h}
+    for e in range(1, n + 1):
+        best = min(best, marks.get(e, best))
+        values[e - 1] = best
+    return values
+
+
+def export_ioh(rows: list[LeaderboardRow], out: str | Path) -> list[Path]:
+    """IOHprofiler folders under ``out`` (one per tuner); returns them. Needs the ``ioh`` package."""
+    try:
+        import ioh
+    except ImportError as exc:  # pragma: no cover - exercised where the extra is missing
+        raise ImportError("the IOHprofiler export needs the 'ioh' package: pip install -e '.[bench]'") from exc
+    out = Path(out)
+    feed: dict[str, list[float]] = {"values": []}
+
+    def replay(_x) -> float:
+        return feed["values"].pop()
+
+    by_tuner: dict[str, list[LeaderboardRow]] = defaultdict(list)
+    for r in rows:
+        by_tuner[r.tuner].append(r)
+    folders = []
+    for tuner, trs in sorted(by_tuner.items()):
+        logger = ioh.logger.Analyzer(
+            triggers=[ioh.logger.trigger.ON_IMPROVEMENT],
+            root=str(out),
+            folder_name=tuner,
+            algorithm_name=tuner,
+            algorithm_info=f"WMRTrack tuner {tuner}",
+        )
+        groups: dict[tuple[str, int, int], list[LeaderboardRow]] = defaultdict(list)
+        for r in trs:
+            groups[(r.task, r.budget, len(r.best_gains))].append(r)
+        for (task, budget, dim), grs in sorted(groups.items()):
+            problem = ioh.wrap_problem(replay, name=f"{task}_b{budget}", dimension=dim, instance=1, lb=-1e300, ub=1e300)
+            problem.attach_logger(logger)
+            for r in sorted(grs, key=lambda r: r.seed):
+                feed["values"] = list(_replay_values(r)[::-1])  # popped from the end: first evaluation first
+                x = np.zeros(dim)
+                for _ in range(int(r.evaluations)):
+                    problem(x)
+                problem.reset()
+            problem.detach_logger()
+        logger.close()
+        folders.append(out / tuner)
+    return folders
+
+
+def export_tidy_csv(rows: list[LeaderboardRow], path: str | Path) -> Path:
+    """One CSV row per run and evaluation: tuner, task, budget, seed, evaluation, best_so_far."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(["tuner", "task", "budget", "seed", "evaluation", "best_so_far"])
+        for r in sorted(rows, key=lambda r: (r.task, r.budget, r.tuner, r.seed)):
+            for e, v in enumerate(_replay_values(r), start=1):
+                w.writerow([r.tuner, r.task, r.budget, r.seed, e, repr(float(v))])
+    return path
+
+
+def export(rows: list[LeaderboardRow], formats: list[str], out: str | Path) -> list[Path]:
+    """Write each of ``formats`` ("ioh" -> ``out/ioh/``, "csv" -> ``out/best_so_far.csv``)."""
+    bad = [f for f in formats if f not in EXPORT_FORMATS]
+    if bad:
+        raise ValueError(f"unknown export format(s) {bad}; valid: {list(EXPORT_FORMATS)}")
+    written = []
+    if "ioh" in formats:
+        target = Path(out) / "ioh"
+        if target.exists():  # derived from the store: rewritten whole (ioh's logger would add "-1" folders)
+            shutil.rmtree(target)
+        written += export_ioh(rows, target)
+    if "csv" in formats:
+        written.append(export_tidy_csv(rows, Path(out) / "best_so_far.csv"))
+    return written
