@@ -112,3 +112,33 @@ def test_bad_export_format_exits_2(capsys):
     with pytest.raises(SystemExit) as exc:
         compare.main(["--export", "parquet"])
     assert exc.value.code == 2 and "valid: ioh, csv" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_bbob_quick_cross_check_writes_its_report(tmp_path, global_rng_guard):
+    pytest.importorskip("mealpy")
+    pytest.importorskip("pyswarms")
+    from tuners import bbob
+
+    assert bbob.main(["--quick", "--out", str(tmp_path), "--jobs", "1", "--no-progress"]) == 0
+    report = (tmp_path / "report.md").read_text()
+    assert "## gwo (ours) against mealpy_gwo" in report and "## pso (ours) against pyswarms_pso" in report
+    with open(tmp_path / "results.csv") as fh:
+        table = list(csv.DictReader(fh))
+    assert len(table) == 4 * 3 * 8  # functions x runs x algorithms
+    assert all(int(t["evaluations"]) == int(t["budget"]) == 100 for t in table)
+    assert all(float(t["precision"]) >= 0 for t in table)
+    ii = pytest.importorskip("iohinspector")
+    dm = ii.DataManager()
+    for folder in sorted((tmp_path / "ioh").iterdir()):
+        dm.add_folder(str(folder))
+    assert dm.overview.height == len(table)
+
+
+def test_bbob_rejects_bad_arguments(capsys):
+    from tuners import bbob
+
+    for argv in (["--functions", "0-3"], ["--runs", "1"], ["--jobs", "0"]):
+        with pytest.raises(SystemExit) as exc:
+            bbob.main(argv)
+        assert exc.value.code == 2

@@ -44,8 +44,16 @@ def _replay_values(row: LeaderboardRow) -> np.ndarray:
     return values
 
 
-def export_ioh(rows: list[LeaderboardRow], out: str | Path) -> list[Path]:
-    """IOHprofiler folders under ``out`` (one per tuner); returns them. Needs the ``ioh`` package."""
+def _default_problem(row: LeaderboardRow) -> tuple[str, int]:
+    return f"{row.task}_b{row.budget}", 1
+
+
+def export_ioh(rows: list[LeaderboardRow], out: str | Path, problem_of=_default_problem) -> list[Path]:
+    """IOHprofiler folders under ``out`` (one per tuner); returns them. Needs the ``ioh`` package.
+
+    ``problem_of(row) -> (problem name, instance)`` names the IOH problem of a row
+    (default ``<task>_b<budget>``, instance 1).
+    """
     try:
         import ioh
     except ImportError as exc:  # pragma: no cover - exercised where the extra is missing
@@ -70,9 +78,9 @@ def export_ioh(rows: list[LeaderboardRow], out: str | Path) -> list[Path]:
         )
         groups: dict[tuple[str, int, int], list[LeaderboardRow]] = defaultdict(list)
         for r in trs:
-            groups[(r.task, r.budget, len(r.best_gains))].append(r)
-        for (task, budget, dim), grs in sorted(groups.items()):
-            problem = ioh.wrap_problem(replay, name=f"{task}_b{budget}", dimension=dim, instance=1, lb=-1e300, ub=1e300)
+            groups[(*problem_of(r), len(r.best_gains))].append(r)
+        for (name, instance, dim), grs in sorted(groups.items()):
+            problem = ioh.wrap_problem(replay, name=name, dimension=dim, instance=instance, lb=-1e300, ub=1e300)
             problem.attach_logger(logger)
             for r in sorted(grs, key=lambda r: r.seed):
                 feed["values"] = list(_replay_values(r)[::-1])  # popped from the end: first evaluation first
