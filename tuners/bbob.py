@@ -191,6 +191,21 @@ def _cells(args, parser) -> list[BBOBCell]:
     ]
 
 
+#: What differs between the implementations, from their sources (mealpy 3.0 swarm_based/GWO.py
+#: OriginalGWO.evolve; pyswarms 1.3 backend/handlers.py VelocityHandler.zero): where a table says "differ".
+DIFFERENCES = (
+    "- mealpy's OriginalGWO accepts a wolf's new position only if it is better (greedy per-wolf selection, "
+    "`get_better_agent`); Mirjalili et al. (2014) and ours always move the pack, with the best three positions "
+    "found so far as leaders. The greedy pack keeps its good points: it wins where a differ verdict appears "
+    "(ill-conditioned f12 bent cigar; f5, f6 at d = 20).",
+    "- pyswarms' `vh_strategy='zero'` zeroes the whole velocity of any particle that has one coordinate outside "
+    "the box; ours zeroes only the components that hit a wall. In 20 dimensions a particle touches some wall "
+    "often, so pyswarms' swarm keeps losing its momentum: it trails ours on most functions, by orders of "
+    "magnitude at d = 20. pyswarms has no per-component absorbing wall, so it is a peer for the update rule "
+    "(w, c1, c2, clamp), not for the wall handling.",
+)
+
+
 def _report(rows: list[LeaderboardRow], wall: float) -> str:
     by: dict[tuple[str, str], list[float]] = {}
     for r in rows:
@@ -217,6 +232,7 @@ def _report(rows: list[LeaderboardRow], wall: float) -> str:
                 a, b = np.median(by.get((t, ours), [np.nan])), np.median(by.get((t, peer), [np.nan]))
                 verdict = "-" if np.isnan(pv) else (f"{pv:.2g} (differ)" if pv < 0.05 else f"{pv:.2g}")
                 lines.append(f"| {t} | {budget[t]} | {a:.3g} | {b:.3g} | {verdict} |")
+    lines += ["", "## Where the implementations differ", "", *DIFFERENCES]
     lines += ["", "## Median final precision, all algorithms", ""]
     algos = OURS + tuple(PEERS)
     lines += ["| function | " + " | ".join(algos) + " |", "|---|" + "---:|" * len(algos)]
