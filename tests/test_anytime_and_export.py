@@ -81,9 +81,9 @@ def test_anytime_table_and_plots(tmp_path):
 
 
 def test_compare_exports_ioh_files_that_iohinspector_reads_back(tmp_path):
-    pytest.importorskip("ioh")
-    ii = pytest.importorskip("iohinspector")
-    pl = pytest.importorskip("polars")
+    import iohinspector as ii  # the 'bench' extra, part of the test install
+    import polars as pl
+
     argv = ["--tuners", "gwo,random", "--tasks", "circle", "--seeds", "0-2", "--budget", "30", "--dt", "0.1"]
     argv += ["--out", str(tmp_path), "--jobs", "1", "--no-progress", "--export", "ioh,csv"]
     assert compare.main(argv) == 0
@@ -116,8 +116,6 @@ def test_bad_export_format_exits_2(capsys):
 
 @pytest.mark.slow
 def test_bbob_quick_cross_check_writes_its_report(tmp_path, global_rng_guard):
-    pytest.importorskip("mealpy")
-    pytest.importorskip("pyswarms")
     from tuners import bbob
 
     assert bbob.main(["--quick", "--out", str(tmp_path), "--jobs", "1", "--no-progress"]) == 0
@@ -128,7 +126,8 @@ def test_bbob_quick_cross_check_writes_its_report(tmp_path, global_rng_guard):
     assert len(table) == 4 * 3 * 8  # functions x runs x algorithms
     assert all(int(t["evaluations"]) == int(t["budget"]) == 100 for t in table)
     assert all(float(t["precision"]) >= 0 for t in table)
-    ii = pytest.importorskip("iohinspector")
+    import iohinspector as ii
+
     dm = ii.DataManager()
     for folder in sorted((tmp_path / "ioh").iterdir()):
         dm.add_folder(str(folder))
