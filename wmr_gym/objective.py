@@ -19,10 +19,13 @@ class Objective:
     """Cost of parameter vectors on one :class:`TuningProblem` (the env's simulator and options).
 
     Calling it with an (n, k) array of physical parameters returns the (n,) costs
-    (lower is better; finite for any finite input). Rows outside ``bounds`` are
-    simulated as given: the bounds are the search box, not a constraint of the
-    simulator. With a noisy plant every call uses the same noise for every row
-    (common random numbers, from ``seed``), so candidates compare fairly.
+    (lower is better; finite for every row it accepts). Rows outside ``bounds`` but
+    inside the controller's domain (``problem.controller.domain``, e.g. orders in
+    [0, 1], R weights > 0) are simulated as given: the bounds are the search box,
+    not a constraint of the simulator. Non-finite entries and entries outside the
+    domain raise ValueError naming them. With a noisy plant every call uses the same
+    noise for every row (common random numbers, from ``seed``), so candidates
+    compare fairly.
 
     Attributes
     ----------
