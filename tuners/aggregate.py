@@ -31,6 +31,7 @@ from scipy import stats
 
 from tuners.anytime import EASY_REFERENCE
 from tuners.leaderboard import LeaderboardRow
+from tuners.plotting import new_axes, save
 from tuners.statistics import BOOTSTRAP_RESAMPLES, iqm
 
 __all__ = ["normalised_scores", "stratified_iqm", "aggregate_markdown", "plot_profiles", "TAUS"]
@@ -113,29 +114,19 @@ def plot_profiles(rows: list[LeaderboardRow], budget: int, path: str | Path) -> 
     tuners = normalised_scores(rows).get(budget)
     if not tuners:
         return None
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(7, 4.5), dpi=110)
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
+    fig, ax = new_axes()
     tasks = sorted({t for per in tuners.values() for t in per})
     for name, per in sorted(tuners.items()):
         if set(per) != set(tasks):
             continue
         pooled = np.concatenate(list(per.values()))
         ax.plot(TAUS, (pooled[None, :] <= TAUS[:, None]).mean(axis=1), lw=1.6, label=name)
-    ax.set_xlabel("normalised score tau (0 = best found, 1 = random search's median)")
-    ax.set_ylabel("fraction of runs with score <= tau")
-    ax.set_title(f"performance profiles, budget {budget}, {len(tasks)} task(s)")
     ax.set_ylim(0, 1)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    return path
+    return save(
+        fig,
+        ax,
+        path,
+        xlabel="normalised score tau (0 = best found, 1 = random search's median)",
+        ylabel="fraction of runs with score <= tau",
+        title=f"performance profiles, budget {budget}, {len(tasks)} task(s)",
+    )

@@ -31,6 +31,7 @@ import numpy as np
 from scipy import stats
 
 from tuners.leaderboard import LeaderboardRow
+from tuners.plotting import new_axes, save
 
 __all__ = [
     "N_TARGETS",
@@ -168,59 +169,55 @@ def anytime_markdown(rows: list[LeaderboardRow]) -> str:
     return "\n".join(lines)
 
 
-def _figure():
-    import matplotlib
+def _plot_ecdf(rs: list[LeaderboardRow], targets: Targets, task: str, budget: int, path: Path) -> Path:
+    grid = np.unique(np.geomspace(1, budget, 120).round())
+    fig, ax = new_axes()
+    for name in sorted({r.tuner for r in rs}):
+        ax.plot(grid, ecdf([r for r in rs if r.tuner == name], targets.values, grid), lw=1.6, label=name)
+    ax.set_xscale("log")
+    ax.set_ylim(0, 1)
+    span = f"targets from {targets.values[0]:.3g} to {targets.values[-1]:.3g}"
+    return save(
+        fig,
+        ax,
+        path,
+        xlabel="evaluations (episodes)",
+        ylabel=f"fraction of (run, target) pairs hit, {targets.values.size} targets",
+        title=f"{task}: ECDF of runtimes ({span})",
+    )
 
-    matplotlib.use("Agg", force=False)
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(7, 4.5), dpi=110)
-    FigureCanvasAgg(fig)
-    return fig, fig.add_subplot(1, 1, 1)
+def _plot_fixed_budget(rs: list[LeaderboardRow], task: str, budget: int, path: Path) -> Path:
+    from tuners.summary import best_so_far
+
+    grid = np.unique(np.linspace(1, budget, 100).round())
+    fig, ax = new_axes()
+    for name in sorted({r.tuner for r in rs}):
+        curves = np.array([best_so_far(r.history, grid) for r in rs if r.tuner == name])
+        if not np.isfinite(curves).any():
+            continue
+        med, lo, hi = median_band(np.where(np.isnan(curves), np.inf, curves))
+        (line,) = ax.plot(grid, med, lw=1.6, label=f"{name} ({curves.shape[0]} runs)")
+        ax.fill_between(grid, lo, hi, color=line.get_color(), alpha=0.15, lw=0)
+    ax.set_yscale("log")
+    return save(
+        fig,
+        ax,
+        path,
+        xlabel="evaluations (episodes)",
+        ylabel="best cost so far",
+        title=f"{task}: fixed budget, median and its 95 % interval",
+    )
 
 
 def plot_anytime(rows: list[LeaderboardRow], task: str, budget: int, out: str | Path) -> list[Path]:
     """Write ``ecdf_<task>_<budget>.png`` and ``fixed_budget_<task>_<budget>.png``; returns their paths."""
-    from tuners.summary import best_so_far
-
     rs = [r for r in rows if r.task == task and r.budget == budget]
     targets = targets_for(rs)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     if targets is None:
         return []
-    grid = np.unique(np.geomspace(1, budget, 120).round())
-    names = sorted({r.tuner for r in rs})
-    fig, ax = _figure()
-    for name in names:
-        ax.plot(grid, ecdf([r for r in rs if r.tuner == name], targets.values, grid), lw=1.6, label=name)
-    ax.set_xscale("log")
-    ax.set_ylim(0, 1)
-    ax.set_xlabel("evaluations (episodes)")
-    ax.set_ylabel(f"fraction of (run, target) pairs hit, {targets.values.size} targets")
-    ax.set_title(f"{task}: ECDF of runtimes (targets from {targets.values[0]:.3g} to {targets.values[-1]:.3g})")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    ecdf_path = out / f"ecdf_{task}_{budget}.png"
-    fig.savefig(ecdf_path)
-    fig, ax = _figure()
-    lin = np.unique(np.linspace(1, budget, 100).round())
-    for name in names:
-        curves = np.array([best_so_far(r.history, lin) for r in rs if r.tuner == name])
-        if not np.isfinite(curves).any():
-            continue
-        med, lo, hi = median_band(np.where(np.isnan(curves), np.inf, curves))
-        (line,) = ax.plot(lin, med, lw=1.6, label=f"{name} ({curves.shape[0]} runs)")
-        ax.fill_between(lin, lo, hi, color=line.get_color(), alpha=0.15, lw=0)
-    ax.set_yscale("log")
-    ax.set_xlabel("evaluations (episodes)")
-    ax.set_ylabel("best cost so far")
-    ax.set_title(f"{task}: fixed budget, median and its 95 % interval")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fb_path = out / f"fixed_budget_{task}_{budget}.png"
-    fig.savefig(fb_path)
-    return [ecdf_path, fb_path]
+    out = Path(out)
+    return [
+        _plot_ecdf(rs, targets, task, budget, out / f"ecdf_{task}_{budget}.png"),
+        _plot_fixed_budget(rs, task, budget, out / f"fixed_budget_{task}_{budget}.png"),
+    ]

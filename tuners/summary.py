@@ -33,6 +33,7 @@ import numpy as np
 from scipy import stats
 
 from tuners.leaderboard import LeaderboardRow
+from tuners.plotting import new_axes, save
 from tuners.provenance import fingerprint
 from tuners.statistics import bootstrap_ci, holm, iqm, mann_whitney, probability_of_improvement
 
@@ -273,17 +274,9 @@ def to_csv(summaries: list[TunerSummary]) -> str:
 
 def plot_convergence(rows: list[LeaderboardRow], task: str, budget: int, path: str | Path) -> Path:
     """PNG: median and interquartile band of best-so-far cost against evaluations, per tuner."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     rs = [r for r in rows if r.task == task and r.budget == budget]
     grid = np.unique(np.linspace(1, budget, 200).round())
-    fig = Figure(figsize=(7, 4.5), dpi=110)
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
+    fig, ax = new_axes()
     for name in sorted({r.tuner for r in rs}):
         curves = np.array([best_so_far(r.history, grid) for r in rs if r.tuner == name])
         with np.errstate(all="ignore"):
@@ -296,13 +289,11 @@ def plot_convergence(rows: list[LeaderboardRow], task: str, budget: int, path: s
         (line,) = ax.plot(grid, med, lw=1.6, label=f"{name} ({curves.shape[0]} seeds)")
         ax.fill_between(grid, q1, q3, color=line.get_color(), alpha=0.15, lw=0)
     ax.set_yscale("log")
-    ax.set_xlabel("evaluations (episodes)")
-    ax.set_ylabel("best cost so far")
-    ax.set_title(f"{task}: median and interquartile range over seeds")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    return path
+    return save(
+        fig,
+        ax,
+        path,
+        xlabel="evaluations (episodes)",
+        ylabel="best cost so far",
+        title=f"{task}: median and interquartile range over seeds",
+    )
