@@ -116,7 +116,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--tuner", default="igwo", help="the tuner used for every baseline (default igwo)")
     p.add_argument("--dt", type=float, default=None, help="control period, s (default 0.02; --quick: 0.05)")
     p.add_argument("--baselines", default=None, help="comma-separated subset of the baselines")
-    p.add_argument("--jobs", type=int, default=-1)
+    p.add_argument("--jobs", type=int, default=-1, help="worker processes (default -1: all cores)")
     p.add_argument("--resume", action="store_true")
     p.add_argument("--fresh", action="store_true")
     p.add_argument("--no-progress", action="store_true")
@@ -126,25 +126,31 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
-    seeds_text = args.seeds or ("0" if args.quick else "0-2")
+    def given(value, quick, full):  # an explicit flag wins, 0 included: never "value or default"
+        return value if value is not None else (quick if args.quick else full)
+
     try:
-        seeds = parse_seeds(seeds_text)
+        seeds = parse_seeds(given(args.seeds, "0", "0-2"))
     except ValueError as exc:
         parser.error(f"--seeds: {exc}")
-    budget = args.budget or (40 if args.quick else 600)
-    population = args.population or (10 if args.quick else 20)
-    dt = args.dt or (0.05 if args.quick else None)
+    budget, population = given(args.budget, 40, 600), given(args.population, 10, 20)
+    dt = given(args.dt, 0.05, None)
     if budget < 1 or population < 1:
-        parser.error("--budget and --population must be >= 1")
+        parser.error(f"--budget and --population must be >= 1, got {budget} and {population}")
+    if dt is not None and not (0 < dt <= 0.5):
+        parser.error(f"--dt must be in (0, 0.5] s, got {dt}")
+    if args.jobs == 0 or args.jobs < -1:
+        parser.error("--jobs must be >= 1, or -1 for all cores")
     if args.tuner not in available_tuners():
         parser.error(f"unknown tuner {args.tuner!r}; available: {', '.join(available_tuners())}")
-    names = [b.strip() for b in args.baselines.split(",")] if args.baselines else list(available_baselines())
+    names = list(dict.fromkeys(b.strip() for b in args.baselines.split(",") if b.strip())) if args.baselines else []
+    names = names or list(available_baselines())
     bad = [b for b in names if b not in available_baselines()]
     if bad:
         parser.error(f"unknown baseline(s) {bad}; available: {', '.join(available_baselines())}")
     if args.resume and args.fresh:
         parser.error("--resume and --fresh exclude each other")
-    problem = {"sim": {"dt": dt}} if dt else {}
+    problem = {"sim": {"dt": dt}} if dt is not None else {}
     out = Path(args.out)
     try:
         store, done = open_store(out / "tuning.jsonl", resume=args.resume, fresh=args.fresh)

@@ -123,3 +123,19 @@ def test_reproduce_rejects_unknown_names(capsys):
             reproduce.main(argv)
         assert exc.value.code == 2
     assert "available" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--quick", "--budget", "0"], "--budget and --population must be >= 1"),
+        (["--quick", "--population", "0"], "--budget and --population must be >= 1"),
+        (["--quick", "--dt", "0"], "--dt must be in"),
+        (["--dt", "-1"], "--dt must be in"),
+        (["--jobs", "0"], "--jobs must be"),
+    ],
+)
+def test_reproduce_refuses_values_it_used_to_replace_by_defaults(argv, message, capsys):
+    with pytest.raises(SystemExit) as exc:
+        reproduce.main(argv)
+    assert exc.value.code == 2 and message in capsys.readouterr().err

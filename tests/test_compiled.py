@@ -324,3 +324,13 @@ def test_a_controller_registered_from_outside_tunes_through_gym_and_the_objectiv
     fast, ref = both(make_objective, "circle", controller="test_p_lqr")
     params = random_params("test_p_lqr", 4, seed=0)
     assert_agree(fast.evaluate(params, record=True), ref.evaluate(params, record=True), traces=True)
+
+
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+def test_an_empty_batch_gives_empty_results(backend):
+    obj = make_objective("circle", backend=backend)
+    assert obj(np.zeros((0, 11))).shape == (0,)
+    res = obj.evaluate(np.zeros((0, 11)), record=True)
+    assert res.mse.shape == (0, 3) and res.traces.pose.shape[0] == 0
+    assert make_robust_objective("circle", k=2, backend=backend)(np.zeros((0, 11))).shape == (0,)
+    assert make_objective("circle", controller="kanayama_lqr", backend=backend)(np.zeros((0, 9))).shape == (0,)

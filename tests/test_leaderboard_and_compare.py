@@ -304,3 +304,23 @@ def test_variants_compare_a_tuner_with_other_options(tmp_path):
         with pytest.raises(SystemExit) as exc:
             compare.main([*bad, "--out", str(tmp_path / "bad")])
         assert exc.value.code == 2
+
+
+def test_tuner_options_are_checked_in_the_parent_before_any_work(capsys):
+    for argv, message in (
+        (["--population", "3", "--tuners", "de"], "--tuners de: option 'population' must be an integer >= 5"),
+        (["--population", "1", "--tuners", "cma"], "--tuners cma: option 'population'"),
+        (["--variant", "igwo=gwo", "--tuners", "igwo"], "is a registered tuner"),
+        (["--variant", "a=gwo", "--variant", "a=pso", "--tuners", "a"], "given twice"),
+    ):
+        with pytest.raises(SystemExit) as exc:
+            compare.main(argv)
+        assert exc.value.code == 2 and message in capsys.readouterr().err
+
+
+def test_repeated_names_run_once(tmp_path, capsys):
+    argv = ["--tuners", "random,random", "--tasks", "circle,circle", "--seeds", "0", "--budget", "8", "--dt", "0.1"]
+    assert compare.main([*argv, "--out", str(tmp_path), "--jobs", "1", "--no-progress"]) == 0
+    assert len(LeaderboardStore(tmp_path / "leaderboard.jsonl").rows()) == 1
+    err = capsys.readouterr().err
+    assert "--tuners lists random more than once" in err and "--tasks lists circle more than once" in err

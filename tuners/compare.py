@@ -81,6 +81,15 @@ def _names(text: str) -> list[str]:
     return [t.strip() for t in text.split(",") if t.strip()]
 
 
+def _unique(names: list[str], flag: str) -> list[str]:
+    """The names in order without repeats; a repeat is dropped with a note (it would run its cells twice)."""
+    out = list(dict.fromkeys(names))
+    if len(out) < len(names):
+        repeated = sorted({n for n in names if names.count(n) > 1})
+        print(f"note: {flag} lists {', '.join(repeated)} more than once; each runs once", file=sys.stderr)
+    return out
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="python -m tuners.compare",
@@ -145,12 +154,16 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, list[CellSpec]]:
             parser.error(f"--variant {text!r}: {exc}")
         if algorithm not in available_tuners():
             parser.error(f"--variant {text!r}: unknown tuner {algorithm!r}; available: {', '.join(available_tuners())}")
+        if label in available_tuners():
+            parser.error(f"--variant {text!r}: the label {label!r} is a registered tuner; name the variant otherwise")
+        if label in variants:
+            parser.error(f"--variant {text!r}: the label {label!r} is given twice")
         try:
             make_tuner(algorithm, **options)
         except ValueError as exc:
             parser.error(f"--variant {text!r}: {exc}")
         variants[label] = (algorithm, options)
-    tuners, tasks = _names(args.tuners), _names(args.tasks)
+    tuners, tasks = _unique(_names(args.tuners), "--tuners"), _unique(_names(args.tasks), "--tasks")
     bad = [t for t in tuners if t not in available_tuners() and t not in variants]
     if bad or not tuners:
         parser.error(f"unknown tuner(s) {bad}; available: {', '.join(available_tuners())} (and --variant labels)")
@@ -185,14 +198,22 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, list[CellSpec]]:
         except ImportError:
             parser.error("--export ioh needs the 'ioh' package: pip install -e '.[bench]'")
     problem = {"sim": {"dt": args.dt}} if args.dt is not None else {}
+    settings = {}
+    for tuner in tuners:  # every tuner built once here, with its options: bad options exit 2 before any work
+        algorithm, opts = variants.get(tuner, (tuner, {}))
+        opts = dict(opts)
+        if args.population is not None and "population" in tuner_class(algorithm)(seed=0).options:
+            opts.setdefault("population", args.population)
+        try:
+            make_tuner(algorithm, seed=0, **opts)
+        except ValueError as exc:
+            parser.error(f"--tuners {tuner}: {exc}")
+        settings[tuner] = (algorithm, opts)
     cells = []
     for task in tasks:
         for budget in budgets:
             for tuner in tuners:
-                algorithm, opts = variants.get(tuner, (tuner, {}))
-                opts = dict(opts)
-                if args.population is not None and "population" in tuner_class(algorithm)(seed=0).options:
-                    opts.setdefault("population", args.population)
+                algorithm, opts = settings[tuner]
                 for seed in seeds:
                     cells.append(CellSpec(tuner, task, seed, budget, opts, problem, tuple(plugins), algorithm))
     return args, cells

@@ -402,6 +402,8 @@ def simulate(
     plant = plant or PlantOptions()
     sim = sim or SimConfig()
     chosen = resolve_backend(backend)
+    if controller.n_runs == 0:
+        return _empty_result(task, sim, record)
     batch, inputs = _prepared(controller.n_runs, task, robot, plant, sim, seeds, initial_offset)
     out = None
     if chosen == "compiled":
@@ -538,6 +540,30 @@ def numpy_loop(controller: Controller, batch: Batch, sim: SimConfig, *, record: 
         alive=alive,
         t_div=t_div,
         rec=None if rec is None else np.ascontiguousarray(np.swapaxes(rec, 0, 1)),
+    )
+
+
+def _empty_result(task, sim: SimConfig, record: bool) -> SimResult:
+    """The result of a batch of no runs: every array has leading dimension 0."""
+    one = task if isinstance(task, Task) else None
+    t = sample_times(float(one.duration), sim.dt) if one is not None else np.zeros(0)
+    traces = None
+    if record:
+        fields = {key: np.zeros((0, t.size, width)) for key, width in RECORD_FIELDS}
+        ref = reference_samples(one, sim.dt, t.size) if one is not None else np.zeros((0, 0, 5))
+        traces = Traces(t=t, reference=np.array(ref), **fields)
+    z = np.zeros(0)
+    return SimResult(
+        cost=z,
+        mse=np.zeros((0, 3)),
+        effort=z.copy(),
+        diverged=np.zeros(0, dtype=bool),
+        diverge_time=z.copy(),
+        peak_torque=z.copy(),
+        peak_force=z.copy(),
+        peak_speed=z.copy(),
+        peak_turn_rate=z.copy(),
+        traces=traces,
     )
 
 
