@@ -324,3 +324,25 @@ def test_repeated_names_run_once(tmp_path, capsys):
     assert len(LeaderboardStore(tmp_path / "leaderboard.jsonl").rows()) == 1
     err = capsys.readouterr().err
     assert "--tuners lists random more than once" in err and "--tasks lists circle more than once" in err
+
+
+def test_out_and_plugin_problems_exit_2_before_any_work(tmp_path, capsys):
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    bad = tmp_path / "boom.py"
+    bad.write_text("raise RuntimeError('boom')\n")
+    syntax = tmp_path / "syntax.py"
+    syntax.write_text("def f(:\n")
+    leaves = tmp_path / "leaves.py"
+    leaves.write_text("import sys\nsys.exit(0)\n")
+    for argv, message in (
+        (["--out", str(afile)], "exists and is not a folder"),
+        (["--out", str(afile / "sub")], "is a file, so no folder can be made under it"),
+        (["--plugin", str(bad)], "RuntimeError: boom"),
+        (["--plugin", str(syntax)], "SyntaxError"),
+        (["--plugin", str(leaves)], "SystemExit: 0"),
+    ):
+        with pytest.raises(SystemExit) as exc:
+            compare.main([*argv, "--tuners", "random", "--seeds", "0", "--budget", "4"])
+        assert exc.value.code == 2 and message in capsys.readouterr().err
+    assert afile.read_text() == "x"

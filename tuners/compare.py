@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -81,6 +82,23 @@ def _names(text: str) -> list[str]:
     return [t.strip() for t in text.split(",") if t.strip()]
 
 
+def _out_problem(out: Path) -> str | None:
+    """Why results could not be written under ``out`` (None if they can): checked before any work."""
+    if out.exists() and not out.is_dir():
+        return "exists and is not a folder"
+    parent = out
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        return f"{parent} is a file, so no folder can be made under it"
+    try:  # a real write, not a permission check: a read-only filesystem refuses root too
+        with tempfile.NamedTemporaryFile(dir=parent, prefix=".wmrtrack-write-check-"):
+            pass
+    except OSError as exc:
+        return f"{parent} is not writable ({exc.strerror or exc})"
+    return None
+
+
 def _unique(names: list[str], flag: str) -> list[str]:
     """The names in order without repeats; a repeat is dropped with a note (it would run its cells twice)."""
     out = list(dict.fromkeys(names))
@@ -142,8 +160,8 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, list[CellSpec]]:
     for plugin in args.plugin:
         try:
             plugins.append(load_plugin(plugin))
-        except ImportError as exc:
-            parser.error(f"--plugin {plugin}: {exc}")
+        except (Exception, SystemExit) as exc:  # a plugin that fails in any way (even sys.exit) names itself
+            parser.error(f"--plugin {plugin}: {type(exc).__name__}: {exc}")
     from wmr_gym import available_tasks
 
     variants = {}
@@ -188,6 +206,9 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, list[CellSpec]]:
         parser.error("--jobs must be >= 1, or -1 for all cores")
     if args.resume and args.fresh:
         parser.error("--resume and --fresh exclude each other")
+    problem_with_out = _out_problem(Path(args.out))
+    if problem_with_out:
+        parser.error(f"--out {args.out}: {problem_with_out}")
     args.export = _names(args.export)
     bad = [f for f in args.export if f not in EXPORT_FORMATS]
     if bad:
