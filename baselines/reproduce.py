@@ -126,6 +126,7 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
+
     def given(value, quick, full):  # an explicit flag wins, 0 included: never "value or default"
         return value if value is not None else (quick if args.quick else full)
 

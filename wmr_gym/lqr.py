@@ -14,8 +14,8 @@ relative 1e-9 over random Q, R within the gain bounds.
 Small batches (at most :data:`COMPILED_MAX_ROWS` rows: a single env step, a small
 population) are solved instead by compiled Newton-Kleinman iterations
 (:func:`riccati_rows`, numba; it needs B square and invertible, as the robot's
-is): ~10 us a row against ~110 us of numpy call overhead for a batch of one; the
-numpy batch is the faster for larger batches. The choice depends on the batch
+is): ~20 us a row, ~40 us for a call with one row against ~110-150 us of numpy
+call overhead; the numpy batch is the faster for larger batches. The choice depends on the batch
 size only, never on the simulator backend, so both backends see the same K;
 ``tests/test_model_and_lqr.py`` holds both to ``control.lqr``.
 """
@@ -178,7 +178,7 @@ def riccati_rows(a, b, b_inv, q_diag, r_diag, out):
     For a square invertible B, ``K0 = B^-1 (A + I)`` makes ``A - B K0 = -I`` stable,
     and each step solves ``(A - B K)^T P + P (A - B K) = -(Q + K^T R K)`` (a 16 x 16
     linear system) and sets ``K = R^-1 B^T P``: monotone, quadratic convergence to
-    the stabilising solution (Kleinman 1968), 8-16 steps here. A row that has not
+    the stabilising solution (Kleinman 1968), ~9 steps here (at most 12 seen). A row that has not
     converged in 60 steps is left NaN (the caller solves it with the numpy batch).
     """
     n = a.shape[0]
