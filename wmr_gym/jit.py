@@ -9,8 +9,9 @@ Two backends run the same closed loop (see :mod:`wmr_gym.simulator`):
   iteration per control step.
 
 :func:`resolve_backend` turns a request (``None``, ``"compiled"``, ``"numpy"``) into
-the backend that runs. ``WMRTRACK_BACKEND=numpy`` in the environment forces the
-numpy path. If numba is missing or a kernel fails to compile, a warning says so
+the backend that runs. ``WMRTRACK_BACKEND=numpy`` in the environment makes the
+numpy path the default (an explicit ``backend=`` argument still wins, so the tests
+can compare the two). If numba is missing or a kernel fails to compile, a warning says so
 once and the numpy path runs: ``import wmr_gym`` never fails for want of numba.
 
 :func:`kernel` is the decorator for the jitted pieces (a law's step function and
