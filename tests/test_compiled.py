@@ -259,16 +259,10 @@ def test_kernels_pass_with_numba_bounds_checking(tmp_path):
     assert len(out.stdout.splitlines()) == 7  # the built-in controllers (a fresh process)
 
 
-def test_wmr_gym_exposes_the_registry():
-    assert set(wmr_gym.available_controllers()) >= {
-        "lqr_fopid",
-        "paper_gains",
-        "kanayama_lqr",
-        "integral_backstepping",
-        "bsc_fopid",
-        "pid_lqr",
-        "pid_lqr_integer",
-    }
+def test_wmr_gym_registers_every_controller_of_the_paper_comparison():
+    from baselines import PAPER_COMPARISON
+
+    assert set(wmr_gym.available_controllers()) >= set(PAPER_COMPARISON)
 
 
 # --- a controller added from outside the package: one law, one registration ---------

@@ -188,26 +188,11 @@ def _plot_ecdf(rs: list[LeaderboardRow], targets: Targets, task: str, budget: in
 
 
 def _plot_fixed_budget(rs: list[LeaderboardRow], task: str, budget: int, path: Path) -> Path:
-    from tuners.summary import best_so_far
+    from tuners.summary import plot_best_so_far
 
     grid = np.unique(np.linspace(1, budget, 100).round())
-    fig, ax = new_axes()
-    for name in sorted({r.tuner for r in rs}):
-        curves = np.array([best_so_far(r.history, grid) for r in rs if r.tuner == name])
-        if not np.isfinite(curves).any():
-            continue
-        med, lo, hi = median_band(np.where(np.isnan(curves), np.inf, curves))
-        (line,) = ax.plot(grid, med, lw=1.6, label=f"{name} ({curves.shape[0]} runs)")
-        ax.fill_between(grid, lo, hi, color=line.get_color(), alpha=0.15, lw=0)
-    ax.set_yscale("log")
-    return save(
-        fig,
-        ax,
-        path,
-        xlabel="evaluations (episodes)",
-        ylabel="best cost so far",
-        title=f"{task}: fixed budget, median and its 95 % interval",
-    )
+    title = f"{task}: fixed budget, median and its 95 % interval"
+    return plot_best_so_far(rs, grid, lambda c: median_band(np.where(np.isnan(c), np.inf, c)), path, title=title)
 
 
 def plot_anytime(rows: list[LeaderboardRow], task: str, budget: int, out: str | Path) -> list[Path]:

@@ -272,28 +272,35 @@ def to_csv(summaries: list[TunerSummary]) -> str:
     return buf.getvalue()
 
 
+def _quartile_band(curves: np.ndarray):
+    import warnings
+
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns before a tuner's first evaluation
+        return (
+            np.nanmedian(curves, axis=0),
+            np.nanpercentile(curves, 25, axis=0),
+            np.nanpercentile(curves, 75, axis=0),
+        )
+
+
+def plot_best_so_far(rows: list[LeaderboardRow], grid: np.ndarray, band, path: str | Path, *, title: str) -> Path:
+    """PNG: per tuner, ``band(curves) -> (centre, low, high)`` of the best-so-far curves on ``grid``."""
+    fig, ax = new_axes()
+    for name in sorted({r.tuner for r in rows}):
+        curves = np.array([best_so_far(r.history, grid) for r in rows if r.tuner == name])
+        if not np.isfinite(curves).any():
+            continue
+        centre, low, high = band(curves)
+        (line,) = ax.plot(grid, centre, lw=1.6, label=f"{name} ({curves.shape[0]} runs)")
+        ax.fill_between(grid, low, high, color=line.get_color(), alpha=0.15, lw=0)
+    ax.set_yscale("log")
+    return save(fig, ax, path, xlabel="evaluations (episodes)", ylabel="best cost so far", title=title)
+
+
 def plot_convergence(rows: list[LeaderboardRow], task: str, budget: int, path: str | Path) -> Path:
     """PNG: median and interquartile band of best-so-far cost against evaluations, per tuner."""
     rs = [r for r in rows if r.task == task and r.budget == budget]
     grid = np.unique(np.linspace(1, budget, 200).round())
-    fig, ax = new_axes()
-    for name in sorted({r.tuner for r in rs}):
-        curves = np.array([best_so_far(r.history, grid) for r in rs if r.tuner == name])
-        with np.errstate(all="ignore"):
-            import warnings
-
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)
-                med = np.nanmedian(curves, axis=0)
-                q1, q3 = np.nanpercentile(curves, 25, axis=0), np.nanpercentile(curves, 75, axis=0)
-        (line,) = ax.plot(grid, med, lw=1.6, label=f"{name} ({curves.shape[0]} seeds)")
-        ax.fill_between(grid, q1, q3, color=line.get_color(), alpha=0.15, lw=0)
-    ax.set_yscale("log")
-    return save(
-        fig,
-        ax,
-        path,
-        xlabel="evaluations (episodes)",
-        ylabel="best cost so far",
-        title=f"{task}: median and interquartile range over seeds",
-    )
+    title = f"{task}: median and interquartile range over seeds"
+    return plot_best_so_far(rs, grid, _quartile_band, path, title=title)
