@@ -7,8 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
+from baselines.metrics import trace_metrics, write_csv
+from baselines.paper import PAPER, SETTLE_TOL, TASKS
 from baselines.registry import make_baseline
-from baselines.reproduce import PAPER, SETTLE_TOL, TASKS, trace_metrics, write_csv
 from wmr_gym import make_objective
 
 OURS = "lqr_fopid"

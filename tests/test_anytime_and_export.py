@@ -9,7 +9,8 @@ import pytest
 from tuners import compare
 from tuners.aggregate import aggregate_markdown, normalised_scores, plot_profiles, stratified_iqm
 from tuners.anytime import N_TARGETS, anytime_markdown, ecdf, ert, median_band, plot_anytime, runtimes, targets_for
-from tuners.leaderboard import LeaderboardRow, LeaderboardStore
+from tuners.leaderboard import LeaderboardRow
+from tuners.store import read_rows
 
 
 def row(tuner, seed, history, task="t", budget=10):
@@ -87,7 +88,7 @@ def test_compare_exports_ioh_files_that_iohinspector_reads_back(tmp_path):
     argv = ["--tuners", "gwo,random", "--tasks", "circle", "--seeds", "0-2", "--budget", "30", "--dt", "0.1"]
     argv += ["--out", str(tmp_path), "--jobs", "1", "--no-progress", "--export", "ioh,csv"]
     assert compare.main(argv) == 0
-    rows = LeaderboardStore(tmp_path / "leaderboard.jsonl").rows()
+    rows = read_rows(tmp_path / "leaderboard.sqlite")
     dm = ii.DataManager()
     for tuner in ("gwo", "random"):
         dm.add_folder(str(tmp_path / "ioh" / tuner))
@@ -111,7 +112,7 @@ def test_compare_exports_ioh_files_that_iohinspector_reads_back(tmp_path):
 def test_bad_export_format_exits_2(capsys):
     with pytest.raises(SystemExit) as exc:
         compare.main(["--export", "parquet"])
-    assert exc.value.code == 2 and "valid: ioh, csv" in capsys.readouterr().err
+    assert exc.value.code == 2 and "valid: jsonl, csv, ioh" in capsys.readouterr().err
 
 
 @pytest.mark.slow

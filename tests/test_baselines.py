@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from baselines import available_baselines, make_baseline, reproduce
-from tuners.leaderboard import LeaderboardStore
+from tuners.store import read_rows
 from wmr_gym import make_objective
 
 TASKS = ("s_shape", "circle", "figure8")
@@ -78,7 +78,7 @@ EXPECTED = [
     "fig8_circle_paths.png",
     "fig9_circle_errors.png",
     "fig10_figure8_paths.png",
-    "tuning.jsonl",
+    "tuning.sqlite",
 ]
 
 
@@ -91,7 +91,7 @@ def test_quick_reproduction_writes_every_table_and_figure(tmp_path):
     for heading in ("All baselines on all tasks", "S-shape", "Circle", "Table 3", "claims hold"):
         assert heading in report
     tunable = [n for n in available_baselines() if make_baseline(n).tunable]
-    assert len(LeaderboardStore(tmp_path / "tuning.jsonl")) == 3 * len(tunable)
+    assert len(read_rows(tmp_path / "tuning.sqlite")) == 3 * len(tunable)
 
 
 def test_interrupted_reproduction_resumes_without_duplicates(tmp_path, monkeypatch):
@@ -107,12 +107,11 @@ def test_interrupted_reproduction_resumes_without_duplicates(tmp_path, monkeypat
     args = ["--quick", "--out", str(tmp_path), "--jobs", "1", "--no-progress", "--baselines", "lqr_fopid,kanayama_lqr"]
     monkeypatch.setattr(reproduce, "run_tune_cell", flaky)
     assert reproduce.main(args) == 130
-    store = LeaderboardStore(tmp_path / "tuning.jsonl")
-    assert len(store) == 3
+    assert len(read_rows(tmp_path / "tuning.sqlite")) == 3
     monkeypatch.setattr(reproduce, "run_tune_cell", real)
     assert reproduce.main(args) == 2  # refuses to mix without --resume
     assert reproduce.main([*args, "--resume"]) == 0
-    rows = store.rows()
+    rows = read_rows(tmp_path / "tuning.sqlite")
     assert len(rows) == 6 and len({r.key for r in rows}) == 6
     assert (tmp_path / "report.md").exists()
 

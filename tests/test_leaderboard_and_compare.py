@@ -1,4 +1,5 @@
 import json
+import sqlite3
 
 import numpy as np
 import pytest
@@ -7,6 +8,7 @@ from scipy import stats
 from tuners import compare
 from tuners.cells import CellSpec, run_cell
 from tuners.leaderboard import LeaderboardRow, LeaderboardStore
+from tuners.store import read_rows
 from tuners.summary import best_so_far, summarise, to_csv, to_markdown, to_text
 
 
@@ -34,6 +36,15 @@ def test_store_appends_whole_lines_and_skips_a_torn_one(tmp_path):
     rows = store.rows()
     assert [r.tuner for r in rows] == ["igwo", "gwo"]
     assert all(line.endswith("}") for line in store.path.read_text().splitlines()[:2])
+
+
+def test_an_append_after_a_torn_tail_starts_a_new_line(tmp_path):
+    store = LeaderboardStore(tmp_path / "lb.jsonl")
+    store.append(row("igwo", 0, 1.0))
+    with open(store.path, "a") as fh:
+        fh.write('{"tuner": "pso", "ta')
+    store.append(row("gwo", 0, 2.0))
+    assert [r.tuner for r in store.rows()] == ["igwo", "gwo"] and store.unreadable_lines() == 1
 
 
 def test_stores_concatenate(tmp_path):
@@ -158,17 +169,16 @@ def test_compare_runs_resumes_and_never_duplicates(tmp_path, capsys):
     assert compare.main([*ARGS, *FAST, "--jobs", "1", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "task circle, budget 16" in printed and "igwo" in printed
-    for name in ("leaderboard.jsonl", "summary.md", "summary.csv", "convergence_circle_16.png"):
+    for name in ("leaderboard.sqlite", "summary.md", "summary.csv", "convergence_circle_16.png"):
         assert (out / name).stat().st_size > 0
-    store = LeaderboardStore(out / "leaderboard.jsonl")
-    assert len(store) == 4
+    assert len(read_rows(out / "leaderboard.sqlite")) == 4
     # without --resume an existing store is refused
     assert compare.main([*ARGS, *FAST, "--out", str(out)]) == 2
-    # a lost row (an interrupted run) is redone by --resume, and only it
-    lines = store.path.read_text().splitlines()
-    store.path.write_text("\n".join(lines[:3]) + "\n")
+    # a missing row (a cell an interrupted run never finished) is redone by --resume, and only it
+    with sqlite3.connect(out / "leaderboard.sqlite") as db:
+        db.execute("delete from cells where rowid = (select max(rowid) from cells)")
     assert compare.main([*ARGS, *FAST, "--jobs", "1", "--out", str(out), "--resume"]) == 0
-    rows = store.rows()
+    rows = read_rows(out / "leaderboard.sqlite")
     assert len(rows) == 4 and len({r.key for r in rows}) == 4
     assert "1 cells run" in capsys.readouterr().out
 
@@ -186,7 +196,7 @@ def test_interrupt_keeps_finished_rows(tmp_path, monkeypatch):
 
     monkeypatch.setattr(compare, "run_cell", flaky)
     assert compare.main([*ARGS, *FAST, "--jobs", "1", "--out", str(out)]) == 130
-    assert len(LeaderboardStore(out / "leaderboard.jsonl")) == 2
+    assert len(read_rows(out / "leaderboard.sqlite")) == 2
 
 
 @pytest.mark.slow
@@ -194,8 +204,8 @@ def test_parallel_jobs_give_the_same_rows_as_in_process(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     assert compare.main([*ARGS, *FAST, "--jobs", "1", "--out", str(a)]) == 0
     assert compare.main([*ARGS, *FAST, "--jobs", "2", "--out", str(b)]) == 0
-    ra = {r.key: r for r in LeaderboardStore(a / "leaderboard.jsonl").rows()}
-    rb = {r.key: r for r in LeaderboardStore(b / "leaderboard.jsonl").rows()}
+    ra = {r.key: r for r in read_rows(a / "leaderboard.sqlite")}
+    rb = {r.key: r for r in read_rows(b / "leaderboard.sqlite")}
     assert ra.keys() == rb.keys()
     for k in ra:
         assert ra[k].best_cost == rb[k].best_cost and ra[k].history == rb[k].history
@@ -215,8 +225,8 @@ def test_dask_local_cluster_gives_the_same_rows_as_the_local_run(tmp_path):
     a, b = tmp_path / "local", tmp_path / "dask"
     assert compare.main([*ARGS, *FAST, "--jobs", "1", "--out", str(a)]) == 0
     assert compare.main([*ARGS, *FAST, "--jobs", "2", "--scheduler", "local", "--out", str(b)]) == 0
-    ra = {r.key: r for r in LeaderboardStore(a / "leaderboard.jsonl").rows()}
-    rb = {r.key: r for r in LeaderboardStore(b / "leaderboard.jsonl").rows()}
+    ra = {r.key: r for r in read_rows(a / "leaderboard.sqlite")}
+    rb = {r.key: r for r in read_rows(b / "leaderboard.sqlite")}
     assert ra.keys() == rb.keys() and len(ra) == 4
     for k in ra:
         assert (ra[k].best_cost, ra[k].history, ra[k].best_gains) == (rb[k].best_cost, rb[k].history, rb[k].best_gains)
@@ -231,7 +241,7 @@ def test_unreachable_scheduler_fails_fast_and_writes_no_row(tmp_path, capsys):
     code = compare.main([*ARGS, *FAST, "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path)])
     assert code == 2 and time.perf_counter() - t0 < 30
     assert "cannot reach the Dask scheduler" in capsys.readouterr().err
-    assert len(LeaderboardStore(tmp_path / "leaderboard.jsonl")) == 0
+    assert len(read_rows(tmp_path / "leaderboard.sqlite")) == 0
 
 
 @pytest.mark.slow
@@ -272,7 +282,7 @@ def test_a_plugin_registers_a_tuner_without_editing_the_harness(tmp_path):
     for jobs in ("1", "2"):  # the worker processes load the plugin too
         out = tmp_path / f"run{jobs}"
         assert compare.main([*argv, *FAST, "--jobs", jobs, "--out", str(out)]) == 0
-        rows = LeaderboardStore(out / "leaderboard.jsonl").rows()
+        rows = read_rows(out / "leaderboard.sqlite")
         assert [r.tuner for r in rows] == ["centre", "centre"] and rows[0].evaluations == 1
 
 
@@ -296,7 +306,7 @@ def test_variants_compare_a_tuner_with_other_options(tmp_path):
     out = tmp_path / "run"
     argv = ["--variant", "igwo2=igwo:shared_draw=false", "--tuners", "igwo,igwo2", "--tasks", "circle"]
     assert compare.main([*argv, "--seeds", "0", "--budget", "16", *FAST, "--jobs", "1", "--out", str(out)]) == 0
-    rows = {r.tuner: r for r in LeaderboardStore(out / "leaderboard.jsonl").rows()}
+    rows = {r.tuner: r for r in read_rows(out / "leaderboard.sqlite")}
     problem = {"problem": {"sim": {"dt": 0.1}}}
     assert rows["igwo2"].options == {"shared_draw": False, "algorithm": "igwo", **problem}
     assert rows["igwo"].options == problem
@@ -321,7 +331,7 @@ def test_tuner_options_are_checked_in_the_parent_before_any_work(capsys):
 def test_repeated_names_run_once(tmp_path, capsys):
     argv = ["--tuners", "random,random", "--tasks", "circle,circle", "--seeds", "0", "--budget", "8", "--dt", "0.1"]
     assert compare.main([*argv, "--out", str(tmp_path), "--jobs", "1", "--no-progress"]) == 0
-    assert len(LeaderboardStore(tmp_path / "leaderboard.jsonl").rows()) == 1
+    assert len(read_rows(tmp_path / "leaderboard.sqlite")) == 1
     err = capsys.readouterr().err
     assert "--tuners lists random more than once" in err and "--tasks lists circle more than once" in err
 

@@ -34,8 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tuners.compare import execute, parse_seeds
-from tuners.leaderboard import LeaderboardRow
+from tuners.cli import HelpFormatter, add_run_arguments, check_run_arguments, parse_seeds, run_grid
+from tuners.leaderboard import LeaderboardRow, cell_key
 from tuners.registry import make_tuner
 from tuners.statistics import holm, mann_whitney
 
@@ -45,6 +45,7 @@ OURS = ("igwo", "gwo", "pso", "cma", "de", "random")
 PEERS = {"mealpy_gwo": "gwo", "pyswarms_pso": "pso"}  # peer -> our counterpart
 LOWER, UPPER = -5.0, 5.0
 POPULATION = 20
+STORE_NAME = "bbob.sqlite"
 
 
 @dataclass(frozen=True)
@@ -61,12 +62,20 @@ class BBOBCell:
         return 1000 * self.instance + self.run
 
     @property
-    def tuner(self) -> str:  # the labels tuners.compare.execute shows
+    def tuner(self) -> str:  # the label the runner's progress bars show
         return self.algorithm
 
     @property
     def task(self) -> str:
         return f"f{self.fid}_d{self.dim}_i{self.instance}"
+
+    @property
+    def options(self) -> dict:
+        return {"fid": self.fid, "dim": self.dim, "instance": self.instance, "run": self.run}
+
+    @property
+    def key(self) -> str:  # the key of the row run_bbob_cell returns
+        return cell_key(self.algorithm, f"f{self.fid}_d{self.dim}", self.seed, self.budget, self.options)
 
 
 def _problem(cell: BBOBCell):
@@ -147,21 +156,22 @@ def run_bbob_cell(cell: BBOBCell, progress=None) -> LeaderboardRow:
         wall_time=time.perf_counter() - t0,
         best_gains=[0.0] * cell.dim,
         history=history,
-        options={"fid": cell.fid, "dim": cell.dim, "instance": cell.instance, "run": cell.run},
+        options=cell.options,
     )
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m tuners.bbob", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(
+        prog="python -m tuners.bbob", description=__doc__.splitlines()[0], formatter_class=HelpFormatter
+    )
     p.add_argument("--quick", action="store_true", help="4 functions, d = 2, 1 instance, 3 runs, budget 50 d")
     p.add_argument("--functions", default="1-24", help="BBOB function ids (default 1-24)")
     p.add_argument("--dims", default="5,20", help="dimensions (default 5,20)")
     p.add_argument("--instances", default="1-5", help="instances (default 1-5)")
     p.add_argument("--runs", type=int, default=15, help="runs per function, dimension and instance (default 15)")
     p.add_argument("--budget-factor", type=int, default=100, help="evaluations per run = factor x d (default 100)")
-    p.add_argument("--out", default="runs/bbob", help="output folder (default runs/bbob)")
-    p.add_argument("--jobs", type=int, default=-1, help="worker processes (default all cores)")
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--out", default="runs/bbob", help="output folder")
+    add_run_arguments(p, dask=False)
     return p
 
 
@@ -178,8 +188,7 @@ def _cells(args, parser) -> list[BBOBCell]:
         parser.error(f"BBOB function ids are 1-24, got {fids}")
     if min(dims) < 2 or max(dims) > 100 or min(instances) < 1 or runs < 2 or factor < 2 * POPULATION // min(dims):
         parser.error("need dims in [2, 100], instances >= 1, --runs >= 2 and a budget of at least two populations")
-    if args.jobs == 0 or args.jobs < -1:
-        parser.error("--jobs must be >= 1, or -1 for all cores")
+    check_run_arguments(parser, args)
     algorithms = OURS + tuple(PEERS)
     return [
         BBOBCell(a, f, d, i, r, factor * d)
@@ -253,10 +262,13 @@ def main(argv=None) -> int:
         parser.error(f"{exc.name} is missing: pip install -e '.[bench]'")
     cells = _cells(args, parser)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    print(f"{len(cells)} runs on {args.jobs if args.jobs > 0 else 'all'} core(s), writing to {out}", flush=True)
     t0 = time.perf_counter()
-    rows = list(execute(cells, jobs=args.jobs, progress=not args.no_progress, runner=run_bbob_cell))
+    outcome = run_grid(cells, out, STORE_NAME, args, runner=run_bbob_cell)
+    if outcome.code != 0:
+        return outcome.code
+    keys = {c.key for c in cells}
+    rows = [r for r in outcome.store.rows() if r.key in keys]
+    outcome.store.close()
     wall = time.perf_counter() - t0
     with open(out / "results.csv", "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)

@@ -1,4 +1,8 @@
-"""Results in the formats other tools read: IOHprofiler (IOHanalyzer, iohinspector) and a tidy CSV.
+"""Results in the formats other tools read: JSON lines, CSV, IOHprofiler (IOHanalyzer, iohinspector).
+
+* ``jsonl``: the rows as JSON lines (:class:`tuners.leaderboard.LeaderboardStore`
+  reads them; so does ``pandas.read_json(path, lines=True)``);
+* :func:`export_rows_csv`: one CSV row per cell, the flat columns of :data:`ROW_COLUMNS`;
 
 * :func:`export_ioh` writes, per tuner, a folder of IOHprofiler files (a JSON
   header per problem, a ``.dat`` file of improvements per dimension) that
@@ -18,17 +22,22 @@
 from __future__ import annotations
 
 import csv
+import json
 import shutil
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
-from tuners.leaderboard import LeaderboardRow
+from tuners.leaderboard import LeaderboardRow, jsonable
 
-__all__ = ["EXPORT_FORMATS", "export_ioh", "export_tidy_csv", "export"]
+__all__ = ["EXPORT_FORMATS", "ROW_COLUMNS", "export", "export_ioh", "export_rows_csv", "export_tidy_csv"]
 
-EXPORT_FORMATS = ("ioh", "csv")
+EXPORT_FORMATS = ("jsonl", "csv", "ioh")
+
+#: The flat columns of ``leaderboard.csv`` (one row per cell); lists are JSON.
+ROW_COLUMNS = ("tuner", "task", "seed", "budget", "best_cost", "mse", "evaluations", "wall_time", "diverged")
+ROW_COLUMNS += ("best_gains", "options", "problem_version", "host", "finished_at")
 
 
 def _replay_values(row: LeaderboardRow) -> np.ndarray:
@@ -107,8 +116,26 @@ def export_tidy_csv(rows: list[LeaderboardRow], path: str | Path) -> Path:
     return path
 
 
-def export(rows: list[LeaderboardRow], formats: list[str], out: str | Path) -> list[Path]:
-    """Write each of ``formats`` ("ioh" -> ``out/ioh/``, "csv" -> ``out/best_so_far.csv``)."""
+def export_rows_csv(rows: list[LeaderboardRow], path: str | Path) -> Path:
+    """One CSV row per cell (:data:`ROW_COLUMNS`; lists and options as JSON): ``pandas.read_csv(path)``."""
+    path = Path(path)
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(ROW_COLUMNS)
+        for r in rows:
+            w.writerow(
+                [
+                    json.dumps(jsonable(v)) if isinstance(v, (list, dict)) else v
+                    for v in (getattr(r, c) for c in ROW_COLUMNS)
+                ]
+            )
+    return path
+
+
+def export(rows: list[LeaderboardRow], formats: list[str], out: str | Path, store=None) -> list[Path]:
+    """Write each of ``formats``: "jsonl" -> ``out/leaderboard.jsonl`` (the rows as JSON lines), "csv" ->
+    ``out/leaderboard.csv`` (a row per cell) and ``out/best_so_far.csv`` (a row per evaluation), "ioh" ->
+    ``out/ioh/``."""
     bad = [f for f in formats if f not in EXPORT_FORMATS]
     if bad:
         raise ValueError(f"unknown export format(s) {bad}; valid: {list(EXPORT_FORMATS)}")
@@ -118,6 +145,15 @@ def export(rows: list[LeaderboardRow], formats: list[str], out: str | Path) -> l
         if target.exists():  # derived from the store: rewritten whole (ioh's logger would add "-1" folders)
             shutil.rmtree(target)
         written += export_ioh(rows, target)
+    if "jsonl" in formats:
+        target = Path(out) / "leaderboard.jsonl"
+        if store is not None:
+            written.append(store.export_jsonl(target))
+        else:
+            tmp = target.with_name(target.name + ".tmp")
+            tmp.write_text("".join(r.to_json() + "\n" for r in rows), encoding="utf-8")
+            written.append(tmp.replace(target))
     if "csv" in formats:
+        written.append(export_rows_csv(rows, Path(out) / "leaderboard.csv"))
         written.append(export_tidy_csv(rows, Path(out) / "best_so_far.csv"))
     return written

@@ -1,10 +1,11 @@
-"""The common leaderboard: one JSON line per (tuner, task, seed, budget) cell.
+"""A leaderboard row: one finished (tuner, task, seed, budget) cell, and its JSON-lines form.
 
-The store is append-only JSON lines: each row is serialised first and written with
-one ``write`` of a whole line, then flushed and fsync'ed, so an interrupted run
-keeps every finished row and never a partial one (a torn last line, from a
-crash mid-write, is skipped on reading), and stores from several machines can be
-concatenated (``cat a.jsonl b.jsonl > all.jsonl``).
+The runs' store is SQLite (:mod:`tuners.store`: crash- and concurrency-safe).
+:class:`LeaderboardStore` reads and writes the JSON-lines form, the store format
+of earlier versions and an export format (``--export jsonl``): one JSON object
+per line, so files from several machines concatenate (``cat a.jsonl b.jsonl``);
+a torn line (from a crash mid-write) is skipped on reading and counted by
+:meth:`LeaderboardStore.unreadable_lines`.
 """
 
 from __future__ import annotations
@@ -21,14 +22,14 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["LeaderboardRow", "LeaderboardStore", "StoreNotEmpty", "cell_key", "open_store"]
+__all__ = ["LeaderboardRow", "LeaderboardStore", "cell_key", "jsonable"]
 
 SCHEMA = 1
 
 
-def _jsonable(value: Any) -> Any:
+def jsonable(value: Any) -> Any:
     if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
+        return jsonable(value.tolist())
     if isinstance(value, (np.floating, float)):
         v = float(value)
         return v if math.isfinite(v) else ("inf" if v > 0 else "-inf" if v < 0 else "nan")
@@ -37,16 +38,28 @@ def _jsonable(value: Any) -> Any:
     if isinstance(value, (np.bool_,)):
         return bool(value)
     if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
+        return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
+        return [jsonable(v) for v in value]
     return value
 
 
-def cell_key(tuner: str, task: str, seed: int, budget: int, options: dict | None = None) -> str:
-    """Identity of a cell: a resumed run skips the cells whose key is stored."""
-    opts = json.dumps(_jsonable(options or {}), sort_keys=True)
-    return f"{tuner}|{task}|{seed}|{budget}|{opts}"
+def cell_key(
+    tuner: str, task: str, seed: int, budget: int, options: dict | None = None, problem_version: int | None = None
+) -> str:
+    """Identity of a cell: tuner label, task, seed, budget, options (tuner options, population, the problem's
+    settings such as ``dt``) and the problem's version (:data:`wmr_gym.PROBLEM_VERSION`, the current one by
+    default). A resumed run skips the cells whose key is stored; the store refuses a second row for a key."""
+    from wmr_gym import PROBLEM_VERSION
+
+    opts = json.dumps(jsonable(options or {}), sort_keys=True)
+    return f"{tuner}|{task}|{seed}|{budget}|{opts}|v{PROBLEM_VERSION if problem_version is None else problem_version}"
+
+
+def _problem_version() -> int:
+    from wmr_gym import PROBLEM_VERSION
+
+    return PROBLEM_VERSION
 
 
 @dataclass
@@ -72,16 +85,17 @@ class LeaderboardRow:
     extra: dict[str, Any] = field(default_factory=dict)
     diverged: bool = False
     provenance: dict[str, Any] = field(default_factory=dict)  # see tuners.provenance; empty in old stores
+    problem_version: int = field(default_factory=lambda: _problem_version())  # 1 in stores that predate it
     host: str = field(default_factory=platform.node)
     finished_at: float = field(default_factory=time.time)
     schema: int = SCHEMA
 
     @property
     def key(self) -> str:
-        return cell_key(self.tuner, self.task, self.seed, self.budget, self.options)
+        return cell_key(self.tuner, self.task, self.seed, self.budget, self.options, self.problem_version)
 
     def to_json(self) -> str:
-        return json.dumps(_jsonable(asdict(self)), sort_keys=True)
+        return json.dumps(jsonable(asdict(self)), sort_keys=True)
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> LeaderboardRow:
@@ -89,6 +103,7 @@ class LeaderboardRow:
         d["best_cost"] = float(d["best_cost"])
         d["mse"] = [float(v) for v in d["mse"]]
         d["history"] = [[float(a), float(b)] for a, b in d["history"]]
+        d.setdefault("problem_version", 1)
         known = {f for f in cls.__dataclass_fields__}
         return cls(**{k: v for k, v in d.items() if k in known})
 
@@ -100,18 +115,24 @@ class LeaderboardStore:
         self.path = Path(path)
 
     def append(self, row: LeaderboardRow) -> None:
+        """One whole line per row, fsync'ed; a torn tail left by a crash is first ended, so no row is glued to it."""
         line = row.to_json() + "\n"
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        if self.path.exists() and self.path.stat().st_size:
+            with open(self.path, "rb") as fh:
+                fh.seek(-1, os.SEEK_END)
+                if fh.read(1) != b"\n":
+                    line = "\n" + line
         with open(self.path, "a", encoding="utf-8") as fh:
             fh.write(line)
             fh.flush()
             os.fsync(fh.fileno())
 
-    def rows(self) -> list[LeaderboardRow]:
+    def _read(self) -> tuple[list[LeaderboardRow], int]:
         if not self.path.exists():
-            return []
-        out = []
-        with open(self.path, encoding="utf-8") as fh:
+            return [], 0
+        out, torn = [], 0
+        with open(self.path, encoding="utf-8", errors="replace") as fh:
             for line in fh:
                 line = line.strip()
                 if not line:
@@ -119,8 +140,15 @@ class LeaderboardStore:
                 try:
                     out.append(LeaderboardRow.from_dict(json.loads(line)))
                 except (json.JSONDecodeError, KeyError, TypeError, ValueError):
-                    continue  # a torn line from a crash mid-write
-        return out
+                    torn += 1  # a torn line from a crash mid-write
+        return out, torn
+
+    def rows(self) -> list[LeaderboardRow]:
+        return self._read()[0]
+
+    def unreadable_lines(self) -> int:
+        """How many non-empty lines are not a row (torn by a crash mid-write, or edited by hand)."""
+        return self._read()[1]
 
     def keys(self) -> set[str]:
         return {r.key for r in self.rows()}
@@ -131,28 +159,3 @@ class LeaderboardStore:
 
     def __len__(self) -> int:
         return len(self.rows())
-
-
-class StoreNotEmpty(RuntimeError):
-    """A store already holds rows and the caller asked neither to resume nor to start fresh."""
-
-
-def open_store(path: str | os.PathLike, *, resume: bool, fresh: bool) -> tuple[LeaderboardStore, set[str]]:
-    """Open the store of a run: (store, keys of the finished cells).
-
-    ``fresh`` discards an existing store; ``resume`` continues it; with neither, a
-    store that already holds rows raises :class:`StoreNotEmpty` (so that two
-    experiments never mix in one file by accident).
-    """
-    if resume and fresh:
-        raise ValueError("resume and fresh exclude each other")
-    store = LeaderboardStore(path)
-    store.path.parent.mkdir(parents=True, exist_ok=True)
-    if fresh and store.path.exists():
-        store.path.unlink()
-    done = store.keys()
-    if done and not resume:
-        raise StoreNotEmpty(
-            f"{store.path} already holds {len(done)} rows; pass --resume to continue it or --fresh to start over"
-        )
-    return store, done

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tuners.compare import parse_seeds
+from tuners.cli import parse_seeds
 from tuners.registry import make_tuner
 
 

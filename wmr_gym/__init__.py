@@ -18,13 +18,14 @@ from wmr_gym.controllers import (
 )
 from wmr_gym.gains import DEFAULT_GAIN_BOUNDS, GAIN_NAMES, PAPER_HYBRID_PARAMS
 from wmr_gym.objective import Objective, make_objective
-from wmr_gym.problem import TuningProblem, make_problem
+from wmr_gym.problem import PROBLEM_VERSION, TuningProblem, make_problem
 from wmr_gym.simulator import SimResult, Traces, simulate
 from wmr_gym.trajectories import Task, available_tasks, make_task, register_task
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "PROBLEM_VERSION",
     "RobotParams",
     "PlantOptions",
     "ControllerConfig",

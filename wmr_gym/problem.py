@@ -20,7 +20,11 @@ from wmr_gym.jit import BACKENDS
 from wmr_gym.simulator import SimResult, simulate
 from wmr_gym.trajectories import Task, make_task
 
-__all__ = ["TuningProblem", "make_problem"]
+__all__ = ["PROBLEM_VERSION", "TuningProblem", "make_problem"]
+
+#: The version of what an episode computes (model, laws, cost). A change that moves any cost bumps it, so a
+#: results store never mixes rows of two versions under one cell key (``tuners.leaderboard.cell_key``).
+PROBLEM_VERSION = 1
 
 
 def _as_config(cls, value, name):
