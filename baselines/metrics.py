@@ -18,7 +18,7 @@ def trace_metrics(result, task) -> dict:
     tr = result.traces
     t, err = tr.t, tr.errors[0]
     pos = np.hypot(err[:, 0], err[:, 1])
-    segments = getattr(task, "_t0", None)
+    segments = getattr(task, "segment_starts", None)
     window_end = float(segments[1]) if segments is not None and len(segments) > 1 else float(task.duration)
     inside = t < window_end
     over = np.flatnonzero(inside & (pos > SETTLE_TOL))

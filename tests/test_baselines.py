@@ -138,3 +138,25 @@ def test_reproduce_refuses_values_it_used_to_replace_by_defaults(argv, message, 
     with pytest.raises(SystemExit) as exc:
         reproduce.main(argv)
     assert exc.value.code == 2 and message in capsys.readouterr().err
+
+
+def test_startup_metrics_tell_a_dip_below_the_tolerance_from_settling():
+    from baselines.paper_gains import startup_metrics
+
+    t = np.arange(0, 4, 0.5)
+    dip = np.array([0.0, 5e-3, 2e-3, 5e-4, 8e-4, 1.2e-3, 1.1e-3, 9e-4])  # below 1 mm at 1.5 s, back above at 2.5 s
+    m = startup_metrics(t, dip, arc_entry=3.2)
+    assert (m["peak_time"], m["first_below"], m["stays_below_from"]) == (0.5, 1.5, None)
+    assert m["before_arc"] == 1.1e-3 and m["before_arc_time"] == 3.0
+    settles = np.array([0.0, 5e-3, 2e-3, 1.2e-3, 8e-4, 7e-4, 5e-4, 1e-4])
+    m = startup_metrics(t, settles, arc_entry=3.2)
+    assert m["first_below"] == 2.0 and m["stays_below_from"] == 2.0
+    assert startup_metrics(t, np.full(8, 5e-3), arc_entry=3.2)["first_below"] is None
+
+
+def test_paper_gains_table_prints_the_trace_figures(capsys):
+    from baselines import paper_gains
+
+    assert paper_gains.main(["--dt", "0.05"]) == 0
+    out = capsys.readouterr().out
+    assert "first below 1 mm" in out and "mu = 0.0625" in out and out.count("\n") == 9

@@ -153,3 +153,12 @@ def test_per_run_plants_equal_separate_runs(short_task):
         np.testing.assert_allclose(batch.cost[i], one.cost[0], rtol=1e-12)
         np.testing.assert_allclose(batch.peak_torque[i], one.peak_torque[0], rtol=1e-12)
     assert len(set(batch.cost)) == 3
+
+
+def test_a_diverged_run_reports_an_infinite_mse_not_a_partial_one():
+    from wmr_gym import make_objective
+
+    obj = make_objective("circle", initial_offset=(3.0, 3.0, 1.0), sim={"dt": 0.1})  # beyond the divergence bound
+    res = obj.evaluate(np.array([obj.problem.controller.default]))
+    assert res.diverged[0] and np.all(np.isinf(res.mse[0]))
+    assert np.isfinite(res.cost[0]) and res.cost[0] > obj.problem.sim.worst_tracking_cost

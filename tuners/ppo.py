@@ -18,9 +18,10 @@ class PPOTuner(Tuner):
 
     Every episode is one evaluation: the policy samples a point (an action in
     [-1, 1]^d mapped onto the bounds), the objective scores it, the episode ends.
-    For a ``wmr_gym`` objective the environment is ``WMRTrack-v0``'s native vector
-    env over the same problem (through :class:`SB3VecEnvAdapter`); for any other
-    objective an :class:`ObjectiveVectorEnv` (with a noisy plant the env draws
+    For a plain ``wmr_gym`` objective the environment is ``WMRTrack-v0``'s native
+    vector env over the same problem (through :class:`SB3VecEnvAdapter`); for any
+    other objective, a subclass of ``Objective`` that redefines its cost included,
+    an :class:`ObjectiveVectorEnv` that calls it (with a noisy plant the env draws
     each episode's own noise, as ``WMRTrack-v0`` does, rather than the
     objective's common noise). The budget counts episodes; one
     evaluation is kept for the final policy's mean action, evaluated at the end
@@ -76,7 +77,9 @@ class PPOTuner(Tuner):
         from wmr_gym.objective import Objective
 
         objective = f.objective
-        if isinstance(objective, Objective) and np.array_equal(objective.bounds, f.bounds):
+        plain = isinstance(objective, Objective) and type(objective).__call__ is Objective.__call__
+        plain = plain and type(objective).evaluate is Objective.evaluate  # a subclass's own cost is respected
+        if plain and np.array_equal(objective.bounds, f.bounds):
             return WMRTrackVectorEnv(n_envs, problem=objective.problem), "gains"
         return ObjectiveVectorEnv(objective, f.bounds, n_envs), "x"
 

@@ -32,6 +32,7 @@ __all__ = [
     "check_improves_on_sphere",
     "check_dimensions",
     "check_survives_non_finite_costs",
+    "check_respects_the_objective_it_is_given",
 ]
 
 Factory = Callable[[int], Tuner]
@@ -134,6 +135,19 @@ def check_survives_non_finite_costs(make: Factory, budget: int = 150) -> None:
     assert result.best_x[0] <= 2.0 and result.best_x[1] >= -2.0
 
 
+def check_respects_the_objective_it_is_given(make: Factory, budget: int = 40) -> None:
+    """A subclass of ``wmr_gym.Objective`` that redefines the cost is what the tuner minimises and reports."""
+    from wmr_gym import Objective, make_problem
+
+    class Scaled(Objective):
+        def __call__(self, gains):
+            return 1000.0 * super().__call__(gains)
+
+    objective = Scaled(make_problem("circle", sim={"dt": 0.2}))
+    result = make(0).minimize(objective, objective.bounds, budget)
+    assert np.isclose(result.best_cost, objective(result.best_x[None])[0], rtol=1e-9), "best cost is not the objective's"
+
+
 CHECKS = (
     check_same_seed_same_result,
     check_global_rngs_untouched,
@@ -142,4 +156,5 @@ CHECKS = (
     check_improves_on_sphere,
     check_dimensions,
     check_survives_non_finite_costs,
+    check_respects_the_objective_it_is_given,
 )

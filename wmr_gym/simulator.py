@@ -108,8 +108,10 @@ class Traces:
 class SimResult:
     """Per-run outcome of :func:`simulate`; arrays have leading dimension n.
 
-    cost (n,); mse (n, 3) [MSE e_x, MSE e_y, MSE e_theta]; effort (n,) mean |u|^2/4;
-    diverged (n,) bool; diverge_time (n,) s (the duration where not diverged);
+    cost (n,); mse (n, 3) [MSE e_x, MSE e_y, MSE e_theta], inf for a diverged run
+    (it did not track; its cost is the divergence penalty); effort (n,) mean |u|^2/4
+    up to the divergence; diverged (n,) bool; diverge_time (n,) s (the duration
+    where not diverged);
     peak_torque (n,) N m; peak_force (n,) N; peak_speed (n,) m/s; peak_turn_rate
     (n,) rad/s; traces (or None).
     """
@@ -582,8 +584,8 @@ def batch_result(out: LoopOutputs, batch: Batch, sim: SimConfig) -> SimResult:
             start += width
         reference = batch.unique_refs[0] if batch.single_task else batch.unique_refs[batch.task_index]
         traces = Traces(t=batch.t, reference=np.array(reference), **fields)
-    if diverged.any() or not np.isfinite(effort).all():  # a diverged run's MSE and effort may be inf or NaN
-        mse = np.where(diverged[:, None], np.nan_to_num(mse, nan=np.inf, posinf=np.inf), mse)
+    if diverged.any() or not np.isfinite(effort).all():
+        mse = np.where(diverged[:, None], np.inf, mse)  # a diverged run did not track: its MSE is inf, not partial
         effort = np.nan_to_num(effort, nan=np.inf)
     return SimResult(
         cost=cost,

@@ -96,6 +96,11 @@ class SegmentTask(Task):
         self._starts = np.array(starts[:-1])
         self.end_poses = np.array(starts[1:])
 
+    @property
+    def segment_starts(self) -> np.ndarray:
+        """The time (s) at which each segment begins (the first is 0)."""
+        return self._t0.copy()
+
     @staticmethod
     def _advance(pose, v, w, tau):
         x, y, th = pose[..., 0], pose[..., 1], pose[..., 2]
