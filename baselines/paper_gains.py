@@ -62,10 +62,11 @@ def paper_gains_table(dt: float = 0.02) -> list[tuple[str, list[str]]]:
         m = startup_metrics(tr.t, np.hypot(err[:, 0], err[:, 1]), arc_entry)
         stays = f"from {m['stays_below_from']:.2f} s" if m["stays_below_from"] is not None else "no"
         torque = np.abs(tr.torques[0])
+        start = np.abs(err[tr.t < arc_entry, :2]).max(axis=0) * 1e3
         columns.append(
             [
                 "[" + ", ".join(f"{v:.3g}" for v in res.mse[0]) + "]",
-                f"{1e3 * np.abs(err[tr.t < arc_entry, 0]).max():.1f} mm, {1e3 * np.abs(err[tr.t < arc_entry, 1]).max():.3f} mm",
+                f"{start[0]:.1f} mm, {start[1]:.3f} mm",
                 f"{np.abs(err[:, 2]).max():.3f} rad",
                 f"{m['first_below']:.2f} s" if m["first_below"] is not None else "never",
                 stays,

@@ -294,9 +294,6 @@ def _ablation(md, names, runs):
 
 
 def _figure(n_rows=1, n_cols=1, size=(7, 4.5)):
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 

@@ -71,17 +71,19 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--quick", action="store_true", help="tiny budgets: check the pipeline in seconds")
     p.add_argument("--out", default="runs/reproduce", help="output folder")
-    p.add_argument("--seeds", default=None, help="tuning seeds (default 0-2; --quick: 0)")
-    p.add_argument("--budget", type=int, default=None, help="evaluations per tuning (default 600; --quick: 40)")
-    p.add_argument("--population", type=int, default=None, help="tuner population (default 20; --quick: 10)")
-    p.add_argument("--tuner", default="igwo", help="the tuner used for every baseline (default igwo)")
-    p.add_argument("--dt", type=float, default=None, help="control period, s (default 0.02; --quick: 0.05)")
+    p.add_argument("--seeds", default=None, help="tuning seeds (None: 0-2; --quick: 0)")
+    p.add_argument("--budget", type=int, default=None, help="evaluations per tuning (None: 600; --quick: 40)")
+    p.add_argument("--population", type=int, default=None, help="tuner population (None: 20; --quick: 10)")
+    p.add_argument("--tuner", default="igwo", help="the tuner used for every baseline")
+    p.add_argument("--dt", type=float, default=None, help="control period, s (None: 0.02; --quick: 0.05)")
     p.add_argument("--baselines", default=None, help="comma-separated subset of the baselines")
     add_run_arguments(p, dask=False)
     return p
 
 
-def main(argv=None) -> int:
+def parse_args(argv=None) -> tuple[argparse.Namespace, list[TuneCell]]:
+    """The flags (with ``seeds``, ``budget``, ``population``, ``problem`` and ``names`` filled in) and the
+    cells they ask for; bad input exits 2 with a message, before any work."""
     parser = _parser()
     args = parser.parse_args(argv)
 
@@ -111,7 +113,6 @@ def main(argv=None) -> int:
         parser.error(f"--tuner {args.tuner} with --population {population}: {exc}")
     check_run_arguments(parser, args)
     problem = {"sim": {"dt": dt}} if dt is not None else {}
-    out = Path(args.out)
     cells = [
         TuneCell(b, task, s, budget, args.tuner, population, problem)
         for task in TASKS
@@ -119,6 +120,13 @@ def main(argv=None) -> int:
         if make_baseline(b).tunable
         for s in seeds
     ]
+    args.seeds, args.budget, args.population, args.problem, args.names = seeds, budget, population, problem, names
+    return args, cells
+
+
+def main(argv=None) -> int:
+    args, cells = parse_args(argv)
+    out, budget = Path(args.out), args.budget
     print(f"tuning with {args.tuner}, budget {budget}")
     t0 = time.perf_counter()
     outcome = run_grid(cells, out, STORE_NAME, args, runner=run_tune_cell)
@@ -127,7 +135,7 @@ def main(argv=None) -> int:
     rows = {r.key: r for r in outcome.store.rows()}
     outcome.store.close()
     tuned = {(c.baseline, c.task, c.seed): rows[c.key] for c in cells}
-    write_report(out, names, seeds, tuned, problem, budget=budget, tuner=args.tuner, quick=args.quick)
+    write_report(out, args.names, args.seeds, tuned, args.problem, budget=budget, tuner=args.tuner, quick=args.quick)
     print(f"tuned in {time.perf_counter() - t0:.1f} s; report in {out / 'report.md'}")
     return 0
 

@@ -356,3 +356,18 @@ def test_out_and_plugin_problems_exit_2_before_any_work(tmp_path, capsys):
             compare.main([*argv, "--tuners", "random", "--seeds", "0", "--budget", "4"])
         assert exc.value.code == 2 and message in capsys.readouterr().err
     assert afile.read_text() == "x"
+
+
+def test_a_resumed_store_with_another_grid_is_summarised_whole_and_fresh_clears_its_figures(tmp_path, capsys):
+    out = tmp_path / "run"
+    first = ["--tuners", "igwo,random", "--tasks", "circle", "--seeds", "0-1", "--budget", "16", *FAST, "--jobs", "1"]
+    assert compare.main([*first, "--out", str(out)]) == 0
+    second = [*first[:3], "s_shape", *first[4:]]
+    assert compare.main([*second, "--out", str(out), "--resume"]) == 0
+    assert "also 1 (task, budget) grid(s) of earlier runs" in capsys.readouterr().out
+    summary = (out / "summary.md").read_text()
+    assert "### circle, budget 16" in summary and "### s_shape, budget 16" in summary
+    assert (out / "convergence_circle_16.png").exists() and (out / "convergence_s_shape_16.png").exists()
+    assert compare.main([*second, "--out", str(out), "--fresh"]) == 0
+    assert not (out / "convergence_circle_16.png").exists()  # no figure of a discarded grid outlives it
+    assert "circle" not in (out / "summary.md").read_text()

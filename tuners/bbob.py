@@ -39,7 +39,7 @@ from tuners.leaderboard import LeaderboardRow, cell_key
 from tuners.registry import make_tuner
 from tuners.statistics import holm, mann_whitney
 
-__all__ = ["OURS", "PEERS", "BBOBCell", "run_bbob_cell", "main"]
+__all__ = ["OURS", "PEERS", "BBOBCell", "run_bbob_cell", "parse_args", "main"]
 
 OURS = ("igwo", "gwo", "pso", "cma", "de", "random")
 PEERS = {"mealpy_gwo": "gwo", "pyswarms_pso": "pso"}  # peer -> our counterpart
@@ -165,11 +165,11 @@ def _parser() -> argparse.ArgumentParser:
         prog="python -m tuners.bbob", description=__doc__.splitlines()[0], formatter_class=HelpFormatter
     )
     p.add_argument("--quick", action="store_true", help="4 functions, d = 2, 1 instance, 3 runs, budget 50 d")
-    p.add_argument("--functions", default="1-24", help="BBOB function ids (default 1-24)")
-    p.add_argument("--dims", default="5,20", help="dimensions (default 5,20)")
-    p.add_argument("--instances", default="1-5", help="instances (default 1-5)")
-    p.add_argument("--runs", type=int, default=15, help="runs per function, dimension and instance (default 15)")
-    p.add_argument("--budget-factor", type=int, default=100, help="evaluations per run = factor x d (default 100)")
+    p.add_argument("--functions", default="1-24", help="BBOB function ids")
+    p.add_argument("--dims", default="5,20", help="dimensions")
+    p.add_argument("--instances", default="1-5", help="instances")
+    p.add_argument("--runs", type=int, default=15, help="runs per function, dimension and instance")
+    p.add_argument("--budget-factor", type=int, default=100, help="evaluations per run = factor x d")
     p.add_argument("--out", default="runs/bbob", help="output folder")
     add_run_arguments(p, dask=False)
     return p
@@ -251,7 +251,8 @@ def _report(rows: list[LeaderboardRow], wall: float) -> str:
     return "\n".join(lines) + "\n"
 
 
-def main(argv=None) -> int:
+def parse_args(argv=None) -> tuple[argparse.Namespace, list[BBOBCell]]:
+    """The flags and the cells they ask for; bad input exits 2 with a message, before any work."""
     parser = _parser()
     args = parser.parse_args(argv)
     try:
@@ -260,7 +261,11 @@ def main(argv=None) -> int:
         import pyswarms  # noqa: F401
     except ImportError as exc:
         parser.error(f"{exc.name} is missing: pip install -e '.[bench]'")
-    cells = _cells(args, parser)
+    return args, _cells(args, parser)
+
+
+def main(argv=None) -> int:
+    args, cells = parse_args(argv)
     out = Path(args.out)
     t0 = time.perf_counter()
     outcome = run_grid(cells, out, STORE_NAME, args, runner=run_bbob_cell)

@@ -27,6 +27,7 @@ import numpy as np
 
 from tuners._rng import preserved_global_rngs
 from tuners.base import EvaluationBudget
+from tuners.cli import HelpFormatter, out_problem
 from tuners.registry import make_tuner
 
 
@@ -173,10 +174,6 @@ def _write(out: Path, rows, per_context, m) -> None:
             f"{r['mean_cost']:.4e} | {r['median_cost']:.4e} |"
         )
     (out / "results.md").write_text("\n".join(md) + "\n")
-
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -198,32 +195,47 @@ def _write(out: Path, rows, per_context, m) -> None:
     fig.savefig(out / "amortisation.png")
 
 
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m tuners.contextual", description=__doc__.splitlines()[0])
+def parse_args(argv=None) -> argparse.Namespace:
+    """The flags, defaults filled in (an explicit value wins, 0 included); bad input exits 2 before any work."""
+    p = argparse.ArgumentParser(
+        prog="python -m tuners.contextual", description=__doc__.splitlines()[0], formatter_class=HelpFormatter
+    )
     p.add_argument("--quick", action="store_true", help="tiny budgets (a pipeline check)")
-    p.add_argument("--episodes", type=int, default=None, help="PPO training episodes (default 4096)")
-    p.add_argument("--tasks", type=int, default=None, help="held-out tasks to evaluate (default 12)")
-    p.add_argument("--budgets", default=None, help="IGWO per-task budgets (default 25,100,400)")
-    p.add_argument("--nominal-budget", type=int, default=None, help="IGWO budget on the nominal task (default 400)")
-    p.add_argument("--dt", type=float, default=None, help="control period (default 0.02; --quick 0.1)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--episodes", type=int, default=None, help="PPO training episodes (None: 4096; --quick 128)")
+    p.add_argument("--tasks", type=int, default=None, help="held-out tasks to evaluate (None: 12; --quick 3)")
+    p.add_argument("--budgets", default=None, help="IGWO per-task budgets (None: 25,100,400; --quick 10,20)")
+    p.add_argument(
+        "--nominal-budget", type=int, default=None, help="IGWO budget on the nominal task (None: 400; --quick 20)"
+    )
+    p.add_argument("--dt", type=float, default=None, help="control period, s (None: 0.02; --quick 0.1)")
+    p.add_argument("--seed", type=int, default=0, help="seed of PPO and of the per-task tuners")
     p.add_argument("--context-seed", type=int, default=0, help="seed of the context pool and its split")
-    p.add_argument("--out", default="runs/contextual")
+    p.add_argument("--out", default="runs/contextual", help="output folder")
     args = p.parse_args(argv)
-    q = args.quick
-    args.episodes = args.episodes or (128 if q else 4096)
-    args.tasks = args.tasks or (3 if q else 12)
+
+    def given(value, quick, full):
+        return value if value is not None else (quick if args.quick else full)
+
+    args.episodes, args.tasks = given(args.episodes, 128, 4096), given(args.tasks, 3, 12)
     try:
-        args.budgets = [int(b) for b in (args.budgets or ("10,20" if q else "25,100,400")).split(",")]
+        args.budgets = [int(b) for b in given(args.budgets, "10,20", "25,100,400").split(",")]
     except ValueError:
-        p.error("--budgets must be comma-separated integers")
-    args.nominal_budget = args.nominal_budget or (20 if q else 400)
-    args.dt = args.dt or (0.1 if q else 0.02)
+        p.error(f"--budgets must be comma-separated integers, got {args.budgets!r}")
+    args.nominal_budget, args.dt = given(args.nominal_budget, 20, 400), given(args.dt, 0.1, 0.02)
     if min(args.budgets) < 1 or args.episodes < 2 or args.tasks < 1 or args.nominal_budget < 1:
         p.error("budgets, --episodes (>= 2), --tasks and --nominal-budget must be positive")
     if not 0 < args.dt <= 0.5:
-        p.error("--dt must be in (0, 0.5]")
-    run(args)
+        p.error(f"--dt must be in (0, 0.5] s, got {args.dt}")
+    if args.seed < 0 or args.context_seed < 0:
+        p.error("--seed and --context-seed must be >= 0")
+    problem = out_problem(Path(args.out))
+    if problem:
+        p.error(f"--out {args.out}: {problem}")
+    return args
+
+
+def main(argv=None) -> int:
+    run(parse_args(argv))
     return 0
 
 

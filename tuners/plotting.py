@@ -9,9 +9,6 @@ __all__ = ["new_axes", "save"]
 
 def new_axes(figsize=(7, 4.5), dpi: int = 110):
     """(figure, axes) on an off-screen Agg canvas (no display, no pyplot state)."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 

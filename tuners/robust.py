@@ -18,31 +18,59 @@ from pathlib import Path
 
 import numpy as np
 
-from tuners.cli import parse_seeds
-from tuners.registry import make_tuner
+from tuners.cli import HelpFormatter, out_problem, parse_seeds
+from tuners.registry import available_tuners, make_tuner
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    """The flags, defaults filled in (an explicit value wins, 0 included); bad input exits 2 before any work."""
+    p = argparse.ArgumentParser(
+        prog="python -m tuners.robust", description=__doc__.splitlines()[0], formatter_class=HelpFormatter
+    )
+    p.add_argument("--quick", action="store_true", help="tiny budgets: a pipeline check")
+    p.add_argument("--task", default="s_shape", help="the task")
+    p.add_argument("--scenarios", default="robust", help="scenario preset")
+    p.add_argument("--k", type=int, default=8, help="training scenarios per evaluation")
+    p.add_argument("--test-k", type=int, default=32, help="test scenarios")
+    p.add_argument("--budget", type=int, default=None, help="tuner evaluations (None: 600; --quick 24)")
+    p.add_argument("--seeds", default=None, help="None: 0-2; --quick 0")
+    p.add_argument("--dt", type=float, default=None, help="control period, s (None: 0.02; --quick 0.1)")
+    p.add_argument("--tuner", default="igwo", help="the tuner for both")
+    p.add_argument("--out", default="runs/robust", help="output folder")
+    args = p.parse_args(argv)
+    from wmr_gym import available_tasks
+    from wmr_gym.scenarios import SCENARIO_PRESETS
+
+    def given(value, quick, full):
+        return value if value is not None else (quick if args.quick else full)
+
+    args.budget, args.dt = given(args.budget, 24, 600), given(args.dt, 0.1, 0.02)
+    try:
+        args.seeds = parse_seeds(given(args.seeds, "0", "0-2"))
+    except ValueError as exc:
+        p.error(f"--seeds: {exc}")
+    if args.budget < 1 or args.k < 1 or args.test_k < 1:
+        p.error(f"--budget, --k and --test-k must be >= 1, got {args.budget}, {args.k}, {args.test_k}")
+    if not 0 < args.dt <= 0.5:
+        p.error(f"--dt must be in (0, 0.5] s, got {args.dt}")
+    if args.task not in available_tasks():
+        p.error(f"unknown task {args.task!r}; available: {', '.join(available_tasks())}")
+    if args.scenarios not in SCENARIO_PRESETS:
+        p.error(f"unknown scenario preset {args.scenarios!r}; presets: {', '.join(SCENARIO_PRESETS)}")
+    if args.tuner not in available_tuners():
+        p.error(f"unknown tuner {args.tuner!r}; available: {', '.join(available_tuners())}")
+    problem = out_problem(Path(args.out))
+    if problem:
+        p.error(f"--out {args.out}: {problem}")
+    return args
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m tuners.robust", description=__doc__.splitlines()[0])
-    p.add_argument("--quick", action="store_true")
-    p.add_argument("--task", default="s_shape")
-    p.add_argument("--scenarios", default="robust", help="scenario preset (default robust)")
-    p.add_argument("--k", type=int, default=8, help="training scenarios per evaluation (default 8)")
-    p.add_argument("--test-k", type=int, default=32, help="test scenarios (default 32)")
-    p.add_argument("--budget", type=int, default=None, help="tuner evaluations (default 600; --quick 24)")
-    p.add_argument("--seeds", default=None, help="default 0-2; --quick 0")
-    p.add_argument("--dt", type=float, default=None, help="control period (default 0.02; --quick 0.1)")
-    p.add_argument("--tuner", default="igwo", help="the tuner for both (default igwo)")
-    p.add_argument("--out", default="runs/robust")
-    args = p.parse_args(argv)
+    args = parse_args(argv)
     from wmr_gym import PAPER_HYBRID_PARAMS, make_objective
     from wmr_gym.objective import make_robust_objective
 
-    budget = args.budget or (24 if args.quick else 600)
-    seeds = parse_seeds(args.seeds or ("0" if args.quick else "0-2"))
-    dt = args.dt or (0.1 if args.quick else 0.02)
-    if budget < 1 or args.k < 1 or args.test_k < 1:
-        p.error("--budget, --k and --test-k must be >= 1")
+    budget, seeds, dt = args.budget, args.seeds, args.dt
     sim = {"dt": dt}
     nominal = make_objective(args.task, sim=sim)
     test = make_robust_objective(args.task, scenarios=args.scenarios, k=args.test_k, seed=10_000, sim=sim)

@@ -39,6 +39,8 @@ from tuners.store import ResultStore
 __all__ = ["RunConfig", "RunReport", "SchedulerUnreachable", "check_dask_scheduler", "resolve_jobs", "run_cells"]
 
 #: Environment of the worker processes: one thread per worker (the parallelism is across cells).
+_MAX_HANDSHAKE = 1 << 16  # bytes; a Dask handshake is well under 1 KiB
+
 WORKER_ENV = {v: "1" for v in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS")}
 
 
@@ -99,11 +101,12 @@ def check_dask_scheduler(address: str, timeout: float = 5.0) -> None:
         return  # tls://, ws://, inproc://: left to distributed's own connect timeout
     if not url.hostname or not url.port:
         raise SchedulerUnreachable(f"{address!r} is not an address of the form tcp://host:port")
-    deadline = time.monotonic() + timeout
+    deadline, data = time.monotonic() + timeout, b""
     try:
         with socket.create_connection((url.hostname, url.port), timeout=timeout) as sock:
-            data = b""
-            while len(data) < 8 or len(data) < 8 + min(struct.unpack("<Q", data[:8])[0], 4096):
+            while len(data) < 8 or b"pickle-protocol" not in data:
+                if len(data) >= 8 and (struct.unpack("<Q", data[:8])[0] > _MAX_HANDSHAKE or len(data) > 8 + 4096):
+                    break  # a length no handshake has, or more bytes than one: not a Dask scheduler
                 left = deadline - time.monotonic()
                 if left <= 0:
                     raise TimeoutError
@@ -118,7 +121,7 @@ def check_dask_scheduler(address: str, timeout: float = 5.0) -> None:
         ) from None
     except OSError as exc:
         raise SchedulerUnreachable(f"cannot reach the Dask scheduler {address}: {exc.strerror or exc}") from None
-    if len(data) < 8 or struct.unpack("<Q", data[:8])[0] > 1 << 20 or b"pickle-protocol" not in data:
+    if b"pickle-protocol" not in data:
         raise SchedulerUnreachable(f"{address} answered, but not as a Dask scheduler (first bytes {data[:16]!r})")
 
 

@@ -145,7 +145,9 @@ def check_respects_the_objective_it_is_given(make: Factory, budget: int = 40) ->
 
     objective = Scaled(make_problem("circle", sim={"dt": 0.2}))
     result = make(0).minimize(objective, objective.bounds, budget)
-    assert np.isclose(result.best_cost, objective(result.best_x[None])[0], rtol=1e-9), "best cost is not the objective's"
+    assert np.isclose(result.best_cost, objective(result.best_x[None])[0], rtol=1e-9), (
+        "best cost is not the objective's"
+    )
 
 
 CHECKS = (

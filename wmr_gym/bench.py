@@ -184,10 +184,14 @@ def _accuracy(task_name: str, sim: SimConfig, gains: np.ndarray) -> None:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m wmr_gym.bench", description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=7, help="repeats per timing, median reported (default 7)")
-    parser.add_argument("--dt", type=float, default=SimConfig().dt, help="control period, s (default 0.02)")
-    parser.add_argument("--task", default="s_shape", help="task (default s_shape)")
+    parser = argparse.ArgumentParser(
+        prog="python -m wmr_gym.bench",
+        description=__doc__.splitlines()[0],
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    parser.add_argument("--repeat", type=int, default=7, help="repeats per timing, median reported")
+    parser.add_argument("--dt", type=float, default=SimConfig().dt, help="control period, s")
+    parser.add_argument("--task", default="s_shape", help="task")
     parser.add_argument("--quick", action="store_true", help="fewer repeats, no PPO, small memory probe")
     parser.add_argument("--skip-ppo", action="store_true", help="skip the SB3 PPO throughput")
     args = parser.parse_args(argv)

@@ -11,9 +11,6 @@ __all__ = ["render_path"]
 
 def render_path(traces: Traces, run: int = 0, *, title: str | None = None, size=(480, 480)) -> np.ndarray:
     """RGB array (H, W, 3) uint8: the robot's path (red) against the reference (blue)."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 

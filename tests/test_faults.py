@@ -1,0 +1,285 @@
+"""Fault injection with real processes, signals, files and servers (loopback only).
+
+Each test states the fault, then checks the store: every cell of the grid stored
+once (none lost, none duplicated), and the exit codes and messages.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+import pytest
+
+from tuners.store import read_rows
+
+pytestmark = pytest.mark.slow
+
+GRID = ["--tuners", "igwo,gwo,random", "--tasks", "circle", "--budget", "300", "--population", "10", "--dt", "0.05"]
+QUIET = ["--no-progress", "--export", ""]
+
+
+def compare(*args: str, **kwargs) -> subprocess.Popen:
+    """``python -m tuners.compare`` in a new process (its own process group, so signals reach it alone)."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "tuners.compare", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        **kwargs,
+    )
+
+
+def finish(proc: subprocess.Popen, timeout: float = 240) -> tuple[int, str, str]:
+    out, err = proc.communicate(timeout=timeout)
+    return proc.returncode, out, err
+
+
+def stored(out: Path) -> list:
+    try:
+        return read_rows(out / "leaderboard.sqlite")
+    except Exception:  # not created yet, or created but empty of tables
+        return []
+
+
+def wait_for_rows(out: Path, n: int, proc: subprocess.Popen | None = None, timeout: float = 120) -> None:
+    deadline = time.monotonic() + timeout
+    while len(stored(out)) < n:
+        if proc is not None and proc.poll() is not None:
+            raise AssertionError(f"the process ended before {n} rows: {proc.communicate()}")
+        if time.monotonic() > deadline:
+            raise AssertionError(f"fewer than {n} rows after {timeout} s")
+        time.sleep(0.02)
+
+
+def ran(printed: str) -> int:
+    """The number of cells a compare process says it ran and stored."""
+    return int(re.search(r"^(\d+) cells run in", printed, re.M).group(1))
+
+
+def assert_complete(out: Path, cells: int) -> list:
+    rows = stored(out)
+    counts = Counter(r.key for r in rows)
+    duplicated = [k for k, c in counts.items() if c > 1]
+    assert not duplicated, f"duplicated: {duplicated}"
+    assert len(counts) == cells, f"{cells} cells expected, {len(counts)} stored"
+    return rows
+
+
+def test_sigkill_mid_run_then_resume_runs_only_the_missing_cells(tmp_path):
+    out = tmp_path / "run"
+    args = [*GRID, "--seeds", "0-9", "--jobs", "1", *QUIET, "--out", str(out)]
+    proc = compare(*args)
+    wait_for_rows(out, 3, proc)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    before = {r.key for r in stored(out)}
+    assert 3 <= len(before) < 30
+    t0 = time.monotonic()
+    code, printed, err = finish(compare(*args, "--resume"))
+    assert code == 0, err
+    assert f"({len(before)} already stored)" in printed
+    assert time.monotonic() - t0 < 60  # the dead process's claim was not waited out (a lease is 60 s)
+    rows = assert_complete(out, 30)
+    assert before <= {r.key for r in rows}
+
+
+def test_a_torn_tail_of_an_old_json_lines_store_is_skipped_and_that_cell_rerun(tmp_path):
+    out = tmp_path / "run"
+    args = [*GRID, "--seeds", "0-2", "--jobs", "1", "--no-progress", "--out", str(out)]
+    code, _, err = finish(compare(*args, "--export", "jsonl"))
+    assert code == 0, err
+    (out / "leaderboard.sqlite").unlink()  # what remains is a store of the earlier format
+    lines = (out / "leaderboard.jsonl").read_text().splitlines()
+    assert len(lines) == 9
+    (out / "leaderboard.jsonl").write_text("\n".join(lines[:-1]) + "\n" + lines[-1][: len(lines[-1]) // 2])
+    code, printed, err = finish(compare(*args, "--resume"))
+    assert code == 0, err
+    assert "imported 8 rows" in printed and "1 torn line(s) skipped" in printed and "1 cells run" in printed
+    assert_complete(out, 9)
+
+
+@pytest.mark.parametrize("flags", [["--resume"], []], ids=["both-resume", "as-in-the-issue"])
+def test_two_concurrent_writers_store_each_cell_once(tmp_path, flags):
+    out = tmp_path / "run"
+    args = [*GRID, "--seeds", "0-7", "--jobs", "1", *QUIET, "--out", str(out), *flags]
+    a, b = compare(*args), compare(*args)
+    (ca, oa, ea), (cb, ob, eb) = finish(a), finish(b)
+    if flags:  # both join one run, and each cell is computed by one of them
+        assert (ca, cb) == (0, 0), (ea, eb)
+        assert ran(oa) + ran(ob) == 24, (oa, ob)
+    else:  # the later one may find rows stored and refuse to mix without --resume; never a crash
+        assert {ca, cb} <= {0, 2} and 0 in (ca, cb), (ea, eb)
+        assert all("--resume" in e for c, e in ((ca, ea), (cb, eb)) if c == 2)
+    assert_complete(out, 24)
+
+
+def test_an_expired_lease_is_taken_over_and_the_late_row_refused(tmp_path):
+    out = tmp_path / "run"
+    args = [*GRID, "--seeds", "0-5", "--jobs", "1", *QUIET, "--out", str(out), "--lease", "1"]
+    a = compare(*args)
+    wait_for_rows(out, 2, a)
+    os.killpg(a.pid, signal.SIGSTOP)  # alive but silent: its leases expire, nobody may assume it dead
+    try:
+        code, printed, err = finish(compare(*args, "--resume"))
+        assert code == 0, err
+        assert_complete(out, 18)
+    finally:
+        os.killpg(a.pid, signal.SIGCONT)
+    code, printed, err = finish(a)
+    assert code == 0, err
+    assert "duplicate(s) refused" in printed or "run by another process" in printed
+    assert_complete(out, 18)
+
+
+def test_a_cell_whose_worker_process_dies_is_run_again(tmp_path):
+    marker = tmp_path / "died-once"
+    plugin = tmp_path / "dies_once.py"
+    plugin.write_text(
+        "import os, signal\n"
+        "from pathlib import Path\n"
+        "from tuners import register_tuner\n"
+        "from tuners.reference_optimizers import RandomSearch\n"
+        "class DiesOnce(RandomSearch):\n"
+        "    name = 'dies_once'\n"
+        "    def _minimize(self, f, bounds):\n"
+        f"        marker = Path({str(marker)!r})\n"
+        "        if not marker.exists():\n"
+        "            marker.write_text('x')\n"
+        "            os.kill(os.getpid(), signal.SIGKILL)\n"
+        "        return super()._minimize(f, bounds)\n"
+        "register_tuner('dies_once', DiesOnce, overwrite=True)\n"
+    )
+    out = tmp_path / "run"
+    args = ["--plugin", str(plugin), "--tuners", "dies_once,random", "--tasks", "circle", "--seeds", "0-3"]
+    code, printed, err = finish(
+        compare(*args, "--budget", "30", "--dt", "0.1", "--jobs", "2", *QUIET, "--out", str(out))
+    )
+    assert code == 0, err
+    assert marker.exists() and "a worker died" in err
+    assert_complete(out, 8)
+
+
+def test_a_read_only_out_is_refused_before_any_work(tmp_path):
+    if shutil.which("unshare") is None:
+        pytest.skip("no unshare(1) to mount a read-only filesystem")
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    probe = subprocess.run(["unshare", "-rm", "sh", "-c", f"mount -t tmpfs -o ro tmpfs {ro}"], capture_output=True)
+    if probe.returncode != 0:
+        pytest.skip(f"cannot mount a read-only filesystem here: {probe.stderr.decode().strip()}")
+    command = f"mount -t tmpfs -o ro tmpfs {ro} && exec {sys.executable} -m tuners.compare --out {ro}/run"
+    res = subprocess.run(["unshare", "-rm", "sh", "-c", command], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and "not writable (Read-only file system)" in res.stderr
+    assert "cells" not in res.stdout  # refused before the grid started
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _serve(code: str, port: int) -> subprocess.Popen:
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code, str(port)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return proc
+        time.sleep(0.05)
+    proc.kill()
+    raise AssertionError("the server did not start")
+
+
+HTTP_SERVER = "import sys, http.server; http.server.test(port=int(sys.argv[1]), bind='127.0.0.1')"
+ANSWERS_426 = """
+import socket, sys
+srv = socket.create_server(("127.0.0.1", int(sys.argv[1])))
+while True:
+    conn, _ = srv.accept()
+    conn.recv(65536)
+    conn.sendall(b"HTTP/1.1 426 Upgrade Required\\r\\nContent-Length: 0\\r\\n\\r\\n")
+    conn.close()
+"""
+SILENT_THEN_426 = """
+import socket, sys, threading
+srv = socket.create_server(("127.0.0.1", int(sys.argv[1])))
+def answer(conn):
+    conn.sendall(b"HTTP/1.1 426 Upgrade Required\\r\\nContent-Length: 0\\r\\n\\r\\n")
+while True:
+    conn, _ = srv.accept()
+    threading.Thread(target=answer, args=(conn,)).start()
+"""
+
+
+@pytest.mark.parametrize(
+    "server, message",
+    [
+        (None, "cannot reach the Dask scheduler"),
+        (HTTP_SERVER, "sent no Dask handshake within 5 s"),
+        (ANSWERS_426, "sent no Dask handshake within 5 s"),
+        (SILENT_THEN_426, "not as a Dask scheduler"),
+    ],
+    ids=["closed-port", "http-server", "answers-426", "greets-with-426"],
+)
+def test_a_scheduler_that_is_not_a_dask_scheduler_exits_2_within_seconds(tmp_path, server, message):
+    pytest.importorskip("distributed")
+    port = _free_port()
+    proc = _serve(server, port) if server else None
+    try:
+        t0 = time.monotonic()
+        args = [*GRID, "--seeds", "0", *QUIET, "--out", str(tmp_path / "run"), "--scheduler", f"tcp://127.0.0.1:{port}"]
+        code, printed, err = finish(compare(*args), timeout=120)
+        elapsed = time.monotonic() - t0
+    finally:
+        if proc is not None:
+            proc.kill()
+            proc.wait()
+    assert code == 2 and message in err, err
+    assert "Traceback" not in err and elapsed < 30
+    assert stored(tmp_path / "run") == []
+
+
+def test_a_dask_worker_killed_mid_cell_has_its_cell_rerun_elsewhere(tmp_path):
+    pytest.importorskip("distributed")
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    dask = str(Path(sys.executable).with_name("dask"))
+    scheduler = subprocess.Popen(
+        [dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    worker_cmd = [dask, "worker", address, "--nthreads", "1", "--no-nanny", "--no-dashboard", "--death-timeout", "60"]
+    workers = [subprocess.Popen(worker_cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for _ in range(2)]
+    out = tmp_path / "run"
+    try:
+        from distributed import Client
+
+        with Client(address, timeout="60s") as client:
+            client.wait_for_workers(2, timeout=120)
+        grid = ["--tuners", "igwo,random", "--tasks", "circle", "--seeds", "0-5", "--budget", "800", "--dt", "0.05"]
+        proc = compare(*grid, *QUIET, "--out", str(out), "--scheduler", address)
+        wait_for_rows(out, 1, proc, timeout=180)
+        workers[0].kill()  # SIGKILL, mid-cell: each worker has a cell queued or running
+        code, printed, err = finish(proc)
+        assert code == 0, err
+        rows = assert_complete(out, 12)
+        assert json.dumps(sorted(r.seed for r in rows)) == json.dumps(sorted(list(range(6)) * 2))
+    finally:
+        for p in (*workers, scheduler):
+            p.kill()
+            p.wait()
