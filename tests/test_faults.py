@@ -67,10 +67,14 @@ def ran(printed: str) -> int:
     return int(re.search(r"^(\d+) cells run in", printed, re.M).group(1))
 
 
-def assert_complete(out: Path, cells: int) -> list:
+def assert_complete(out: Path, cells: int, fault: str = "") -> list:
+    """Every cell stored once; prints a line of the fault table (``pytest -s`` shows them)."""
     rows = stored(out)
     counts = Counter(r.key for r in rows)
     duplicated = [k for k, c in counts.items() if c > 1]
+    if fault:
+        lost = cells - len(counts)
+        print(f"\nFAULT | {fault} | {cells} | {len(rows)} | {len(rows) - len(counts)} | {lost} |")
     assert not duplicated, f"duplicated: {duplicated}"
     assert len(counts) == cells, f"{cells} cells expected, {len(counts)} stored"
     return rows
@@ -90,7 +94,7 @@ def test_sigkill_mid_run_then_resume_runs_only_the_missing_cells(tmp_path):
     assert code == 0, err
     assert f"({len(before)} already stored)" in printed
     assert time.monotonic() - t0 < 60  # the dead process's claim was not waited out (a lease is 60 s)
-    rows = assert_complete(out, 30)
+    rows = assert_complete(out, 30, "SIGKILL of the run after 3 rows, then --resume")
     assert before <= {r.key for r in rows}
 
 
@@ -106,7 +110,7 @@ def test_a_torn_tail_of_an_old_json_lines_store_is_skipped_and_that_cell_rerun(t
     code, printed, err = finish(compare(*args, "--resume"))
     assert code == 0, err
     assert "imported 8 rows" in printed and "1 torn line(s) skipped" in printed and "1 cells run" in printed
-    assert_complete(out, 9)
+    assert_complete(out, 9, "old JSON-lines store with its last line cut in half, then --resume")
 
 
 @pytest.mark.parametrize("flags", [["--resume"], []], ids=["both-resume", "as-in-the-issue"])
@@ -121,7 +125,7 @@ def test_two_concurrent_writers_store_each_cell_once(tmp_path, flags):
     else:  # the later one may find rows stored and refuse to mix without --resume; never a crash
         assert {ca, cb} <= {0, 2} and 0 in (ca, cb), (ea, eb)
         assert all("--resume" in e for c, e in ((ca, ea), (cb, eb)) if c == 2)
-    assert_complete(out, 24)
+    assert_complete(out, 24, f"two concurrent writers on one --out ({' '.join(flags) or 'no flag'})")
 
 
 def test_an_expired_lease_is_taken_over_and_the_late_row_refused(tmp_path):
@@ -133,13 +137,13 @@ def test_an_expired_lease_is_taken_over_and_the_late_row_refused(tmp_path):
     try:
         code, printed, err = finish(compare(*args, "--resume"))
         assert code == 0, err
-        assert_complete(out, 18)
+        assert_complete(out, 18, "claimant stopped (SIGSTOP) mid-cell, lease 1 s: taken over")
     finally:
         os.killpg(a.pid, signal.SIGCONT)
     code, printed, err = finish(a)
     assert code == 0, err
     assert "duplicate(s) refused" in printed or "run by another process" in printed
-    assert_complete(out, 18)
+    assert_complete(out, 18, "... then the claimant resumed (SIGCONT) and finished its cell")
 
 
 def test_a_cell_whose_worker_process_dies_is_run_again(tmp_path):
@@ -167,7 +171,7 @@ def test_a_cell_whose_worker_process_dies_is_run_again(tmp_path):
     )
     assert code == 0, err
     assert marker.exists() and "a worker died" in err
-    assert_complete(out, 8)
+    assert_complete(out, 8, "a worker process SIGKILLs itself mid-cell (--jobs 2)")
 
 
 def test_a_read_only_out_is_refused_before_any_work(tmp_path):
@@ -277,7 +281,7 @@ def test_a_dask_worker_killed_mid_cell_has_its_cell_rerun_elsewhere(tmp_path):
         workers[0].kill()  # SIGKILL, mid-cell: each worker has a cell queued or running
         code, printed, err = finish(proc)
         assert code == 0, err
-        rows = assert_complete(out, 12)
+        rows = assert_complete(out, 12, "a Dask worker SIGKILLed mid-run (2 workers, no nanny)")
         assert json.dumps(sorted(r.seed for r in rows)) == json.dumps(sorted(list(range(6)) * 2))
     finally:
         for p in (*workers, scheduler):
