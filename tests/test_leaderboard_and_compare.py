@@ -267,7 +267,8 @@ def test_robust_experiment_quick_writes_its_table(tmp_path):
     assert len(rows) == 1 + 3
 
 
-def test_a_plugin_registers_a_tuner_without_editing_the_harness(tmp_path):
+@pytest.mark.parametrize("jobs", ["1", pytest.param("2", marks=pytest.mark.slow)])
+def test_a_plugin_registers_a_tuner_without_editing_the_harness(tmp_path, jobs):
     (tmp_path / "my_tuner_plugin.py").write_text(
         "import numpy as np\n"
         "from tuners import Tuner, register_tuner\n"
@@ -279,11 +280,10 @@ def test_a_plugin_registers_a_tuner_without_editing_the_harness(tmp_path):
     )
     plugin = str(tmp_path / "my_tuner_plugin.py")
     argv = ["--plugin", plugin, "--tuners", "centre", "--tasks", "circle", "--seeds", "0-1", "--budget", "5"]
-    for jobs in ("1", "2"):  # the worker processes load the plugin too
-        out = tmp_path / f"run{jobs}"
-        assert compare.main([*argv, *FAST, "--jobs", jobs, "--out", str(out)]) == 0
-        rows = read_rows(out / "leaderboard.sqlite")
-        assert [r.tuner for r in rows] == ["centre", "centre"] and rows[0].evaluations == 1
+    out = tmp_path / f"run{jobs}"  # with 2 jobs, the worker processes load the plugin too
+    assert compare.main([*argv, *FAST, "--jobs", jobs, "--out", str(out)]) == 0
+    rows = read_rows(out / "leaderboard.sqlite")
+    assert [r.tuner for r in rows] == ["centre", "centre"] and rows[0].evaluations == 1
 
 
 def test_unknown_tuner_options_list_the_valid_ones():
@@ -358,6 +358,7 @@ def test_out_and_plugin_problems_exit_2_before_any_work(tmp_path, capsys):
     assert afile.read_text() == "x"
 
 
+@pytest.mark.slow
 def test_a_resumed_store_with_another_grid_is_summarised_whole_and_fresh_clears_its_figures(tmp_path, capsys):
     out = tmp_path / "run"
     first = ["--tuners", "igwo,random", "--tasks", "circle", "--seeds", "0-1", "--budget", "16", *FAST, "--jobs", "1"]

@@ -15,7 +15,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from tuners.runner import RunConfig, RunReport, SchedulerUnreachable, resolve_jobs, run_cells
+from tuners.runner import RunConfig, RunReport, SchedulerUnreachable, check_dask_scheduler, resolve_jobs, run_cells
 from tuners.store import JOURNAL_MODES, ResultStore, StoreConfig, StoreNotEmpty, open_store
 
 __all__ = [
@@ -147,6 +147,17 @@ def check_run_arguments(parser: argparse.ArgumentParser, args: argparse.Namespac
     problem = out_problem(Path(args.out))
     if problem:
         parser.error(f"--out {args.out}: {problem}")
+    scheduler = getattr(args, "scheduler", None)
+    if scheduler is not None:
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            parser.error("--scheduler needs dask.distributed: pip install -e '.[dist]'")
+        if scheduler != "local":
+            try:  # a Dask scheduler within 5 s, handshake included, or exit 2 now
+                check_dask_scheduler(scheduler)
+            except SchedulerUnreachable as exc:
+                parser.error(f"--scheduler: {exc}")
 
 
 def run_grid(cells: list, out: Path, store_name: str, args: argparse.Namespace, runner=None) -> GridOutcome:

@@ -73,8 +73,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tasks", default=",".join(DEFAULT_TASKS), help="comma-separated task names")
     p.add_argument("--seeds", default=DEFAULT_SEEDS, help="e.g. 0-4 or 0,1,7")
     p.add_argument("--budget", default=str(DEFAULT_BUDGET), help="evaluations per cell; several: 300,600")
-    p.add_argument("--population", type=int, default=None, help="population of the population-based tuners")
-    p.add_argument("--dt", type=float, default=None, help="control period of the simulation, s (None: 0.02)")
+    p.add_argument(
+        "--population", type=int, default=None, help="population of the population-based tuners; None: each tuner's own"
+    )
+    p.add_argument("--dt", type=float, default=None, help="control period of the simulation, s; None: 0.02")
     p.add_argument("--out", default="runs/compare", help="output folder")
     p.add_argument(
         "--plugin",
