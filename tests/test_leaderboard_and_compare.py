@@ -238,10 +238,11 @@ def test_unreachable_scheduler_fails_fast_and_writes_no_row(tmp_path, capsys):
     import time
 
     t0 = time.perf_counter()
-    code = compare.main([*ARGS, *FAST, "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path)])
-    assert code == 2 and time.perf_counter() - t0 < 30
+    with pytest.raises(SystemExit) as exc:
+        compare.main([*ARGS, *FAST, "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path)])
+    assert exc.value.code == 2 and time.perf_counter() - t0 < 30
     assert "cannot reach the Dask scheduler" in capsys.readouterr().err
-    assert len(read_rows(tmp_path / "leaderboard.sqlite")) == 0
+    assert not (tmp_path / "leaderboard.sqlite").exists()  # refused among the flags, before the store opens
 
 
 @pytest.mark.slow
@@ -372,3 +373,23 @@ def test_a_resumed_store_with_another_grid_is_summarised_whole_and_fresh_clears_
     assert compare.main([*second, "--out", str(out), "--fresh"]) == 0
     assert not (out / "convergence_circle_16.png").exists()  # no figure of a discarded grid outlives it
     assert "circle" not in (out / "summary.md").read_text()
+
+
+@pytest.mark.parametrize(
+    "module, argv",
+    [
+        ("robust", ["--quick", "--budget", "0"]),
+        ("robust", ["--quick", "--dt", "0"]),
+        ("robust", ["--task", "nope"]),
+        ("robust", ["--scenarios", "nope"]),
+        ("contextual", ["--quick", "--episodes", "0"]),
+        ("contextual", ["--quick", "--tasks", "0"]),
+        ("contextual", ["--quick", "--dt", "0"]),
+    ],
+)
+def test_experiments_refuse_values_instead_of_replacing_them_by_defaults(module, argv, capsys):
+    import importlib
+
+    with pytest.raises(SystemExit) as exc:
+        importlib.import_module(f"tuners.{module}").parse_args(argv)
+    assert exc.value.code == 2 and "error:" in capsys.readouterr().err

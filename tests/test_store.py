@@ -1,0 +1,114 @@
+"""The SQLite results store: one row per cell key, claims with leases, legacy import, exports."""
+
+from __future__ import annotations
+
+import json
+import platform
+import subprocess
+import sys
+import time
+
+import pytest
+
+from tuners.export import export
+from tuners.leaderboard import LeaderboardRow, LeaderboardStore
+from tuners.store import ResultStore, StoreConfig, StoreNotEmpty, open_store, read_rows
+
+
+def row(tuner="igwo", seed=0, cost=1.0) -> LeaderboardRow:
+    return LeaderboardRow(tuner, "circle", seed, 10, cost, [cost, 0.0, 0.0], 10, 0.1, [0.5] * 11, [[10, cost]])
+
+
+def test_a_second_row_for_a_cell_is_refused_by_the_database(tmp_path):
+    store = ResultStore(tmp_path / "s.sqlite")
+    assert store.put(row(cost=1.0)) is True
+    assert store.put(row(cost=2.0)) is False  # same key
+    assert store.put(row(seed=1)) is True
+    assert [r.best_cost for r in store.rows()] == [1.0, 1.0] and len(store) == 2
+    assert read_rows(tmp_path / "s.sqlite")[0].key == row().key
+
+
+def test_claims_exclude_other_owners_until_their_lease_expires(tmp_path):
+    config = StoreConfig(lease_seconds=0.5)
+    a = ResultStore(tmp_path / "s.sqlite", config)
+    b = ResultStore(tmp_path / "s.sqlite", config)
+    keys = [row(seed=s).key for s in range(4)]
+    assert a.claim(keys, limit=3) == keys[:3]
+    assert b.claim(keys) == keys[3:]  # a's live claims are skipped
+    assert b.claimed_elsewhere(keys) == set(keys[:3])
+    a.put(row(seed=0))
+    time.sleep(0.6)  # a's remaining leases expire; a stored cell is never claimed again
+    assert b.claim(keys) == keys[1:]
+    b.release(keys[1:3])
+    assert a.claim(keys) == keys[1:3]
+
+
+def test_a_renewed_lease_holds(tmp_path):
+    config = StoreConfig(lease_seconds=0.4)
+    a, b = ResultStore(tmp_path / "s.sqlite", config), ResultStore(tmp_path / "s.sqlite", config)
+    key = row().key
+    a.claim([key])
+    for _ in range(3):
+        time.sleep(0.2)
+        a.renew([key])
+    assert b.claim([key]) == []
+
+
+def test_the_claim_of_an_exited_process_of_this_host_is_taken_over_at_once(tmp_path):
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    pid = int(dead.stdout)
+    gone = ResultStore(tmp_path / "s.sqlite", StoreConfig(lease_seconds=3600), owner=f"{platform.node()}:{pid}:x")
+    alive = ResultStore(tmp_path / "s.sqlite", StoreConfig(lease_seconds=3600))
+    other_host = ResultStore(tmp_path / "s.sqlite", StoreConfig(lease_seconds=3600), owner=f"elsewhere:{pid}:y")
+    gone.claim([row(seed=0).key])
+    other_host.claim([row(seed=1).key])
+    assert alive.claim([row(seed=0).key, row(seed=1).key]) == [row(seed=0).key]  # the other host's is waited out
+
+
+def test_open_store_refuses_to_mix_and_fresh_starts_over(tmp_path):
+    path = tmp_path / "leaderboard.sqlite"
+    store, done = open_store(path, resume=False, fresh=False)
+    store.put(row())
+    store.close()
+    with pytest.raises(StoreNotEmpty, match="--resume"):
+        open_store(path, resume=False, fresh=False)
+    store, done = open_store(path, resume=True, fresh=False)
+    assert done == {row().key}
+    store.close()
+    store, done = open_store(path, resume=False, fresh=True)
+    assert done == set() and len(store) == 0
+
+
+def test_an_old_json_lines_store_is_imported_once_with_its_torn_tail_counted(tmp_path):
+    legacy = LeaderboardStore(tmp_path / "leaderboard.jsonl")
+    legacy.append(row(seed=0))
+    legacy.append(row(seed=1))
+    with open(legacy.path, "a") as fh:
+        fh.write(row(seed=2).to_json()[:40])
+    store = ResultStore(tmp_path / "leaderboard.sqlite")
+    assert store.imported == (2, 1) and len(store) == 2
+    assert ResultStore(tmp_path / "leaderboard.sqlite").imported == (0, 0)  # only when the file is made
+
+
+def test_a_row_of_a_store_that_predates_the_problem_version_is_version_1(tmp_path):
+    d = json.loads(row().to_json())
+    del d["problem_version"]
+    old = LeaderboardRow.from_dict(d)
+    assert old.problem_version == 1 and old.key.endswith("|v1")
+
+
+def test_exports_round_trip(tmp_path):
+    store = ResultStore(tmp_path / "s.sqlite")
+    store.extend([row(seed=0), row(seed=1, cost=float("inf"))])
+    paths = export(store.rows(), ["jsonl", "csv"], tmp_path, store=store)
+    assert [p.name for p in paths] == ["leaderboard.jsonl", "leaderboard.csv", "best_so_far.csv"]
+    back = LeaderboardStore(tmp_path / "leaderboard.jsonl").rows()
+    assert [r.key for r in back] == [r.key for r in store.rows()] and back[1].best_cost == float("inf")
+    header, *lines = (tmp_path / "leaderboard.csv").read_text().splitlines()
+    assert header.startswith("tuner,task,seed,budget,best_cost") and len(lines) == 2
+
+
+def test_bad_store_settings_are_refused():
+    for bad in ({"lease_seconds": 0}, {"journal_mode": "memory"}, {"busy_timeout": -1}):
+        with pytest.raises(ValueError):
+            StoreConfig(**bad)
