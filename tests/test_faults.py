@@ -98,6 +98,23 @@ def test_sigkill_mid_run_then_resume_runs_only_the_missing_cells(tmp_path):
     assert before <= {r.key for r in rows}
 
 
+def test_ctrl_c_of_a_parallel_run_keeps_its_rows_and_resume_finishes(tmp_path):
+    out = tmp_path / "run"
+    args = [*GRID, "--seeds", "0-19", "--jobs", "2", *QUIET, "--out", str(out)]
+    proc = compare(*args)
+    wait_for_rows(out, 3, proc)
+    proc.send_signal(signal.SIGINT)
+    t0 = time.monotonic()
+    code, _, err = finish(proc)
+    assert code == 130 and "rows kept" in err and "--resume" in err
+    assert time.monotonic() - t0 < 30  # the workers are not waited for cell by cell
+    kept = len(stored(out))
+    code, printed, err = finish(compare(*args, "--resume"))
+    assert code == 0, err
+    assert f"({kept} already stored)" in printed
+    assert_complete(out, 60, "Ctrl-C (SIGINT) of a --jobs 2 run, then --resume")
+
+
 def test_a_torn_tail_of_an_old_json_lines_store_is_skipped_and_that_cell_rerun(tmp_path):
     out = tmp_path / "run"
     args = [*GRID, "--seeds", "0-2", "--jobs", "1", "--no-progress", "--out", str(out)]
