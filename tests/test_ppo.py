@@ -15,6 +15,7 @@ def test_ppo_uses_wmrtrack_native_vector_env_for_the_robot():
     tuner = make_tuner("ppo", seed=0)
     obj = wmr_gym.make_objective("circle", **FAST)
     f = BudgetedObjective(obj, obj.bounds, EvaluationBudget(10))
+    f.target = obj  # what minimize tells the run
     env, key = tuner._vector_env(f, 4)
     assert isinstance(env, WMRTrackVectorEnv) and key == "gains" and env.problem is obj.problem
     g = BudgetedObjective(sphere, np.tile([-1.0, 1.0], (3, 1)), EvaluationBudget(10))

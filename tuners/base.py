@@ -17,7 +17,7 @@ enforced in one place for all tuners, not trusted to each algorithm:
 
 from __future__ import annotations
 
-import time
+import warnings
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -105,6 +105,8 @@ class BudgetedObjective:
         self.bounds = bounds
         self.budget = budget
         self.dim = bounds.shape[0]
+        self.target: Objective | None = None  # the objective the points are scored by, when known
+        self.x0: np.ndarray | None = None  # the warm start, (k, d) inside the bounds
 
     @property
     def remaining(self) -> int:
@@ -215,44 +217,144 @@ class Tuner(ABC):
         """The options that define this tuner's run, seed included."""
         return {"seed": self.seed, **self.options}
 
+    # --- ask/tell ---------------------------------------------------------------------------------------------
+
+    def start(
+        self,
+        bounds,
+        budget: int,
+        *,
+        x0=None,
+        progress: Callable[[int], None] | None = None,
+        objective: Objective | None = None,
+    ) -> None:
+        """Begin a run over the box ``bounds`` with at most ``budget`` evaluations (see :meth:`ask`).
+
+        ``x0`` (k, d): points to start from (warm start), used as the tuner's
+        documented ``x0`` rule says; rows outside the bounds are clipped, with a
+        warning. ``objective``: the objective the asks will be scored by, if the
+        caller knows it (:meth:`minimize` passes it; a tuner may use it for a
+        faster native path, as PPO does for a ``wmr_gym`` objective).
+        """
+        from tuners.session import Session
+
+        b = check_problem(bounds, budget)
+        x0 = self._check_x0(x0, b)
+        self.close()
+        self.rng = np.random.default_rng(self.seed)
+        self._x0 = x0
+        self._session = Session(self, b, int(budget), x0, progress, objective)
+
+    def _live(self):
+        session = getattr(self, "_session", None)
+        if session is None:
+            raise RuntimeError(f"tuner {self.name!r} has no run: call start(bounds, budget) first")
+        return session
+
+    def ask(self) -> np.ndarray:
+        """The next points to evaluate, (k, d) with 1 <= k <= the remaining budget; the same until told."""
+        session = self._live()
+        if session.finished:
+            raise RuntimeError("the run is done: nothing to ask (call result())")
+        return session.pending.copy()
+
+    def tell(self, x: np.ndarray, costs) -> None:
+        """The costs (k,) of the points ``x`` that :meth:`ask` returned; NaN and inf count as the worst cost."""
+        self._live().tell(x, costs)
+
+    @property
+    def done(self) -> bool:
+        """True once the budget is spent or the algorithm has stopped."""
+        return self._live().finished
+
+    def result(self) -> TunerResult:
+        """What the run found (only once :attr:`done`)."""
+        session = self._live()
+        if not session.finished:
+            raise RuntimeError("the run is not done: keep asking and telling until done")
+        counter = session.counter
+        if counter.best_x is None:
+            raise RuntimeError(f"tuner {self.name!r} evaluated nothing")
+        return TunerResult(
+            best_x=counter.best_x,
+            best_cost=counter.best_cost,
+            evaluations=counter.used,
+            history=np.array(counter.history, dtype=float).reshape(-1, 2),
+            wall_time=session.wall,
+            name=self.name,
+            options=self.get_options(),
+            budget=counter.budget,
+            extra={**session.extra, **({"x0_rows": len(self._x0)} if self._x0 is not None else {})},
+        )
+
+    def close(self) -> None:
+        """Abandon the current run, if any (its thread ends)."""
+        session = getattr(self, "_session", None)
+        if session is not None:
+            session.close()
+
+    def _check_x0(self, x0, bounds: np.ndarray) -> np.ndarray | None:
+        """x0 as a (k, d) array inside the bounds (clipped, with a warning), or None; ValueError if malformed."""
+        if x0 is None:
+            return None
+        x = np.array(x0, dtype=float)
+        d = bounds.shape[0]
+        if x.ndim == 1:
+            x = x[None, :]
+        if x.ndim != 2 or x.shape[1] != d or x.shape[0] < 1:
+            raise ValueError(f"x0 must have shape (k, {d}) (the width of the bounds), got {np.shape(x0)}")
+        if not np.all(np.isfinite(x)):
+            raise ValueError("x0 has non-finite entries")
+        limit = self._x0_limit()
+        if limit is not None and x.shape[0] > limit:
+            raise ValueError(f"tuner {self.name!r} takes at most {limit} x0 row(s), got {x.shape[0]}")
+        clipped = np.clip(x, bounds[:, 0], bounds[:, 1])
+        if not np.array_equal(clipped, x):
+            rows = int(np.any(clipped != x, axis=1).sum())
+            warnings.warn(f"x0: {rows} row(s) outside the bounds were clipped into them", stacklevel=3)
+        return clipped
+
+    def _x0_limit(self) -> int | None:
+        """The most x0 rows this tuner uses (None: any number)."""
+        return None
+
     def minimize(
         self,
         objective: Objective,
         bounds,
         budget: int,
         *,
+        x0=None,
         progress: Callable[[int], None] | None = None,
     ) -> TunerResult:
         """Minimise ``objective`` over the box ``bounds`` with at most ``budget`` evaluations.
 
-        ``progress``, if given, is called with the number of rows of every
-        evaluated batch (for a progress bar).
+        A driver over :meth:`start`, :meth:`ask` and :meth:`tell`. ``x0``: a warm
+        start (see :meth:`start`). ``progress``, if given, is called with the
+        number of rows of every evaluated batch (for a progress bar).
         """
-        b = check_problem(bounds, budget)
-        self.rng = np.random.default_rng(self.seed)
-        counter = EvaluationBudget(int(budget), progress)
-        budgeted = BudgetedObjective(objective, b, counter)
-        t0 = time.perf_counter()
-        extra: dict[str, Any] = {}
+        self.start(bounds, budget, x0=x0, progress=progress, objective=objective)
         try:
-            extra = self._minimize(budgeted, b) or {}
-        except BudgetExhausted:
-            pass
-        wall = time.perf_counter() - t0
-        if counter.best_x is None:
-            raise RuntimeError(f"tuner {self.name!r} evaluated nothing")
-        history = np.array(counter.history, dtype=float).reshape(-1, 2)
-        return TunerResult(
-            best_x=counter.best_x,
-            best_cost=counter.best_cost,
-            evaluations=counter.used,
-            history=history,
-            wall_time=wall,
-            name=self.name,
-            options=self.get_options(),
-            budget=int(budget),
-            extra=extra,
-        )
+            while not self.done:
+                x = self.ask()
+                self.tell(x, np.asarray(objective(x), dtype=float))
+        finally:
+            self.close()
+        return self.result()
+
+    # --- checkpoints --------------------------------------------------------------------------------------------
+
+    def state_dict(self) -> dict[str, Any]:
+        """The run so far as JSON-serialisable data (no pickle): restore it with :meth:`load_state_dict`."""
+        from tuners.checkpoint import state_dict
+
+        return state_dict(self, self._live())
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore a run from :meth:`state_dict`, in this or another process, to go on asking and telling."""
+        from tuners.checkpoint import load_state_dict
+
+        load_state_dict(self, state)
 
     @abstractmethod
     def _minimize(self, objective: BudgetedObjective, bounds: np.ndarray) -> dict[str, Any] | None:
@@ -278,9 +380,16 @@ def check_float_option(options: dict[str, Any], name: str, low: float, high: flo
 
 
 class PopulationTuner(Tuner):
-    """A tuner that evaluates a population of ``population`` points per iteration."""
+    """A tuner that evaluates a population of ``population`` points per iteration.
+
+    Warm start: the rows of ``x0`` (at most ``population``) replace the first rows
+    of the initial population; the random draws are the same as without x0.
+    """
 
     defaults: ClassVar[dict[str, Any]] = {"population": 20}
+
+    def _x0_limit(self) -> int | None:
+        return self.population
 
     def _check_options(self, options: dict[str, Any]) -> None:
         check_int_option(options, "population", 1)
@@ -295,7 +404,16 @@ class PopulationTuner(Tuner):
         return max(1, -(-budget // population))
 
 
-def uniform_population(rng: np.random.Generator, bounds: np.ndarray, n: int) -> np.ndarray:
-    """n points drawn uniformly in the box."""
+def uniform_population(
+    rng: np.random.Generator, bounds: np.ndarray, n: int, x0: np.ndarray | None = None
+) -> np.ndarray:
+    """n points drawn uniformly in the box; the rows of ``x0`` (a warm start) replace the first ones.
+
+    The draws do not depend on x0, so a warm start changes only the rows it gives.
+    """
     lo, hi = bounds[:, 0], bounds[:, 1]
-    return lo + rng.random((n, bounds.shape[0])) * (hi - lo)
+    x = lo + rng.random((n, bounds.shape[0])) * (hi - lo)
+    if x0 is not None:
+        k = min(len(x0), n)
+        x[:k] = x0[:k]
+    return x

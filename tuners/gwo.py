@@ -32,6 +32,8 @@ class GWO(PopulationTuner):
     far, as the paper defines them (the authors' MATLAB code does not demote the
     old alpha to beta when a new alpha is found; we follow the paper's text).
 
+    Warm start: the rows of ``x0`` are the first wolves of the initial pack.
+
     Options: ``population`` (20).
     """
 
@@ -44,7 +46,7 @@ class GWO(PopulationTuner):
         n, d = self.population, bounds.shape[0]
         lo, hi = bounds[:, 0], bounds[:, 1]
         total = self.iterations(f.budget.budget, n)
-        wolves = uniform_population(self.rng, bounds, n)
+        wolves = uniform_population(self.rng, bounds, n, f.x0)
         leaders = np.empty((0, d))
         leader_cost = np.empty(0)
         for t in range(total):

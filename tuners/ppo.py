@@ -76,16 +76,18 @@ class PPOTuner(Tuner):
         from wmr_gym.envs.vector import WMRTrackVectorEnv
         from wmr_gym.objective import Objective
 
-        objective = f.objective
+        objective = f.target
         plain = isinstance(objective, Objective) and type(objective).__call__ is Objective.__call__
         plain = plain and type(objective).evaluate is Objective.evaluate  # a subclass's own cost is respected
         if plain and np.array_equal(objective.bounds, f.bounds):
             return WMRTrackVectorEnv(n_envs, problem=objective.problem), "gains"
-        return ObjectiveVectorEnv(objective, f.bounds, n_envs), "x"
+        return ObjectiveVectorEnv(f.objective, f.bounds, n_envs), "x"  # through the run's asks
 
     def _minimize(self, f: BudgetedObjective, bounds: np.ndarray) -> dict[str, Any]:
         o = self.options
-        train_budget = f.budget.budget - 1
+        if f.x0 is not None:  # the warm start is evaluated first; the policy is not seeded with it
+            f(f.x0[: max(1, f.remaining - 1)])
+        train_budget = f.remaining - 1
         n_envs = max(2, min(o["n_envs"], train_budget))  # SB3 needs >= 2 samples per rollout
         n_steps = max(1, min(o["n_steps"], train_budget // n_envs))
         rollout = n_envs * n_steps

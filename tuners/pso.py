@@ -21,7 +21,8 @@ class PSO(PopulationTuner):
     Velocity limit: each component is clamped to +-``vmax_fraction`` (0.5) of the
     box width. Boundary handling: positions are clamped to the bounds and the
     velocity component that hit a wall is set to zero ("absorbing walls").
-    Initial velocities are uniform in +-0.1 box width.
+    Initial velocities are uniform in +-0.1 box width. Warm start: the rows of
+    ``x0`` are the first particles of the initial swarm.
 
     Options: ``population`` (20), ``inertia`` (0.7298), ``cognitive`` (1.49618),
     ``social`` (1.49618), ``vmax_fraction`` (0.5).
@@ -49,7 +50,7 @@ class PSO(PopulationTuner):
         lo, hi = bounds[:, 0], bounds[:, 1]
         width = hi - lo
         vmax = o["vmax_fraction"] * width
-        x = uniform_population(self.rng, bounds, n)
+        x = uniform_population(self.rng, bounds, n, f.x0)
         v = (self.rng.random((n, d)) * 2.0 - 1.0) * 0.1 * width
         cost = f(x)
         p_best, p_cost = x.copy(), cost.copy()

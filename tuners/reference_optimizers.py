@@ -29,10 +29,15 @@ class CMAES(PopulationTuner):
     ``cma`` draws from numpy's global RNG, seeded from our seed; the caller's
     global state is restored afterwards.
 
+    Warm start: the first restart's mean is the mean of the rows of ``x0`` (at
+    most ``population``), with the same ``sigma0``, and the rows themselves are
+    its first candidates (cma's ``inject``).
+
     Options: ``population`` (20), ``sigma0`` (0.3).
     """
 
     name = "cma"
+
     defaults: ClassVar[dict[str, Any]] = {"population": 20, "sigma0": 0.3}
 
     def _check_options(self, options: dict[str, Any]) -> None:
@@ -43,9 +48,12 @@ class CMAES(PopulationTuner):
         lo, width = bounds[:, 0], bounds[:, 1] - bounds[:, 0]
         d = bounds.shape[0]
         restarts = 0
+        warm = None if f.x0 is None else (f.x0.mean(axis=0) - lo) / width
         with preserved_global_rngs():
             while f.remaining > 0:
                 x0 = self.rng.random(d)
+                if warm is not None:  # the first restart starts at the warm start's mean
+                    x0, warm = warm, None
                 opts = {
                     "bounds": [0.0, 1.0],
                     "popsize": self.population,
@@ -53,6 +61,8 @@ class CMAES(PopulationTuner):
                     "verbose": -9,
                 }
                 es = cma.CMAEvolutionStrategy(x0, self.options["sigma0"], opts)
+                if restarts == 0 and f.x0 is not None:
+                    es.inject(list((f.x0 - lo) / width), force=True)  # the warm start's rows: the first candidates
                 while not es.stop() and f.remaining > 0:
                     z = np.clip(np.asarray(es.ask()), 0.0, 1.0)
                     cost = f(lo + z * width)
@@ -66,7 +76,8 @@ class CMAES(PopulationTuner):
 class DifferentialEvolution(PopulationTuner):
     """Differential evolution, ``scipy.optimize.differential_evolution`` (best1bin).
 
-    The initial population is ``population`` uniform points from our seed; the
+    The initial population is ``population`` uniform points from our seed (the
+    rows of a warm start ``x0`` first); the
     population is evaluated as one batch per generation (``vectorized=True``,
     ``updating="deferred"``); no polishing (it would spend evaluations outside the
     budget rule's batches) and no convergence stop (``tol = 0``).
@@ -87,7 +98,7 @@ class DifferentialEvolution(PopulationTuner):
             raise ValueError(f"option 'mutation' must be a number or a pair in [0, 2], got {m!r}")
 
     def _minimize(self, f: BudgetedObjective, bounds: np.ndarray) -> dict[str, Any]:
-        init = uniform_population(self.rng, bounds, self.population)
+        init = uniform_population(self.rng, bounds, self.population, f.x0)
         mutation = self.options["mutation"]
         differential_evolution(
             lambda x: f(np.asarray(x).T),
@@ -107,27 +118,34 @@ class DifferentialEvolution(PopulationTuner):
 
 
 class RandomSearch(PopulationTuner):
-    """Uniform random search, in batches of ``population`` (20) points."""
+    """Uniform random search, in batches of ``population`` (20) points; ``x0`` rows first."""
 
     name = "random"
 
     def _minimize(self, f: BudgetedObjective, bounds: np.ndarray) -> dict[str, Any]:
+        x0 = f.x0
         while f.remaining > 0:
-            f(uniform_population(self.rng, bounds, self.population))
+            f(uniform_population(self.rng, bounds, self.population, x0))
+            x0 = None
         return {}
 
 
 class SobolSearch(PopulationTuner):
-    """Scrambled Sobol' sequence (``scipy.stats.qmc.Sobol``), in batches of ``population`` (32)."""
+    """Scrambled Sobol' sequence (``scipy.stats.qmc.Sobol``), in batches of ``population`` (32); ``x0`` rows first."""
 
     name = "sobol"
     defaults: ClassVar[dict[str, Any]] = {"population": 32}
 
     def _minimize(self, f: BudgetedObjective, bounds: np.ndarray) -> dict[str, Any]:
         sampler = qmc.Sobol(bounds.shape[0], scramble=True, rng=self.rng)
+        x0 = f.x0
         while f.remaining > 0:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", UserWarning)  # balance needs powers of 2; batches need not be
                 z = sampler.random(self.population)
-            f(qmc.scale(z, bounds[:, 0], bounds[:, 1]))
+            x = qmc.scale(z, bounds[:, 0], bounds[:, 1])
+            if x0 is not None:  # the warm start replaces the first points of the first batch
+                x[: len(x0)] = x0
+                x0 = None
+            f(x)
         return {}

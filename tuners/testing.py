@@ -33,6 +33,10 @@ __all__ = [
     "check_dimensions",
     "check_survives_non_finite_costs",
     "check_respects_the_objective_it_is_given",
+    "check_ask_tell_matches_minimize",
+    "check_checkpoint_round_trip",
+    "check_bad_tells_are_refused",
+    "check_warm_start",
 ]
 
 Factory = Callable[[int], Tuner]
@@ -150,6 +154,106 @@ def check_respects_the_objective_it_is_given(make: Factory, budget: int = 40) ->
     )
 
 
+def _drive(tuner, f, stop_after: int | None = None) -> int:
+    """Ask and tell until done (or ``stop_after`` tells); returns the tells made."""
+    tells = 0
+    while not tuner.done and (stop_after is None or tells < stop_after):
+        x = tuner.ask()
+        tuner.tell(x, f(x))
+        tells += 1
+    return tells
+
+
+def _same(a, b) -> bool:
+    return (
+        np.array_equal(a.best_x, b.best_x)
+        and a.best_cost == b.best_cost
+        and a.evaluations == b.evaluations
+        and np.array_equal(a.history, b.history)
+    )
+
+
+def check_ask_tell_matches_minimize(make: Factory, budget: int = 130) -> None:
+    """An outside ask/tell loop ends exactly where minimize does; each ask fits the remaining budget."""
+    bounds = _box(4)
+    reference = make(5).minimize(sphere, bounds, budget)
+    tuner = make(5)
+    tuner.start(bounds, budget)
+    told = 0
+    while not tuner.done:
+        x = tuner.ask()
+        assert 1 <= x.shape[0] <= budget - told and x.shape[1] == 4
+        assert np.array_equal(tuner.ask(), x), "ask changed before a tell"
+        tuner.tell(x, sphere(x))
+        told += x.shape[0]
+    assert _same(tuner.result(), reference), "ask/tell and minimize differ"
+
+
+def check_checkpoint_round_trip(make: Factory, budget: int = 130) -> None:
+    """A run stopped after any tell, saved as JSON and restored into a new tuner, ends as an uninterrupted one."""
+    import json
+
+    bounds = _box(3)
+    reference = make(2).minimize(sphere, bounds, budget)
+    for stop in (1, 3):
+        first = make(2)
+        first.start(bounds, budget)
+        if _drive(first, sphere, stop) < stop:
+            continue  # the run ended sooner
+        state = json.loads(json.dumps(first.state_dict()))
+        first.close()
+        second = make(2)
+        second.load_state_dict(state)
+        _drive(second, sphere)
+        assert _same(second.result(), reference), f"restored after {stop} tell(s), the run differs"
+
+
+def check_bad_tells_are_refused(make: Factory) -> None:
+    """tell with wrong rows or counts, before start or after done: a message, never a silent wrong state."""
+    import pytest
+
+    tuner = make(0)
+    with pytest.raises(RuntimeError, match="start"):
+        tuner.ask()
+    tuner.start(_box(2), 30)
+    x = tuner.ask()
+    with pytest.raises(ValueError, match="cost"):
+        tuner.tell(x, np.zeros(x.shape[0] + 1))
+    with pytest.raises(ValueError, match="not asked|shape"):
+        tuner.tell(x + 0.01 * (x < 0.5) - 0.01 * (x >= 0.5), sphere(x))
+    with pytest.raises(ValueError, match="shape"):
+        tuner.tell(x[:, :1], sphere(x))
+    tuner.tell(x, np.full(x.shape[0], np.nan))  # NaN: the worst cost, as in minimize
+    _drive(tuner, sphere)
+    with pytest.raises(RuntimeError, match="done"):
+        tuner.tell(x, sphere(x))
+    assert tuner.result().evaluations <= 30
+    state = tuner.state_dict()
+    with pytest.raises(ValueError, match="cannot be loaded"):
+        make(0).load_state_dict({**state, "tuner": "not-" + tuner.name})
+    with pytest.raises(ValueError, match="version"):
+        make(0).load_state_dict({**state, "version": 999})
+    with pytest.raises(ValueError, match="not a tuner checkpoint"):
+        make(0).load_state_dict({"weights": []})
+
+
+def check_warm_start(make: Factory, budget: int = 60) -> None:
+    """x0 is evaluated in the first batch; a wrong width names it; rows outside the bounds are clipped."""
+    import pytest
+
+    bounds = _box(3)
+    x0 = np.array([[0.3, 0.3, 0.3]])  # the sphere's optimum
+    f = RecordingObjective()
+    result = make(0).minimize(f, bounds, budget, x0=x0)
+    # evaluated in the first batch (to rounding: scipy's DE and cma work in the box scaled to [0, 1])
+    assert np.abs(f.points[0] - x0).max(axis=1).min() < 1e-12, "x0 is not in the first batch"
+    assert result.best_cost < 1e-20
+    with pytest.raises(ValueError, match=r"\(k, 3\)"):
+        make(0).minimize(sphere, bounds, budget, x0=np.zeros((1, 4)))
+    with pytest.warns(UserWarning, match="clipped"):
+        make(0).minimize(sphere, bounds, budget, x0=np.array([[9.0, 0.3, 0.3]]))
+
+
 CHECKS = (
     check_same_seed_same_result,
     check_global_rngs_untouched,
@@ -159,4 +263,8 @@ CHECKS = (
     check_dimensions,
     check_survives_non_finite_costs,
     check_respects_the_objective_it_is_given,
+    check_ask_tell_matches_minimize,
+    check_checkpoint_round_trip,
+    check_bad_tells_are_refused,
+    check_warm_start,
 )
