@@ -7,7 +7,7 @@ from gymnasium.utils.env_checker import check_env
 
 import wmr_gym  # noqa: F401  (registers WMRTrack-v0)
 from wmr_gym.envs import WMRTrackEnv, WMRTrackVectorEnv
-from wmr_gym.gains import DEFAULT_GAIN_BOUNDS, PAPER_HYBRID_PARAMS, gains_to_action
+from wmr_gym.gains import DEFAULT_GAIN_BOUNDS, gains_to_action
 
 
 def test_gymnasium_check_env_passes_without_warnings():
@@ -150,8 +150,7 @@ def test_vector_env_rejects_bad_actions():
 
 def test_paper_gains_through_the_env_match_the_controller_api():
     # the paper's R is not symmetric, so its 11-dim version averages the pairs
-    p = PAPER_HYBRID_PARAMS
-    g = np.r_[p[:9], (p[9] + p[10]) / 2, (p[11] + p[12]) / 2]
+    g = wmr_gym.PAPER_GAINS
     b = np.array(DEFAULT_GAIN_BOUNDS)
     env = WMRTrackEnv("s_shape")
     env.reset(seed=0)

@@ -304,3 +304,35 @@ def test_a_dask_worker_killed_mid_cell_has_its_cell_rerun_elsewhere(tmp_path):
         for p in (*workers, scheduler):
             p.kill()
             p.wait()
+
+
+def test_a_cell_killed_mid_run_resumes_from_its_checkpoint_and_ends_as_if_uninterrupted(tmp_path):
+    cell = ["--tuners", "pso", "--tasks", "circle", "--seeds", "0", "--budget", "4000", "--dt", "0.05", *QUIET]
+    code, _, err = finish(compare(*cell, "--jobs", "1", "--out", str(tmp_path / "whole")))
+    assert code == 0, err
+    out = tmp_path / "cut"
+    proc = compare(*cell, "--jobs", "1", "--out", str(out), "--checkpoint-every", "20")
+    deadline = time.monotonic() + 120
+    while not list((out / "checkpoints").glob("*.json")):
+        assert proc.poll() is None and time.monotonic() < deadline, "no checkpoint was written"
+        time.sleep(0.02)
+    time.sleep(0.3)  # a few more checkpoints
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert stored(out) == []  # the cell had not finished
+    saved = json.loads(next((out / "checkpoints").glob("*.json")).read_text())
+    assert 0 < saved["evaluations"] < 4000
+    code, printed, err = finish(
+        compare(*cell, "--jobs", "1", "--out", str(out), "--checkpoint-every", "20", "--resume")
+    )
+    assert code == 0, err
+    (whole,), (resumed,) = stored(tmp_path / "whole"), stored(out)
+    assert (resumed.best_cost, resumed.history, resumed.best_gains) == (
+        whole.best_cost,
+        whole.history,
+        whole.best_gains,
+    )
+    assert not list((out / "checkpoints").glob("*.json"))  # removed once the cell is stored
+    assert_complete(
+        out, 1, f"SIGKILL mid-cell after {saved['evaluations']} of 4000 evaluations, resumed from its checkpoint"
+    )

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
+import wmr_gym
 from tuners import compare
 from tuners.cells import CellSpec, run_cell
 from tuners.leaderboard import LeaderboardRow, LeaderboardStore
@@ -393,3 +394,28 @@ def test_experiments_refuse_values_instead_of_replacing_them_by_defaults(module,
     with pytest.raises(SystemExit) as exc:
         importlib.import_module(f"tuners.{module}").parse_args(argv)
     assert exc.value.code == 2 and "error:" in capsys.readouterr().err
+
+
+def test_x0_flags_are_checked_before_any_work(tmp_path, capsys):
+    (tmp_path / "narrow.json").write_text("[[0.5, 0.1]]")
+    (tmp_path / "text.json").write_text('{"x0": "paper"}')
+    (tmp_path / "many.json").write_text(json.dumps([[0.5] * 11] * 30))
+    cases = [
+        ("narrow.json", "the gain vector has width 11"),
+        ("text.json", "expected a list of gain vectors"),
+        ("missing.json", "cannot read it as JSON"),
+        ("many.json", "takes at most 20 x0 row(s), got 30"),
+    ]
+    for name, message in cases:
+        with pytest.raises(SystemExit) as exc:
+            compare.parse_args(["--x0", str(tmp_path / name), "--tuners", "igwo", "--out", str(tmp_path / "o")])
+        assert exc.value.code == 2 and message in capsys.readouterr().err
+    args, cells = compare.parse_args(["--x0", "paper", "--tuners", "igwo", "--seeds", "0", "--out", str(tmp_path)])
+    assert cells[0].x0 == (tuple(wmr_gym.PAPER_GAINS),) and "x0" in cells[0].recorded_options
+
+
+def test_a_warm_started_cell_evaluates_the_paper_gains_first(tmp_path):
+    args, cells = compare.parse_args(["--x0", "paper", "--tuners", "pso", "--seeds", "0", "--budget", "20", *FAST])
+    row = run_cell(cells[0])
+    paper_cost = wmr_gym.make_objective("s_shape", sim={"dt": 0.1})(wmr_gym.PAPER_GAINS[None])[0]
+    assert row.history[0] == [1.0, paper_cost]  # the first evaluation is the warm start

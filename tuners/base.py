@@ -239,7 +239,7 @@ class Tuner(ABC):
         from tuners.session import Session
 
         b = check_problem(bounds, budget)
-        x0 = self._check_x0(x0, b)
+        x0 = self.check_x0(x0, b)
         self.close()
         self.rng = np.random.default_rng(self.seed)
         self._x0 = x0
@@ -293,7 +293,7 @@ class Tuner(ABC):
         if session is not None:
             session.close()
 
-    def _check_x0(self, x0, bounds: np.ndarray) -> np.ndarray | None:
+    def check_x0(self, x0, bounds: np.ndarray) -> np.ndarray | None:
         """x0 as a (k, d) array inside the bounds (clipped, with a warning), or None; ValueError if malformed."""
         if x0 is None:
             return None
@@ -350,11 +350,21 @@ class Tuner(ABC):
 
         return state_dict(self, self._live())
 
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        """Restore a run from :meth:`state_dict`, in this or another process, to go on asking and telling."""
+    def load_state_dict(
+        self,
+        state: dict[str, Any],
+        *,
+        objective: Objective | None = None,
+        progress: Callable[[int], None] | None = None,
+    ) -> None:
+        """Restore a run from :meth:`state_dict`, in this or another process, to go on asking and telling.
+
+        ``objective`` and ``progress`` as for :meth:`start` (give the same ``objective`` the run was started
+        with, if any, so that a tuner with a native path takes it again).
+        """
         from tuners.checkpoint import load_state_dict
 
-        load_state_dict(self, state)
+        load_state_dict(self, state, objective=objective, progress=progress)
 
     @abstractmethod
     def _minimize(self, objective: BudgetedObjective, bounds: np.ndarray) -> dict[str, Any] | None:

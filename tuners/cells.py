@@ -32,6 +32,10 @@ class CellSpec:
     problem: dict[str, Any] = field(default_factory=dict)
     plugins: tuple[str, ...] = ()  # modules to import first (they may register tuners), in any worker
     algorithm: str | None = None  # the registered tuner when ``tuner`` is a variant's label
+    x0: tuple[tuple[float, ...], ...] | None = None  # a warm start (part of the cell's identity)
+    checkpoint: str | None = None  # where the run's checkpoint is written (not part of the identity)
+    checkpoint_every: int = 0  # tells between checkpoints; 0: none
+    resume_checkpoint: bool = False  # continue from the checkpoint file if it exists
 
     @property
     def key(self) -> str:
@@ -44,6 +48,8 @@ class CellSpec:
             out["algorithm"] = self.algorithm
         if self.problem:
             out["problem"] = self.problem
+        if self.x0 is not None:
+            out["x0"] = [list(r) for r in self.x0]
         return out
 
 
@@ -55,10 +61,43 @@ def run_cell(spec: CellSpec, progress=None) -> LeaderboardRow:
         load_plugin(plugin)
     objective = make_objective(spec.task, **spec.problem)
     tuner = make_tuner(spec.algorithm or spec.tuner, seed=spec.seed, **spec.tuner_options)
-    result = tuner.minimize(objective, objective.bounds, spec.budget, progress=progress)
+    x0 = None if spec.x0 is None else np.array(spec.x0, dtype=float)
+    if spec.checkpoint_every > 0 and spec.checkpoint:
+        result = _run_with_checkpoints(spec, tuner, objective, x0, progress)
+    else:
+        result = tuner.minimize(objective, objective.bounds, spec.budget, x0=x0, progress=progress)
     return result_row(
         result, objective, tuner=spec.tuner, task=spec.task, seed=spec.seed, options=spec.recorded_options
     )
+
+
+def _run_with_checkpoints(spec: CellSpec, tuner, objective, x0, progress) -> TunerResult:
+    """The ask/tell loop of :meth:`Tuner.minimize`, saving a checkpoint every ``checkpoint_every`` tells.
+
+    With ``resume_checkpoint`` and a checkpoint on disk, the run continues from it
+    (replayed, :mod:`tuners.checkpoint`); the file is removed when the cell is done.
+    """
+    from pathlib import Path
+
+    from tuners.checkpoint import load, save
+
+    path = Path(spec.checkpoint)
+    if spec.resume_checkpoint and path.exists():
+        load(tuner, path, objective=objective, progress=progress)
+    else:
+        tuner.start(objective.bounds, spec.budget, x0=x0, progress=progress, objective=objective)
+    tells = 0
+    try:
+        while not tuner.done:
+            x = tuner.ask()
+            tuner.tell(x, objective(x))
+            tells += 1
+            if tells % spec.checkpoint_every == 0 and not tuner.done:
+                save(tuner, path)
+    finally:
+        tuner.close()
+    path.unlink(missing_ok=True)
+    return tuner.result()
 
 
 def result_row(

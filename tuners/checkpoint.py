@@ -48,7 +48,7 @@ def state_dict(tuner, session) -> dict[str, Any]:
     )
 
 
-def load_state_dict(tuner, state: dict[str, Any]) -> None:
+def load_state_dict(tuner, state: dict[str, Any], *, objective=None, progress=None) -> None:
     """Restore ``state`` into ``tuner`` (made with the same name and options) by replaying its tells."""
     if not isinstance(state, dict) or state.get("format") != FORMAT:
         raise ValueError(f"not a tuner checkpoint (no 'format': {FORMAT!r})")
@@ -61,7 +61,7 @@ def load_state_dict(tuner, state: dict[str, Any]) -> None:
         diff = sorted(k for k in set(ours) | set(state.get("options", {})) if ours.get(k) != state["options"].get(k))
         raise ValueError(f"the checkpoint's options differ from this tuner's in {diff}; make the tuner with them")
     x0 = None if state.get("x0") is None else _floats(state["x0"])
-    tuner.start(_floats(state["bounds"]), int(state["budget"]), x0=x0)
+    tuner.start(_floats(state["bounds"]), int(state["budget"]), x0=x0, objective=objective, progress=progress)
     for i, batch in enumerate(state.get("told", [])):
         x, cost = _floats(batch["x"]), np.array([float(c) for c in batch["cost"]], dtype=float)
         if tuner.done:
@@ -86,6 +86,6 @@ def save(tuner, path: str | os.PathLike) -> Path:
     return path
 
 
-def load(tuner, path: str | os.PathLike) -> None:
-    """``tuner.load_state_dict`` of the JSON file ``path``."""
-    tuner.load_state_dict(json.loads(Path(path).read_text(encoding="utf-8")))
+def load(tuner, path: str | os.PathLike, **kwargs) -> None:
+    """``tuner.load_state_dict`` of the JSON file ``path`` (``kwargs``: its ``objective`` and ``progress``)."""
+    tuner.load_state_dict(json.loads(Path(path).read_text(encoding="utf-8")), **kwargs)

@@ -19,7 +19,16 @@ message and exit with 2 before any work.
 from __future__ import annotations
 
 import argparse
+import hashlib
+import json
+import math
+import shutil
+import sys
+import warnings
+from dataclasses import replace
 from pathlib import Path
+
+import numpy as np
 
 from tuners.aggregate import aggregate_markdown, plot_profiles
 from tuners.anytime import anytime_markdown, plot_anytime
@@ -92,6 +101,20 @@ def build_parser() -> argparse.ArgumentParser:
         "(OUT/leaderboard.csv, a row per cell, and OUT/best_so_far.csv, best so far per evaluation), ioh "
         "(IOHprofiler files under OUT/ioh/, needs the 'bench' extra); comma-separated",
     )
+    p.add_argument(
+        "--x0",
+        default=None,
+        metavar="paper|FILE.json",
+        help="warm-start every tuner: 'paper' (the published gains) or a JSON list of gain vectors",
+    )
+    p.add_argument(
+        "--checkpoint-every",
+        type=int,
+        default=0,
+        metavar="N",
+        help="write each running cell's checkpoint every N tells (OUT/checkpoints/); --resume continues a cell "
+        "from its checkpoint; 0: none",
+    )
     add_run_arguments(p)
     return p
 
@@ -156,30 +179,84 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, list[CellSpec]]:
         except ImportError:
             parser.error("--export ioh needs the 'ioh' package: pip install -e '.[bench]'")
     problem = {"sim": {"dt": args.dt}} if args.dt is not None else {}
-    settings = {}
-    for tuner in tuners:  # every tuner built once here, with its options: bad options exit 2 before any work
-        algorithm, opts = variants.get(tuner, (tuner, {}))
-        opts = dict(opts)
-        if args.population is not None and "population" in tuner_class(algorithm)(seed=0).options:
-            opts.setdefault("population", args.population)
-        try:
-            make_tuner(algorithm, seed=0, **opts)
-        except ValueError as exc:
-            parser.error(f"--tuners {tuner}: {exc}")
-        settings[tuner] = (algorithm, opts)
+    x0 = read_x0(parser, args.x0)
+    if args.checkpoint_every < 0:
+        parser.error(f"--checkpoint-every must be >= 0 (0: no checkpoints), got {args.checkpoint_every}")
+    settings = _tuner_settings(parser, tuners, variants, args.population, x0)
     cells = []
     for task in tasks:
         for budget in budgets:
             for tuner in tuners:
                 algorithm, opts = settings[tuner]
                 for seed in seeds:
-                    cells.append(CellSpec(tuner, task, seed, budget, opts, problem, tuple(plugins), algorithm))
+                    cell = CellSpec(tuner, task, seed, budget, opts, problem, tuple(plugins), algorithm, x0)
+                    cells.append(_with_checkpoints(cell, Path(args.out), args))
     return args, cells
+
+
+def read_x0(parser: argparse.ArgumentParser, text: str | None) -> tuple[tuple[float, ...], ...] | None:
+    """--x0: "paper" (the published gains as 11, ``wmr_gym.PAPER_GAINS``) or a JSON file of (k, 11) rows."""
+    from wmr_gym import GAIN_NAMES, PAPER_GAINS
+
+    if not text:
+        return None
+    if text == "paper":
+        rows = [PAPER_GAINS.tolist()]
+    else:
+        try:
+            data = json.loads(Path(text).read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            parser.error(f"--x0 {text}: cannot read it as JSON ({exc})")
+        rows = data.get("x0") if isinstance(data, dict) else data
+        rows = [rows] if isinstance(rows, list) and rows and not isinstance(rows[0], list) else rows
+        good = isinstance(rows, list) and rows and all(isinstance(r, list) for r in rows)
+        if not good or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for r in rows for v in r):
+            parser.error(f'--x0 {text}: expected a list of gain vectors (or {{"x0": [...]}}), numbers only')
+        widths = sorted({len(r) for r in rows})
+        if widths != [len(GAIN_NAMES)]:
+            parser.error(f"--x0 {text}: rows of width {widths}; the gain vector has width {len(GAIN_NAMES)}")
+        if not all(math.isfinite(v) for r in rows for v in r):
+            parser.error(f"--x0 {text}: non-finite entries")
+    return tuple(tuple(float(v) for v in r) for r in rows)
+
+
+def _tuner_settings(parser, tuners: list[str], variants: dict, population: int | None, x0) -> dict:
+    """(algorithm, options) per label; each tuner built once here with its options and warm start."""
+    from wmr_gym import DEFAULT_GAIN_BOUNDS
+
+    settings = {}
+    for tuner in tuners:
+        algorithm, opts = variants.get(tuner, (tuner, {}))
+        opts = dict(opts)
+        if population is not None and "population" in tuner_class(algorithm)(seed=0).options:
+            opts.setdefault("population", population)
+        try:
+            built = make_tuner(algorithm, seed=0, **opts)
+            if x0 is not None:
+                with warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always")
+                    built.check_x0(np.array(x0), np.array(DEFAULT_GAIN_BOUNDS))
+                for w in caught[:1] if tuner == tuners[0] else []:
+                    print(f"note: --x0: {w.message}", file=sys.stderr)
+        except ValueError as exc:
+            parser.error(f"--tuners {tuner}: {exc}")
+        settings[tuner] = (algorithm, opts)
+    return settings
+
+
+def _with_checkpoints(cell: CellSpec, out: Path, args) -> CellSpec:
+    """The cell with its checkpoint file under ``out/checkpoints/`` when --checkpoint-every is set."""
+    if not args.checkpoint_every:
+        return cell
+    name = hashlib.sha1(cell.key.encode()).hexdigest()[:16]
+    path = str(out / CHECKPOINTS / f"{name}.json")
+    return replace(cell, checkpoint=path, checkpoint_every=args.checkpoint_every, resume_checkpoint=args.resume)
 
 
 #: What the report derives from the store; removed on --fresh, so no figure of an earlier grid outlives it.
 REPORT_FILES = ("summary.md", "summary.csv", "convergence_*.png", "ecdf_*.png", "fixed_budget_*.png", "profiles_*.png")
 STORE_NAME = "leaderboard.sqlite"
+CHECKPOINTS = "checkpoints"
 
 
 def _report(rows: list[LeaderboardRow], out: Path) -> str:
@@ -204,6 +281,7 @@ def run(args: argparse.Namespace, cells: list[CellSpec]) -> int:
         for pattern in REPORT_FILES:
             for stale in out.glob(pattern):
                 stale.unlink()
+        shutil.rmtree(out / CHECKPOINTS, ignore_errors=True)
     outcome = run_grid(cells, out, STORE_NAME, args, runner=run_cell)
     if outcome.report is None:
         return outcome.code

@@ -99,7 +99,7 @@ def _objective(context, sim):
 
 
 def run(args) -> list[dict]:
-    from wmr_gym import PAPER_HYBRID_PARAMS, make_objective
+    from wmr_gym import PAPER_GAINS, make_objective
     from wmr_gym.contexts import ContextDistribution
 
     sim = {"dt": args.dt}
@@ -146,8 +146,7 @@ def run(args) -> list[dict]:
     nominal = make_objective("s_shape", sim=sim)
     res = make_tuner("igwo", seed=args.seed, population=20).minimize(nominal, nominal.bounds, args.nominal_budget)
     record("IGWO on nominal S-shape", res.evaluations, 1, [_objective(c, sim)(res.best_x[None])[0] for c in held_out])
-    p = PAPER_HYBRID_PARAMS
-    g_paper = np.r_[p[:9], (p[9] + p[10]) / 2, (p[11] + p[12]) / 2]
+    g_paper = PAPER_GAINS
     record("paper's gains", 0, 1, [_objective(c, sim)(g_paper[None])[0] for c in held_out])
     print(f"done in {time.perf_counter() - t0:.1f} s")
     _write(Path(args.out), rows, per_context, m)

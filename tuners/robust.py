@@ -67,15 +67,14 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
-    from wmr_gym import PAPER_HYBRID_PARAMS, make_objective
+    from wmr_gym import PAPER_GAINS, make_objective
     from wmr_gym.objective import make_robust_objective
 
     budget, seeds, dt = args.budget, args.seeds, args.dt
     sim = {"dt": dt}
     nominal = make_objective(args.task, sim=sim)
     test = make_robust_objective(args.task, scenarios=args.scenarios, k=args.test_k, seed=10_000, sim=sim)
-    pp = PAPER_HYBRID_PARAMS
-    paper = np.r_[pp[:9], (pp[9] + pp[10]) / 2, (pp[11] + pp[12]) / 2]
+    paper = PAPER_GAINS
     rows = []
     t0 = time.perf_counter()
 

@@ -16,7 +16,7 @@ from wmr_gym.controllers import (
     controller_spec,
     register_controller,
 )
-from wmr_gym.gains import DEFAULT_GAIN_BOUNDS, GAIN_NAMES, PAPER_HYBRID_PARAMS
+from wmr_gym.gains import DEFAULT_GAIN_BOUNDS, GAIN_NAMES, PAPER_GAINS, PAPER_HYBRID_PARAMS
 from wmr_gym.objective import Objective, make_objective
 from wmr_gym.problem import PROBLEM_VERSION, TuningProblem, make_problem
 from wmr_gym.simulator import SimResult, Traces, simulate
@@ -39,6 +39,7 @@ __all__ = [
     "GAIN_NAMES",
     "DEFAULT_GAIN_BOUNDS",
     "PAPER_HYBRID_PARAMS",
+    "PAPER_GAINS",
     "Objective",
     "make_objective",
     "TuningProblem",

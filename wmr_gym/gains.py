@@ -32,6 +32,7 @@ __all__ = [
     "HYBRID_PARAM_NAMES",
     "DEFAULT_GAIN_BOUNDS",
     "PAPER_HYBRID_PARAMS",
+    "PAPER_GAINS",
     "expand_gains",
     "action_to_gains",
     "gains_to_action",
@@ -72,6 +73,15 @@ DEFAULT_GAIN_BOUNDS: tuple[tuple[float, float], ...] = (
 PAPER_HYBRID_PARAMS: np.ndarray = np.array(
     [0.8215, 0.09875, 0.3265, 0.02267, 0.0] + [2.895, 5.1181, 1.1147, 4.6028] + [12.5569, 11.2897, 3.6584, 7.5619]
 )
+
+
+#: The published values as the 11 tuned gains (each R pair by its mean; the paper's pairs differ, so this
+#: is the nearest symmetric-R point, used as a warm start and a reference, not the published controller).
+PAPER_GAINS: np.ndarray = np.r_[
+    PAPER_HYBRID_PARAMS[:9],
+    (PAPER_HYBRID_PARAMS[9] + PAPER_HYBRID_PARAMS[10]) / 2,
+    (PAPER_HYBRID_PARAMS[11] + PAPER_HYBRID_PARAMS[12]) / 2,
+]
 
 
 def expand_gains(gains: np.ndarray) -> np.ndarray:
