@@ -81,6 +81,7 @@ def test_anytime_table_and_plots(tmp_path):
     assert all(p.stat().st_size > 0 for p in paths)
 
 
+@pytest.mark.slow
 def test_compare_exports_ioh_files_that_iohinspector_reads_back(tmp_path):
     import iohinspector as ii  # the 'bench' extra, part of the test install
     import polars as pl

@@ -5,8 +5,11 @@ import pytest
 from tuners import available_tuners, make_tuner
 from tuners.testing import CHECKS
 
+SLOW_TUNERS = {"tpe", "optuna_cmaes"}  # their own computation: TPE ~28 s per 1,000 trials in 11 dimensions
+NAMES = [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_TUNERS else n for n in available_tuners()]
+
 
 @pytest.mark.parametrize("check", CHECKS, ids=[c.__name__ for c in CHECKS])
-@pytest.mark.parametrize("name", available_tuners())
+@pytest.mark.parametrize("name", NAMES)
 def test_tuner_conforms(name, check):
     check(lambda seed: make_tuner(name, seed=seed))

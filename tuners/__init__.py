@@ -34,6 +34,21 @@ def _ppo(seed: int = 0, **options) -> Tuner:
     return PPOTuner(seed=seed, **options)
 
 
+def _tpe(seed: int = 0, **options) -> Tuner:
+    # imported on first use: Optuna is the optional `hpo` extra
+    from tuners.optuna_tuners import TPETuner
+
+    return TPETuner(seed=seed, **options)
+
+
+def _optuna_cmaes(seed: int = 0, **options) -> Tuner:
+    from tuners.optuna_tuners import OptunaCmaEsTuner
+
+    return OptunaCmaEsTuner(seed=seed, **options)
+
+
 for _cls in (IGWO, GWO, PSO, CMAES, DifferentialEvolution, RandomSearch, SobolSearch):
     register_tuner(_cls.name, _cls)
 register_tuner("ppo", _ppo)
+register_tuner("tpe", _tpe)
+register_tuner("optuna_cmaes", _optuna_cmaes)
