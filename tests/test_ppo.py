@@ -62,3 +62,46 @@ def test_sb3_adapter_trains_ppo_on_gym_make_vec_wmrtrack():
     adapter.step_async(np.zeros((4, 11)))
     _, rewards, _, _ = adapter.step_wait()  # 24 used: the third batch no longer fits
     assert budget.used == 24 and adapter.exhausted and np.all(rewards == 0)
+
+
+def test_ppo_passes_policy_kwargs_and_callbacks_to_sb3():
+    import torch
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Count(BaseCallback):
+        calls = 0
+
+        def _on_step(self) -> bool:
+            Count.calls += 1
+            return True
+
+    tuner = make_tuner(
+        "ppo",
+        seed=0,
+        n_envs=8,
+        n_steps=2,
+        policy_kwargs={"activation_fn": torch.nn.ReLU},
+        callbacks=[Count()],
+    )
+    result = tuner.minimize(sphere, np.tile([-1.0, 1.0], (3, 1)), 50)
+    assert Count.calls > 0 and result.evaluations <= 50
+    assert result.options["policy_kwargs"] == {"activation_fn": "torch.nn.modules.activation.ReLU"}
+    assert result.options["callbacks"] == ["Count"]
+    import pytest
+
+    with pytest.raises(ValueError, match="callbacks"):
+        make_tuner("ppo", callbacks=Count())
+
+
+def test_ppo_writes_a_tensorboard_log_or_says_what_it_needs(tmp_path):
+    import importlib.util
+
+    import pytest
+
+    if importlib.util.find_spec("tensorboard") is None:
+        with pytest.raises(ValueError, match="pip install tensorboard"):
+            make_tuner("ppo", tensorboard_log=str(tmp_path))
+        return
+    tuner = make_tuner("ppo", seed=0, n_envs=8, n_steps=2, tensorboard_log=str(tmp_path / "tb"))
+    tuner.minimize(sphere, np.tile([-1.0, 1.0], (3, 1)), 50)
+    assert any((tmp_path / "tb").rglob("events.out.tfevents.*")), "no tensorboard log written"

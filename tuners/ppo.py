@@ -40,6 +40,20 @@ class PPOTuner(Tuner):
     to diverged runs). Rollouts are whole: a budget that leaves less than a whole
     rollout after the last one stays unused (``evaluations`` tells).
 
+    Passed through to stable-baselines3: ``policy_kwargs`` (a dict merged over the
+    two above, e.g. ``{"activation_fn": torch.nn.ReLU}``), ``tensorboard_log`` (a
+    folder: SB3 logs the training there) and ``callbacks`` (a list of SB3
+    callbacks, run after the budget's own stop callback). These are not recorded in
+    a leaderboard cell's key beyond their repr.
+
+    Warm start: the rows of ``x0`` are evaluated first (they count in the budget
+    and can be the best point); the policy itself is not seeded with them.
+
+    Ask/tell: without a known ``wmr_gym`` objective every rollout is one ask of
+    ``n_envs`` points; with one (``minimize``) PPO trains on the native vector env
+    and asks only for the final policy's mean, so a checkpoint then holds no
+    training (use SB3's own ``model.save`` through a callback for that).
+
     SB3 seeds Python's, numpy's and torch's global RNGs; the tuner restores them
     afterwards, and runs torch on one CPU thread (restored too).
     """
@@ -56,6 +70,9 @@ class PPOTuner(Tuner):
         "log_std_init": -0.7,
         "net_arch": (32, 32),
         "reward_shape": "rank",
+        "policy_kwargs": None,
+        "tensorboard_log": None,
+        "callbacks": None,
     }
 
     def _check_options(self, options: dict[str, Any]) -> None:
@@ -70,6 +87,35 @@ class PPOTuner(Tuner):
             raise ValueError(f"option 'net_arch' must be a sequence of positive ints, got {arch!r}")
         if options["reward_shape"] not in REWARD_SHAPES:
             raise ValueError(f"option 'reward_shape' must be one of {list(REWARD_SHAPES)}")
+        if options["policy_kwargs"] is not None and not isinstance(options["policy_kwargs"], dict):
+            raise ValueError(f"option 'policy_kwargs' must be a dict, got {options['policy_kwargs']!r}")
+        if options["tensorboard_log"] is not None:
+            if not isinstance(options["tensorboard_log"], str):
+                raise ValueError(f"option 'tensorboard_log' must be a folder name, got {options['tensorboard_log']!r}")
+            import importlib.util
+
+            if importlib.util.find_spec("tensorboard") is None:
+                raise ValueError("option 'tensorboard_log' needs the tensorboard package: pip install tensorboard")
+        callbacks = options["callbacks"]
+        if callbacks is not None and not isinstance(callbacks, (list, tuple)):
+            raise ValueError("option 'callbacks' must be a list of stable-baselines3 callbacks")
+
+    def get_options(self) -> dict[str, Any]:
+        """The options, with callbacks and classes in ``policy_kwargs`` named (so that they can be stored)."""
+
+        def named(v):
+            if isinstance(v, type):
+                return f"{v.__module__}.{v.__qualname__}"
+            if isinstance(v, dict):
+                return {k: named(x) for k, x in v.items()}
+            if isinstance(v, (list, tuple)):
+                return [named(x) for x in v]
+            return v if isinstance(v, (str, int, float, bool, type(None))) else type(v).__name__
+
+        out = super().get_options()
+        out["callbacks"] = named(out["callbacks"])
+        out["policy_kwargs"] = named(out["policy_kwargs"])
+        return out
 
     def _vector_env(self, f: BudgetedObjective, n_envs: int):
         """WMRTrack-v0's native vector env for a wmr_gym objective, else an ObjectiveVectorEnv."""
@@ -117,10 +163,15 @@ class PPOTuner(Tuner):
                     gae_lambda=1.0,
                     clip_range=o["clip_range"],
                     ent_coef=o["ent_coef"],
-                    policy_kwargs={"net_arch": list(o["net_arch"]), "log_std_init": o["log_std_init"]},
+                    policy_kwargs={
+                        "net_arch": list(o["net_arch"]),
+                        "log_std_init": o["log_std_init"],
+                        **(o["policy_kwargs"] or {}),
+                    },
                     seed=int(self.rng.integers(2**31 - 1)),
                     device="cpu",
                     verbose=0,
+                    tensorboard_log=o["tensorboard_log"],
                 )
 
                 class StopWhenExhausted(BaseCallback):
@@ -128,7 +179,8 @@ class PPOTuner(Tuner):
                         return not venv.exhausted
 
                 if rollouts > 0:
-                    model.learn(total_timesteps=rollouts * rollout, callback=StopWhenExhausted())
+                    callback = [StopWhenExhausted(), *(o["callbacks"] or [])]
+                    model.learn(total_timesteps=rollouts * rollout, callback=callback)
                 obs = np.zeros((1, *venv.observation_space.shape), dtype=np.float32)
                 if key == "gains":
                     obs = venv.env.reset()[0][:1]
