@@ -1,0 +1,1 @@
+"""Our tuners inside other frameworks: an Optuna sampler (:mod:`tuners.integrations.optuna`)."""
