@@ -29,6 +29,11 @@ EXPECTED = {
     ),
     "02_paper_reproduction": (5, [], ["All baselines on all tasks", "Which of the paper"]),
     "03_rl_vs_metaheuristics": (1, [(rf"cost {NUMBER}", 1e-7, 1.0)], ["igwo", "ppo"]),
+    "07_hardware_in_the_loop": (
+        1,
+        [(rf"checkpoint after 8 batches, {NUMBER} episodes", 80, 80), (rf"best cost {NUMBER}", 1e-6, 1e-2)],
+        ["same as an uninterrupted run: True"],
+    ),
     "04_beyond_the_paper": (
         1,
         [

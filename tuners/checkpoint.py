@@ -42,7 +42,7 @@ def state_dict(tuner, session) -> dict[str, Any]:
             "budget": session.counter.budget,
             "x0": tuner._x0,
             "told": [{"x": x, "cost": c} for x, c in zip(session.log_x, session.log_cost, strict=True)],
-            "evaluations": session.counter.used,
+            "evaluations": int(sum(len(c) for c in session.log_cost)),  # told so far (not the pending ask)
             "done": session.finished,
         }
     )
