@@ -11,7 +11,9 @@ Results go to ``--out`` (default ``runs/compare``):
 * ``convergence_<task>_<budget>.png`` and the anytime figures, per grid.
 
 Interrupting (even with ``SIGKILL``) keeps every finished row; ``--resume`` then
-skips the stored cells. Several processes started on one ``--out`` (the later
+skips the stored cells (and, with ``--checkpoint-every N``, continues a cell that
+was cut short from its checkpoint). ``--x0 paper`` (or ``FILE.json``) warm-starts
+every tuner. Several processes started on one ``--out`` (the later
 ones with ``--resume``) share the cells and store each once. Bad flags print a
 message and exit with 2 before any work.
 """
