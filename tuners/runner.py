@@ -189,7 +189,9 @@ class _Executor:
         from joblib.externals.loky import get_reusable_executor
 
         # a pool broken by a dead worker is replaced here, at the next submission
-        return get_reusable_executor(max_workers=self.capacity, env=WORKER_ENV).submit(fn, cell)
+        # idle workers live 10 min (loky's default, 10 s, retires a worker between two long cells of another)
+        executor = get_reusable_executor(max_workers=self.capacity, env=WORKER_ENV, timeout=600)
+        return executor.submit(fn, cell)
 
     def refresh_capacity(self) -> None:
         if self.client is not None:  # workers may join or leave a cluster
