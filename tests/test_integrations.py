@@ -40,3 +40,21 @@ def test_the_sampler_refuses_what_it_cannot_search():
         IGWOSampler({"k": IntDistribution(0, 3)}, budget=10)
     with pytest.raises(ValueError, match="float distributions"):
         IGWOSampler({"k": FloatDistribution(1e-3, 1.0, log=True)}, budget=10)
+
+
+@pytest.mark.parametrize("name", ["igwo", "gwo", "pso"])
+def test_a_nevergrad_run_of_100_evaluations_runs_the_pack_as_the_tuner_would(name):
+    ng = pytest.importorskip("nevergrad")
+    import tuners.integrations.nevergrad  # noqa: F401  (registers the optimizers)
+
+    objective = wmr_gym.make_objective("circle", sim={"dt": 0.1})
+    lo, hi = objective.bounds.T
+    param = ng.p.Array(shape=(11,), lower=lo, upper=hi)
+    param.random_state = np.random.RandomState(5)
+    opt = ng.optimizers.registry[f"WMRTrack{name.upper()}"](parametrization=param, budget=100)
+    best = opt.minimize(lambda x: float(objective(x[None])[0]))
+    seed = int(np.random.RandomState(5).randint(2**31 - 1))  # the seed the optimizer drew
+    one_by_one = lambda x: np.concatenate([objective(row[None]) for row in x])  # noqa: E731
+    direct = make_tuner(name, seed=seed).minimize(one_by_one, objective.bounds, 100)
+    assert np.array_equal(opt.tuner_result().best_x, direct.best_x)
+    assert float(objective(best.value[None])[0]) >= direct.best_cost  # Nevergrad's recommendation is one it saw

@@ -1,1 +1,1 @@
-"""Our tuners inside other frameworks: an Optuna sampler (:mod:`tuners.integrations.optuna`)."""
+"""Our tuners inside other frameworks: Optuna samplers (:mod:`.optuna`) and Nevergrad optimizers (:mod:`.nevergrad`)."""
