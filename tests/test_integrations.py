@@ -1,4 +1,4 @@
-"""Our tuners from inside Optuna: a 100-trial study on the robot's objective."""
+"""Our tuners from inside Optuna and Nevergrad: 100-trial runs on the robot's objective."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ from tuners import make_tuner  # noqa: E402
 from tuners.integrations.optuna import GWOSampler, IGWOSampler, PSOSampler, search_space_of  # noqa: E402
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sampler_class, name", [(IGWOSampler, "igwo"), (GWOSampler, "gwo"), (PSOSampler, "pso")])
 def test_a_100_trial_study_runs_the_pack_as_the_tuner_would(sampler_class, name):
     objective = wmr_gym.make_objective("circle", sim={"dt": 0.1})
@@ -42,6 +43,7 @@ def test_the_sampler_refuses_what_it_cannot_search():
         IGWOSampler({"k": FloatDistribution(1e-3, 1.0, log=True)}, budget=10)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["igwo", "gwo", "pso"])
 def test_a_nevergrad_run_of_100_evaluations_runs_the_pack_as_the_tuner_would(name):
     ng = pytest.importorskip("nevergrad")
