@@ -190,18 +190,23 @@ class _Executor:
 
         # a pool broken by a dead worker is replaced here, at the next submission
         # idle workers live 10 min (loky's default, 10 s, retires a worker between two long cells of another)
-        executor = get_reusable_executor(max_workers=self.capacity, env=WORKER_ENV, timeout=600)
-        return executor.submit(fn, cell)
+        self.pool = get_reusable_executor(max_workers=self.capacity, env=WORKER_ENV, timeout=600)
+        return self.pool.submit(fn, cell)
 
     def refresh_capacity(self) -> None:
         if self.client is not None:  # workers may join or leave a cluster
             self.capacity = max(1, 2 * sum(self.client.nthreads().values()))
 
-    def shutdown(self) -> None:
+    def shutdown(self, interrupted: bool = False) -> None:
+        """Close a Dask client; on an interrupt, also end the worker processes at once (their cells are lost,
+        their claims released), so that the process exits without waiting for them."""
         if self.client is not None:
             self.client.close()
             if self.cluster is not None:
                 self.cluster.close()
+        pool = getattr(self, "pool", None)
+        if interrupted and pool is not None:
+            pool.shutdown(wait=False, kill_workers=True)
 
 
 def _worker_died(exc: BaseException) -> bool:
@@ -261,6 +266,7 @@ def run_cells(
     heartbeat.start()
     bar = tqdm(total=len(todo), desc="cells", unit="cell", disable=not config.progress, file=sys.stderr)
     in_flight: dict[cf.Future, object] = {}
+    interrupted = False
     attempts: Counter[str] = Counter()
     waiting_said = False
     try:
@@ -295,11 +301,12 @@ def run_cells(
     except BaseException:  # the claims taken, a cell interrupted inside an inline submit included
         with heartbeat.lock:
             store.release(list(heartbeat.held))
+        interrupted = True
         raise
     finally:
         heartbeat.stop.set()
         bar.close()
-        executor.shutdown()
+        executor.shutdown(interrupted)
     stored = store.keys()
     report.by_others = sum(c.key in stored for c in todo) - report.ran
     report.wall_time = time.perf_counter() - t0
