@@ -271,15 +271,7 @@ def run_cells(
     waiting_said = False
     try:
         while True:
-            executor.refresh_capacity()
-            free = executor.capacity - len(in_flight)
-            busy = {c.key for c in in_flight.values()} | set(report.failed)
-            if free > 0:
-                candidates = [c.key for c in todo if c.key not in busy]
-                for key in store.claim(candidates, limit=free) if candidates else []:
-                    with heartbeat.lock:
-                        heartbeat.held.add(key)
-                    in_flight[executor.submit(runner, grid[key])] = grid[key]
+            _fill(executor, store, heartbeat, todo, grid, in_flight, report, runner)
             stored = store.keys()
             bar.n = sum(c.key in stored for c in todo) + len(report.failed)
             bar.refresh()
@@ -313,6 +305,18 @@ def run_cells(
     return report
 
 
+def _fill(executor, store, heartbeat, todo, grid, in_flight, report, runner) -> None:
+    """Claim and submit cells until ``executor.capacity`` are in flight (an inline executor runs them now)."""
+    executor.refresh_capacity()
+    free = executor.capacity - len(in_flight)
+    busy = {c.key for c in in_flight.values()} | set(report.failed)
+    candidates = [c.key for c in todo if c.key not in busy] if free > 0 else []
+    for key in store.claim(candidates, limit=free) if candidates else []:
+        with heartbeat.lock:
+            heartbeat.held.add(key)
+        in_flight[executor.submit(runner, grid[key])] = grid[key]
+
+
 def _collect(future: cf.Future, cell, store: ResultStore, report: RunReport, attempts: Counter, retries: int) -> None:
     """Store a finished cell's row, or release it for a retry, or record its failure."""
     try:
@@ -324,6 +328,11 @@ def _collect(future: cf.Future, cell, store: ResultStore, report: RunReport, att
             _say(f"a worker died running {cell.key}; running it again")
             return
         report.failed[cell.key] = f"{type(exc).__name__}: {exc}"
+        _say(f"cell {cell.key} failed: {report.failed[cell.key]}")
+        return
+    if row.key != cell.key:  # a runner bug: its row would never count as this cell's, and the run would wait
+        store.release([cell.key])
+        report.failed[cell.key] = f"the runner returned a row with key {row.key!r}, not the cell's"
         _say(f"cell {cell.key} failed: {report.failed[cell.key]}")
         return
     if store.put(row):
