@@ -100,7 +100,7 @@ def test_a_row_of_a_store_that_predates_the_problem_version_is_version_1(tmp_pat
 def test_exports_round_trip(tmp_path):
     store = ResultStore(tmp_path / "s.sqlite")
     store.extend([row(seed=0), row(seed=1, cost=float("inf"))])
-    paths = export(store.rows(), ["jsonl", "csv"], tmp_path, store=store)
+    paths = export(store.rows(), ["jsonl", "csv"], tmp_path)
     assert [p.name for p in paths] == ["leaderboard.jsonl", "leaderboard.csv", "best_so_far.csv"]
     back = LeaderboardStore(tmp_path / "leaderboard.jsonl").rows()
     assert [r.key for r in back] == [r.key for r in store.rows()] and back[1].best_cost == float("inf")

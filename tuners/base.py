@@ -242,7 +242,6 @@ class Tuner(ABC):
         x0 = self.check_x0(x0, b)
         self.close()
         self.rng = np.random.default_rng(self.seed)
-        self._x0 = x0
         self._session = Session(self, b, int(budget), x0, progress, objective)
 
     def _live(self):
@@ -284,7 +283,7 @@ class Tuner(ABC):
             name=self.name,
             options=self.get_options(),
             budget=counter.budget,
-            extra={**session.extra, **({"x0_rows": len(self._x0)} if self._x0 is not None else {})},
+            extra={**session.extra, **({"x0_rows": len(session.f.x0)} if session.f.x0 is not None else {})},
         )
 
     def close(self) -> None:

@@ -40,7 +40,7 @@ def state_dict(tuner, session) -> dict[str, Any]:
             "options": tuner.get_options(),
             "bounds": session.bounds,
             "budget": session.counter.budget,
-            "x0": tuner._x0,
+            "x0": session.f.x0,
             "told": [{"x": x, "cost": c} for x, c in zip(session.log_x, session.log_cost, strict=True)],
             "evaluations": int(sum(len(c) for c in session.log_cost)),  # told so far (not the pending ask)
             "done": session.finished,

@@ -234,15 +234,16 @@ def _tuner_settings(parser, tuners: list[str], variants: dict, population: int |
             opts.setdefault("population", population)
         try:
             built = make_tuner(algorithm, seed=0, **opts)
-            if x0 is not None:
-                with warnings.catch_warnings(record=True) as caught:
-                    warnings.simplefilter("always")
+            if x0 is not None:  # the row limit is each tuner's; the clipping note is said once, below
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
                     built.check_x0(np.array(x0), np.array(DEFAULT_GAIN_BOUNDS))
-                for w in caught[:1] if tuner == tuners[0] else []:
-                    print(f"note: --x0: {w.message}", file=sys.stderr)
         except ValueError as exc:
             parser.error(f"--tuners {tuner}: {exc}")
         settings[tuner] = (algorithm, opts)
+    lo, hi = np.array(DEFAULT_GAIN_BOUNDS).T
+    if x0 is not None and not np.all((np.array(x0) >= lo) & (np.array(x0) <= hi)):
+        print("note: --x0: rows outside the bounds are clipped into them", file=sys.stderr)
     return settings
 
 
@@ -295,7 +296,7 @@ def run(args: argparse.Namespace, cells: list[CellSpec]) -> int:
         print(f"the summary covers the whole store: also {len(grids)} (task, budget) grid(s) of earlier runs")
     report = outcome.report
     print(f"{report.ran} cells run in {report.wall_time:.1f} s; results in {out}/ (summary.md, summary.csv, *.png)")
-    for path in export(rows, args.export, out, store=outcome.store) if args.export else []:
+    for path in export(rows, args.export, out) if args.export else []:
         print(f"exported {path}")
     outcome.store.close()
     return outcome.code

@@ -132,7 +132,7 @@ def export_rows_csv(rows: list[LeaderboardRow], path: str | Path) -> Path:
     return path
 
 
-def export(rows: list[LeaderboardRow], formats: list[str], out: str | Path, store=None) -> list[Path]:
+def export(rows: list[LeaderboardRow], formats: list[str], out: str | Path) -> list[Path]:
     """Write each of ``formats``: "jsonl" -> ``out/leaderboard.jsonl`` (the rows as JSON lines), "csv" ->
     ``out/leaderboard.csv`` (a row per cell) and ``out/best_so_far.csv`` (a row per evaluation), "ioh" ->
     ``out/ioh/``."""
@@ -146,13 +146,10 @@ def export(rows: list[LeaderboardRow], formats: list[str], out: str | Path, stor
             shutil.rmtree(target)
         written += export_ioh(rows, target)
     if "jsonl" in formats:
-        target = Path(out) / "leaderboard.jsonl"
-        if store is not None:
-            written.append(store.export_jsonl(target))
-        else:
-            tmp = target.with_name(target.name + ".tmp")
-            tmp.write_text("".join(r.to_json() + "\n" for r in rows), encoding="utf-8")
-            written.append(tmp.replace(target))
+        target = Path(out) / "leaderboard.jsonl"  # written whole, then renamed over the old one
+        tmp = target.with_name(target.name + ".tmp")
+        tmp.write_text("".join(r.to_json() + "\n" for r in rows), encoding="utf-8")
+        written.append(tmp.replace(target))
     if "csv" in formats:
         written.append(export_rows_csv(rows, Path(out) / "leaderboard.csv"))
         written.append(export_tidy_csv(rows, Path(out) / "best_so_far.csv"))

@@ -154,7 +154,7 @@ class _Executor:
 
     def __init__(self, config: RunConfig) -> None:
         self.config = config
-        self.client = self.cluster = None
+        self.client = self.cluster = self.pool = None
         if config.scheduler is not None:
             self._start_dask()
         elif resolve_jobs(config.jobs) == 1:
@@ -204,9 +204,8 @@ class _Executor:
             self.client.close()
             if self.cluster is not None:
                 self.cluster.close()
-        pool = getattr(self, "pool", None)
-        if interrupted and pool is not None:
-            pool.shutdown(wait=False, kill_workers=True)
+        if interrupted and self.pool is not None:
+            self.pool.shutdown(wait=False, kill_workers=True)
 
 
 def _worker_died(exc: BaseException) -> bool:

@@ -237,16 +237,6 @@ class ResultStore:
         }
         return live & set(keys)
 
-    # --- export -----------------------------------------------------------------------------------------------
-
-    def export_jsonl(self, path: str | os.PathLike) -> Path:
-        """All rows as JSON lines (the format of earlier versions), written whole then renamed."""
-        path = Path(path)
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text("".join(r.to_json() + "\n" for r in self.rows()), encoding="utf-8")
-        os.replace(tmp, path)
-        return path
-
 
 def open_store(
     path: str | os.PathLike, *, resume: bool, fresh: bool, config: StoreConfig | None = None
