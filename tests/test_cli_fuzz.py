@@ -19,7 +19,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from baselines import reproduce
-from tuners import bbob, compare, contextual, robust
+from tuners import bbob, compare, contextual, limits, pareto, robust
 
 RUN_FLAGS = ["--jobs", "--resume", "--fresh", "--lease", "--store-journal", "--no-progress", "--out", "--help"]
 CLIS = {
@@ -36,6 +36,28 @@ CLIS = {
         robust.parse_args,
         ["--quick", "--task", "--scenarios", "--k", "--test-k", "--budget", "--seeds", "--dt", "--tuner", "--out"],
     ),
+    "limits": (
+        limits.parse_args,
+        ["--quick", "--controllers", "--tasks", "--limits", "--metric", "--settings", "--seeds", "--budget", "--tuner"],
+    ),
+    "pareto": (
+        pareto.parse_args,
+        [
+            "--quick",
+            "--tasks",
+            "--controller",
+            "--seeds",
+            "--nsga-evaluations",
+            "--nsga-population",
+            "--sweep",
+            "--sweep-budget",
+            "--tuner",
+            "--ref-cost",
+            "--ref-torque",
+            "--ref-effort",
+            "--scheduler",
+        ],
+    ),
     "contextual": (
         contextual.parse_args,
         ["--quick", "--episodes", "--tasks", "--budgets", "--nominal-budget", "--dt", "--seed", "--context-seed"],
@@ -45,6 +67,7 @@ VALUES = st.one_of(
     st.sampled_from(["", "0", "-1", "1", "2", "3", "7", "nan", "inf", "-inf", "1e300", "0.5", "1e-9", "99999999999"]),
     st.sampled_from(["0-2", "2-0", "0-", "-", ",", "0,,1", "1-3,5", "a-b", "0-99999999"]),
     st.sampled_from(["igwo", "igwo,igwo", "gwo,nope", "ppo", "de", "cma", "random", "circle", "s_shape,s_shape"]),
+    st.sampled_from(["bsc_fopid", "lqr_fopid,nope", "peak_force", "peak_speed", "penalty,saturating", "5,10", "5,-1"]),
     st.sampled_from(
         ["robust", "nominal", "jsonl,csv", "ioh", "parquet", "wal", "delete", "local", "tcp://127.0.0.1:9"]
     ),

@@ -29,6 +29,15 @@ EXPECTED = {
     ),
     "02_paper_reproduction": (5, [], ["All baselines on all tasks", "Which of the paper"]),
     "03_rl_vs_metaheuristics": (1, [(rf"cost {NUMBER}", 1e-7, 1.0)], ["igwo", "ppo"]),
+    "05_torque_limits": (
+        2,
+        [
+            (rf"peak torque {NUMBER} N m at t = 0.00 s", 60, 80),  # the paper's gains: 70.8 N m at start-up
+            (rf"feasibility: tracking cost {NUMBER}", 1e-7, 1.0),
+            (rf"saturating: tracking cost {NUMBER}", 1e-8, 1e-3),
+        ],
+        ["feasible True", "## s_shape, saturating", "Winner:"],
+    ),
     "07_hardware_in_the_loop": (
         1,
         [(rf"checkpoint after 8 batches, {NUMBER} episodes", 80, 80), (rf"best cost {NUMBER}", 1e-6, 1e-2)],

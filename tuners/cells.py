@@ -16,8 +16,12 @@ from tuners.base import TunerResult
 from tuners.leaderboard import LeaderboardRow, cell_key
 from tuners.provenance import provenance
 from tuners.registry import load_plugin, make_tuner
+from wmr_gym.constraints import CONSTRAINT_METRICS
 
-__all__ = ["CellSpec", "run_cell", "result_row"]
+__all__ = ["CellSpec", "PEAK_FIELDS", "run_cell", "result_row"]
+
+#: What a row's ``extra["peaks"]`` holds of the best run (wmr_gym.constraints.CONSTRAINT_METRICS).
+PEAK_FIELDS = CONSTRAINT_METRICS
 
 
 @dataclass(frozen=True)
@@ -109,11 +113,22 @@ def result_row(
     baseline objective); the re-simulation is outside the budget and must give
     the cost the tuner saw.
     """
-    check = objective.evaluate(result.best_x[None, :])
-    if not np.isclose(check.cost[0], result.best_cost, rtol=1e-9, atol=0):
-        raise RuntimeError(f"re-simulation of the best point gave {check.cost[0]}, the tuner saw {result.best_cost}")
+    best = result.best_x[None, :]
+    judged = objective.assess(best) if getattr(objective, "constraints", None) is not None else None
+    check = judged.result if judged is not None else objective.evaluate(best)
+    seen = judged.fitness[0] if judged is not None else check.cost[0]
+    if not np.isclose(seen, result.best_cost, rtol=1e-9, atol=0):
+        raise RuntimeError(f"re-simulation of the best point gave {seen}, the tuner saw {result.best_cost}")
     extra = dict(result.extra)
     extra["evaluations_per_second"] = result.evaluations_per_second
+    extra["peaks"] = {name: float(getattr(check, name)[0]) for name in PEAK_FIELDS}
+    if judged is not None:  # best_cost is the fitness; the tracking cost and the violations beside it
+        extra["constraints"] = {
+            **objective.constraints.as_dict(),
+            "tracking_cost": float(judged.cost[0]),
+            "feasible": bool(judged.feasible[0]),
+            "violations": judged.violation_dict(0),
+        }
     return LeaderboardRow(
         tuner=tuner,
         task=task,

@@ -198,3 +198,15 @@ def run_grid(cells: list, out: Path, store_name: str, args: argparse.Namespace, 
     for key, error in report.failed.items():
         print(f"failed: {key}: {error}", file=sys.stderr)
     return GridOutcome(store, report, 1 if report.failed else 0)
+
+
+def grid_rows(
+    cells: list, out: Path, store_name: str, args: argparse.Namespace, runner=None
+) -> tuple[dict | None, int]:
+    """:func:`run_grid`, then every stored row by key (None if the run stopped before a report: exit 2 or 130)."""
+    outcome = run_grid(cells, out, store_name, args, runner=runner)
+    if outcome.store is None or outcome.code == 130:
+        return None, outcome.code
+    rows = {r.key: r for r in outcome.store.rows()}
+    outcome.store.close()
+    return rows, outcome.code

@@ -125,6 +125,7 @@ class PPOTuner(Tuner):
         objective = f.target
         plain = isinstance(objective, Objective) and type(objective).__call__ is Objective.__call__
         plain = plain and type(objective).evaluate is Objective.evaluate  # a subclass's own cost is respected
+        plain = plain and objective.constraints is None  # the native env's reward would be the unconstrained cost
         if plain and np.array_equal(objective.bounds, f.bounds):
             return WMRTrackVectorEnv(n_envs, problem=objective.problem), "gains"
         return ObjectiveVectorEnv(f.objective, f.bounds, n_envs), "x"  # through the run's asks

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from wmr_gym.constraints import Assessment, Constraints, assess_result, make_constraints
 from wmr_gym.problem import TuningProblem, make_problem
 from wmr_gym.scenarios import Scenario, ScenarioDistribution, make_scenarios
 from wmr_gym.simulator import SimResult
@@ -27,17 +28,25 @@ class Objective:
     noise for every row (common random numbers, from ``seed``), so candidates
     compare fairly.
 
+    With ``constraints`` (:class:`wmr_gym.constraints.Constraints` or
+    ``{metric: limit}``, e.g. ``{"peak_torque": 10.0}``) a call returns each run's
+    *fitness* (Deb's feasibility rules by default, or a penalty; docs/design.md
+    §14) and :meth:`assess` gives the tracking cost and the violations beside it.
+    Without, fitness and cost are one.
+
     Attributes
     ----------
     bounds : ndarray (k, 2)
     problem : TuningProblem
     param_names : tuple of k str
+    constraints : Constraints or None
     """
 
-    def __init__(self, problem: TuningProblem, seed: int = 0) -> None:
+    def __init__(self, problem: TuningProblem, seed: int = 0, constraints=None) -> None:
         self.problem = problem
         self.bounds = problem.bounds.copy()
         self.seed = int(seed)
+        self.constraints: Constraints | None = make_constraints(constraints)
 
     @property
     def dim(self) -> int:
@@ -53,23 +62,31 @@ class Objective:
         seeds = [self.seed] * g.shape[0] if self.problem.plant.noisy else None
         return self.problem.evaluate(g, seeds=seeds, record=record)
 
+    def assess(self, gains: np.ndarray, *, record: bool = False) -> Assessment:
+        """Costs, constraint violations (none without constraints) and fitness of a batch."""
+        result = self.evaluate(gains, record=record)
+        return assess_result(result, self.constraints, self.problem.sim.worst_tracking_cost)
+
     def __call__(self, gains: np.ndarray) -> np.ndarray:
-        return self.evaluate(gains).cost
+        if self.constraints is None:
+            return self.evaluate(gains).cost
+        return self.assess(gains).fitness
 
     def __repr__(self) -> str:
         p = self.problem
-        return f"Objective(task={p.task.name!r}, controller={p.controller.name!r}, dt={p.sim.dt})"
+        limits = "" if self.constraints is None else f", constraints={dict(self.constraints.limits)}"
+        return f"Objective(task={p.task.name!r}, controller={p.controller.name!r}, dt={p.sim.dt}{limits})"
 
 
-def make_objective(task="s_shape", *, seed: int = 0, **options) -> Objective:
+def make_objective(task="s_shape", *, seed: int = 0, constraints=None, **options) -> Objective:
     """``make_objective(task=..., **options)`` with the options of ``gym.make("WMRTrack-v0")``.
 
     Options: controller (a registered name, default ``"lqr_fopid"``), robot, plant,
     controller_config, sim (dataclass or dict), bounds (k, 2), initial_offset (3,),
     task_kwargs, backend (``"compiled"`` or ``"numpy"``); ``seed`` fixes the noise of
-    a noisy plant.
+    a noisy plant; ``constraints`` (``{metric: limit}``, see :class:`Objective`).
     """
-    return Objective(make_problem(task, **options), seed=seed)
+    return Objective(make_problem(task, **options), seed=seed, constraints=constraints)
 
 
 RISKS = ("mean", "cvar")

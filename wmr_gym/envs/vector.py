@@ -25,7 +25,8 @@ class WMRTrackVectorEnv(VectorEnv):
     ``infos`` holds, per key, an array over the sub-envs (and Gymnasium's ``_key``
     masks): ``cost``, ``mse`` (N, 3), ``gains`` (N, k), ``diverged``,
     ``diverge_time``, ``peak_torque``, ``peak_force``, ``peak_speed``,
-    ``peak_turn_rate``, ``clipped`` (N, k) bool.
+    ``peak_turn_rate``, ``clipped`` (N, k) bool; with ``constraints``, also
+    ``fitness``, ``feasible`` and ``violations`` (``{metric: (N,)}``).
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.SAME_STEP}
@@ -69,7 +70,8 @@ class WMRTrackVectorEnv(VectorEnv):
         gains = action_to_gains(a, self.problem.bounds)
         episode_seeds = [int(rng.integers(2**63 - 1)) for rng in self._rngs]
         result = self.episodes.run(gains, self._contexts, episode_seeds)
-        rewards = reward_from_cost(result.cost, self.reward_mode).astype(np.float64)
+        judged = self._template.assess(result)
+        rewards = reward_from_cost(judged.fitness, self.reward_mode).astype(np.float64)
         n = self.num_envs
         infos = {
             "cost": result.cost.copy(),
@@ -83,6 +85,10 @@ class WMRTrackVectorEnv(VectorEnv):
             "peak_turn_rate": result.peak_turn_rate.copy(),
             "clipped": clipped,
         }
+        if self._template.constraints is not None:
+            infos["fitness"] = judged.fitness.copy()
+            infos["feasible"] = judged.feasible.copy()
+            infos["violations"] = {name: judged.violations[:, j].copy() for j, name in enumerate(judged.names)}
         for key in list(infos):
             infos["_" + key] = np.ones(n, dtype=bool)
         terminated = np.ones(n, dtype=bool)

@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from wmr_gym.constraints import Assessment, assess_result, make_constraints
 from wmr_gym.contexts import CONTEXT_FEATURES
 from wmr_gym.envs.episodes import EpisodeSource
 from wmr_gym.gains import action_to_gains
@@ -15,7 +16,7 @@ from wmr_gym.problem import TuningProblem, make_problem
 from wmr_gym.simulator import SimResult
 from wmr_gym.trajectories import FEATURE_NAMES
 
-__all__ = ["WMRTrackEnv", "REWARD_MODES", "check_action", "reward_from_cost", "step_info"]
+__all__ = ["WMRTrackEnv", "REWARD_MODES", "check_action", "constraint_info", "reward_from_cost", "step_info"]
 
 REWARD_MODES = ("cost", "log_cost")
 _COST_FLOOR = 1e-12
@@ -67,6 +68,15 @@ def step_info(
     }
 
 
+def constraint_info(judged: Assessment, i: int) -> dict[str, Any]:
+    """The constraint entries of run i's info dict."""
+    return {
+        "fitness": float(judged.fitness[i]),
+        "feasible": bool(judged.feasible[i]),
+        "violations": judged.violation_dict(i),
+    }
+
+
 class WMRTrackEnv(gym.Env):
     """Tune the gains of a tracking controller (the paper's LQR-FOPID by default), one closed loop per episode.
 
@@ -113,6 +123,12 @@ class WMRTrackEnv(gym.Env):
     ``diverged``, ``diverge_time``, ``peak_torque`` (N m), ``peak_force`` (N),
     ``peak_speed`` (m/s), ``peak_turn_rate`` (rad/s), ``clipped``.
 
+    With ``constraints`` (e.g. ``{"peak_torque": 10.0}``) the reward is made from
+    the run's fitness instead of its cost (Deb's feasibility rules by default, or
+    a penalty: :mod:`wmr_gym.constraints`), and ``info`` adds ``fitness``,
+    ``feasible`` and ``violations`` (``{metric: relative violation}``, 0 where
+    the limit holds).
+
     ## Starting State
 
     The robot starts at rest at the task's start pose (plus ``initial_offset``).
@@ -127,7 +143,7 @@ class WMRTrackEnv(gym.Env):
     gym.make("WMRTrack-v0", task="s_shape", controller="lqr_fopid", robot=None, plant=None,
              controller_config=None, sim=None, bounds=None, initial_offset=None,
              task_kwargs=None, reward_mode="cost", render_mode=None, problem=None,
-             scenarios=None, contexts=None, split="train", backend=None)
+             scenarios=None, contexts=None, split="train", backend=None, constraints=None)
     ```
 
     * ``task``: a registered task name (``wmr_gym.available_tasks()``) or a Task.
@@ -140,6 +156,8 @@ class WMRTrackEnv(gym.Env):
     * ``backend``: ``"compiled"`` (the default: one numba kernel) or ``"numpy"``
       (the readable reference); ``WMRTRACK_BACKEND`` sets the default.
     * ``initial_offset``: [dX, dY, dtheta] added to the start pose.
+    * ``constraints``: ``{metric: limit}`` (``wmr_gym.constraints.CONSTRAINT_METRICS``)
+      or a :class:`wmr_gym.constraints.Constraints` (see Rewards).
     * ``render_mode``: ``"rgb_array"`` for a picture of the last episode's path.
     * ``problem``: a prebuilt :class:`wmr_gym.TuningProblem` instead of the
       options above (what ``make_objective(...).problem`` holds).
@@ -175,6 +193,7 @@ class WMRTrackEnv(gym.Env):
         contexts=None,
         split: str = "train",
         backend: str | None = None,
+        constraints=None,
     ) -> None:
         if reward_mode not in REWARD_MODES:
             raise ValueError(f"unknown reward_mode {reward_mode!r}; valid: {list(REWARD_MODES)}")
@@ -201,6 +220,7 @@ class WMRTrackEnv(gym.Env):
         else:
             self.problem = make_problem(task, **options)
         self.reward_mode = reward_mode
+        self.constraints = make_constraints(constraints)
         self.render_mode = render_mode
         self.episodes = EpisodeSource(self.problem, scenarios, contexts, split)
         self.param_names = self.problem.controller.param_names
@@ -224,11 +244,18 @@ class WMRTrackEnv(gym.Env):
         episode_seed = int(self.np_random.integers(2**63 - 1))
         result = self.episodes.run(gains, [self.context], [episode_seed], record=self.render_mode is not None)
         self._traces = result.traces
-        reward = float(reward_from_cost(result.cost, self.reward_mode)[0])
+        judged = self.assess(result)
+        reward = float(reward_from_cost(judged.fitness, self.reward_mode)[0])
         info = step_info(result, 0, gains, clipped[None, :], self.param_names)
+        if self.constraints is not None:
+            info.update(constraint_info(judged, 0))
         if self.context is not None:
             info["context"] = self.context
         return self._obs.copy(), reward, True, False, info
+
+    def assess(self, result: SimResult) -> Assessment:
+        """A batch of runs judged against the env's constraints (none: fitness is the cost)."""
+        return assess_result(result, self.constraints, self.problem.sim.worst_tracking_cost)
 
     def render(self):
         if self.render_mode is None:
