@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from tuners.cells import CellSpec, run_cell
-from tuners.registry import make_tuner
+from tuners.registry import available_tuners, make_tuner
 from wmr_gym import make_objective
 from wmr_gym.constraints import CONSTRAINT_METRICS, Constraints, make_constraints
 
@@ -123,3 +123,12 @@ def test_ppo_under_constraints_minimises_the_fitness():
     a = f.assess(res.best_x[None])
     assert res.best_cost == a.fitness[0]
     assert not a.feasible[0] and a.fitness[0] != a.cost[0]  # so a tuner that saw the raw cost would differ
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", available_tuners())
+def test_every_tuner_reports_the_fitness_of_its_best_point(name):
+    f = make_objective("s_shape", controller=CTRL, sim={"dt": 0.05}, constraints={"peak_torque": 40.0})
+    res = make_tuner(name, seed=0).minimize(f, f.bounds, 64)
+    assert res.best_cost == f(res.best_x[None])[0]
+    assert res.best_cost == min(c for _, c in res.history.tolist())

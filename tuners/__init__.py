@@ -34,6 +34,18 @@ def _ppo(seed: int = 0, **options) -> Tuner:
     return PPOTuner(seed=seed, **options)
 
 
+def _sac(seed: int = 0, **options) -> Tuner:
+    from tuners.offpolicy import SACTuner
+
+    return SACTuner(seed=seed, **options)
+
+
+def _td3(seed: int = 0, **options) -> Tuner:
+    from tuners.offpolicy import TD3Tuner
+
+    return TD3Tuner(seed=seed, **options)
+
+
 def _tpe(seed: int = 0, **options) -> Tuner:
     # imported on first use: Optuna is the optional `hpo` extra
     from tuners.optuna_tuners import TPETuner
@@ -50,5 +62,7 @@ def _optuna_cmaes(seed: int = 0, **options) -> Tuner:
 for _cls in (IGWO, GWO, PSO, CMAES, DifferentialEvolution, RandomSearch, SobolSearch):
     register_tuner(_cls.name, _cls)
 register_tuner("ppo", _ppo)
+register_tuner("sac", _sac)
+register_tuner("td3", _td3)
 register_tuner("tpe", _tpe)
 register_tuner("optuna_cmaes", _optuna_cmaes)

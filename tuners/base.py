@@ -17,6 +17,7 @@ enforced in one place for all tuners, not trusted to each algorithm:
 
 from __future__ import annotations
 
+import time
 import warnings
 from abc import ABC, abstractmethod
 from collections.abc import Callable
@@ -50,7 +51,8 @@ class EvaluationBudget:
     resolution: the first evaluation, every evaluation that improved on the best
     (a batch's rows count in the order they were passed), and the end of every
     batch. So a best-so-far curve, a runtime to a target or an IOHprofiler log read
-    from it is exact to the evaluation.
+    from it is exact to the evaluation. ``history_seconds`` holds, beside each
+    entry, the wall-clock seconds since the budget was made (time to a target).
     """
 
     def __init__(self, budget: int, progress: Callable[[int], None] | None = None) -> None:
@@ -61,7 +63,9 @@ class EvaluationBudget:
         self.best_cost = np.inf
         self.best_x: np.ndarray | None = None
         self.history: list[tuple[int, float]] = []
+        self.history_seconds: list[float] = []
         self._progress = progress
+        self._t0 = time.perf_counter()
 
     @property
     def remaining(self) -> int:
@@ -78,16 +82,19 @@ class EvaluationBudget:
         if costs.size:
             start = self.used - costs.size  # evaluations before this batch
             best = self.best_cost
+            now = time.perf_counter() - self._t0
             for j, c in enumerate(costs):
                 if c < best or not self.history:
                     best = min(best, float(c))
                     self.history.append((start + j + 1, best))
+                    self.history_seconds.append(now)
             i = int(np.argmin(costs))
             if self.best_x is None or costs[i] < self.best_cost:
                 self.best_cost = float(costs[i])
                 self.best_x = np.array(x[i], dtype=float)
             if self.history[-1][0] != self.used:
                 self.history.append((self.used, self.best_cost))
+                self.history_seconds.append(now)
             if self._progress is not None:
                 self._progress(costs.size)
 
@@ -166,6 +173,8 @@ class TunerResult:
     budget : int
     extra : dict
         Tuner-specific outcomes (e.g. PPO's final policy).
+    history_seconds : ndarray (k,)
+        Wall-clock seconds of each history row since the run started.
     """
 
     best_x: np.ndarray
@@ -177,6 +186,7 @@ class TunerResult:
     options: dict[str, Any]
     budget: int
     extra: dict[str, Any] = field(default_factory=dict)
+    history_seconds: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def evaluations_per_second(self) -> float:
@@ -284,6 +294,7 @@ class Tuner(ABC):
             options=self.get_options(),
             budget=counter.budget,
             extra={**session.extra, **({"x0_rows": len(session.f.x0)} if session.f.x0 is not None else {})},
+            history_seconds=np.array(counter.history_seconds, dtype=float),
         )
 
     def close(self) -> None:
@@ -316,6 +327,14 @@ class Tuner(ABC):
     def _x0_limit(self) -> int | None:
         """The most x0 rows this tuner uses (None: any number)."""
         return None
+
+    def minimum_budget(self) -> int:
+        """The smallest budget at which the method is itself (one generation, one rollout, learning started).
+
+        Any budget >= 1 runs (a smaller one is cut short, as the conformance suite
+        requires); a study reports a cell below this minimum instead of running it.
+        """
+        return 1
 
     def minimize(
         self,
@@ -398,6 +417,10 @@ class PopulationTuner(Tuner):
     defaults: ClassVar[dict[str, Any]] = {"population": 20}
 
     def _x0_limit(self) -> int | None:
+        return self.population
+
+    def minimum_budget(self) -> int:
+        """One whole population."""
         return self.population
 
     def _check_options(self, options: dict[str, Any]) -> None:

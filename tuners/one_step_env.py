@@ -27,7 +27,8 @@ from wmr_gym.gains import action_to_gains
 
 __all__ = ["ObjectiveVectorEnv", "SB3VecEnvAdapter", "REWARD_SHAPES"]
 
-REWARD_SHAPES = ("rank", "raw")
+REWARD_SHAPES = ("rank", "raw", "log")
+_COST_FLOOR = 1e-12
 
 
 def to_box(action: np.ndarray, bounds: np.ndarray) -> np.ndarray:
@@ -75,11 +76,14 @@ class SB3VecEnvAdapter(VecEnv):
         the remaining budget is not taken: ``exhausted`` turns True and zeros are
         returned (the PPO tuner's callback stops training before that rollout is
         used).
-    reward_shape : "rank" or "raw"
+    reward_shape : "rank", "raw" or "log"
         "rank": the reward of each episode is the centred rank of its cost within
         the batch, in [-0.5, 0.5] (lower cost, higher reward), as in natural
         evolution strategies: invariant to the cost's scale and to the huge costs
-        of diverged runs. "raw": the env's own reward.
+        of diverged runs (on-policy: every batch is fresh). "raw": the env's own
+        reward. "log": ``-log10(cost)``, stationary across batches, which a replay
+        buffer needs (the off-policy tuners' default), and compressed over the
+        decades the costs span.
     """
 
     def __init__(self, env: VectorEnv, budget: EvaluationBudget, *, reward_shape: str = "rank", point_key="x"):
@@ -115,6 +119,8 @@ class SB3VecEnvAdapter(VecEnv):
         if self.reward_shape == "rank":
             rewards = 0.5 - (rankdata(safe) - 0.5) / n if n > 1 else np.zeros(1)
         else:
+            if self.reward_shape == "log":
+                rewards = -np.log10(np.maximum(safe, _COST_FLOOR))
             rewards = np.asarray(rewards, dtype=float)
             ok = np.isfinite(rewards)
             floor = rewards[ok].min() - 1.0 if ok.any() else -1.0

@@ -274,9 +274,12 @@ def markers(task: str, config: ParetoConfig, rows: dict[str, LeaderboardRow]) ->
 
 
 def plot_task(task: str, fronts: list[Front], marks: dict[str, list[np.ndarray]], path: Path) -> None:
-    import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
-    fig, axes = plt.subplots(1, len(FRONTS), figsize=(11, 4.2))
+    fig = Figure(figsize=(11, 4.2))  # off-screen, no pyplot state (as tuners.plotting)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, len(FRONTS))
     styles = {"nsga2": ("tab:blue", "NSGA-II"), "sweep": ("tab:orange", "constrained sweep")}
     for ax, front in zip(axes, FRONTS, strict=True):
         k = 1 + FRONTS.index(front)
@@ -301,7 +304,6 @@ def plot_task(task: str, fronts: list[Front], marks: dict[str, list[np.ndarray]]
     fig.suptitle(f"{task}: tracking cost against what it demands of the actuators")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def report_markdown(fronts: list[Front], notes: list[str], config: ParetoConfig) -> str:

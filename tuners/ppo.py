@@ -4,16 +4,14 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
-import numpy as np
-
-from tuners._rng import preserved_global_rngs
-from tuners.base import BudgetedObjective, Tuner, check_float_option, check_int_option
-from tuners.one_step_env import REWARD_SHAPES, ObjectiveVectorEnv, SB3VecEnvAdapter, to_box
+from tuners.base import check_float_option, check_int_option
+from tuners.one_step_env import SB3VecEnvAdapter
+from tuners.sb3_base import Plan, SB3Tuner, check_net_arch
 
 __all__ = ["PPOTuner"]
 
 
-class PPOTuner(Tuner):
+class PPOTuner(SB3Tuner):
     """Proximal policy optimisation (SB3) on one-step episodes: a Gaussian policy over gains.
 
     Every episode is one evaluation: the policy samples a point (an action in
@@ -70,71 +68,25 @@ class PPOTuner(Tuner):
         "log_std_init": -0.7,
         "net_arch": (32, 32),
         "reward_shape": "rank",
-        "policy_kwargs": None,
-        "tensorboard_log": None,
-        "callbacks": None,
+        **SB3Tuner.passthrough,
     }
 
     def _check_options(self, options: dict[str, Any]) -> None:
+        super()._check_options(options)
         for key in ("n_envs", "n_steps", "batch_size", "n_epochs"):
             check_int_option(options, key, 1)
         check_float_option(options, "learning_rate", 1e-8, 1.0)
         check_float_option(options, "clip_range", 1e-4, 10.0)
         check_float_option(options, "ent_coef", 0.0, 10.0)
         check_float_option(options, "log_std_init", -10.0, 2.0)
-        arch = options["net_arch"]
-        if not (isinstance(arch, (tuple, list)) and all(isinstance(h, int) and h > 0 for h in arch)):
-            raise ValueError(f"option 'net_arch' must be a sequence of positive ints, got {arch!r}")
-        if options["reward_shape"] not in REWARD_SHAPES:
-            raise ValueError(f"option 'reward_shape' must be one of {list(REWARD_SHAPES)}")
-        if options["policy_kwargs"] is not None and not isinstance(options["policy_kwargs"], dict):
-            raise ValueError(f"option 'policy_kwargs' must be a dict, got {options['policy_kwargs']!r}")
-        if options["tensorboard_log"] is not None:
-            if not isinstance(options["tensorboard_log"], str):
-                raise ValueError(f"option 'tensorboard_log' must be a folder name, got {options['tensorboard_log']!r}")
-            import importlib.util
+        check_net_arch(options)
 
-            if importlib.util.find_spec("tensorboard") is None:
-                raise ValueError("option 'tensorboard_log' needs the tensorboard package: pip install tensorboard")
-        callbacks = options["callbacks"]
-        if callbacks is not None and not isinstance(callbacks, (list, tuple)):
-            raise ValueError("option 'callbacks' must be a list of stable-baselines3 callbacks")
+    def minimum_budget(self) -> int:
+        """One whole rollout and the policy mean's evaluation."""
+        return self.options["n_envs"] * self.options["n_steps"] + 1
 
-    def get_options(self) -> dict[str, Any]:
-        """The options, with callbacks and classes in ``policy_kwargs`` named (so that they can be stored)."""
-
-        def named(v):
-            if isinstance(v, type):
-                return f"{v.__module__}.{v.__qualname__}"
-            if isinstance(v, dict):
-                return {k: named(x) for k, x in v.items()}
-            if isinstance(v, (list, tuple)):
-                return [named(x) for x in v]
-            return v if isinstance(v, (str, int, float, bool, type(None))) else type(v).__name__
-
-        out = super().get_options()
-        out["callbacks"] = named(out["callbacks"])
-        out["policy_kwargs"] = named(out["policy_kwargs"])
-        return out
-
-    def _vector_env(self, f: BudgetedObjective, n_envs: int):
-        """WMRTrack-v0's native vector env for a wmr_gym objective, else an ObjectiveVectorEnv."""
-        from wmr_gym.envs.vector import WMRTrackVectorEnv
-        from wmr_gym.objective import Objective
-
-        objective = f.target
-        plain = isinstance(objective, Objective) and type(objective).__call__ is Objective.__call__
-        plain = plain and type(objective).evaluate is Objective.evaluate  # a subclass's own cost is respected
-        plain = plain and objective.constraints is None  # the native env's reward would be the unconstrained cost
-        if plain and np.array_equal(objective.bounds, f.bounds):
-            return WMRTrackVectorEnv(n_envs, problem=objective.problem), "gains"
-        return ObjectiveVectorEnv(f.objective, f.bounds, n_envs), "x"  # through the run's asks
-
-    def _minimize(self, f: BudgetedObjective, bounds: np.ndarray) -> dict[str, Any]:
+    def _plan(self, train_budget: int) -> Plan:
         o = self.options
-        if f.x0 is not None:  # the warm start is evaluated first; the policy is not seeded with it
-            f(f.x0[: max(1, f.remaining - 1)])
-        train_budget = f.remaining - 1
         n_envs = max(2, min(o["n_envs"], train_budget))  # SB3 needs >= 2 samples per rollout
         n_steps = max(1, min(o["n_steps"], train_budget // n_envs))
         rollout = n_envs * n_steps
@@ -143,53 +95,27 @@ class PPOTuner(Tuner):
         while rollout % batch:  # a minibatch size that divides the rollout
             batch -= 1
         batch = max(batch, 2) if rollout >= 2 else rollout
-        with preserved_global_rngs():
-            import torch
-            from stable_baselines3 import PPO
-            from stable_baselines3.common.callbacks import BaseCallback
+        extra = {"rollouts": rollouts, "episodes_per_rollout": rollout}
+        return Plan(n_envs, rollouts * rollout, extra, {"n_steps": n_steps, "batch_size": batch})
 
-            threads = torch.get_num_threads()
-            torch.set_num_threads(1)
-            try:
-                env, key = self._vector_env(f, n_envs)  # the adapter counts its episodes
-                venv = SB3VecEnvAdapter(env, f.budget, reward_shape=o["reward_shape"], point_key=key)
-                model = PPO(
-                    "MlpPolicy",
-                    venv,
-                    n_steps=n_steps,
-                    batch_size=batch,
-                    n_epochs=o["n_epochs"],
-                    learning_rate=o["learning_rate"],
-                    gamma=0.0,
-                    gae_lambda=1.0,
-                    clip_range=o["clip_range"],
-                    ent_coef=o["ent_coef"],
-                    policy_kwargs={
-                        "net_arch": list(o["net_arch"]),
-                        "log_std_init": o["log_std_init"],
-                        **(o["policy_kwargs"] or {}),
-                    },
-                    seed=int(self.rng.integers(2**31 - 1)),
-                    device="cpu",
-                    verbose=0,
-                    tensorboard_log=o["tensorboard_log"],
-                )
+    def _model(self, venv: SB3VecEnvAdapter, plan: Plan, seed: int):
+        from stable_baselines3 import PPO
 
-                class StopWhenExhausted(BaseCallback):
-                    def _on_step(self) -> bool:
-                        return not venv.exhausted
-
-                if rollouts > 0:
-                    callback = [StopWhenExhausted(), *(o["callbacks"] or [])]
-                    model.learn(total_timesteps=rollouts * rollout, callback=callback)
-                obs = np.zeros((1, *venv.observation_space.shape), dtype=np.float32)
-                if key == "gains":
-                    obs = venv.env.reset()[0][:1]
-                mean_action, _ = model.predict(obs, deterministic=True)
-            finally:
-                torch.set_num_threads(threads)
-        x_mean = to_box(mean_action[0], bounds)
-        extra: dict[str, Any] = {"rollouts": rollouts, "episodes_per_rollout": rollout, "policy_mean_x": x_mean}
-        if f.remaining > 0:
-            extra["policy_mean_cost"] = float(f(x_mean[None, :])[0])
-        return extra
+        o = self.options
+        return PPO(
+            "MlpPolicy",
+            venv,
+            n_steps=plan.settings["n_steps"],
+            batch_size=plan.settings["batch_size"],
+            n_epochs=o["n_epochs"],
+            learning_rate=o["learning_rate"],
+            gamma=0.0,
+            gae_lambda=1.0,
+            clip_range=o["clip_range"],
+            ent_coef=o["ent_coef"],
+            policy_kwargs=self._policy_kwargs({"net_arch": list(o["net_arch"]), "log_std_init": o["log_std_init"]}),
+            seed=seed,
+            device="cpu",
+            verbose=0,
+            tensorboard_log=o["tensorboard_log"],
+        )

@@ -9,6 +9,7 @@ controller to a :class:`SimResult`.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,7 +21,7 @@ from wmr_gym.jit import BACKENDS
 from wmr_gym.simulator import SimResult, simulate
 from wmr_gym.trajectories import Task, make_task
 
-__all__ = ["PROBLEM_VERSION", "TuningProblem", "make_problem"]
+__all__ = ["PROBLEM_VERSION", "SimClock", "TuningProblem", "make_problem"]
 
 #: The version of what an episode computes (model, laws, cost). A change that moves any cost bumps it, so a
 #: results store never mixes rows of two versions under one cell key (``tuners.leaderboard.cell_key``).
@@ -42,6 +43,18 @@ def _default_spec() -> ControllerSpec:
     return controller_spec(DEFAULT_CONTROLLER)
 
 
+@dataclass
+class SimClock:
+    """Seconds a :class:`TuningProblem` spent building controllers and simulating, and the episodes.
+
+    An instrument, not configuration: the study gives each cell one, so that the
+    tuner's own compute is the cell's wall time less these seconds.
+    """
+
+    seconds: float = 0.0
+    episodes: int = 0
+
+
 @dataclass(frozen=True)
 class TuningProblem:
     """The closed loop of one controller on one task, as a function of its parameters.
@@ -60,6 +73,7 @@ class TuningProblem:
     bounds: np.ndarray | None = None
     initial_offset: tuple[float, float, float] | None = None
     backend: str | None = None
+    clock: SimClock | None = field(default=None, compare=False, repr=False)  # if given, every run is timed
 
     def __post_init__(self) -> None:
         b = self.controller.bounds if self.bounds is None else self.bounds
@@ -73,7 +87,11 @@ class TuningProblem:
 
     def build(self, params: np.ndarray) -> Controller:
         """The batched controller of (n, k) parameters (checked against the domain)."""
-        return self.controller.controller(params, self.robot, self.controller_config)
+        t0 = time.perf_counter()
+        ctrl = self.controller.controller(params, self.robot, self.controller_config)
+        if self.clock is not None:  # the controllers' design (the LQR solve) is the simulator's time too
+            self.clock.seconds += time.perf_counter() - t0
+        return ctrl
 
     def evaluate(self, params: np.ndarray, *, seeds=None, record: bool = False) -> SimResult:
         """Simulate (n, k) physical parameter vectors; ``seeds`` (n,) for a noisy plant."""
@@ -98,7 +116,8 @@ class TuningProblem:
         offset = np.zeros(3) if self.initial_offset is None else np.asarray(self.initial_offset, dtype=float)
         if initial_offset is not None:
             offset = offset + np.asarray(initial_offset, dtype=float)
-        return simulate(
+        t0 = time.perf_counter()
+        result = simulate(
             controller,
             self.task if task is None else task,
             robot=self.robot,
@@ -109,6 +128,10 @@ class TuningProblem:
             record=record,
             backend=self.backend,
         )
+        if self.clock is not None:
+            self.clock.seconds += time.perf_counter() - t0
+            self.clock.episodes += len(result)
+        return result
 
 
 def _as_spec(controller) -> ControllerSpec:

@@ -1,0 +1,157 @@
+"""python -m tuners.study: its grid, its bad input, its statistics, its timing, and the quick preset end to end."""
+
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tuners import study, study_report
+from tuners.leaderboard import LeaderboardRow
+from tuners.registry import make_tuner
+from tuners.study_settings import CANDIDATES, METHODS, UNAVAILABLE
+from wmr_gym import make_objective, make_problem
+from wmr_gym.objective import Objective
+from wmr_gym.problem import SimClock
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def row(method, task, budget, cost, seed=0, history=None, seconds=None):
+    return LeaderboardRow(
+        tuner=method,
+        task=task,
+        seed=seed,
+        budget=budget,
+        best_cost=cost,
+        mse=[0.0, 0.0, 0.0],
+        evaluations=budget,
+        wall_time=1.0,
+        best_gains=[0.0],
+        history=history or [[1, 2 * cost], [budget, cost]],
+        extra={"history_seconds": seconds or [0.0, 1.0]},
+    )
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--preset", "huge"], "unknown preset 'huge'; valid: quick, full"),
+        (["--methods", "igwo,ngopt"], "not in the preset .*ngopt: Nevergrad"),
+        (["--methods", "nope"], "\\['nope'\\] not in the preset"),
+        (["--budgets", "300,7"], "\\[7\\] not in the preset \\(valid: 100, 300\\)"),
+        (["--budgets", "a,b"], "not a list of numbers"),
+        (["--tasks", "moon"], "\\['moon'\\] not in the preset"),
+        (["--jobs", "0"], "--jobs must be >= 1"),
+    ],
+)
+def test_bad_flags_exit_2_with_a_message_before_any_work(argv, message, capsys):
+    with pytest.raises(SystemExit) as exc:
+        study.parse_args(argv)
+    assert exc.value.code == 2
+    assert re.search(message, capsys.readouterr().err)
+
+
+def test_cells_below_a_minimum_or_above_a_cap_are_reported_not_run():
+    cells, skipped = study.study_cells(study.PRESETS["quick"])
+    assert {(s.method, s.budget) for s in skipped} == {("sac", 100), ("td3", 100)}
+    assert all("below its minimum budget of 265" in s.reason for s in skipped)
+    assert not [c for c in cells if c.method in ("sac", "td3") and c.budget == 100]
+    full_cells, full_skipped = study.study_cells(study.PRESETS["full"])
+    assert {s.budget for s in full_skipped if s.method == "tpe"} == {3000, 10000, 30000}
+    assert {c.budget for c in full_cells if c.method == "tpe"} == {300, 1000}
+    per_budget = {b: len({c.seed for c in full_cells if c.budget == b and c.method == "igwo"}) for b in (300, 30000)}
+    assert per_budget == {300: 30, 30000: 5}
+    assert len({c.key for c in full_cells}) == len(full_cells)
+
+
+def test_every_method_has_candidates_and_the_search_budget_is_equal():
+    assert set(CANDIDATES) == set(METHODS) and "ngopt" in UNAVAILABLE
+    cells = study.search_cells()
+    per_method = {m: sum(c.budget for c in cells if c.method == m) for m in METHODS}
+    assert len(set(per_method.values())) == 1  # the same search budget for each method
+    for m in METHODS:  # every candidate builds (bad options would fail here, not in a worker)
+        for options in CANDIDATES[m]:
+            make_tuner(m, seed=0, **options)
+
+
+def test_headline_and_crossovers_from_known_rows():
+    rows = []
+    for task in ("a", "b"):
+        for seed in range(4):
+            for budget, ppo, igwo in ((100, 3.0, 2.0), (1000, 1.5, 1.8), (10000, 1.0, 1.6)):
+                rows += [row("ppo", task, budget, ppo, seed), row("igwo", task, budget, igwo, seed)]
+                rows.append(row("random", task, budget, 4.0, seed))
+    head = study_report.headline(rows)
+    assert head[100]["igwo"][0] < head[100]["ppo"][0] and head[10000]["ppo"][0] < head[10000]["igwo"][0]
+    found = {(rl, other): (first, stays) for rl, other, first, stays in study_report.crossovers(head)}
+    assert found[("ppo", "igwo")] == (1000, True)
+    assert found[("ppo", "random")] == (100, True)
+
+
+def test_time_to_targets_reads_the_histories_and_their_seconds():
+    best = 1.0
+    rows = [
+        row("igwo", "t", 100, best, 0, [[1, 3.0], [40, 1.04], [90, best]], [0.0, 0.4, 0.9]),
+        row("igwo", "t", 100, 1.1, 1, [[1, 3.0], [50, 1.1]], [0.0, 0.5]),
+        row("ppo", "t", 100, 1.5, 0, [[1, 3.0], [100, 1.5]], [0.0, 2.0]),
+    ]
+    ttt = study_report.time_to_targets(rows)
+    assert ttt[("t", "igwo")][0.01] == (1, 90.0, 0.9)
+    assert ttt[("t", "igwo")][0.05] == (1, 40.0, 0.4)
+    assert ttt[("t", "igwo")][0.2] == (2, 45.0, 0.45)
+    assert ttt[("t", "ppo")][0.2][0] == 0
+
+
+def test_the_clock_counts_every_simulated_episode():
+    from dataclasses import replace
+
+    clock = SimClock()
+    f = Objective(replace(make_problem("s_shape"), clock=clock))
+    rng = np.random.default_rng(0)
+    x = f.bounds[:, 0] + rng.random((5, f.dim)) * (f.bounds[:, 1] - f.bounds[:, 0])
+    np.testing.assert_array_equal(f(x), make_objective("s_shape")(x))  # the clock changes nothing
+    assert clock.episodes == 5 and clock.seconds > 0
+
+
+def test_a_result_has_a_time_beside_each_history_row():
+    f = make_objective("s_shape", sim={"dt": 0.05})
+    res = make_tuner("pso", seed=0, population=10).minimize(f, f.bounds, 60)
+    assert res.history_seconds.shape == (res.history.shape[0],)
+    assert np.all(np.diff(res.history_seconds) >= 0) and res.history_seconds[-1] <= res.wall_time
+
+
+def test_a_study_cell_separates_the_tuners_compute_from_the_simulators():
+    cell = study.StudyCell("sac", "s_shape", 0, 300, {}, test_k=4)
+    r = study.run_study_cell(cell)
+    e = r.extra
+    assert e["sim_episodes"] == r.evaluations and 0 < e["sim_seconds"] < r.wall_time
+    assert e["tuner_seconds"] == pytest.approx(r.wall_time - e["sim_seconds"])
+    assert len(e["history_seconds"]) == len(r.history) and e["unseen_mean"] > 0
+    robust = study.run_study_cell(study.StudyCell("igwo", "robust", 0, 40, {"population": 10}, robust_k=3, test_k=4))
+    assert robust.extra["sim_episodes"] == 3 * robust.evaluations
+
+
+@pytest.mark.slow
+def test_the_quick_preset_runs_in_under_3_minutes_and_resumes(tmp_path):
+    out = tmp_path / "study"
+    t0 = time.perf_counter()
+    cmd = [sys.executable, "-m", "tuners.study", "--preset", "quick", "--out", str(out), "--no-progress"]
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    wall = time.perf_counter() - t0
+    assert done.returncode == 0, done.stderr[-2000:]
+    print(f"STUDY quick preset: {wall:.1f} s wall")
+    assert wall < 180
+    text = (out / "report.md").read_text()
+    for section in ("## Headline", "## Crossovers", "## Episodes and seconds", "## Compute per evaluation",
+                    "unseen robust scenarios", "## Cells not run"):  # fmt: skip
+        assert section in text
+    assert "sac, s_shape, 100: below its minimum budget of 265" in text
+    assert len((out / "study.csv").read_text().splitlines()) == 1 + 2 * (10 * 2 - 2)  # tasks x (methods x budgets)
+    for name in ("budget_s_shape.png", "budget_robust.png", "profiles_300.png", "ecdf_s_shape_300.png"):
+        assert (out / name).stat().st_size > 5_000
+    again = subprocess.run([*cmd, "--resume"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0 and "(108 already stored)" in again.stdout

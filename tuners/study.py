@@ -1,0 +1,294 @@
+"""The RL-versus-metaheuristics study across orders of budget: ``python -m tuners.study --preset quick|full``.
+
+Every method of :mod:`tuners.study_settings` (IGWO, GWO, PSO, CMA-ES, DE, TPE,
+random search, PPO, SAC, TD3; NGOpt is unavailable here, as the report says) runs
+with its frozen settings on every task (the S-shape, the circle, the figure-8 and
+the robust objective: the S-shape's mean cost over 8 sampled plant scenarios) at
+every budget of the preset, from the same seeds, on the shared runner
+(``study.sqlite``: resumable, ``--jobs``, ``--scheduler``). Each cell also
+records the tuner's own compute beside the simulator's, the wall time of every
+improvement, and its best gains scored on 32 unseen robust scenarios.
+
+A budget below a method's minimum (a population, SAC's learning starts) or above
+its cap (TPE's own compute) is not run: the report lists such cells. Writes to
+``--out`` (default ``runs/study``): ``report.md``, ``study.csv`` and the figures
+(:mod:`tuners.study_report`). ``--search`` instead runs the settings search of
+:mod:`tuners.study_settings` and prints the winners to freeze.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tuners.cli import HelpFormatter, add_run_arguments, check_run_arguments, grid_rows, names, unique
+from tuners.leaderboard import LeaderboardRow, cell_key, jsonable
+from tuners.provenance import provenance
+from tuners.registry import make_tuner
+from tuners.study_settings import CANDIDATES, METHODS, SEARCH, UNAVAILABLE, settings_of
+
+__all__ = ["Preset", "PRESETS", "TASKS", "StudyCell", "study_cells", "run_study_cell", "search_cells", "main"]
+
+#: The study's tasks; "robust" is the S-shape's robust objective.
+TASKS: tuple[str, ...] = ("s_shape", "circle", "figure8", "robust")
+STORE_NAME = "study.sqlite"
+TEST_SCENARIO_SEED = 10_000  # the unseen scenarios' seed (tuning draws its scenarios from seed 0)
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A study grid. ``seeds`` gives the number of seeds per budget; ``caps`` a method's largest budget."""
+
+    name: str
+    budgets: tuple[int, ...]
+    seeds: dict[int, int]
+    methods: tuple[str, ...] = METHODS
+    tasks: tuple[str, ...] = TASKS
+    caps: dict[str, int] = field(default_factory=dict)
+    robust_k: int = 8
+    test_k: int = 32
+
+    def seeds_at(self, budget: int) -> int:
+        return self.seeds[budget]
+
+
+PRESETS: dict[str, Preset] = {
+    "quick": Preset("quick", (100, 300), {100: 3, 300: 3}, tasks=("s_shape", "robust"), robust_k=4, test_k=8),
+    "full": Preset(
+        "full",
+        (300, 1000, 3000, 10000, 30000),
+        {300: 30, 1000: 30, 3000: 30, 10000: 10, 30000: 5},
+        caps={"tpe": 1000},  # TPE's own compute: ~28 s per 1,000 trials in 11-D, growing with the trials
+    ),
+}
+
+
+@dataclass(frozen=True)
+class StudyCell:
+    """One run of the study: a method with its options on a task, a seed and a budget."""
+
+    method: str
+    task: str
+    seed: int
+    budget: int
+    options: dict[str, Any]
+    robust_k: int = 8
+    test_k: int = 32
+    task_kwargs: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def tuner(self) -> str:  # the runner's progress bar names it
+        return self.method
+
+    @property
+    def recorded_options(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"options": self.options, "test_k": self.test_k}
+        if self.task == "robust":
+            out["robust_k"] = self.robust_k
+        if self.task_kwargs:
+            out["task_kwargs"] = self.task_kwargs
+        return out
+
+    @property
+    def key(self) -> str:
+        return cell_key(self.method, self.task, self.seed, self.budget, self.recorded_options)
+
+
+@dataclass(frozen=True)
+class Skipped:
+    """A cell of the grid that is not run, and why."""
+
+    method: str
+    task: str
+    budget: int
+    reason: str
+
+
+def study_cells(preset: Preset, *, frozen: bool = True) -> tuple[list[StudyCell], list[Skipped]]:
+    """The cells of ``preset`` and the ones left out (below a method's minimum budget, above its cap)."""
+    cells, skipped = [], []
+    for task in preset.tasks:
+        for budget in preset.budgets:
+            for method in preset.methods:
+                options = settings_of(method, frozen)
+                minimum = make_tuner(method, seed=0, **options).minimum_budget()
+                cap = preset.caps.get(method)
+                if budget < minimum:
+                    skipped.append(Skipped(method, task, budget, f"below its minimum budget of {minimum}"))
+                elif cap is not None and budget > cap:
+                    skipped.append(Skipped(method, task, budget, f"above its cap of {cap} (its own compute)"))
+                else:
+                    cells += [
+                        StudyCell(method, task, s, budget, options, preset.robust_k, preset.test_k)
+                        for s in range(preset.seeds_at(budget))
+                    ]
+    return cells, skipped
+
+
+def study_objective(cell: StudyCell, clock):
+    """The tuning objective of a cell, its simulations timed on ``clock``."""
+    from wmr_gym import make_problem
+    from wmr_gym.objective import Objective, RobustObjective
+    from wmr_gym.scenarios import make_scenarios
+
+    base = "s_shape" if cell.task == "robust" else cell.task
+    problem = replace(make_problem(base, task_kwargs=cell.task_kwargs or None), clock=clock)
+    if cell.task == "robust":
+        return RobustObjective(problem, make_scenarios("robust"), cell.robust_k, seed=0)
+    return Objective(problem)
+
+
+def run_study_cell(cell: StudyCell, progress=None) -> LeaderboardRow:
+    """Tune; then score the best gains on the nominal task and on ``test_k`` unseen robust scenarios."""
+    from wmr_gym import make_objective
+    from wmr_gym.objective import make_robust_objective
+    from wmr_gym.problem import SimClock
+
+    clock = SimClock()
+    objective = study_objective(cell, clock)
+    tuner = make_tuner(cell.method, seed=cell.seed, **cell.options)
+    res = tuner.minimize(objective, objective.bounds, cell.budget, progress=progress)
+    base = "s_shape" if cell.task == "robust" else cell.task
+    best = res.best_x[None, :]
+    nominal = make_objective(base, task_kwargs=cell.task_kwargs or None).evaluate(best)
+    if cell.task != "robust" and not np.isclose(nominal.cost[0], res.best_cost, rtol=1e-9, atol=0):
+        raise RuntimeError(f"re-simulation of the best point gave {nominal.cost[0]}, the tuner saw {res.best_cost}")
+    unseen = make_robust_objective(base, k=cell.test_k, seed=TEST_SCENARIO_SEED).scenario_costs(best)[0]
+    worst = np.sort(unseen)[-int(np.ceil(0.2 * unseen.size)) :]
+    extra = {
+        **jsonable(res.extra),
+        "sim_seconds": clock.seconds,
+        "sim_episodes": clock.episodes,
+        "tuner_seconds": max(0.0, res.wall_time - clock.seconds),
+        "history_seconds": [float(v) for v in res.history_seconds],
+        "nominal_cost": float(nominal.cost[0]),
+        "unseen_mean": float(unseen.mean()),
+        "unseen_cvar": float(worst.mean()),
+    }
+    return LeaderboardRow(
+        tuner=cell.method,
+        task=cell.task,
+        seed=cell.seed,
+        budget=cell.budget,
+        best_cost=float(res.best_cost),
+        mse=[float(v) for v in nominal.mse[0]],
+        evaluations=res.evaluations,
+        wall_time=res.wall_time,
+        best_gains=[float(v) for v in res.best_x],
+        history=res.history.tolist(),
+        options=cell.recorded_options,
+        extra=extra,
+        diverged=bool(nominal.diverged[0]),
+        provenance=provenance(),
+    )
+
+
+def search_cells() -> list[StudyCell]:
+    """The settings search: every candidate of every method, the same seeds and budget, on the search task."""
+    return [
+        StudyCell(method, SEARCH["task"], seed, SEARCH["budget"], options, task_kwargs=SEARCH["task_kwargs"])
+        for method in METHODS
+        for options in CANDIDATES[method]
+        for seed in SEARCH["seeds"]
+    ]
+
+
+def search_winners(rows: dict[str, LeaderboardRow]) -> dict[str, tuple[dict, list[tuple[dict, float]]]]:
+    """{method: (winning options, [(candidate, median final cost), ...])}; ties go to the earlier candidate."""
+    out = {}
+    for method in METHODS:
+        scored = []
+        for options in CANDIDATES[method]:
+            costs = [rows[c.key].best_cost for c in search_cells() if c.method == method and c.options == options
+                     and c.key in rows]  # fmt: skip
+            scored.append((options, float(np.median(costs)) if costs else float("inf")))
+        out[method] = (min(scored, key=lambda s: s[1])[0], scored)
+    return out
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m tuners.study", description=__doc__.splitlines()[0], formatter_class=HelpFormatter
+    )
+    p.add_argument("--preset", default="quick", help=f"one of {', '.join(PRESETS)}")
+    p.add_argument("--out", default="runs/study", help="output folder")
+    p.add_argument("--methods", default=None, help="a subset of the preset's methods (comma-separated)")
+    p.add_argument("--tasks", default=None, help=f"a subset of the preset's tasks, of {', '.join(TASKS)}")
+    p.add_argument("--budgets", default=None, help="a subset of the preset's budgets (comma-separated)")
+    p.add_argument("--defaults", action="store_true", help="every method with its defaults, not the frozen settings")
+    p.add_argument("--search", action="store_true", help="run the settings search instead (prints the winners)")
+    add_run_arguments(p)
+    return p
+
+
+def _subset(parser, flag: str, text: str | None, valid: tuple, cast=str) -> tuple:
+    if text is None:
+        return valid
+    try:
+        items = [cast(x) for x in unique(names(text), flag)]
+    except ValueError:
+        parser.error(f"{flag}: not a list of numbers: {text!r}")
+    bad = [x for x in items if x not in valid]
+    if bad or not items:
+        shown = ", ".join(map(str, valid))
+        extra = [m for m in bad if m in UNAVAILABLE]
+        why = "".join(f"; {m}: {UNAVAILABLE[m]}" for m in extra)
+        parser.error(f"{flag}: {bad or 'none given'} not in the preset (valid: {shown}){why}")
+    return tuple(items)
+
+
+def parse_args(argv=None) -> tuple[argparse.Namespace, Preset]:
+    """The flags and the preset they ask for; bad input exits 2 with a message, before any work."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if args.preset not in PRESETS:
+        parser.error(f"unknown preset {args.preset!r}; valid: {', '.join(PRESETS)}")
+    preset = PRESETS[args.preset]
+    preset = replace(
+        preset,
+        methods=_subset(parser, "--methods", args.methods, preset.methods),
+        tasks=_subset(parser, "--tasks", args.tasks, preset.tasks),
+        budgets=_subset(parser, "--budgets", args.budgets, preset.budgets, int),
+    )
+    check_run_arguments(parser, args)
+    return args, preset
+
+
+def run(args: argparse.Namespace, preset: Preset) -> int:
+    from tuners.study_report import write_search_report, write_study_report
+
+    out = Path(args.out)
+    t0 = time.perf_counter()
+    if args.search:
+        cells, skipped = search_cells(), []
+    else:
+        cells, skipped = study_cells(preset, frozen=not args.defaults)
+        for s in skipped:
+            print(f"not run: {s.method} on {s.task} at {s.budget} episodes: {s.reason}", file=sys.stderr)
+    rows, code = grid_rows(cells, out, STORE_NAME, args, runner=run_study_cell)
+    if rows is None:
+        return code
+    wall = time.perf_counter() - t0
+    if args.search:
+        text = write_search_report(search_winners(rows), out)
+    else:
+        mine = [rows[c.key] for c in cells if c.key in rows]
+        text = write_study_report(mine, preset, skipped, out, wall_time=wall, frozen=not args.defaults)
+    print(text)
+    print(f"{len(cells)} cells in {wall:.1f} s; report in {out / 'report.md'}", file=sys.stderr)
+    return code
+
+
+def main(argv=None) -> int:
+    args, preset = parse_args(argv)
+    return run(args, preset)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,318 @@
+"""The study's report: what ``python -m tuners.study`` writes (docs/design.md §15).
+
+* the headline: per budget, the IQM of normalised scores across tasks with its
+  stratified-bootstrap interval, method x budget (:mod:`tuners.aggregate`);
+* the crossovers: the first budget at which each RL method's headline IQM beats
+  each other method's (and whether it stays ahead at the larger budgets run);
+* per task, the IQM of the final cost with its bootstrap interval, method x budget;
+* episodes and wall time to come within 1 %, 5 % and 20 % of the best cost known
+  on the task (any method, any budget), at each method's largest budget;
+* the tuner's own compute beside the simulator's, per episode;
+* the tuned gains on unseen robust scenarios: median mean cost, and its ratio to
+  the gains' nominal cost;
+* the cells not run, and why; ``study.csv``; the figures (IQM against budget per
+  task, performance profiles per budget, anytime ECDFs at the largest budget).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from tuners.aggregate import normalised_scores, plot_profiles, stratified_iqm
+from tuners.anytime import plot_anytime
+from tuners.leaderboard import LeaderboardRow
+from tuners.plotting import new_axes, save
+from tuners.statistics import bootstrap_ci, iqm
+from tuners.study_settings import CANDIDATES, FROZEN, RL_METHODS, SEARCH, UNAVAILABLE
+
+__all__ = ["TARGET_GAPS", "headline", "crossovers", "time_to_targets", "write_study_report", "write_search_report"]
+
+#: Targets: within 1 %, 5 % and 20 % of the best cost known on the task.
+TARGET_GAPS: tuple[float, ...] = (0.01, 0.05, 0.2)
+
+
+def _order(methods) -> list[str]:
+    from tuners.study_settings import METHODS
+
+    return sorted(set(methods), key=lambda m: (METHODS.index(m) if m in METHODS else len(METHODS), m))
+
+
+def headline(rows: list[LeaderboardRow]) -> dict[int, dict[str, tuple[float, float, float]]]:
+    """{budget: {method: (IQM, low, high)}} of normalised scores, for methods run on every task of that budget."""
+    out: dict[int, dict[str, tuple[float, float, float]]] = {}
+    for budget, methods in normalised_scores(rows).items():
+        tasks = {t for per in methods.values() for t in per}
+        out[budget] = {m: stratified_iqm(per) for m, per in methods.items() if set(per) == tasks}
+    return out
+
+
+def crossovers(head: dict[int, dict[str, tuple[float, float, float]]]) -> list[tuple[str, str, int | None, bool]]:
+    """(RL method, other method, first budget where the RL method's IQM is lower or None, ahead from there on)."""
+    budgets = sorted(head)
+    methods = _order({m for per in head.values() for m in per})
+    out = []
+    for rl in (m for m in methods if m in RL_METHODS):
+        for other in (m for m in methods if m != rl):
+            shared = [b for b in budgets if rl in head[b] and other in head[b]]
+            wins = [b for b in shared if head[b][rl][0] < head[b][other][0]]
+            first = wins[0] if wins else None
+            stays = first is not None and all(head[b][rl][0] < head[b][other][0] for b in shared if b >= first)
+            out.append((rl, other, first, stays))
+    return out
+
+
+def _reach(row: LeaderboardRow, target: float) -> tuple[float, float] | None:
+    """(episodes, seconds) at which the run's best first came within ``target``; None if never."""
+    seconds = row.extra.get("history_seconds", [])
+    for i, (evals, best) in enumerate(row.history):
+        if best <= target:
+            return float(evals), float(seconds[i]) if i < len(seconds) else math.nan
+    return None
+
+
+def time_to_targets(rows: list[LeaderboardRow]) -> dict[tuple[str, str], dict]:
+    """{(task, method): {"budget", "runs", gap: (hits, median episodes, median seconds)}} at its largest budget."""
+    best_known = {}
+    for r in rows:
+        best_known[r.task] = min(best_known.get(r.task, math.inf), r.best_cost)
+    out = {}
+    by = defaultdict(list)
+    for r in rows:
+        by[(r.task, r.tuner)].append(r)
+    for (task, method), rs in by.items():
+        top = max(r.budget for r in rs)
+        runs = [r for r in rs if r.budget == top]
+        entry: dict = {"budget": top, "runs": len(runs)}
+        for gap in TARGET_GAPS:
+            hits = [h for h in (_reach(r, best_known[task] * (1 + gap)) for r in runs) if h is not None]
+            if hits:
+                entry[gap] = (len(hits), float(np.median([h[0] for h in hits])), float(np.median([h[1] for h in hits])))
+            else:
+                entry[gap] = (0, math.nan, math.nan)
+        out[(task, method)] = entry
+    return out
+
+
+def _iqm_ci(costs) -> str:
+    point = iqm(costs)
+    lo, hi = bootstrap_ci(costs, "iqm")
+    return f"{point:.3e}" + ("" if math.isnan(lo) else f" [{lo:.3e}, {hi:.3e}]")
+
+
+def _grid(rows: list[LeaderboardRow]) -> dict[tuple[str, str, int], list[LeaderboardRow]]:
+    g = defaultdict(list)
+    for r in rows:
+        g[(r.task, r.tuner, r.budget)].append(r)
+    return g
+
+
+def _headline_lines(head) -> list[str]:
+    budgets = sorted(head)
+    methods = _order({m for per in head.values() for m in per})
+    lines = ["| method | " + " | ".join(f"{b:,}" for b in budgets) + " |", "|---|" + "---:|" * len(budgets)]
+    for m in methods:
+        cells = []
+        for b in budgets:
+            v = head[b].get(m)
+            ci = "" if v is None or math.isnan(v[1]) else f" [{v[1]:.3f}, {v[2]:.3f}]"
+            cells.append("-" if v is None else f"{v[0]:.3f}{ci}")
+        lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _crossover_lines(head) -> list[str]:
+    """RL method x other method: the first budget at which the RL method's headline IQM is lower."""
+    found = crossovers(head)
+    others = _order({o for _, o, _, _ in found})
+    lines = [
+        "The first budget (episodes) at which the row's headline IQM is below the column's; '*': not at every "
+        "larger budget run; 'never': at no budget run.",
+        "",
+        "| RL method | " + " | ".join(others) + " |",
+        "|---|" + "---:|" * len(others),
+    ]
+    table = {(rl, o): (first, stays) for rl, o, first, stays in found}
+    for rl in _order({rl for rl, _, _, _ in found}):
+        cells = []
+        for o in others:
+            if o == rl or (rl, o) not in table:
+                cells.append("-")
+                continue
+            first, stays = table[(rl, o)]
+            cells.append("never" if first is None else f"{first:,}" + ("" if stays else "*"))
+        lines.append(f"| {rl} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _per_task_lines(rows, grid) -> list[str]:
+    lines = []
+    for task in sorted({r.task for r in rows}):
+        budgets = sorted({r.budget for r in rows if r.task == task})
+        lines += [f"### {task}", "", "| method | " + " | ".join(f"{b:,}" for b in budgets) + " |"]
+        lines.append("|---|" + "---:|" * len(budgets))
+        for m in _order({r.tuner for r in rows if r.task == task}):
+            cells = []
+            for b in budgets:
+                rs = grid.get((task, m, b))
+                cells.append(f"{_iqm_ci([r.best_cost for r in rs])} (n={len(rs)})" if rs else "-")
+            lines.append(f"| {m} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return lines
+
+
+def _target_lines(rows) -> list[str]:
+    ttt = time_to_targets(rows)
+    head = " | ".join(f"within {g:.0%}: runs, episodes, s" for g in TARGET_GAPS)
+    lines = [f"| task | method | budget | {head} |", "|---|---|---:|" + "---:|" * len(TARGET_GAPS)]
+    for (task, method), e in sorted(ttt.items(), key=lambda kv: (kv[0][0], _order([kv[0][1]]))):
+        cells = []
+        for g in TARGET_GAPS:
+            hits, ep, sec = e[g]
+            cells.append(f"0/{e['runs']}" if hits == 0 else f"{hits}/{e['runs']}, {ep:,.0f}, {sec:.2f}")
+        lines.append(f"| {task} | {method} | {e['budget']:,} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _compute(rows) -> dict[tuple[str, str], tuple[float, float, int, int]]:
+    """{(task, method): (tuner ms per evaluation, simulator ms per evaluation, evaluations, episodes)}."""
+    acc: dict[tuple[str, str], list[float]] = defaultdict(lambda: [0.0, 0.0, 0, 0])
+    for r in rows:
+        a = acc[(r.task, r.tuner)]
+        a[0] += r.extra.get("tuner_seconds", math.nan)
+        a[1] += r.extra.get("sim_seconds", math.nan)
+        a[2] += r.evaluations
+        a[3] += r.extra.get("sim_episodes", 0)
+    return {k: (1e3 * t / n, 1e3 * s / n, int(n), int(e)) for k, (t, s, n, e) in acc.items() if n}
+
+
+def _compute_lines(rows) -> list[str]:
+    head = "| task | method | tuner | simulator | evaluations | episodes simulated |"
+    lines = [head, "|---|---|---:|---:|---:|---:|"]
+    for (task, m), (t, s, n, e) in sorted(_compute(rows).items(), key=lambda kv: (kv[0][0], _order([kv[0][1]]))):
+        lines.append(f"| {task} | {m} | {t:.3f} | {s:.3f} | {n:,} | {e:,} |")
+    return lines
+
+
+def _generalisation_lines(rows, grid) -> list[str]:
+    lines = ["| task | method | budget | runs | nominal cost (median) | unseen mean (median) | unseen / nominal |"]
+    lines.append("|---|---|---:|---:|---:|---:|---:|")
+    for task in sorted({r.task for r in rows}):
+        for m in _order({r.tuner for r in rows if r.task == task}):
+            b = max(r.budget for r in rows if r.task == task and r.tuner == m)
+            rs = grid[(task, m, b)]
+            nominal = np.median([r.extra["nominal_cost"] for r in rs])
+            unseen = np.median([r.extra["unseen_mean"] for r in rs])
+            ratio = np.median([r.extra["unseen_mean"] / r.extra["nominal_cost"] for r in rs])
+            lines.append(f"| {task} | {m} | {b:,} | {len(rs)} | {nominal:.3e} | {unseen:.3e} | {ratio:.2f} |")
+    return lines
+
+
+def _settings_lines(methods, frozen: bool) -> list[str]:
+    lines = ["| method | settings used | defaults |", "|---|---|---|"]
+    for m in _order(methods):
+        used = FROZEN.get(m, {}) if frozen else {}
+        lines.append(f"| {m} | {used or 'the defaults'} | {CANDIDATES[m][0] or 'the tuner defaults'} |")
+    return lines
+
+
+def write_csv(rows, path: Path) -> None:
+    grid = _grid(rows)
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["task", "method", "budget", "runs", "iqm", "iqm_low", "iqm_high", "median", "tuner_seconds",
+                    "sim_seconds", "unseen_mean_median"])  # fmt: skip
+        for (task, m, b), rs in sorted(grid.items()):
+            costs = [r.best_cost for r in rs]
+            lo, hi = bootstrap_ci(costs, "iqm")
+            tuner_s = float(np.median([r.extra["tuner_seconds"] for r in rs]))
+            sim_s = float(np.median([r.extra["sim_seconds"] for r in rs]))
+            w.writerow([task, m, b, len(rs), iqm(costs), lo, hi, float(np.median(costs)), tuner_s, sim_s,
+                        float(np.median([r.extra["unseen_mean"] for r in rs]))])  # fmt: skip
+
+
+def plot_budgets(rows, task: str, path: Path) -> Path:
+    """IQM of the final cost against the budget, with its bootstrap interval, per method."""
+    fig, ax = new_axes()
+    grid = _grid(rows)
+    for m in _order({r.tuner for r in rows if r.task == task}):
+        budgets = sorted(b for (t, mm, b) in grid if t == task and mm == m)
+        finals = [[r.best_cost for r in grid[(task, m, b)]] for b in budgets]
+        arr = np.array([(b, iqm(c), *bootstrap_ci(c, "iqm")) for b, c in zip(budgets, finals, strict=True)])
+        style = "--" if m in RL_METHODS else "-"
+        line = ax.plot(arr[:, 0], arr[:, 1], style, marker="o", ms=3, label=m)[0]
+        ok = np.isfinite(arr[:, 2])
+        if ok.sum() > 1:
+            ax.fill_between(arr[ok, 0], arr[ok, 2], arr[ok, 3], color=line.get_color(), alpha=0.12)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    return save(fig, ax, path, xlabel="budget (episodes)", ylabel="final cost, IQM [95 % CI]",
+                title=f"{task}: cost against budget (RL dashed)")  # fmt: skip
+
+
+def write_study_report(rows, preset, skipped, out: Path, *, wall_time: float, frozen: bool) -> str:
+    """Write report.md, study.csv and the figures of the study's rows to ``out``; return the markdown."""
+    out.mkdir(parents=True, exist_ok=True)
+    grid = _grid(rows)
+    head = headline(rows)
+    seeds = ", ".join(f"{preset.seeds_at(b)} at {b:,}" for b in preset.budgets)
+    lines = [
+        f"# RL against metaheuristics: the {preset.name} preset",
+        "",
+        f"Methods {', '.join(preset.methods)}; tasks {', '.join(preset.tasks)} (robust: the S-shape's mean over "
+        f"{preset.robust_k} scenarios); budgets {', '.join(f'{b:,}' for b in preset.budgets)} episodes; seeds: "
+        f"{seeds}. {len(rows)} cells stored; this run took {wall_time:.0f} s wall.",
+        "",
+        *(f"- {m} is not in the study: {why}." for m, why in UNAVAILABLE.items()),
+        "",
+        "## Settings",
+        "",
+        *_settings_lines(preset.methods, frozen),
+        "",
+        "## Headline: IQM of normalised scores across tasks [95 % stratified-bootstrap CI]",
+        "",
+        "Per (task, budget): 0 = the best cost any run found, 1 = random search's median; lower is better.",
+        "",
+        *_headline_lines(head),
+        "",
+        "## Crossovers",
+        "",
+    ]
+    lines += _crossover_lines(head)
+    lines += ["", "## Final cost per task: IQM [95 % bootstrap CI]", "", *_per_task_lines(rows, grid)]
+    lines += ["## Episodes and seconds to the targets (median over the runs that reached them)", ""]
+    lines += [*_target_lines(rows), "", "## Compute per evaluation (ms): the tuner's own and the simulator's", ""]
+    lines += ["An evaluation of the robust task simulates its scenarios (episodes) in one batch.", ""]
+    lines += _compute_lines(rows)
+    lines += ["", f"## The tuned gains on {preset.test_k} unseen robust scenarios (each method's largest budget)", ""]
+    lines += [*_generalisation_lines(rows, grid), ""]
+    if skipped:
+        lines += ["## Cells not run", ""] + [f"- {s.method}, {s.task}, {s.budget:,}: {s.reason}" for s in skipped]
+    text = "\n".join(lines) + "\n"
+    (out / "report.md").write_text(text)
+    write_csv(rows, out / "study.csv")
+    for task in sorted({r.task for r in rows}):
+        plot_budgets(rows, task, out / f"budget_{task}.png")
+        plot_anytime(rows, task, max(r.budget for r in rows if r.task == task), out)
+    for budget in sorted(head):
+        plot_profiles(rows, budget, out / f"profiles_{budget}.png")
+    return text
+
+
+def write_search_report(winners: dict, out: Path) -> str:
+    """The settings search: every candidate's median final cost and the winner (to freeze in study_settings)."""
+    out.mkdir(parents=True, exist_ok=True)
+    task = f"{SEARCH['task']} {SEARCH['task_kwargs']}"
+    lines = [f"# Settings search: {task}, {len(SEARCH['seeds'])} seeds, {SEARCH['budget']} episodes a run", ""]
+    lines += ["| method | candidate | median final cost | |", "|---|---|---:|---|"]
+    for m, (won, scored) in winners.items():
+        for options, cost in scored:
+            lines.append(f"| {m} | {options or 'defaults'} | {cost:.4e} | {'winner' if options == won else ''} |")
+    lines += ["", "FROZEN = {", *(f"    {m!r}: {won!r}," for m, (won, _) in winners.items()), "}"]
+    text = "\n".join(lines) + "\n"
+    (out / "search.md").write_text(text)
+    return text
