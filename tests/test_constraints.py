@@ -117,6 +117,7 @@ def test_a_constrained_tuning_ends_within_the_limit_and_its_row_says_so():
     assert free.extra["peaks"]["peak_torque"] > 50.0 and "constraints" not in free.extra
 
 
+@pytest.mark.slow
 def test_ppo_under_constraints_minimises_the_fitness():
     f = make_objective("s_shape", controller=CTRL, constraints={"peak_torque": 30.0})
     res = make_tuner("ppo", seed=0, n_steps=8, n_envs=4).minimize(f, f.bounds, 64)

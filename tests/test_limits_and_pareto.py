@@ -14,6 +14,7 @@ def read_csv(path):
         return list(csv.DictReader(fh))
 
 
+@pytest.mark.slow
 def test_limits_quick_writes_the_table_and_its_report(tmp_path, capsys):
     out = tmp_path / "lim"
     assert limits.main(["--quick", "--out", str(out), "--jobs", "1", "--no-progress"]) == 0
@@ -75,6 +76,7 @@ def test_hypervolume_of_a_staircase_is_its_area():
     assert pareto.hypervolume(np.array([10.0]), np.array([1.0]), ref) == 0.0  # beyond the reference: nothing
 
 
+@pytest.mark.slow
 def test_pareto_quick_writes_fronts_hypervolumes_and_the_figure(tmp_path):
     out = tmp_path / "par"
     assert pareto.main(["--quick", "--out", str(out), "--jobs", "1", "--no-progress"]) == 0
@@ -93,6 +95,7 @@ def test_pareto_quick_writes_fronts_hypervolumes_and_the_figure(tmp_path):
     assert "Hypervolume in (log10 cost, peak torque N m) against (-2, 500)" in (out / "report.md").read_text()
 
 
+@pytest.mark.slow
 def test_pareto_says_when_nothing_is_feasible_and_names_the_least_violating_run(tmp_path):
     out = tmp_path / "par"
     code = pareto.main(["--quick", "--sweep", "1,2", "--out", str(out), "--jobs", "1", "--no-progress"])

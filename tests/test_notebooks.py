@@ -38,6 +38,11 @@ EXPECTED = {
         ],
         ["feasible True", "## s_shape, saturating", "Winner:"],
     ),
+    "06_rl_vs_metaheuristics_study": (
+        2,
+        [(rf"exit {NUMBER}", 0, 0)],
+        ["## Headline", "lowest IQM per budget:", "## Compute per evaluation", "sac"],
+    ),
     "07_hardware_in_the_loop": (
         1,
         [(rf"checkpoint after 8 batches, {NUMBER} episodes", 80, 80), (rf"best cost {NUMBER}", 1e-6, 1e-2)],

@@ -54,3 +54,11 @@ def test_bad_run_settings_are_refused():
         RunConfig(jobs=0)
     with pytest.raises(ValueError):
         RunConfig(poll_seconds=0)
+
+
+@pytest.mark.parametrize("address", ["tcp://127.0.0.1:population=3", "v=gwo:population=3", "tcp://h:99999", "tcp://:1"])
+def test_a_malformed_scheduler_address_is_refused_with_a_message(address):
+    from tuners.runner import SchedulerUnreachable, check_dask_scheduler
+
+    with pytest.raises(SchedulerUnreachable, match="is not an address of the form tcp://host:port"):
+        check_dask_scheduler(address)

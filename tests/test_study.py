@@ -124,6 +124,7 @@ def test_a_result_has_a_time_beside_each_history_row():
     assert np.all(np.diff(res.history_seconds) >= 0) and res.history_seconds[-1] <= res.wall_time
 
 
+@pytest.mark.slow
 def test_a_study_cell_separates_the_tuners_compute_from_the_simulators():
     cell = study.StudyCell("sac", "s_shape", 0, 300, {}, test_k=4)
     r = study.run_study_cell(cell)

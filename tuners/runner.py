@@ -99,11 +99,15 @@ def check_dask_scheduler(address: str, timeout: float = 5.0) -> None:
     url = urlparse(address if "://" in address else f"tcp://{address}")
     if url.scheme != "tcp":
         return  # tls://, ws://, inproc://: left to distributed's own connect timeout
-    if not url.hostname or not url.port:
+    try:
+        port = url.port  # raises ValueError for a port that is not a number in 0-65535
+    except ValueError:
+        port = None
+    if not url.hostname or not port:
         raise SchedulerUnreachable(f"{address!r} is not an address of the form tcp://host:port")
     deadline, data = time.monotonic() + timeout, b""
     try:
-        with socket.create_connection((url.hostname, url.port), timeout=timeout) as sock:
+        with socket.create_connection((url.hostname, port), timeout=timeout) as sock:
             while len(data) < 8 or b"pickle-protocol" not in data:
                 if len(data) >= 8 and (struct.unpack("<Q", data[:8])[0] > _MAX_HANDSHAKE or len(data) > 8 + 4096):
                     break  # a length no handshake has, or more bytes than one: not a Dask scheduler

@@ -279,7 +279,8 @@ def run(args: argparse.Namespace, preset: Preset) -> int:
         text = write_search_report(search_winners(rows), out)
     else:
         mine = [rows[c.key] for c in cells if c.key in rows]
-        text = write_study_report(mine, preset, skipped, out, wall_time=wall, frozen=not args.defaults)
+        named = PRESETS[args.preset]
+        text = write_study_report(mine, preset, skipped, out, wall_time=wall, frozen=not args.defaults, named=named)
     print(text)
     print(f"{len(cells)} cells in {wall:.1f} s; report in {out / 'report.md'}", file=sys.stderr)
     return code

@@ -254,7 +254,27 @@ def plot_budgets(rows, task: str, path: Path) -> Path:
                 title=f"{task}: cost against budget (RL dashed)")  # fmt: skip
 
 
-def write_study_report(rows, preset, skipped, out: Path, *, wall_time: float, frozen: bool) -> str:
+def _left_out_lines(preset, named) -> list[str]:
+    """What the named preset holds that this run left out (a cluster's rows, with --scheduler)."""
+    parts = []
+    for label, mine, full in (("tasks", preset.tasks, named.tasks), ("methods", preset.methods, named.methods),
+                              ("budgets", preset.budgets, named.budgets)):  # fmt: skip
+        missing = [x for x in full if x not in mine]
+        if missing:
+            parts.append(f"{label} {', '.join(f'{x:,}' if isinstance(x, int) else x for x in missing)}")
+    if not parts:
+        return []
+    return [
+        "## Not in this run",
+        "",
+        f"The {named.name} preset also holds {'; '.join(parts)}. Its cells are independent: "
+        f"`python -m tuners.study --preset {named.name} --resume --scheduler tcp://HOST:8786` adds them to this "
+        "store from a Dask cluster.",
+        "",
+    ]
+
+
+def write_study_report(rows, preset, skipped, out: Path, *, wall_time: float, frozen: bool, named=None) -> str:
     """Write report.md, study.csv and the figures of the study's rows to ``out``; return the markdown."""
     out.mkdir(parents=True, exist_ok=True)
     grid = _grid(rows)
@@ -265,7 +285,8 @@ def write_study_report(rows, preset, skipped, out: Path, *, wall_time: float, fr
         "",
         f"Methods {', '.join(preset.methods)}; tasks {', '.join(preset.tasks)} (robust: the S-shape's mean over "
         f"{preset.robust_k} scenarios); budgets {', '.join(f'{b:,}' for b in preset.budgets)} episodes; seeds: "
-        f"{seeds}. {len(rows)} cells stored; this run took {wall_time:.0f} s wall.",
+        f"{seeds}. {len(rows)} cells stored; this invocation took {wall_time:.0f} s wall; the cells' own wall times "
+        f"add up to {sum(r.wall_time for r in rows):.0f} s (one core each).",
         "",
         *(f"- {m} is not in the study: {why}." for m, why in UNAVAILABLE.items()),
         "",
@@ -290,6 +311,7 @@ def write_study_report(rows, preset, skipped, out: Path, *, wall_time: float, fr
     lines += _compute_lines(rows)
     lines += ["", f"## The tuned gains on {preset.test_k} unseen robust scenarios (each method's largest budget)", ""]
     lines += [*_generalisation_lines(rows, grid), ""]
+    lines += _left_out_lines(preset, named or preset)
     if skipped:
         lines += ["## Cells not run", ""] + [f"- {s.method}, {s.task}, {s.budget:,}: {s.reason}" for s in skipped]
     text = "\n".join(lines) + "\n"
