@@ -35,6 +35,7 @@ import numpy as np
 from tuners.cells import CellSpec, run_cell
 from tuners.cli import HelpFormatter, add_run_arguments, check_run_arguments, grid_rows, names, parse_seeds, unique
 from tuners.leaderboard import LeaderboardRow, cell_key
+from tuners.limits import parse_limits
 from tuners.provenance import provenance
 from tuners.registry import available_tuners
 from wmr_gym import PAPER_GAINS, available_controllers, available_tasks, make_objective
@@ -355,8 +356,6 @@ def _parser() -> argparse.ArgumentParser:
 
 def parse_args(argv=None) -> tuple[argparse.Namespace, ParetoConfig]:
     """The flags and the runs they ask for; bad input exits 2 with a message, before any work."""
-    from tuners.limits import parse_limits
-
     parser = _parser()
     args = parser.parse_args(argv)
     try:

@@ -28,7 +28,7 @@ from tuners.anytime import plot_anytime
 from tuners.leaderboard import LeaderboardRow
 from tuners.plotting import new_axes, save
 from tuners.statistics import bootstrap_ci, iqm
-from tuners.study_settings import CANDIDATES, FROZEN, RL_METHODS, SEARCH, UNAVAILABLE
+from tuners.study_settings import CANDIDATES, FROZEN, METHODS, RL_METHODS, SEARCH, UNAVAILABLE
 
 __all__ = ["TARGET_GAPS", "headline", "crossovers", "time_to_targets", "write_study_report", "write_search_report"]
 
@@ -37,8 +37,7 @@ TARGET_GAPS: tuple[float, ...] = (0.01, 0.05, 0.2)
 
 
 def _order(methods) -> list[str]:
-    from tuners.study_settings import METHODS
-
+    """Methods in the study's order (metaheuristics first, then the RL agents), unknown ones last."""
     return sorted(set(methods), key=lambda m: (METHODS.index(m) if m in METHODS else len(METHODS), m))
 
 
