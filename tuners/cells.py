@@ -18,7 +18,7 @@ from tuners.provenance import provenance
 from tuners.registry import load_plugin, make_tuner
 from wmr_gym.constraints import CONSTRAINT_METRICS
 
-__all__ = ["CellSpec", "PEAK_FIELDS", "run_cell", "result_row"]
+__all__ = ["CellSpec", "PEAK_FIELDS", "check_resimulation", "run_cell", "result_row"]
 
 #: What a row's ``extra["peaks"]`` holds of the best run (wmr_gym.constraints.CONSTRAINT_METRICS).
 PEAK_FIELDS = CONSTRAINT_METRICS
@@ -104,6 +104,12 @@ def _run_with_checkpoints(spec: CellSpec, tuner, objective, x0, progress) -> Tun
     return tuner.result()
 
 
+def check_resimulation(seen: float, saw: float) -> None:
+    """The best point, simulated again outside the budget, must give the cost the tuner saw."""
+    if not np.isclose(seen, saw, rtol=1e-9, atol=0):
+        raise RuntimeError(f"re-simulation of the best point gave {seen}, the tuner saw {saw}")
+
+
 def result_row(
     result: TunerResult, objective, *, tuner: str, task: str, seed: int, options: dict[str, Any]
 ) -> LeaderboardRow:
@@ -117,8 +123,7 @@ def result_row(
     judged = objective.assess(best) if getattr(objective, "constraints", None) is not None else None
     check = judged.result if judged is not None else objective.evaluate(best)
     seen = judged.fitness[0] if judged is not None else check.cost[0]
-    if not np.isclose(seen, result.best_cost, rtol=1e-9, atol=0):
-        raise RuntimeError(f"re-simulation of the best point gave {seen}, the tuner saw {result.best_cost}")
+    check_resimulation(seen, result.best_cost)
     extra = dict(result.extra)
     extra["evaluations_per_second"] = result.evaluations_per_second
     extra["peaks"] = {name: float(getattr(check, name)[0]) for name in PEAK_FIELDS}

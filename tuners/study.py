@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from tuners.cells import check_resimulation
 from tuners.cli import HelpFormatter, add_run_arguments, check_run_arguments, grid_rows, names, unique
 from tuners.leaderboard import LeaderboardRow, cell_key, jsonable
 from tuners.provenance import provenance
@@ -157,8 +158,8 @@ def run_study_cell(cell: StudyCell, progress=None) -> LeaderboardRow:
     base = "s_shape" if cell.task == "robust" else cell.task
     best = res.best_x[None, :]
     nominal = make_objective(base, task_kwargs=cell.task_kwargs or None).evaluate(best)
-    if cell.task != "robust" and not np.isclose(nominal.cost[0], res.best_cost, rtol=1e-9, atol=0):
-        raise RuntimeError(f"re-simulation of the best point gave {nominal.cost[0]}, the tuner saw {res.best_cost}")
+    if cell.task != "robust":  # the robust task's cost is a mean over scenarios, not the nominal cost
+        check_resimulation(nominal.cost[0], res.best_cost)
     unseen = make_robust_objective(base, k=cell.test_k, seed=TEST_SCENARIO_SEED).scenario_costs(best)[0]
     worst = np.sort(unseen)[-int(np.ceil(0.2 * unseen.size)) :]
     extra = {
@@ -201,12 +202,14 @@ def search_cells() -> list[StudyCell]:
 
 def search_winners(rows: dict[str, LeaderboardRow]) -> dict[str, tuple[dict, list[tuple[dict, float]]]]:
     """{method: (winning options, [(candidate, median final cost), ...])}; ties go to the earlier candidate."""
+    cells = search_cells()
     out = {}
     for method in METHODS:
         scored = []
         for options in CANDIDATES[method]:
-            costs = [rows[c.key].best_cost for c in search_cells() if c.method == method and c.options == options
-                     and c.key in rows]  # fmt: skip
+            costs = [
+                rows[c.key].best_cost for c in cells if (c.method, c.options) == (method, options) and c.key in rows
+            ]
             scored.append((options, float(np.median(costs)) if costs else float("inf")))
         out[method] = (min(scored, key=lambda s: s[1])[0], scored)
     return out
