@@ -40,7 +40,7 @@ def row(method, task, budget, cost, seed=0, history=None, seconds=None):
     "argv, message",
     [
         (["--preset", "huge"], "unknown preset 'huge'; valid: quick, full"),
-        (["--methods", "igwo,ngopt"], "not in the preset .*ngopt: Nevergrad"),
+        (["--card-starts", "1"], "--card-starts must be >= 2"),
         (["--methods", "nope"], "\\['nope'\\] not in the preset"),
         (["--budgets", "300,7"], "\\[7\\] not in the preset \\(valid: 100, 300\\)"),
         (["--budgets", "a,b"], "not a list of numbers"),
@@ -69,7 +69,7 @@ def test_cells_below_a_minimum_or_above_a_cap_are_reported_not_run():
 
 
 def test_every_method_has_candidates_and_the_search_budget_is_equal():
-    assert set(CANDIDATES) == set(METHODS) and "ngopt" in UNAVAILABLE
+    assert set(CANDIDATES) == set(METHODS) and "ngopt" in METHODS and not UNAVAILABLE
     cells = study.search_cells()
     per_method = {m: sum(c.budget for c in cells if c.method == m) for m in METHODS}
     assert len(set(per_method.values())) == 1  # the same search budget for each method

@@ -53,6 +53,12 @@ def _tpe(seed: int = 0, **options) -> Tuner:
     return TPETuner(seed=seed, **options)
 
 
+def _ngopt(seed: int = 0, **options) -> Tuner:
+    from tuners.ngopt import NGOptTuner
+
+    return NGOptTuner(seed=seed, **options)
+
+
 def _optuna_cmaes(seed: int = 0, **options) -> Tuner:
     from tuners.optuna_tuners import OptunaCmaEsTuner
 
@@ -66,3 +72,4 @@ register_tuner("sac", _sac)
 register_tuner("td3", _td3)
 register_tuner("tpe", _tpe)
 register_tuner("optuna_cmaes", _optuna_cmaes)
+register_tuner("ngopt", _ngopt)

@@ -7,7 +7,7 @@ give the same rows on any backend.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -18,7 +18,7 @@ from tuners.provenance import provenance
 from tuners.registry import load_plugin, make_tuner
 from wmr_gym.constraints import CONSTRAINT_METRICS
 
-__all__ = ["CellSpec", "PEAK_FIELDS", "check_resimulation", "run_cell", "result_row"]
+__all__ = ["CellSpec", "PEAK_FIELDS", "check_resimulation", "in_physical", "run_cell", "result_row"]
 
 #: What a row's ``extra["peaks"]`` holds of the best run (wmr_gym.constraints.CONSTRAINT_METRICS).
 PEAK_FIELDS = CONSTRAINT_METRICS
@@ -63,19 +63,30 @@ def run_cell(spec: CellSpec, progress=None) -> LeaderboardRow:
 
     for plugin in spec.plugins:
         load_plugin(plugin)
+    from wmr_gym.search_space import search_view
+
     objective = make_objective(spec.task, **spec.problem)
+    view = search_view(objective)
     tuner = make_tuner(spec.algorithm or spec.tuner, seed=spec.seed, **spec.tuner_options)
-    x0 = None if spec.x0 is None else np.array(spec.x0, dtype=float)
+    x0 = None if spec.x0 is None else view.to_search(np.array(spec.x0, dtype=float))
     if spec.checkpoint_every > 0 and spec.checkpoint:
-        result = _run_with_checkpoints(spec, tuner, objective, x0, progress)
+        result = _run_with_checkpoints(spec, tuner, view, x0, progress)
     else:
-        result = tuner.minimize(objective, objective.bounds, spec.budget, x0=x0, progress=progress)
+        result = tuner.minimize(view.target, view.bounds, spec.budget, x0=x0, progress=progress)
+    result = in_physical(result, view)
     return result_row(
         result, objective, tuner=spec.tuner, task=spec.task, seed=spec.seed, options=spec.recorded_options
     )
 
 
-def _run_with_checkpoints(spec: CellSpec, tuner, objective, x0, progress) -> TunerResult:
+def in_physical(result: TunerResult, view) -> TunerResult:
+    """``result`` with its best point in physical parameters (a :class:`wmr_gym.search_space.SearchView`'s)."""
+    if not view.unit:
+        return result
+    return replace(result, best_x=view.to_physical(result.best_x))
+
+
+def _run_with_checkpoints(spec: CellSpec, tuner, view, x0, progress) -> TunerResult:
     """The ask/tell loop of :meth:`Tuner.minimize`, saving a checkpoint every ``checkpoint_every`` tells.
 
     With ``resume_checkpoint`` and a checkpoint on disk, the run continues from it
@@ -86,10 +97,11 @@ def _run_with_checkpoints(spec: CellSpec, tuner, objective, x0, progress) -> Tun
     from tuners.checkpoint import load, save
 
     path = Path(spec.checkpoint)
+    objective = view.target
     if spec.resume_checkpoint and path.exists():
         load(tuner, path, objective=objective, progress=progress)
     else:
-        tuner.start(objective.bounds, spec.budget, x0=x0, progress=progress, objective=objective)
+        tuner.start(view.bounds, spec.budget, x0=x0, progress=progress, objective=objective)
     tells = 0
     try:
         while not tuner.done:

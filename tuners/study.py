@@ -27,17 +27,19 @@ from typing import Any
 
 import numpy as np
 
-from tuners.cells import check_resimulation
+from tuners.cells import PEAK_FIELDS, check_resimulation, in_physical
 from tuners.cli import HelpFormatter, add_run_arguments, check_run_arguments, grid_rows, names, unique
 from tuners.leaderboard import LeaderboardRow, cell_key, jsonable
 from tuners.provenance import provenance
 from tuners.registry import make_tuner
+from tuners.study_problems import REPORTED, StudyProblem
+from tuners.study_problems import problem as problem_named
 from tuners.study_settings import CANDIDATES, METHODS, SEARCH, UNAVAILABLE, settings_of
 
 __all__ = ["Preset", "PRESETS", "TASKS", "StudyCell", "study_cells", "run_study_cell", "search_cells", "main"]
 
-#: The study's tasks; "robust" is the S-shape's robust objective.
-TASKS: tuple[str, ...] = ("s_shape", "circle", "figure8", "robust")
+#: The study's problems (tuners.study_problems); "robust" is the S-shape's robust objective.
+TASKS: tuple[str, ...] = REPORTED
 STORE_NAME = "study.sqlite"
 TEST_SCENARIO_SEED = 10_000  # the unseen scenarios' seed (tuning draws its scenarios from seed 0)
 
@@ -54,9 +56,13 @@ class Preset:
     caps: dict[str, int] = field(default_factory=dict)
     robust_k: int = 8
     test_k: int = 32
+    only: dict[int, tuple[str, ...]] = field(default_factory=dict)  # a budget run on these problems only
 
     def seeds_at(self, budget: int) -> int:
         return self.seeds[budget]
+
+    def runs_at(self, task: str, budget: int) -> bool:
+        return task in self.only.get(budget, (task,))
 
 
 PRESETS: dict[str, Preset] = {
@@ -66,6 +72,7 @@ PRESETS: dict[str, Preset] = {
         (300, 1000, 3000, 10000, 30000),
         {300: 30, 1000: 30, 3000: 30, 10000: 10, 30000: 5},
         caps={"tpe": 1000},  # TPE's own compute: ~28 s per 1,000 trials in 11-D, growing with the trials
+        only={30000: ("s_shape", "wide_s_shape")},
     ),
 }
 
@@ -88,12 +95,18 @@ class StudyCell:
         return self.method
 
     @property
+    def problem(self) -> StudyProblem:
+        return problem_named(self.task)
+
+    @property
     def recorded_options(self) -> dict[str, Any]:
         out: dict[str, Any] = {"options": self.options, "test_k": self.test_k}
-        if self.task == "robust":
+        if self.problem.robust:
             out["robust_k"] = self.robust_k
         if self.task_kwargs:
             out["task_kwargs"] = self.task_kwargs
+        if self.problem.definition:
+            out["problem"] = self.problem.definition
         return out
 
     @property
@@ -120,6 +133,8 @@ def study_cells(preset: Preset, *, frozen: bool = True) -> tuple[list[StudyCell]
                 options = settings_of(method, frozen)
                 minimum = make_tuner(method, seed=0, **options).minimum_budget()
                 cap = preset.caps.get(method)
+                if not preset.runs_at(task, budget):
+                    continue
                 if budget < minimum:
                     skipped.append(Skipped(method, task, budget, f"below its minimum budget of {minimum}"))
                 elif cap is not None and budget > cap:
@@ -132,62 +147,147 @@ def study_cells(preset: Preset, *, frozen: bool = True) -> tuple[list[StudyCell]
     return cells, skipped
 
 
-def study_objective(cell: StudyCell, clock):
-    """The tuning objective of a cell, its simulations timed on ``clock``."""
+def study_objective(cell: StudyCell, clock=None):
+    """The tuning objective of a cell (its problem's), its simulations timed on ``clock``."""
     from wmr_gym import make_problem
     from wmr_gym.objective import Objective, RobustObjective
     from wmr_gym.scenarios import make_scenarios
 
-    base = "s_shape" if cell.task == "robust" else cell.task
-    problem = replace(make_problem(base, task_kwargs=cell.task_kwargs or None), clock=clock)
-    if cell.task == "robust":
+    prob = cell.problem
+    options = prob.options()
+    if cell.task_kwargs:
+        options["task_kwargs"] = cell.task_kwargs
+    problem = replace(make_problem(prob.task, **options), clock=clock)
+    if prob.robust:
         return RobustObjective(problem, make_scenarios("robust"), cell.robust_k, seed=0)
-    return Objective(problem)
+    return Objective(problem, constraints=prob.constraints)
 
 
 def run_study_cell(cell: StudyCell, progress=None) -> LeaderboardRow:
     """Tune; then score the best gains on the nominal task and on ``test_k`` unseen robust scenarios."""
-    from wmr_gym import make_objective
-    from wmr_gym.objective import make_robust_objective
+    from wmr_gym.objective import Objective, make_robust_objective
     from wmr_gym.problem import SimClock
+    from wmr_gym.search_space import search_view
 
     clock = SimClock()
     objective = study_objective(cell, clock)
+    view = search_view(objective)
     tuner = make_tuner(cell.method, seed=cell.seed, **cell.options)
-    res = tuner.minimize(objective, objective.bounds, cell.budget, progress=progress)
-    base = "s_shape" if cell.task == "robust" else cell.task
+    res = in_physical(tuner.minimize(view.target, view.bounds, cell.budget, progress=progress), view)
     best = res.best_x[None, :]
-    nominal = make_objective(base, task_kwargs=cell.task_kwargs or None).evaluate(best)
-    if cell.task != "robust":  # the robust task's cost is a mean over scenarios, not the nominal cost
-        check_resimulation(nominal.cost[0], res.best_cost)
-    unseen = make_robust_objective(base, k=cell.test_k, seed=TEST_SCENARIO_SEED).scenario_costs(best)[0]
-    worst = np.sort(unseen)[-int(np.ceil(0.2 * unseen.size)) :]
+    nominal_objective = study_objective(replace(cell, task="s_shape") if cell.problem.robust else cell)
+    judged = nominal_objective.assess(best)
+    if not cell.problem.robust:  # the robust task's cost is a mean over scenarios, not the nominal cost
+        check_resimulation(judged.fitness[0], res.best_cost)
+    prob = cell.problem
+    unseen_objective = make_robust_objective(prob.task, k=cell.test_k, seed=TEST_SCENARIO_SEED, **prob.options())
+    unseen = unseen_objective.scenario_costs(best)[0]
     extra = {
         **jsonable(res.extra),
         "sim_seconds": clock.seconds,
         "sim_episodes": clock.episodes,
         "tuner_seconds": max(0.0, res.wall_time - clock.seconds),
         "history_seconds": [float(v) for v in res.history_seconds],
-        "nominal_cost": float(nominal.cost[0]),
+        "nominal_cost": float(judged.cost[0]),
         "unseen_mean": float(unseen.mean()),
-        "unseen_cvar": float(worst.mean()),
+        "unseen_cvar": float(cvar(unseen)),
+        "peaks": {name: float(getattr(judged.result, name)[0]) for name in PEAK_FIELDS},
     }
+    if isinstance(nominal_objective, Objective) and nominal_objective.constraints is not None:
+        extra["constraints"] = {
+            **nominal_objective.constraints.as_dict(),
+            "tracking_cost": float(judged.cost[0]),
+            "feasible": bool(judged.feasible[0]),
+            "violations": judged.violation_dict(0),
+        }
     return LeaderboardRow(
         tuner=cell.method,
         task=cell.task,
         seed=cell.seed,
         budget=cell.budget,
         best_cost=float(res.best_cost),
-        mse=[float(v) for v in nominal.mse[0]],
+        mse=[float(v) for v in judged.result.mse[0]],
         evaluations=res.evaluations,
         wall_time=res.wall_time,
         best_gains=[float(v) for v in res.best_x],
         history=res.history.tolist(),
         options=cell.recorded_options,
         extra=extra,
-        diverged=bool(nominal.diverged[0]),
+        diverged=bool(judged.result.diverged[0]),
         provenance=provenance(),
     )
+
+
+def cvar(costs: np.ndarray, alpha: float = 0.2) -> float:
+    """The mean of the worst ``ceil(alpha n)`` costs."""
+    c = np.sort(np.asarray(costs, dtype=float))
+    return float(c[-int(np.ceil(alpha * c.size)) :].mean())
+
+
+def problem_evaluator(name: str, robust_k: int = 8):
+    """(evaluate, dim) of a study problem on the unit box, as :func:`tuners.landscape.landscape_card` takes it.
+
+    ``evaluate(U)`` gives the tuning objective's values (the fitness under limits, the scenario mean of the
+    robust task) and whether each run diverged (for the robust task: its nominal S-shape run).
+    """
+    cell = StudyCell("landscape", name, 0, 1, {}, robust_k=robust_k)
+    objective = study_objective(cell)
+    nominal = study_objective(replace(cell, task="s_shape")) if cell.problem.robust else objective
+    space = objective.space
+
+    def evaluate(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        x = space.from_unit(np.clip(u, 0.0, 1.0))
+        if cell.problem.robust:
+            return objective(x), nominal.evaluate(x).diverged
+        judged = objective.assess(x)
+        return judged.fitness, judged.result.diverged
+
+    return evaluate, space.dim
+
+
+CARDS_FILE = "cards.json"
+
+
+def load_cards(out: Path) -> list:
+    """The landscape cards stored in ``out/cards.json`` (none if absent)."""
+    import json
+
+    from tuners.landscape import LandscapeCard
+
+    path = Path(out) / CARDS_FILE
+    if not path.exists():
+        return []
+    stored = json.loads(path.read_text())
+    return [LandscapeCard.from_dict(d["card"]) for d in stored.values()]
+
+
+def compute_cards(tasks, out: Path, starts: int) -> list:
+    """The cards of ``tasks``: reused from ``out/cards.json`` when its problem definition and starts match."""
+    import json
+
+    from tuners.landscape import landscape_card
+
+    path = Path(out) / CARDS_FILE
+    stored = json.loads(path.read_text()) if path.exists() else {}
+    for name in tasks:
+        ident = {"definition": problem_named(name).definition, "starts": starts}
+        if name in stored and stored[name]["ident"] == ident:
+            continue
+        evaluate, dim = problem_evaluator(name)
+        print(f"landscape card of {name}: {starts} descents ...", file=sys.stderr, flush=True)
+        card = landscape_card(name, evaluate, dim, starts=starts)
+        stored[name] = {"ident": ident, "card": card.to_dict()}
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(stored, indent=1, sort_keys=True) + "\n")
+    return load_cards(out)
+
+
+def print_cards(tasks, out: Path, starts: int) -> int:
+    from tuners.study_report import card_lines
+
+    cards = [c for c in compute_cards(tasks, out, starts) if c.problem in tasks]
+    print("\n".join(card_lines(cards, lambda n: problem_named(n).describe())))
+    return 0
 
 
 def search_cells() -> list[StudyCell]:
@@ -226,6 +326,20 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--budgets", default=None, help="a subset of the preset's budgets (comma-separated)")
     p.add_argument("--defaults", action="store_true", help="every method with its defaults, not the frozen settings")
     p.add_argument("--search", action="store_true", help="run the settings search instead (prints the winners)")
+    p.add_argument(
+        "--cells",
+        default=None,
+        metavar="DIR",
+        help="committed cells (one .jsonl.gz per problem, e.g. docs/results/study/cells): imported into the store "
+        "first, so that only the missing cells run; the finished cells are merged back into DIR afterwards",
+    )
+    p.add_argument("--no-run", action="store_true", help="run no cell: import and export --cells, write the report")
+    p.add_argument(
+        "--cards",
+        action="store_true",
+        help="compute the landscape cards of the chosen problems (cards.json in --out, reused when present)",
+    )
+    p.add_argument("--card-starts", type=int, default=32, help="Sobol starts per landscape card (>= 30 reported)")
     add_run_arguments(p)
     return p
 
@@ -260,7 +374,53 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, Preset]:
         budgets=_subset(parser, "--budgets", args.budgets, preset.budgets, int),
     )
     check_run_arguments(parser, args)
+    if args.card_starts < 2:
+        parser.error(f"--card-starts must be >= 2, got {args.card_starts}")
+    if args.cells is not None and Path(args.cells).exists() and not Path(args.cells).is_dir():
+        parser.error(f"--cells {args.cells}: not a folder")
+    if "ngopt" in preset.methods and not args.search:
+        try:
+            import nevergrad  # noqa: F401
+        except ImportError:
+            parser.error("--methods ngopt needs Nevergrad: pip install -e '.[hpo]' (the hpo extra)")
     return args, preset
+
+
+def import_cells(args: argparse.Namespace, named: Preset, out: Path) -> int | None:
+    """Put the committed cells of ``--cells`` into the store before the run; an exit code if it cannot."""
+    from tuners.committed_cells import read_cells
+    from tuners.store import ResultStore, open_store
+
+    path = out / STORE_NAME
+    if args.fresh:
+        open_store(path, resume=False, fresh=True)[0].close()
+    store = ResultStore(path)
+    try:
+        if len(store) and not args.resume and not args.fresh:
+            print(f"error: {path} already holds {len(store)} rows; pass --resume or --fresh", file=sys.stderr)
+            return 2
+        valid = {c.key for c in study_cells(named, frozen=not args.defaults)[0]}
+        got = read_cells(args.cells, METHODS, valid)
+        for message in got.problems:
+            print(f"warning: {message}", file=sys.stderr)
+        added = store.extend(got.rows)
+        print(f"imported {added} committed cells of {args.cells} ({len(got.rows) - added} already stored)")
+    finally:
+        store.close()
+    args.resume, args.fresh = True, False
+    return None
+
+
+def export_cells(rows: dict[str, LeaderboardRow], args: argparse.Namespace, named: Preset) -> None:
+    """Merge the store's rows of the named preset into ``--cells`` (never dropping a committed row)."""
+    from tuners.committed_cells import write_cells
+
+    valid = {c.key for c in study_cells(named, frozen=not args.defaults)[0]}
+    written, left = write_cells([r for k, r in rows.items() if k in valid], args.cells)
+    for message in left:
+        print(f"warning: {message}", file=sys.stderr)
+    total = sum(written.values())
+    print(f"{total} cells in {args.cells} ({', '.join(f'{n}: {k}' for n, k in written.items()) or 'none'})")
 
 
 def run(args: argparse.Namespace, preset: Preset) -> int:
@@ -268,22 +428,33 @@ def run(args: argparse.Namespace, preset: Preset) -> int:
 
     out = Path(args.out)
     t0 = time.perf_counter()
+    named = replace(PRESETS[args.preset], methods=PRESETS[args.preset].methods)
+    if args.cards:
+        return print_cards(preset.tasks, out, args.card_starts)
     if args.search:
         cells, skipped = search_cells(), []
     else:
         cells, skipped = study_cells(preset, frozen=not args.defaults)
         for s in skipped:
             print(f"not run: {s.method} on {s.task} at {s.budget} episodes: {s.reason}", file=sys.stderr)
-    rows, code = grid_rows(cells, out, STORE_NAME, args, runner=run_study_cell)
+    if args.cells is not None and not args.search:
+        code = import_cells(args, named, out)
+        if code is not None:
+            return code
+    rows, code = grid_rows([] if args.no_run else cells, out, STORE_NAME, args, runner=run_study_cell)
     if rows is None:
         return code
     wall = time.perf_counter() - t0
     if args.search:
         text = write_search_report(search_winners(rows), out)
     else:
+        if args.cells is not None:
+            export_cells(rows, args, named)
         mine = [rows[c.key] for c in cells if c.key in rows]
-        named = PRESETS[args.preset]
-        text = write_study_report(mine, preset, skipped, out, wall_time=wall, frozen=not args.defaults, named=named)
+        cards = load_cards(out)
+        text = write_study_report(
+            mine, preset, skipped, out, wall_time=wall, frozen=not args.defaults, named=named, cards=cards
+        )
     print(text)
     print(f"{len(cells)} cells in {wall:.1f} s; report in {out / 'report.md'}", file=sys.stderr)
     return code

@@ -337,3 +337,25 @@ def write_search_report(winners: dict, out: Path) -> str:
     text = "\n".join(lines) + "\n"
     (out / "search.md").write_text(text)
     return text
+
+
+def card_lines(cards, describe=None) -> list[str]:
+    """Landscape cards (:class:`tuners.landscape.LandscapeCard`) as a markdown table, then each one's clusters."""
+    lines = [
+        "| problem | d | starts | best end cost | distinct ends | within 1 % | rollouts per descent (median, max) "
+        "| diverged | parameters on a bound | label |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|",
+    ]
+    for c in cards:
+        lines.append(
+            f"| {c.problem} | {c.dim} | {c.starts} | {c.best_cost:.4e} | {len(c.clusters)} | {c.share_within:.0%} "
+            f"| {c.rollouts_median:.0f}, {c.rollouts_max} | {c.diverged_share:.0%} | {c.on_bounds} of {c.dim} "
+            f"| {c.label} |"
+        )
+    lines.append("")
+    for c in cards:
+        head = f"- {c.problem}" + (f" ({describe(c.problem)})" if describe else "")
+        shown = ", ".join(f"{cost:.3e} x{n}" for cost, n in c.clusters[:8])
+        more = f", and {len(c.clusters) - 8} more" if len(c.clusters) > 8 else ""
+        lines.append(f"{head}: ends {shown}{more}")
+    return lines

@@ -16,16 +16,21 @@ from typing import Any
 __all__ = ["METHODS", "RL_METHODS", "UNAVAILABLE", "CANDIDATES", "SEARCH", "FROZEN", "settings_of"]
 
 #: The study's methods, metaheuristics and reference optimisers first, then the RL agents.
-METHODS: tuple[str, ...] = ("igwo", "gwo", "pso", "cma", "de", "tpe", "random", "ppo", "sac", "td3")
+METHODS: tuple[str, ...] = ("igwo", "gwo", "pso", "cma", "de", "ngopt", "tpe", "random", "ppo", "sac", "td3")
 RL_METHODS: tuple[str, ...] = ("ppo", "sac", "td3")
-#: Methods the issue names that cannot run here, and why.
-UNAVAILABLE: dict[str, str] = {
-    "ngopt": "Nevergrad 1.0.12's NGOpt picks a MetaModel that crashes on numpy 2.4 (float() of a 1-element "
-    "array) at small budgets; not patched here (see the README, 'Tuners a practitioner can drive')",
-}
+#: Methods the issue names that cannot run here, and why (none since NGOpt's shim, tuners.ngopt).
+UNAVAILABLE: dict[str, str] = {}
 
-#: Where the settings are searched (not a task of the study) and at what cost per method.
-SEARCH: dict[str, Any] = {"task": "circle", "task_kwargs": {"speed": 0.3}, "seeds": (0, 1, 2, 3, 4), "budget": 1000}
+#: Where the settings are searched (not a problem of the study) and at what cost per method: the wide box on
+#: the circle (tuners.study_problems), a problem of the new families that the study does not report.
+SEARCH: dict[str, Any] = {"task": "wide_circle", "task_kwargs": {}, "seeds": (0, 1, 2, 3, 4), "budget": 1000}
+#: The first search's problem (2026-12-14): the paper's box on the circle at 0.3 m/s, a vertex landscape.
+SEARCH_PAPER: dict[str, Any] = {
+    "task": "circle",
+    "task_kwargs": {"speed": 0.3},
+    "seeds": (0, 1, 2, 3, 4),
+    "budget": 1000,
+}
 
 #: Candidate options per method, the default first (an empty dict is the tuner's own defaults).
 CANDIDATES: dict[str, tuple[dict[str, Any], ...]] = {
@@ -34,6 +39,7 @@ CANDIDATES: dict[str, tuple[dict[str, Any], ...]] = {
     "pso": ({}, {"population": 10}, {"population": 40}, {"population": 80}),
     "cma": ({}, {"population": 10}, {"population": 40}, {"sigma0": 0.15}),
     "de": ({}, {"population": 10}, {"population": 40}, {"population": 80}),
+    "ngopt": ({}, {"population": 10}, {"population": 40}, {"population": 80}),
     "tpe": ({}, {"multivariate": True}, {"n_startup_trials": 30}, {"n_startup_trials": 30, "multivariate": True}),
     "random": ({}, {"population": 10}, {"population": 40}, {"population": 80}),
     "ppo": ({}, {"learning_rate": 3e-4}, {"net_arch": (64, 64)}, {"learning_rate": 3e-4, "net_arch": (64, 64)}),
@@ -49,6 +55,7 @@ FROZEN: dict[str, dict[str, Any]] = {
     "pso": {"population": 10},
     "cma": {"population": 10},
     "de": {"population": 10},
+    "ngopt": {},
     "tpe": {},
     "random": {},
     "ppo": {},

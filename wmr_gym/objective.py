@@ -56,6 +56,11 @@ class Objective:
     def param_names(self) -> tuple[str, ...]:
         return self.problem.controller.param_names
 
+    @property
+    def space(self):
+        """The search box with each parameter's scale (:class:`wmr_gym.search_space.SearchSpace`)."""
+        return self.problem.space
+
     def evaluate(self, gains: np.ndarray, *, record: bool = False) -> SimResult:
         """The full :class:`SimResult` (costs, MSE triples, peaks, optional traces)."""
         g = self.problem.controller.check_params(gains, name="parameters")
@@ -126,6 +131,11 @@ class RobustObjective:
         self.risk, self.alpha, self.k = risk, float(alpha), k
         rng = np.random.default_rng(seed)
         self.scenarios: list[Scenario] = [scenarios.sample(rng) for _ in range(k)]
+
+    @property
+    def space(self):
+        """The search box with each parameter's scale (:class:`wmr_gym.search_space.SearchSpace`)."""
+        return self.problem.space
 
     def scenario_costs(self, gains: np.ndarray) -> np.ndarray:
         """Costs (n, K) of n gain vectors in each scenario."""

@@ -18,6 +18,7 @@ from wmr_gym.config import ControllerConfig, PlantOptions, RobotParams, SimConfi
 from wmr_gym.controllers import DEFAULT_CONTROLLER, ControllerSpec, controller_spec
 from wmr_gym.controllers.base import Controller
 from wmr_gym.jit import BACKENDS
+from wmr_gym.search_space import SearchSpace
 from wmr_gym.simulator import SimResult, simulate
 from wmr_gym.trajectories import Task, make_task
 
@@ -60,7 +61,9 @@ class TuningProblem:
     """The closed loop of one controller on one task, as a function of its parameters.
 
     ``controller`` is the spec being tuned; ``controller_config`` its fixed
-    settings; ``bounds`` (k, 2) the search box; ``backend`` the simulator
+    settings; ``bounds`` (k, 2) the search box; ``log_scale`` the parameters
+    searched on a log scale (None: the spec's; :mod:`wmr_gym.search_space`);
+    ``backend`` the simulator
     (``"compiled"``, ``"numpy"`` or None for the default, see :mod:`wmr_gym.jit`).
     """
 
@@ -73,17 +76,26 @@ class TuningProblem:
     bounds: np.ndarray | None = None
     initial_offset: tuple[float, float, float] | None = None
     backend: str | None = None
+    log_scale: tuple | None = None
     clock: SimClock | None = field(default=None, compare=False, repr=False)  # if given, every run is timed
 
     def __post_init__(self) -> None:
         b = self.controller.bounds if self.bounds is None else self.bounds
         object.__setattr__(self, "bounds", self.controller.check_bounds(b))
+        if self.log_scale is not None:
+            object.__setattr__(self, "log_scale", tuple(self.log_scale))
+        object.__setattr__(self, "_space", self.controller.search_space(self.bounds, self.log_scale))
         if self.backend is not None and self.backend not in BACKENDS:
             raise ValueError(f"unknown backend {self.backend!r}; valid: {list(BACKENDS)} or None")
 
     @property
     def dim(self) -> int:
         return self.controller.dim
+
+    @property
+    def space(self) -> SearchSpace:
+        """The box tuners search, with each parameter's scale."""
+        return self._space  # type: ignore[attr-defined]
 
     def build(self, params: np.ndarray) -> Controller:
         """The batched controller of (n, k) parameters (checked against the domain)."""
@@ -157,6 +169,7 @@ def make_problem(
     initial_offset=None,
     task_kwargs: dict | None = None,
     backend: str | None = None,
+    log_scale=None,
 ) -> TuningProblem:
     """Build a :class:`TuningProblem` from names and dicts (or config objects).
 
@@ -165,7 +178,8 @@ def make_problem(
     ``controller_config`` and ``sim`` each take the dataclass
     (:class:`RobotParams`, :class:`PlantOptions`, :class:`ControllerConfig`,
     :class:`SimConfig`) or a dict of its fields; a bad field raises ValueError
-    listing the valid ones. ``bounds`` (k, 2) defaults to the spec's box.
+    listing the valid ones. ``bounds`` (k, 2) defaults to the spec's box;
+    ``log_scale`` (parameter names) to the spec's log-scale parameters.
     """
     spec = _as_spec(controller)
     t = make_task(task, **(task_kwargs or {}))
@@ -185,4 +199,5 @@ def make_problem(
         bounds=bounds,
         initial_offset=off,
         backend=backend,
+        log_scale=log_scale,
     )

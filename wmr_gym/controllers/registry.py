@@ -27,6 +27,7 @@ import numpy as np
 
 from wmr_gym.config import ControllerConfig, RobotParams
 from wmr_gym.controllers.base import Controller
+from wmr_gym.search_space import SearchSpace, make_search_space
 
 __all__ = [
     "ControllerSpec",
@@ -95,6 +96,9 @@ class ControllerSpec:
         The batched controller for checked parameters.
     tunable : bool
         False for a fixed controller (the paper's published optimum): evaluated, not tuned.
+    log_scale : tuple of str
+        Parameters searched on a log scale by default (:mod:`wmr_gym.search_space`); their
+        lower bounds must be > 0. Empty: every parameter on a linear scale.
     """
 
     name: str
@@ -106,6 +110,7 @@ class ControllerSpec:
     domain: tuple[str, ...]
     build: Builder
     tunable: bool = True
+    log_scale: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         k = len(self.param_names)
@@ -122,6 +127,10 @@ class ControllerSpec:
         object.__setattr__(self, "_hi_open", np.array([iv.hi_open for iv in intervals]))
         self.check_bounds(self.bounds)
         self.check_params(np.array(self.default)[None], name=f"{self.name} default")
+        try:
+            self.search_space(self.bounds, self.log_scale)
+        except ValueError as exc:
+            raise ValueError(f"controller {self.name!r}: {exc}") from None
 
     @property
     def dim(self) -> int:
@@ -147,6 +156,15 @@ class ControllerSpec:
         if outside:
             raise ValueError(f"{self.name} bounds outside the controller's domain: {'; '.join(outside)}")
         return b
+
+    def search_space(self, bounds=None, log_scale=None) -> SearchSpace:
+        """The box tuners search: ``bounds`` (default: the spec's) and ``log_scale`` (default: the spec's).
+
+        ``log_scale`` names parameters (or gives one bool per parameter); a log-scale parameter
+        whose lower bound is 0 or below raises ValueError naming it.
+        """
+        b = self.check_bounds(self.bounds if bounds is None else bounds)
+        return make_search_space(self.param_names, b, self.log_scale if log_scale is None else log_scale)
 
     def check_params(self, params, bounds=None, *, name: str = "params") -> np.ndarray:
         """Return ``params`` as an (n, k) float array, or raise ValueError naming the bad entries.

@@ -8,7 +8,6 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from wmr_gym.envs.wmr_track import WMRTrackEnv, check_action, reward_from_cost
-from wmr_gym.gains import action_to_gains
 
 __all__ = ["WMRTrackVectorEnv"]
 
@@ -67,7 +66,7 @@ class WMRTrackVectorEnv(VectorEnv):
 
     def step(self, actions):
         a, clipped = check_action(actions, self.action_space.shape, self._template.param_names)
-        gains = action_to_gains(a, self.problem.bounds)
+        gains = self.problem.space.from_action(a)
         episode_seeds = [int(rng.integers(2**63 - 1)) for rng in self._rngs]
         result = self.episodes.run(gains, self._contexts, episode_seeds)
         judged = self._template.assess(result)

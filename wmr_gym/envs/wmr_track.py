@@ -11,7 +11,6 @@ from gymnasium import spaces
 from wmr_gym.constraints import Assessment, assess_result, make_constraints
 from wmr_gym.contexts import CONTEXT_FEATURES
 from wmr_gym.envs.episodes import EpisodeSource
-from wmr_gym.gains import action_to_gains
 from wmr_gym.problem import TuningProblem, make_problem
 from wmr_gym.simulator import SimResult
 from wmr_gym.trajectories import FEATURE_NAMES
@@ -94,7 +93,8 @@ class WMRTrackEnv(gym.Env):
     ## Action Space
 
     ``Box(-1, 1, (k,), float32)``, mapped affinely onto the physical bounds of the
-    controller's k parameters (SB3's convention). For the default ``lqr_fopid``,
+    controller's k parameters (SB3's convention), log-affinely for a parameter on a
+    log scale (``log_scale``). For the default ``lqr_fopid``,
     k = 11: kp, ki, kd, lambda, mu, q1..q4, r_force, r_torque (see
     :mod:`wmr_gym.gains`); ``controller="kanayama_lqr"`` has 9, and so on
     (``wmr_gym.available_controllers()``, ``env.unwrapped.problem.controller``).
@@ -143,7 +143,8 @@ class WMRTrackEnv(gym.Env):
     gym.make("WMRTrack-v0", task="s_shape", controller="lqr_fopid", robot=None, plant=None,
              controller_config=None, sim=None, bounds=None, initial_offset=None,
              task_kwargs=None, reward_mode="cost", render_mode=None, problem=None,
-             scenarios=None, contexts=None, split="train", backend=None, constraints=None)
+             scenarios=None, contexts=None, split="train", backend=None, constraints=None,
+             log_scale=None)
     ```
 
     * ``task``: a registered task name (``wmr_gym.available_tasks()``) or a Task.
@@ -153,6 +154,9 @@ class WMRTrackEnv(gym.Env):
       :class:`PlantOptions`, :class:`ControllerConfig`, :class:`SimConfig` or dicts
       of their fields.
     * ``bounds``: (k, 2) physical parameter bounds (default: the controller's).
+    * ``log_scale``: parameter names searched on a log scale (default: the
+      controller's; :mod:`wmr_gym.search_space`): the action maps log-affinely
+      onto their bounds, which must be > 0.
     * ``backend``: ``"compiled"`` (the default: one numba kernel) or ``"numpy"``
       (the readable reference); ``WMRTRACK_BACKEND`` sets the default.
     * ``initial_offset``: [dX, dY, dtheta] added to the start pose.
@@ -194,6 +198,7 @@ class WMRTrackEnv(gym.Env):
         split: str = "train",
         backend: str | None = None,
         constraints=None,
+        log_scale=None,
     ) -> None:
         if reward_mode not in REWARD_MODES:
             raise ValueError(f"unknown reward_mode {reward_mode!r}; valid: {list(REWARD_MODES)}")
@@ -209,6 +214,7 @@ class WMRTrackEnv(gym.Env):
             "initial_offset": initial_offset,
             "task_kwargs": task_kwargs,
             "backend": backend,
+            "log_scale": log_scale,
         }
         if problem is not None:
             if not isinstance(problem, TuningProblem):
@@ -240,7 +246,7 @@ class WMRTrackEnv(gym.Env):
 
     def step(self, action):
         a, clipped = check_action(action, self.action_space.shape, self.param_names)
-        gains = action_to_gains(a, self.problem.bounds)[None, :]
+        gains = self.problem.space.from_action(a)[None, :]
         episode_seed = int(self.np_random.integers(2**63 - 1))
         result = self.episodes.run(gains, [self.context], [episode_seed], record=self.render_mode is not None)
         self._traces = result.traces
