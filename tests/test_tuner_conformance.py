@@ -6,7 +6,7 @@ from tuners import available_tuners, make_tuner
 from tuners.testing import CHECKS
 
 # their own computation: TPE ~28 s per 1,000 trials in 11 dimensions; SAC and TD3 a gradient step per few episodes
-SLOW_TUNERS = {"tpe", "optuna_cmaes", "sac", "td3"}
+SLOW_TUNERS = {"tpe", "optuna_cmaes", "sac", "td3", "ngopt"}  # ngopt: its metamodel, ~20 ms an evaluation
 NAMES = [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_TUNERS else n for n in available_tuners()]
 
 

@@ -54,8 +54,10 @@ def _tpe(seed: int = 0, **options) -> Tuner:
 
 
 def _ngopt(seed: int = 0, **options) -> Tuner:
-    from tuners.ngopt import NGOptTuner
+    # Nevergrad is the optional `hpo` extra: its absence is an ImportError naming the extra, at build time
+    from tuners.ngopt import NGOptTuner, require_nevergrad
 
+    require_nevergrad()
     return NGOptTuner(seed=seed, **options)
 
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -39,13 +40,20 @@ __all__ = ["normalised_scores", "stratified_iqm", "aggregate_markdown", "plot_pr
 TAUS = np.linspace(0.0, 1.5, 151)
 
 
-def normalised_scores(rows: list[LeaderboardRow]) -> dict[int, dict[str, dict[str, np.ndarray]]]:
-    """{budget: {tuner: {task: scores of its runs}}}; tasks without finite costs are left out."""
+def normalised_scores(rows: list[LeaderboardRow], *, log: bool = False) -> dict[int, dict[str, dict[str, np.ndarray]]]:
+    """{budget: {tuner: {task: scores of its runs}}}; tasks without finite costs are left out.
+
+    ``log=True`` normalises the log costs instead, ``(log c - log best) / (log ref - log best)``: for
+    costs that span decades (a local minimum 4x above the best is 0.6 decades, not 0.0 of a random
+    median five decades up). Costs must then be > 0.
+    """
     groups: dict[tuple[str, int], list[LeaderboardRow]] = defaultdict(list)
     for r in rows:
         groups[(r.task, r.budget)].append(r)
     out: dict[int, dict[str, dict[str, np.ndarray]]] = defaultdict(lambda: defaultdict(dict))
     for (task, budget), rs in groups.items():
+        if log:
+            rs = [replace(r, best_cost=math.log10(r.best_cost) if r.best_cost > 0 else -math.inf) for r in rs]
         finite = [r.best_cost for r in rs if math.isfinite(r.best_cost)]
         if not finite:
             continue

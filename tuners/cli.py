@@ -28,6 +28,7 @@ __all__ = [
     "parse_seeds",
     "run_grid",
     "unique",
+    "warm_up_kernels",
 ]
 
 
@@ -198,6 +199,24 @@ def run_grid(cells: list, out: Path, store_name: str, args: argparse.Namespace, 
     for key, error in report.failed.items():
         print(f"failed: {key}: {error}", file=sys.stderr)
     return GridOutcome(store, report, 1 if report.failed else 0)
+
+
+def warm_up_kernels() -> None:
+    """If numba's cache is cold, say so, then compile the default controller's kernels here (the workers load them)."""
+    from wmr_gym.jit import announce_compile
+
+    if not announce_compile():
+        return
+    import time
+
+    import numpy as np
+
+    from wmr_gym import make_objective
+
+    t0 = time.perf_counter()
+    objective = make_objective("s_shape")
+    objective(np.asarray(objective.bounds, dtype=float).mean(axis=1)[None, :])
+    print(f"compiled in {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
 
 
 def grid_rows(

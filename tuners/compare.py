@@ -35,13 +35,22 @@ import numpy as np
 from tuners.aggregate import aggregate_markdown, plot_profiles
 from tuners.anytime import anytime_markdown, plot_anytime
 from tuners.cells import CellSpec, run_cell
-from tuners.cli import HelpFormatter, add_run_arguments, check_run_arguments, names, parse_seeds, run_grid, unique
+from tuners.cli import (
+    HelpFormatter,
+    add_run_arguments,
+    check_run_arguments,
+    names,
+    parse_seeds,
+    run_grid,
+    unique,
+    warm_up_kernels,
+)
 from tuners.export import EXPORT_FORMATS, export
 from tuners.leaderboard import LeaderboardRow
 from tuners.registry import available_tuners, load_plugin, make_tuner, tuner_class
 from tuners.summary import plot_convergence, summarise, to_csv, to_markdown, to_text
 
-DEFAULT_TUNERS = ("igwo", "gwo", "pso", "ppo", "cma", "de", "random")
+DEFAULT_TUNERS = ("igwo", "gwo", "pso", "ppo", "cma", "de", "ngopt", "random")
 DEFAULT_TASKS = ("s_shape",)
 DEFAULT_SEEDS = "0-29"
 DEFAULT_BUDGET = 1000
@@ -230,15 +239,15 @@ def _tuner_settings(parser, tuners: list[str], variants: dict, population: int |
     for tuner in tuners:
         algorithm, opts = variants.get(tuner, (tuner, {}))
         opts = dict(opts)
-        if population is not None and "population" in tuner_class(algorithm)(seed=0).options:
-            opts.setdefault("population", population)
         try:
+            if population is not None and "population" in tuner_class(algorithm)(seed=0).options:
+                opts.setdefault("population", population)
             built = make_tuner(algorithm, seed=0, **opts)
             if x0 is not None:  # the row limit is each tuner's; the clipping note is said once, below
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
                     built.check_x0(np.array(x0), np.array(DEFAULT_GAIN_BOUNDS))
-        except ValueError as exc:
+        except (ValueError, ImportError) as exc:
             parser.error(f"--tuners {tuner}: {exc}")
         settings[tuner] = (algorithm, opts)
     lo, hi = np.array(DEFAULT_GAIN_BOUNDS).T
@@ -285,6 +294,7 @@ def run(args: argparse.Namespace, cells: list[CellSpec]) -> int:
             for stale in out.glob(pattern):
                 stale.unlink()
         shutil.rmtree(out / CHECKPOINTS, ignore_errors=True)
+    warm_up_kernels()
     outcome = run_grid(cells, out, STORE_NAME, args, runner=run_cell)
     if outcome.report is None:
         return outcome.code

@@ -30,11 +30,16 @@ import numpy as np
 from tuners._rng import preserved_global_rngs
 from tuners.base import BudgetedObjective, PopulationTuner
 
-__all__ = ["NGOptTuner", "metamodel_float_shim", "shim_needed"]
+__all__ = ["NGOptTuner", "metamodel_float_shim", "require_nevergrad", "shim_needed"]
 
 #: What NGOpt is told for a non-finite cost: finite (its metamodels rescale losses by their range), and worse
 #: than any cost of this project (a diverged run costs ~10).
 NON_FINITE_LOSS = 1e30
+
+
+def require_nevergrad() -> None:
+    """ImportError naming the ``hpo`` extra unless Nevergrad imports."""
+    _nevergrad()
 
 
 def _nevergrad():

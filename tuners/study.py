@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from tuners.cells import PEAK_FIELDS, check_resimulation, in_physical
-from tuners.cli import HelpFormatter, add_run_arguments, check_run_arguments, grid_rows, names, unique
+from tuners.cli import HelpFormatter, add_run_arguments, check_run_arguments, grid_rows, names, unique, warm_up_kernels
 from tuners.leaderboard import LeaderboardRow, cell_key, jsonable
 from tuners.provenance import provenance
 from tuners.registry import make_tuner
@@ -441,6 +441,8 @@ def run(args: argparse.Namespace, preset: Preset) -> int:
         code = import_cells(args, named, out)
         if code is not None:
             return code
+    if not args.no_run:
+        warm_up_kernels()
     rows, code = grid_rows([] if args.no_run else cells, out, STORE_NAME, args, runner=run_study_cell)
     if rows is None:
         return code

@@ -28,7 +28,16 @@ from tuners.anytime import plot_anytime
 from tuners.leaderboard import LeaderboardRow
 from tuners.plotting import new_axes, save
 from tuners.statistics import bootstrap_ci, iqm
-from tuners.study_settings import CANDIDATES, FROZEN, METHODS, RL_METHODS, SEARCH, UNAVAILABLE
+from tuners.study_settings import (
+    CANDIDATES,
+    FROZEN,
+    FROZEN_PAPER,
+    METHODS,
+    RL_METHODS,
+    SEARCH,
+    SEARCH_PAPER,
+    UNAVAILABLE,
+)
 
 __all__ = ["TARGET_GAPS", "headline", "crossovers", "time_to_targets", "write_study_report", "write_search_report"]
 
@@ -41,10 +50,13 @@ def _order(methods) -> list[str]:
     return sorted(set(methods), key=lambda m: (METHODS.index(m) if m in METHODS else len(METHODS), m))
 
 
-def headline(rows: list[LeaderboardRow]) -> dict[int, dict[str, tuple[float, float, float]]]:
-    """{budget: {method: (IQM, low, high)}} of normalised scores, for methods run on every task of that budget."""
+def headline(rows: list[LeaderboardRow], *, log: bool = True) -> dict[int, dict[str, tuple[float, float, float]]]:
+    """{budget: {method: (IQM, low, high)}} of normalised scores, for methods run on every task of that budget.
+
+    ``log`` (the default): scores of the log costs (:func:`tuners.aggregate.normalised_scores`).
+    """
     out: dict[int, dict[str, tuple[float, float, float]]] = {}
-    for budget, methods in normalised_scores(rows).items():
+    for budget, methods in normalised_scores(rows, log=log).items():
         tasks = {t for per in methods.values() for t in per}
         out[budget] = {m: stratified_iqm(per) for m, per in methods.items() if set(per) == tasks}
     return out
@@ -212,11 +224,32 @@ def _generalisation_lines(rows, grid) -> list[str]:
 
 
 def _settings_lines(methods, frozen: bool) -> list[str]:
-    lines = ["| method | settings used | defaults |", "|---|---|---|"]
+    lines = [
+        f"Frozen by the search on {SEARCH['task']} (`python -m tuners.study --search`); the first search's winners "
+        f"(on {SEARCH_PAPER['task']} {SEARCH_PAPER['task_kwargs']}, the paper's box) beside them.",
+        "",
+        "| method | settings used | first search's | defaults |",
+        "|---|---|---|---|",
+    ]
     for m in _order(methods):
         used = FROZEN.get(m, {}) if frozen else {}
-        lines.append(f"| {m} | {used or 'the defaults'} | {CANDIDATES[m][0] or 'the tuner defaults'} |")
+        old = FROZEN_PAPER.get(m, "not searched")
+        lines.append(
+            f"| {m} | {used or 'the defaults'} | {old or 'the defaults'} | {CANDIDATES[m][0] or 'the tuner defaults'} |"
+        )
     return lines
+
+
+def _problem_lines(tasks, cards) -> list[str]:
+    from tuners.study_problems import PROBLEMS
+
+    lines = ["## Problems and their landscape cards", ""]
+    lines += [f"- **{t}** ({PROBLEMS[t].family}): {PROBLEMS[t].describe()}" for t in tasks if t in PROBLEMS]
+    shown = [c for c in cards if c.problem in tasks]
+    if shown:
+        lines += ["", "Multistart L-BFGS-B on forward differences from scrambled-Sobol starts in the unit box "
+                  "(`python -m tuners.study --cards`, tuners.landscape):", "", *card_lines(shown)]  # fmt: skip
+    return [*lines, ""]
 
 
 def write_csv(rows, path: Path) -> None:
@@ -273,7 +306,89 @@ def _left_out_lines(preset, named) -> list[str]:
     ]
 
 
-def write_study_report(rows, preset, skipped, out: Path, *, wall_time: float, frozen: bool, named=None) -> str:
+def _family_of(task: str) -> str:
+    from tuners.study_problems import PROBLEMS
+
+    return PROBLEMS[task].family if task in PROBLEMS else "other"
+
+
+def family_headlines(rows) -> dict[str, dict]:
+    """{family: headline of its problems' rows}, then "overall" (every problem)."""
+    out = {}
+    for family in sorted({_family_of(r.task) for r in rows}):
+        out[family] = headline([r for r in rows if _family_of(r.task) == family])
+    out["overall"] = headline(rows)
+    return out
+
+
+def _family_lines(rows) -> list[str]:
+    lines = []
+    for family, head in family_headlines(rows).items():
+        problems = sorted({r.task for r in rows if family == "overall" or _family_of(r.task) == family})
+        lines += [f"### {family}: {', '.join(problems)}", "", *_headline_lines(head), ""]
+        if any(m in RL_METHODS for per in head.values() for m in per):
+            lines += ["Crossovers:", "", *_crossover_lines(head), ""]
+    return lines
+
+
+def igwo_against_gwo(rows) -> dict[str, list[tuple[int, float, float]]]:
+    """{problem: [(budget, IGWO's IQM final cost, GWO's), ...]} where both ran."""
+    grid = _grid(rows)
+    out: dict[str, list[tuple[int, float, float]]] = {}
+    for task in sorted({r.task for r in rows}):
+        for b in sorted({r.budget for r in rows if r.task == task}):
+            a, g = grid.get((task, "igwo", b)), grid.get((task, "gwo", b))
+            if a and g:
+                out.setdefault(task, []).append((b, iqm([r.best_cost for r in a]), iqm([r.best_cost for r in g])))
+    return out
+
+
+def _igwo_lines(rows) -> list[str]:
+    lines = [
+        "| problem | budgets where IGWO's IQM is above GWO's (trails) | budgets where it is below |",
+        "|---|---|---|",
+    ]
+    for task, entries in igwo_against_gwo(rows).items():
+        trails = [f"{b:,}" for b, a, g in entries if a > g]
+        leads = [f"{b:,}" for b, a, g in entries if a < g]
+        lines.append(f"| {task} | {', '.join(trails) or 'none'} | {', '.join(leads) or 'none'} |")
+    return lines
+
+
+def _feasibility_lines(rows) -> list[str]:
+    """Share of final points within the limits, per constrained problem, method and budget."""
+    limited = sorted({r.task for r in rows if "constraints" in r.extra})
+    if not limited:
+        return []
+    grid = _grid(rows)
+    lines = ["## Final points within the limits (share of runs)", ""]
+    for task in limited:
+        budgets = sorted({r.budget for r in rows if r.task == task})
+        lines += [f"### {task}", "", "| method | " + " | ".join(f"{b:,}" for b in budgets) + " |"]
+        lines.append("|---|" + "---:|" * len(budgets))
+        for m in _order({r.tuner for r in rows if r.task == task}):
+            cells = []
+            for b in budgets:
+                rs = grid.get((task, m, b))
+                cells.append(f"{np.mean([r.extra['constraints']['feasible'] for r in rs]):.0%}" if rs else "-")
+            lines.append(f"| {m} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return lines
+
+
+def revisions(rows) -> dict[str, int]:
+    """{code revision (with "+dirty" if uncommitted changes): rows}."""
+    out: dict[str, int] = defaultdict(int)
+    for r in rows:
+        p = r.provenance or {}
+        rev = (p.get("git_revision") or "unknown")[:12] + ("+dirty" if p.get("git_dirty") else "")
+        out[rev] += 1
+    return dict(sorted(out.items()))
+
+
+def write_study_report(
+    rows, preset, skipped, out: Path, *, wall_time: float, frozen: bool, named=None, cards=()
+) -> str:
     """Write report.md, study.csv and the figures of the study's rows to ``out``; return the markdown."""
     out.mkdir(parents=True, exist_ok=True)
     grid = _grid(rows)
@@ -288,21 +403,27 @@ def write_study_report(rows, preset, skipped, out: Path, *, wall_time: float, fr
         f"add up to {sum(r.wall_time for r in rows):.0f} s (one core each).",
         "",
         *(f"- {m} is not in the study: {why}." for m, why in UNAVAILABLE.items()),
+        "Code revisions of these rows: "
+        + "; ".join(f"{rev} ({n} rows)" for rev, n in revisions(rows).items())
+        + " (each row's full provenance is in its cells file).",
         "",
+        *_problem_lines(preset.tasks, cards),
         "## Settings",
         "",
         *_settings_lines(preset.methods, frozen),
         "",
-        "## Headline: IQM of normalised scores across tasks [95 % stratified-bootstrap CI]",
+        "## Headline: IQM of normalised scores [95 % stratified-bootstrap CI], per family and overall",
         "",
-        "Per (task, budget): 0 = the best cost any run found, 1 = random search's median; lower is better.",
+        "Per (problem, budget), on the log of the final cost (the fitness under limits): 0 = the best any run "
+        "found, 1 = random search's median; lower is better. A problem family's table pools its problems.",
         "",
-        *_headline_lines(head),
+        *_family_lines(rows),
+        "## IGWO against GWO (IQM of the final cost)",
         "",
-        "## Crossovers",
+        *_igwo_lines(rows),
         "",
     ]
-    lines += _crossover_lines(head)
+    lines += _feasibility_lines(rows)
     lines += ["", "## Final cost per task: IQM [95 % bootstrap CI]", "", *_per_task_lines(rows, grid)]
     lines += ["## Episodes and seconds to the targets (median over the runs that reached them)", ""]
     lines += [*_target_lines(rows), "", "## Compute per evaluation (ms): the tuner's own and the simulator's", ""]

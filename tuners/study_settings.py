@@ -13,7 +13,17 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["METHODS", "RL_METHODS", "UNAVAILABLE", "CANDIDATES", "SEARCH", "FROZEN", "settings_of"]
+__all__ = [
+    "METHODS",
+    "RL_METHODS",
+    "UNAVAILABLE",
+    "CANDIDATES",
+    "SEARCH",
+    "SEARCH_PAPER",
+    "FROZEN",
+    "FROZEN_PAPER",
+    "settings_of",
+]
 
 #: The study's methods, metaheuristics and reference optimisers first, then the RL agents.
 METHODS: tuple[str, ...] = ("igwo", "gwo", "pso", "cma", "de", "ngopt", "tpe", "random", "ppo", "sac", "td3")
@@ -56,6 +66,21 @@ FROZEN: dict[str, dict[str, Any]] = {
     "cma": {"population": 10},
     "de": {"population": 10},
     "ngopt": {},
+    "tpe": {},
+    "random": {},
+    "ppo": {},
+    "sac": {"ent_coef": 0.01, "gradient_steps": 16},
+    "td3": {},
+}
+
+
+#: The first search's winners (2026-12-14, on SEARCH_PAPER); ngopt was not in it.
+FROZEN_PAPER: dict[str, dict[str, Any]] = {
+    "igwo": {"population": 10},
+    "gwo": {"population": 40},
+    "pso": {"population": 10},
+    "cma": {"population": 10},
+    "de": {"population": 10},
     "tpe": {},
     "random": {},
     "ppo": {},

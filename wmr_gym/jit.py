@@ -25,7 +25,16 @@ import os
 import warnings
 from collections.abc import Callable
 
-__all__ = ["BACKENDS", "HAVE_NUMBA", "kernel", "resolve_backend", "disable_compiled", "compiled_available"]
+__all__ = [
+    "BACKENDS",
+    "HAVE_NUMBA",
+    "kernel",
+    "resolve_backend",
+    "disable_compiled",
+    "compiled_available",
+    "cache_is_cold",
+    "announce_compile",
+]
 
 BACKENDS = ("compiled", "numpy")
 ENV_VAR = "WMRTRACK_BACKEND"
@@ -104,3 +113,32 @@ def resolve_backend(backend: str | None) -> str:
         _warn_once()
         return "numpy"
     return backend
+
+
+#: Seconds the first compile of the default controller's kernels takes on the project's 2-core machine.
+FIRST_COMPILE_SECONDS = 25
+
+
+def cache_is_cold() -> bool:
+    """Whether numba's on-disk cache of this package's kernels is empty (the next run compiles them)."""
+    if _numba is None or _disabled_reason is not None:
+        return False
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent
+    return not any(root.glob("**/__pycache__/compiled_loop.*.nbi"))
+
+
+def announce_compile(stream=None) -> bool:
+    """Say once, before the first compile, that it is coming and about how long it takes; True if it said so."""
+    import sys
+
+    if not cache_is_cold():
+        return False
+    print(
+        f"compiling the simulator's kernels (once per install, about {FIRST_COMPILE_SECONDS} s on 2 cores; "
+        "later runs load them from the cache) ...",
+        file=stream or sys.stderr,
+        flush=True,
+    )
+    return True

@@ -4,6 +4,15 @@
 >>> study = optuna.create_study(sampler=sampler)
 >>> study.optimize(objective, n_trials=100)
 
+or, as Optuna's own relative samplers are used, with the space inferred from the study::
+
+    study = optuna.create_study(sampler=IGWOSampler(seed=0))
+
+Then the first trial is sampled at random (Optuna's RandomSampler); once it has
+completed, the tuner starts over the float parameters it suggested (without log
+or step; any others stay with the random sampler), with a schedule of
+:data:`DEFAULT_BUDGET` trials unless ``budget`` is given.
+
 The tuner asks a batch (a pack, a swarm); each new trial takes the next row of
 it, and when every trial of the batch has completed, the batch is told and the
 pack advances. A failed or pruned trial counts as the worst cost; a maximising
@@ -26,6 +35,7 @@ try:
     import optuna
     from optuna.distributions import BaseDistribution, FloatDistribution
     from optuna.samplers import BaseSampler, RandomSampler
+    from optuna.search_space import intersection_search_space
     from optuna.study import StudyDirection
     from optuna.trial import TrialState
 except ImportError as exc:  # pragma: no cover - the extra is missing
@@ -34,23 +44,36 @@ except ImportError as exc:  # pragma: no cover - the extra is missing
 from tuners.base import TunerResult
 from tuners.registry import make_tuner
 
-__all__ = ["TunerSampler", "IGWOSampler", "GWOSampler", "PSOSampler"]
+__all__ = ["TunerSampler", "IGWOSampler", "GWOSampler", "PSOSampler", "DEFAULT_BUDGET"]
+
+#: Trials a sampler plans its schedule for when no ``budget`` is given (IGWO's convergence factor runs over it).
+DEFAULT_BUDGET = 1000
+
+
+def _tunable(space: dict[str, BaseDistribution]) -> dict[str, BaseDistribution]:
+    return {n: d for n, d in space.items() if isinstance(d, FloatDistribution) and not d.log and not d.step}
 
 
 class TunerSampler(BaseSampler):
     """A registered tuner (``tuner``, with ``seed`` and its options) as an Optuna sampler over ``search_space``."""
 
     def __init__(
-        self, search_space: dict[str, BaseDistribution], budget: int, *, tuner: str = "igwo", seed: int = 0, **options
+        self,
+        search_space: dict[str, BaseDistribution] | None = None,
+        budget: int | None = None,
+        *,
+        tuner: str = "igwo",
+        seed: int = 0,
+        **options,
     ) -> None:
-        bad = [n for n, d in search_space.items() if not isinstance(d, FloatDistribution) or d.log or d.step]
-        if bad or not search_space:
-            raise ValueError(f"the search space must be float distributions without log or step; not so: {bad}")
-        self._names = list(search_space)
-        self._space = dict(search_space)
-        bounds = np.array([[search_space[n].low, search_space[n].high] for n in self._names], dtype=float)
         self._tuner = make_tuner(tuner, seed=seed, **options)
-        self._tuner.start(bounds, budget)
+        self._budget = DEFAULT_BUDGET if budget is None else budget
+        self._space: dict[str, BaseDistribution] | None = None
+        if search_space is not None:
+            bad = [n for n in search_space if n not in _tunable(search_space)]
+            if bad or not search_space:
+                raise ValueError(f"the search space must be float distributions without log or step; not so: {bad}")
+            self._begin(dict(search_space))
         self._fallback = RandomSampler(seed=seed)
         self._lock = threading.Lock()
         self._batch: np.ndarray | None = None
@@ -58,11 +81,25 @@ class TunerSampler(BaseSampler):
         self._rows: dict[int, int] = {}  # trial number -> row of the batch
         self._costs: dict[int, float] = {}  # row -> cost
 
+    def _begin(self, space: dict[str, BaseDistribution]) -> None:
+        self._names = list(space)
+        self._space = space
+        bounds = np.array([[space[n].low, space[n].high] for n in self._names], dtype=float)
+        self._tuner.start(bounds, self._budget)
+
     def infer_relative_search_space(self, study, trial) -> dict[str, BaseDistribution]:
+        if self._space is None:  # as Optuna's relative samplers do: the space of the completed trials
+            completed = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
+            space = _tunable(intersection_search_space(completed)) if completed else {}
+            if not space:
+                return {}
+            with self._lock:
+                if self._space is None:
+                    self._begin(space)
         return dict(self._space)
 
     def sample_relative(self, study, trial, search_space: dict[str, BaseDistribution]) -> dict[str, Any]:
-        if not search_space:
+        if not search_space or self._space is None:
             return {}
         with self._lock:
             if self._tuner.done:
@@ -95,7 +132,7 @@ class TunerSampler(BaseSampler):
     @property
     def done(self) -> bool:
         """True once the tuner's budget is spent."""
-        return self._tuner.done
+        return self._space is not None and self._tuner.done
 
     def result(self) -> TunerResult:
         """The tuner's own result (once :attr:`done`)."""
@@ -105,21 +142,21 @@ class TunerSampler(BaseSampler):
 class IGWOSampler(TunerSampler):
     """The paper's IGWO as an Optuna sampler (options as for ``make_tuner("igwo")``)."""
 
-    def __init__(self, search_space, budget: int, *, seed: int = 0, **options) -> None:
+    def __init__(self, search_space=None, budget: int | None = None, *, seed: int = 0, **options) -> None:
         super().__init__(search_space, budget, tuner="igwo", seed=seed, **options)
 
 
 class GWOSampler(TunerSampler):
     """Classic GWO as an Optuna sampler."""
 
-    def __init__(self, search_space, budget: int, *, seed: int = 0, **options) -> None:
+    def __init__(self, search_space=None, budget: int | None = None, *, seed: int = 0, **options) -> None:
         super().__init__(search_space, budget, tuner="gwo", seed=seed, **options)
 
 
 class PSOSampler(TunerSampler):
     """PSO as an Optuna sampler."""
 
-    def __init__(self, search_space, budget: int, *, seed: int = 0, **options) -> None:
+    def __init__(self, search_space=None, budget: int | None = None, *, seed: int = 0, **options) -> None:
         super().__init__(search_space, budget, tuner="pso", seed=seed, **options)
 
 

@@ -1,0 +1,87 @@
+"""A study that lands in pieces: committed cells read back, resumed from, and never overwritten."""
+
+import gzip
+import json
+
+import pytest
+
+from tuners import study
+from tuners.committed_cells import read_cells, write_cells
+
+FLAGS = ["--preset", "quick", "--methods", "igwo,random", "--tasks", "s_shape", "--budgets", "100"]
+
+
+def _run(tmp_path, name, cells, *extra):
+    args, preset = study.parse_args([*FLAGS, "--out", str(tmp_path / name), "--cells", str(cells), "--jobs", "1",
+                                     "--no-progress", *extra])  # fmt: skip
+    return study.run(args, preset)
+
+
+def _lines(path):
+    with gzip.open(path, "rt") as fh:
+        return fh.read().splitlines()
+
+
+def test_a_fresh_store_resumes_from_committed_cells_and_runs_nothing_twice(tmp_path, capsys):
+    cells = tmp_path / "cells"
+    assert _run(tmp_path, "first", cells) == 0
+    committed = _lines(cells / "s_shape.jsonl.gz")
+    assert len(committed) == 6  # 2 methods x 3 seeds
+    capsys.readouterr()
+    assert _run(tmp_path, "fresh_clone", cells) == 0
+    out = capsys.readouterr().out
+    assert "imported 6 committed cells" in out and "6 cells (6 already stored)" in out
+    assert _lines(cells / "s_shape.jsonl.gz") == committed  # no row changed, none added
+    from tuners.store import read_rows
+
+    stored = {r.key: r.to_json() for r in read_rows(tmp_path / "fresh_clone" / study.STORE_NAME)}
+    assert sorted(stored.values()) == sorted(committed)
+
+
+def test_bad_lines_are_named_the_good_rows_kept_and_the_file_left_alone(tmp_path, capsys):
+    cells = tmp_path / "cells"
+    assert _run(tmp_path, "first", cells) == 0
+    good = _lines(cells / "s_shape.jsonl.gz")
+    foreign = json.loads(good[0])
+    foreign["budget"] = 777  # a cell of another preset
+    unknown = json.loads(good[1])
+    unknown["tuner"] = "magic"
+    bad = [*good[:3], '{"tuner": "igwo", "task"', json.dumps(foreign), json.dumps(unknown)]
+    path = cells / "s_shape.jsonl.gz"
+    with gzip.open(path, "wt") as fh:
+        fh.write("\n".join(bad) + "\n")
+    before = path.read_bytes()
+    capsys.readouterr()
+    assert _run(tmp_path, "second", cells) == 0
+    err = capsys.readouterr().err
+    assert f"{path}:4: not a result row" in err
+    assert f"{path}:5: igwo on s_shape, seed 0, 777 episodes is not a cell of this grid" in err
+    assert f"{path}:6: unknown method 'magic'" in err
+    assert f"{path} not rewritten" in err
+    assert path.read_bytes() == before  # nothing overwritten
+    got = read_cells(cells, known_methods=study.METHODS)
+    assert len(got.rows) == 4 and len(got.problems) == 2  # the torn line and the unknown method
+
+
+def test_a_truncated_gzip_keeps_the_lines_before_the_tear(tmp_path):
+    from tuners.leaderboard import LeaderboardRow
+
+    rows = [LeaderboardRow("igwo", "s_shape", s, 10, 1.0, [0, 0, 0], 10, 0.1, [0.0], [[10, 1.0]]) for s in range(50)]
+    written, _ = write_cells(rows, tmp_path)
+    path = tmp_path / "s_shape.jsonl.gz"
+    assert written == {"s_shape.jsonl.gz": 50}
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) * 2 // 3])
+    got = read_cells(tmp_path)
+    assert got.problems and "the file is torn" in got.problems[-1] and str(path) in got.problems[-1]
+    assert len(got.rows) < 50
+    written, left = write_cells(rows, tmp_path)
+    assert not written and left and path.read_bytes() == data[: len(data) * 2 // 3]
+
+
+def test_cells_not_a_folder_exits_2(tmp_path):
+    f = tmp_path / "file"
+    f.write_text("x")
+    with pytest.raises(SystemExit) as exc:
+        study.parse_args([*FLAGS, "--out", str(tmp_path / "o"), "--cells", str(f)])
+    assert exc.value.code == 2
