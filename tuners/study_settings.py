@@ -3,10 +3,12 @@
 Every method's own hyperparameters were chosen by one small search
 (``python -m tuners.study --search``, docs/design.md §15), with the same search
 budget for each method: the 4 candidates below, 5 seeds each, 1,000 episodes a
-run, on a task the study does not report (the circle at 0.3 m/s, twice the
-paper's speed). The candidate with the lowest median final cost won; ties go to
-the earlier candidate (the default comes first). The winners are
-:data:`FROZEN`, fixed before the study ran; the defaults are reported beside them.
+run, on a problem the study does not report (:data:`SEARCH`: the wide box on the
+circle, docs/design.md §16; the first search, :data:`SEARCH_PAPER`, ran on the
+paper's box on the circle at 0.3 m/s). The candidate with the lowest median final
+cost won; ties go to the earlier candidate (the default comes first). The winners
+are :data:`FROZEN`, fixed before the study ran; the first search's
+(:data:`FROZEN_PAPER`) and the defaults are reported beside them.
 """
 
 from __future__ import annotations
@@ -57,24 +59,23 @@ CANDIDATES: dict[str, tuple[dict[str, Any], ...]] = {
     "td3": ({}, {"action_noise": 0.1}, {"gradient_steps": 16}, {"learning_rate": 3e-4, "net_arch": (256, 256)}),
 }
 
-#: The search's winners (``python -m tuners.study --search``, 2026-12-14, 6 min wall on 2 cores; the search
-#: report is docs/results/study_search.md); {} is the default.
+#: The search's winners on SEARCH (``python -m tuners.study --search``, 2026-12-17, 1,068 s wall on 2 cores; its
+#: report is docs/results/study_search_wide.md); {} is the default.
 FROZEN: dict[str, dict[str, Any]] = {
-    "igwo": {"population": 10},
-    "gwo": {"population": 40},
-    "pso": {"population": 10},
-    "cma": {"population": 10},
+    "igwo": {"population": 80},
+    "gwo": {"population": 10},
+    "pso": {},
+    "cma": {"sigma0": 0.15},
     "de": {"population": 10},
     "ngopt": {},
-    "tpe": {},
+    "tpe": {"n_startup_trials": 30},
     "random": {},
-    "ppo": {},
-    "sac": {"ent_coef": 0.01, "gradient_steps": 16},
+    "ppo": {"learning_rate": 3e-4, "net_arch": (64, 64)},
+    "sac": {},
     "td3": {},
 }
 
-
-#: The first search's winners (2026-12-14, on SEARCH_PAPER); ngopt was not in it.
+#: The first search's winners (2026-12-14, on SEARCH_PAPER; docs/results/study_search.md); ngopt was not in it.
 FROZEN_PAPER: dict[str, dict[str, Any]] = {
     "igwo": {"population": 10},
     "gwo": {"population": 40},
