@@ -14,7 +14,7 @@ import argparse
 
 import numpy as np
 
-from tuners.cli import HelpFormatter
+from tuners.harness.cli import HelpFormatter
 from wmr_gym import PAPER_HYBRID_PARAMS, make_objective
 
 __all__ = ["MUS", "startup_metrics", "paper_gains_table", "main"]

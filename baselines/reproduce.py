@@ -12,7 +12,7 @@ writes to ``--out`` (default ``runs/reproduce``):
   ``fig7_torques.png`` (S-shape), ``fig8_circle_paths.png``,
   ``fig9_circle_errors.png``, ``fig10_figure8_paths.png``;
 * ``tuning.sqlite``: one row per tuned (baseline, task, seed), stored as each
-  finishes (:mod:`tuners.store`); an interrupted run keeps them, and ``--resume``
+  finishes (:mod:`tuners.harness.store`); an interrupted run keeps them, and ``--resume``
   skips them.
 
 ``--quick`` (1 seed, 40 evaluations, 50 ms control period) checks the pipeline in
@@ -29,10 +29,10 @@ from pathlib import Path
 from baselines.paper import TASKS
 from baselines.registry import available_baselines, make_baseline
 from baselines.report import write_report
-from tuners.cells import result_row
-from tuners.cli import HelpFormatter, add_run_arguments, check_run_arguments, parse_seeds, run_grid
-from tuners.leaderboard import LeaderboardRow, cell_key
-from tuners.registry import available_tuners, make_tuner
+from tuners.contract.registry import available_tuners, make_tuner
+from tuners.harness.cells import result_row
+from tuners.harness.cli import HelpFormatter, add_run_arguments, check_run_arguments, parse_seeds, run_grid
+from tuners.harness.rows import LeaderboardRow, cell_key
 from wmr_gym import make_objective
 
 STORE_NAME = "tuning.sqlite"
@@ -58,7 +58,7 @@ class TuneCell:
 
 
 def run_tune_cell(cell: TuneCell, progress=None) -> LeaderboardRow:
-    """Tune one baseline on one task with one seed (the runner of tuners.compare)."""
+    """Tune one baseline on one task with one seed (the runner of tuners.experiments.compare)."""
     objective = make_objective(cell.task, controller=cell.baseline, **cell.problem)
     tuner = make_tuner(cell.tuner, seed=cell.seed, population=cell.population)
     res = tuner.minimize(objective, objective.bounds, cell.budget, progress=progress)

@@ -6,11 +6,13 @@ import math
 import numpy as np
 import pytest
 
-from tuners import compare
-from tuners.aggregate import aggregate_markdown, normalised_scores, plot_profiles, stratified_iqm
-from tuners.anytime import N_TARGETS, anytime_markdown, ecdf, ert, median_band, plot_anytime, runtimes, targets_for
-from tuners.leaderboard import LeaderboardRow
-from tuners.store import read_rows
+from tuners.analysis.anytime import N_TARGETS, ecdf, ert, median_band, runtimes, targets_for
+from tuners.analysis.scores import normalised_scores, stratified_iqm
+from tuners.experiments import compare
+from tuners.harness.rows import LeaderboardRow
+from tuners.harness.store import read_rows
+from tuners.reporting.anytime import anytime_markdown, plot_anytime
+from tuners.reporting.scores import aggregate_markdown, plot_profiles
 
 
 def row(tuner, seed, history, task="t", budget=10):
@@ -118,7 +120,7 @@ def test_bad_export_format_exits_2(capsys):
 
 @pytest.mark.slow
 def test_bbob_quick_cross_check_writes_its_report(tmp_path, global_rng_guard):
-    from tuners import bbob
+    from tuners.experiments import bbob
 
     assert bbob.main(["--quick", "--out", str(tmp_path), "--jobs", "1", "--no-progress"]) == 0
     report = (tmp_path / "report.md").read_text()
@@ -137,7 +139,7 @@ def test_bbob_quick_cross_check_writes_its_report(tmp_path, global_rng_guard):
 
 
 def test_bbob_rejects_bad_arguments(capsys):
-    from tuners import bbob
+    from tuners.experiments import bbob
 
     for argv in (["--functions", "0-3"], ["--runs", "1"], ["--jobs", "0"]):
         with pytest.raises(SystemExit) as exc:

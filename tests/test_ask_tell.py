@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from tuners import available_tuners, make_tuner
-from tuners.testing import sphere
+from tuners.contract.conformance import sphere
 
 BOUNDS = np.tile([-5.0, 5.0], (4, 1))
 BUDGET = 150
@@ -19,7 +19,7 @@ FINISH = """
 import json, sys
 import numpy as np
 from tuners import make_tuner
-from tuners.testing import sphere
+from tuners.contract.conformance import sphere
 out = {}
 for name, state in json.load(open(sys.argv[1])).items():
     tuner = make_tuner(name, seed=7)

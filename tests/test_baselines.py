@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from baselines import available_baselines, make_baseline, reproduce
-from tuners.store import read_rows
+from tuners.harness.store import read_rows
 from wmr_gym import make_objective
 
 TASKS = ("s_shape", "circle", "figure8")

@@ -19,7 +19,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from baselines import reproduce
-from tuners import bbob, compare, contextual, limits, pareto, robust
+from tuners.experiments import bbob, compare, contextual, limits, pareto, robust
 
 RUN_FLAGS = ["--jobs", "--resume", "--fresh", "--lease", "--store-journal", "--no-progress", "--out", "--help"]
 CLIS = {

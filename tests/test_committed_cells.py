@@ -5,8 +5,8 @@ import json
 
 import pytest
 
-from tuners import study
-from tuners.committed_cells import read_cells, write_cells
+from tuners.experiments import study
+from tuners.harness.committed_cells import read_cells, write_cells
 
 FLAGS = ["--preset", "quick", "--methods", "igwo,random", "--tasks", "s_shape", "--budgets", "100"]
 
@@ -32,7 +32,7 @@ def test_a_fresh_store_resumes_from_committed_cells_and_runs_nothing_twice(tmp_p
     out = capsys.readouterr().out
     assert "imported 6 committed cells" in out and "6 cells (6 already stored)" in out
     assert _lines(cells / "s_shape.jsonl.gz") == committed  # no row changed, none added
-    from tuners.store import read_rows
+    from tuners.harness.store import read_rows
 
     stored = {r.key: r.to_json() for r in read_rows(tmp_path / "fresh_clone" / study.STORE_NAME)}
     assert sorted(stored.values()) == sorted(committed)
@@ -64,7 +64,7 @@ def test_bad_lines_are_named_the_good_rows_kept_and_the_file_left_alone(tmp_path
 
 
 def test_a_truncated_gzip_keeps_the_lines_before_the_tear(tmp_path):
-    from tuners.leaderboard import LeaderboardRow
+    from tuners.harness.rows import LeaderboardRow
 
     rows = [LeaderboardRow("igwo", "s_shape", s, 10, 1.0, [0, 0, 0], 10, 0.1, [0.0], [[10, 1.0]]) for s in range(50)]
     written, _ = write_cells(rows, tmp_path)

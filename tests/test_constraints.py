@@ -4,8 +4,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from tuners.cells import CellSpec, run_cell
-from tuners.registry import available_tuners, make_tuner
+from tuners.contract.registry import available_tuners, make_tuner
+from tuners.harness.cells import CellSpec, run_cell
 from wmr_gym import make_objective
 from wmr_gym.constraints import CONSTRAINT_METRICS, Constraints, make_constraints
 

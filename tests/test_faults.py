@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from tuners.store import read_rows
+from tuners.harness.store import read_rows
 
 pytestmark = pytest.mark.slow
 
@@ -170,7 +170,7 @@ def test_a_cell_whose_worker_process_dies_is_run_again(tmp_path):
         "import os, signal\n"
         "from pathlib import Path\n"
         "from tuners import register_tuner\n"
-        "from tuners.reference_optimizers import RandomSearch\n"
+        "from tuners.algorithms.reference import RandomSearch\n"
         "class DiesOnce(RandomSearch):\n"
         "    name = 'dies_once'\n"
         "    def _minimize(self, f, bounds):\n"
@@ -199,7 +199,7 @@ def test_a_read_only_out_is_refused_before_any_work(tmp_path):
     probe = subprocess.run(["unshare", "-rm", "sh", "-c", f"mount -t tmpfs -o ro tmpfs {ro}"], capture_output=True)
     if probe.returncode != 0:
         pytest.skip(f"cannot mount a read-only filesystem here: {probe.stderr.decode().strip()}")
-    command = f"mount -t tmpfs -o ro tmpfs {ro} && exec {sys.executable} -m tuners.compare --out {ro}/run"
+    command = f"mount -t tmpfs -o ro tmpfs {ro} && exec {sys.executable} -m tuners.experiments.compare --out {ro}/run"
     res = subprocess.run(["unshare", "-rm", "sh", "-c", command], capture_output=True, text=True, timeout=120)
     assert res.returncode == 2 and "not writable (Read-only file system)" in res.stderr
     assert "cells" not in res.stdout  # refused before the grid started

@@ -6,11 +6,12 @@ import pytest
 from scipy import stats
 
 import wmr_gym
-from tuners import compare
-from tuners.cells import CellSpec, run_cell
-from tuners.leaderboard import LeaderboardRow, LeaderboardStore
-from tuners.store import read_rows
-from tuners.summary import best_so_far, summarise, to_csv, to_markdown, to_text
+from tuners.analysis.summary import best_so_far, summarise
+from tuners.experiments import compare
+from tuners.harness.cells import CellSpec, run_cell
+from tuners.harness.rows import LeaderboardRow, LeaderboardStore
+from tuners.harness.store import read_rows
+from tuners.reporting.summary import to_csv, to_markdown, to_text
 
 
 def row(tuner, seed, cost, task="t", budget=10, history=None):
@@ -109,7 +110,7 @@ def test_summary_of_awkward_stores_prints_what_it_can_and_says_why():
 def test_rows_carry_provenance_and_a_table_of_mixed_code_warns(tmp_path):
     from dataclasses import replace
 
-    from tuners.provenance import fingerprint, provenance
+    from tuners.harness.provenance import fingerprint, provenance
 
     here = provenance()
     assert here["packages"]["numpy"] == np.__version__ and here["python"]
@@ -248,7 +249,7 @@ def test_unreachable_scheduler_fails_fast_and_writes_no_row(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_contextual_experiment_quick_writes_its_table(tmp_path):
-    from tuners import contextual
+    from tuners.experiments import contextual
 
     assert contextual.main(["--quick", "--out", str(tmp_path)]) == 0
     text = (tmp_path / "results.md").read_text()
@@ -260,7 +261,7 @@ def test_contextual_experiment_quick_writes_its_table(tmp_path):
 
 
 def test_robust_experiment_quick_writes_its_table(tmp_path):
-    from tuners import robust
+    from tuners.experiments import robust
 
     assert robust.main(["--quick", "--out", str(tmp_path), "--k", "2", "--test-k", "3"]) == 0
     text = (tmp_path / "robust.md").read_text()
@@ -392,7 +393,7 @@ def test_experiments_refuse_values_instead_of_replacing_them_by_defaults(module,
     import importlib
 
     with pytest.raises(SystemExit) as exc:
-        importlib.import_module(f"tuners.{module}").parse_args(argv)
+        importlib.import_module(f"tuners.experiments.{module}").parse_args(argv)
     assert exc.value.code == 2 and "error:" in capsys.readouterr().err
 
 

@@ -6,7 +6,7 @@ import re
 import numpy as np
 import pytest
 
-from tuners import limits, pareto
+from tuners.experiments import limits, pareto
 
 
 def read_csv(path):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from tuners import make_tuner
-from tuners.landscape import cluster_costs, landscape_card
+from tuners.analysis.landscape import cluster_costs, landscape_card
 
 ng = pytest.importorskip("nevergrad")
 
@@ -25,7 +25,7 @@ def test_ngopt_runs_its_metamodel_at_small_budgets():
 
 def test_ngopt_shim_is_still_needed():
     """Fails once a Nevergrad release converts the metamodel's prediction itself: then remove the shim."""
-    from tuners.ngopt import metamodel_float_shim, shim_needed
+    from tuners.algorithms.ngopt import metamodel_float_shim, shim_needed
 
     if not shim_needed():
         pytest.skip("this numpy converts one-element arrays: the shim is not applied")
@@ -45,7 +45,9 @@ def test_ngopt_shim_is_still_needed():
     assert tuner.name == "ngopt"
 
 
-@pytest.mark.parametrize("cli, flag", [("tuners.study", "--methods"), ("tuners.compare", "--tuners")])
+@pytest.mark.parametrize(
+    "cli, flag", [("tuners.experiments.study", "--methods"), ("tuners.experiments.compare", "--tuners")]
+)
 def test_ngopt_without_nevergrad_exits_2_naming_the_extra(tmp_path, cli, flag):
     code = (
         "import sys; sys.modules['nevergrad'] = None  # as if the hpo extra were not installed\n"

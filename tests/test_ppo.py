@@ -3,9 +3,9 @@ import numpy as np
 
 import wmr_gym
 from tuners import make_tuner
-from tuners.base import BudgetedObjective, EvaluationBudget
-from tuners.one_step_env import ObjectiveVectorEnv, SB3VecEnvAdapter
-from tuners.testing import sphere
+from tuners.algorithms.one_step_env import ObjectiveVectorEnv, SB3VecEnvAdapter
+from tuners.contract.base import BudgetedObjective, EvaluationBudget
+from tuners.contract.conformance import sphere
 from wmr_gym.envs import WMRTrackVectorEnv
 
 FAST = {"sim": {"dt": 0.1}}

@@ -6,9 +6,9 @@ from dataclasses import dataclass, replace
 
 import pytest
 
-from tuners.leaderboard import LeaderboardRow, cell_key
-from tuners.runner import RunConfig, run_cells
-from tuners.store import ResultStore
+from tuners.harness.rows import LeaderboardRow, cell_key
+from tuners.harness.runner import RunConfig, run_cells
+from tuners.harness.store import ResultStore
 
 
 @dataclass(frozen=True)
@@ -58,7 +58,7 @@ def test_bad_run_settings_are_refused():
 
 @pytest.mark.parametrize("address", ["tcp://127.0.0.1:population=3", "v=gwo:population=3", "tcp://h:99999", "tcp://:1"])
 def test_a_malformed_scheduler_address_is_refused_with_a_message(address):
-    from tuners.runner import SchedulerUnreachable, check_dask_scheduler
+    from tuners.harness.runner import SchedulerUnreachable, check_dask_scheduler
 
     with pytest.raises(SchedulerUnreachable, match="is not an address of the form tcp://host:port"):
         check_dask_scheduler(address)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from tuners.statistics import bootstrap_ci, holm, iqm, mann_whitney, probability_of_improvement
+from tuners.analysis.statistics import bootstrap_ci, holm, iqm, mann_whitney, probability_of_improvement
 
 
 def test_holm_steps_down_and_keeps_the_order():

@@ -10,9 +10,9 @@ import time
 
 import pytest
 
-from tuners.export import export
-from tuners.leaderboard import LeaderboardRow, LeaderboardStore
-from tuners.store import ResultStore, StoreConfig, StoreNotEmpty, open_store, read_rows
+from tuners.harness.export import export
+from tuners.harness.rows import LeaderboardRow, LeaderboardStore
+from tuners.harness.store import ResultStore, StoreConfig, StoreNotEmpty, open_store, read_rows
 
 
 def row(tuner="igwo", seed=0, cost=1.0) -> LeaderboardRow:

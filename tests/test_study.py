@@ -9,10 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tuners import study, study_report
-from tuners.leaderboard import LeaderboardRow
-from tuners.registry import make_tuner
-from tuners.study_settings import CANDIDATES, METHODS, UNAVAILABLE
+from tuners.analysis import study as study_tables
+from tuners.contract.registry import make_tuner
+from tuners.experiments import study
+from tuners.experiments.study_settings import CANDIDATES, METHODS, UNAVAILABLE
+from tuners.harness.rows import LeaderboardRow
 from wmr_gym import make_objective, make_problem
 from wmr_gym.objective import Objective
 from wmr_gym.problem import SimClock
@@ -85,9 +86,11 @@ def test_headline_and_crossovers_from_known_rows():
             for budget, ppo, igwo in ((100, 3.0, 2.0), (1000, 1.5, 1.8), (10000, 1.0, 1.6)):
                 rows += [row("ppo", task, budget, ppo, seed), row("igwo", task, budget, igwo, seed)]
                 rows.append(row("random", task, budget, 4.0, seed))
-    head = study_report.headline(rows)
+    head = study_tables.headline(rows)
     assert head[100]["igwo"][0] < head[100]["ppo"][0] and head[10000]["ppo"][0] < head[10000]["igwo"][0]
-    found = {(rl, other): (first, stays) for rl, other, first, stays in study_report.crossovers(head)}
+    found = {
+        (rl, other): (first, stays) for rl, other, first, stays in study_tables.crossovers(head, study.report_context())
+    }
     assert found[("ppo", "igwo")] == (1000, True)
     assert found[("ppo", "random")] == (100, True)
 
@@ -99,7 +102,7 @@ def test_time_to_targets_reads_the_histories_and_their_seconds():
         row("igwo", "t", 100, 1.1, 1, [[1, 3.0], [50, 1.1]], [0.0, 0.5]),
         row("ppo", "t", 100, 1.5, 0, [[1, 3.0], [100, 1.5]], [0.0, 2.0]),
     ]
-    ttt = study_report.time_to_targets(rows)
+    ttt = study_tables.time_to_targets(rows)
     assert ttt[("t", "igwo")][0.01] == (1, 90.0, 0.9)
     assert ttt[("t", "igwo")][0.05] == (1, 40.0, 0.4)
     assert ttt[("t", "igwo")][0.2] == (2, 45.0, 0.45)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from tuners import make_tuner
-from tuners.testing import CHECKS, RecordingObjective, sphere
+from tuners.contract.conformance import CHECKS, RecordingObjective, sphere
 
 
 @pytest.mark.parametrize("check", CHECKS, ids=[c.__name__ for c in CHECKS])
@@ -56,7 +56,7 @@ def test_tuner_result_reports_name_options_and_speed():
 
 
 def test_history_has_evaluation_resolution():
-    from tuners.base import EvaluationBudget
+    from tuners.contract.base import EvaluationBudget
 
     budget = EvaluationBudget(10)
     budget.take(4)

@@ -1,9 +1,9 @@
-"""Every registered tuner passes the conformance suite of :mod:`tuners.testing`."""
+"""Every registered tuner passes the conformance suite of :mod:`tuners.contract.conformance`."""
 
 import pytest
 
 from tuners import available_tuners, make_tuner
-from tuners.testing import CHECKS
+from tuners.contract.conformance import CHECKS
 
 # their own computation: TPE ~28 s per 1,000 trials in 11 dimensions; SAC and TD3 a gradient step per few episodes
 SLOW_TUNERS = {"tpe", "optuna_cmaes", "sac", "td3", "ngopt"}  # ngopt: its metamodel, ~20 ms an evaluation

@@ -6,14 +6,14 @@
 >>> result = make_tuner("igwo", seed=0).minimize(objective, bounds, budget=600)
 
 Every tuner maps ``objective(X (n, d)) -> (n,)`` costs over ``bounds (d, 2)`` within
-``budget`` evaluations; see :class:`tuners.base.Tuner`.
+``budget`` evaluations; see :class:`tuners.contract.base.Tuner`.
 """
 
-from tuners.base import BudgetExhausted, PopulationTuner, Tuner, TunerResult
-from tuners.gwo import GWO, IGWO
-from tuners.pso import PSO
-from tuners.reference_optimizers import CMAES, DifferentialEvolution, RandomSearch, SobolSearch
-from tuners.registry import available_tuners, make_tuner, register_tuner, tuner_class
+from tuners.algorithms.gwo import GWO, IGWO
+from tuners.algorithms.pso import PSO
+from tuners.algorithms.reference import CMAES, DifferentialEvolution, RandomSearch, SobolSearch
+from tuners.contract.base import BudgetExhausted, PopulationTuner, Tuner, TunerResult
+from tuners.contract.registry import available_tuners, make_tuner, register_tuner, tuner_class
 
 __all__ = [
     "Tuner",
@@ -29,40 +29,40 @@ __all__ = [
 
 def _ppo(seed: int = 0, **options) -> Tuner:
     # imported on first use: stable-baselines3 and torch are the optional `rl` extra
-    from tuners.ppo import PPOTuner
+    from tuners.algorithms.ppo import PPOTuner
 
     return PPOTuner(seed=seed, **options)
 
 
 def _sac(seed: int = 0, **options) -> Tuner:
-    from tuners.offpolicy import SACTuner
+    from tuners.algorithms.offpolicy import SACTuner
 
     return SACTuner(seed=seed, **options)
 
 
 def _td3(seed: int = 0, **options) -> Tuner:
-    from tuners.offpolicy import TD3Tuner
+    from tuners.algorithms.offpolicy import TD3Tuner
 
     return TD3Tuner(seed=seed, **options)
 
 
 def _tpe(seed: int = 0, **options) -> Tuner:
     # imported on first use: Optuna is the optional `hpo` extra
-    from tuners.optuna_tuners import TPETuner
+    from tuners.algorithms.optuna_samplers import TPETuner
 
     return TPETuner(seed=seed, **options)
 
 
 def _ngopt(seed: int = 0, **options) -> Tuner:
     # Nevergrad is the optional `hpo` extra: its absence is an ImportError naming the extra, at build time
-    from tuners.ngopt import NGOptTuner, require_nevergrad
+    from tuners.algorithms.ngopt import NGOptTuner, require_nevergrad
 
     require_nevergrad()
     return NGOptTuner(seed=seed, **options)
 
 
 def _optuna_cmaes(seed: int = 0, **options) -> Tuner:
-    from tuners.optuna_tuners import OptunaCmaEsTuner
+    from tuners.algorithms.optuna_samplers import OptunaCmaEsTuner
 
     return OptunaCmaEsTuner(seed=seed, **options)
 

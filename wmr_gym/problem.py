@@ -25,7 +25,7 @@ from wmr_gym.trajectories import Task, make_task
 __all__ = ["PROBLEM_VERSION", "SimClock", "TuningProblem", "make_problem"]
 
 #: The version of what an episode computes (model, laws, cost). A change that moves any cost bumps it, so a
-#: results store never mixes rows of two versions under one cell key (``tuners.leaderboard.cell_key``).
+#: results store never mixes rows of two versions under one cell key (``tuners.harness.rows.cell_key``).
 PROBLEM_VERSION = 1
 
 

@@ -26,7 +26,7 @@ try:
 except ImportError as exc:  # pragma: no cover - the extra is missing
     raise ImportError("tuners.integrations.nevergrad needs Nevergrad: pip install nevergrad") from exc
 
-from tuners.registry import make_tuner
+from tuners.contract.registry import make_tuner
 
 __all__ = ["TunerOptimizer", "WMRTrackIGWO", "WMRTrackGWO", "WMRTrackPSO"]
 

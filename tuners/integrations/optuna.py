@@ -41,8 +41,8 @@ try:
 except ImportError as exc:  # pragma: no cover - the extra is missing
     raise ImportError("tuners.integrations.optuna needs Optuna: pip install -e '.[hpo]'") from exc
 
-from tuners.base import TunerResult
-from tuners.registry import make_tuner
+from tuners.contract.base import TunerResult
+from tuners.contract.registry import make_tuner
 
 __all__ = ["TunerSampler", "IGWOSampler", "GWOSampler", "PSOSampler", "DEFAULT_BUDGET"]
 

@@ -1,0 +1,154 @@
+"""What the stable-baselines3 tuners share: one-step episodes, the budget, the RNGs, the final policy mean.
+
+A subclass (:class:`~tuners.algorithms.ppo.PPOTuner`, :class:`~tuners.algorithms.offpolicy.SACTuner`,
+:class:`~tuners.algorithms.offpolicy.TD3Tuner`) says how many episodes a vector step holds
+(:meth:`SB3Tuner._plan`) and builds its SB3 model (:meth:`SB3Tuner._model`); the
+base runs it on the objective as one-step episodes (docs/design.md §15):
+
+* the warm start ``x0`` is evaluated first (it counts in the budget and can be the
+  best point); the policy is not seeded with it;
+* one evaluation is kept for the final policy's deterministic action (its mean),
+  evaluated at the end (``extra["policy_mean_x"]``, ``extra["policy_mean_cost"]``);
+* the episodes run on ``WMRTrack-v0``'s native vector env for a plain ``wmr_gym``
+  objective, else on an :class:`~tuners.algorithms.one_step_env.ObjectiveVectorEnv` that calls
+  the objective (so a subclass's own cost, or a constrained objective's fitness, is
+  what the agent sees; and every vector step is one ask of the run);
+* SB3 seeds Python's, numpy's and torch's global RNGs: they are restored
+  afterwards, and torch runs on one CPU thread (restored too).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+
+from tuners.algorithms.one_step_env import REWARD_SHAPES, ObjectiveVectorEnv, SB3VecEnvAdapter, to_box
+from tuners.contract.base import BudgetedObjective, Tuner
+from tuners.contract.rng import preserved_global_rngs
+
+__all__ = ["SB3Tuner", "Plan", "check_net_arch"]
+
+
+@dataclass(frozen=True)
+class Plan:
+    """How a run spends its training budget: ``n_envs`` episodes per vector step, ``timesteps`` in all."""
+
+    n_envs: int
+    timesteps: int
+    extra: dict[str, Any] = field(default_factory=dict)  # reported in the result's extra
+    settings: dict[str, Any] = field(default_factory=dict)  # the model's planned settings (not reported)
+
+
+def check_net_arch(options: dict[str, Any]) -> None:
+    arch = options["net_arch"]
+    if not (isinstance(arch, (tuple, list)) and all(isinstance(h, int) and h > 0 for h in arch)):
+        raise ValueError(f"option 'net_arch' must be a sequence of positive ints, got {arch!r}")
+
+
+class SB3Tuner(Tuner):
+    """Base of the stable-baselines3 tuners (module docstring).
+
+    Options every subclass has: ``reward_shape`` (:data:`~tuners.algorithms.one_step_env.REWARD_SHAPES`),
+    and, passed through to SB3, ``policy_kwargs`` (a dict merged over the tuner's
+    own), ``tensorboard_log`` (a folder) and ``callbacks`` (a list of SB3
+    callbacks, run after the budget's own stop callback). These are not recorded
+    in a leaderboard cell's key beyond their repr.
+    """
+
+    passthrough: ClassVar[dict[str, Any]] = {"policy_kwargs": None, "tensorboard_log": None, "callbacks": None}
+
+    def _check_options(self, options: dict[str, Any]) -> None:
+        if options["reward_shape"] not in REWARD_SHAPES:
+            raise ValueError(f"option 'reward_shape' must be one of {list(REWARD_SHAPES)}")
+        if options["policy_kwargs"] is not None and not isinstance(options["policy_kwargs"], dict):
+            raise ValueError(f"option 'policy_kwargs' must be a dict, got {options['policy_kwargs']!r}")
+        if options["tensorboard_log"] is not None:
+            if not isinstance(options["tensorboard_log"], str):
+                raise ValueError(f"option 'tensorboard_log' must be a folder name, got {options['tensorboard_log']!r}")
+            if importlib.util.find_spec("tensorboard") is None:
+                raise ValueError("option 'tensorboard_log' needs the tensorboard package: pip install tensorboard")
+        callbacks = options["callbacks"]
+        if callbacks is not None and not isinstance(callbacks, (list, tuple)):
+            raise ValueError("option 'callbacks' must be a list of stable-baselines3 callbacks")
+
+    def get_options(self) -> dict[str, Any]:
+        """The options, with callbacks and classes in ``policy_kwargs`` named (so that they can be stored)."""
+
+        def named(v):
+            if isinstance(v, type):
+                return f"{v.__module__}.{v.__qualname__}"
+            if isinstance(v, dict):
+                return {k: named(x) for k, x in v.items()}
+            if isinstance(v, (list, tuple)):
+                return [named(x) for x in v]
+            return v if isinstance(v, (str, int, float, bool, type(None))) else type(v).__name__
+
+        out = super().get_options()
+        out["callbacks"] = named(out["callbacks"])
+        out["policy_kwargs"] = named(out["policy_kwargs"])
+        return out
+
+    # --- what a subclass says -----------------------------------------------------------------------------------
+
+    def _plan(self, train_budget: int) -> Plan:
+        """How ``train_budget`` episodes (>= 0) are spent."""
+        raise NotImplementedError
+
+    def _model(self, venv: SB3VecEnvAdapter, plan: Plan, seed: int):
+        """The SB3 model on ``venv`` (``seed`` drawn from the tuner's generator)."""
+        raise NotImplementedError
+
+    # --- the run ----------------------------------------------------------------------------------------------
+
+    def _vector_env(self, f: BudgetedObjective, n_envs: int):
+        """WMRTrack-v0's native vector env for a plain wmr_gym objective, else an ObjectiveVectorEnv."""
+        from wmr_gym.envs.vector import WMRTrackVectorEnv
+        from wmr_gym.objective import Objective
+
+        objective = f.target
+        plain = isinstance(objective, Objective) and type(objective).__call__ is Objective.__call__
+        plain = plain and type(objective).evaluate is Objective.evaluate  # a subclass's own cost is respected
+        plain = plain and objective.constraints is None  # the native env's reward would be the unconstrained cost
+        if plain and np.array_equal(objective.bounds, f.bounds):
+            return WMRTrackVectorEnv(n_envs, problem=objective.problem), "gains"
+        return ObjectiveVectorEnv(f.objective, f.bounds, n_envs), "x"  # through the run's asks
+
+    def _policy_kwargs(self, own: dict[str, Any]) -> dict[str, Any]:
+        return {**own, **(self.options["policy_kwargs"] or {})}
+
+    def _minimize(self, f: BudgetedObjective, bounds: np.ndarray) -> dict[str, Any]:
+        o = self.options
+        if f.x0 is not None:
+            f(f.x0[: max(1, f.remaining - 1)])
+        plan = self._plan(f.remaining - 1)
+        with preserved_global_rngs():
+            import torch
+            from stable_baselines3.common.callbacks import BaseCallback
+
+            threads = torch.get_num_threads()
+            torch.set_num_threads(1)
+            try:
+                env, key = self._vector_env(f, plan.n_envs)  # the adapter counts its episodes
+                venv = SB3VecEnvAdapter(env, f.budget, reward_shape=o["reward_shape"], point_key=key)
+                model = self._model(venv, plan, int(self.rng.integers(2**31 - 1)))
+
+                class StopWhenExhausted(BaseCallback):
+                    def _on_step(self) -> bool:
+                        return not venv.exhausted
+
+                if plan.timesteps > 0:
+                    model.learn(total_timesteps=plan.timesteps, callback=[StopWhenExhausted(), *(o["callbacks"] or [])])
+                obs = np.zeros((1, *venv.observation_space.shape), dtype=np.float32)
+                if key == "gains":
+                    obs = venv.env.reset()[0][:1]
+                mean_action, _ = model.predict(obs, deterministic=True)
+            finally:
+                torch.set_num_threads(threads)
+        x_mean = to_box(mean_action[0], bounds)
+        extra: dict[str, Any] = {**plan.extra, "policy_mean_x": x_mean}
+        if f.remaining > 0:
+            extra["policy_mean_cost"] = float(f(x_mean[None, :])[0])
+        return extra

@@ -1,0 +1,166 @@
+"""The study's tables as numbers: headlines, crossovers, targets, compute, revisions (docs/design.md §15, §16)."""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tuners.analysis.scores import normalised_scores, stratified_iqm
+from tuners.analysis.statistics import iqm
+from tuners.harness.rows import LeaderboardRow
+
+__all__ = [
+    "StudyContext",
+    "TARGET_GAPS",
+    "headline",
+    "crossovers",
+    "time_to_targets",
+    "family_headlines",
+    "igwo_against_gwo",
+    "revisions",
+    "compute_per_evaluation",
+    "by_cell",
+]
+
+
+#: Targets: within 1 %, 5 % and 20 % of the best cost known on the task.
+TARGET_GAPS: tuple[float, ...] = (0.01, 0.05, 0.2)
+
+
+@dataclass(frozen=True)
+class StudyContext:
+    """What the tables need to know of the study, passed in by the experiment (tuners.experiments.study).
+
+    ``methods``: the display order (metaheuristics first, then the RL agents); ``rl_methods``; ``families``:
+    problem -> family; ``descriptions``: problem -> one line; ``settings``: the frozen settings, the first
+    search's, the candidates, the searches and the unavailable methods, as the report prints them.
+    """
+
+    methods: tuple[str, ...]
+    rl_methods: tuple[str, ...]
+    families: Mapping[str, str] = field(default_factory=dict)
+    descriptions: Mapping[str, str] = field(default_factory=dict)
+    settings: Mapping[str, object] = field(default_factory=dict)
+
+    def order(self, methods) -> list[str]:
+        """Methods in the study's order, unknown ones last."""
+        known = self.methods
+        return sorted(set(methods), key=lambda m: (known.index(m) if m in known else len(known), m))
+
+    def family_of(self, task: str) -> str:
+        return self.families.get(task, "other")
+
+
+def headline(rows: list[LeaderboardRow], *, log: bool = True) -> dict[int, dict[str, tuple[float, float, float]]]:
+    """{budget: {method: (IQM, low, high)}} of normalised scores, for methods run on every task of that budget.
+
+    ``log`` (the default): scores of the log costs (:func:`tuners.analysis.scores.normalised_scores`).
+    """
+    out: dict[int, dict[str, tuple[float, float, float]]] = {}
+    for budget, methods in normalised_scores(rows, log=log).items():
+        tasks = {t for per in methods.values() for t in per}
+        out[budget] = {m: stratified_iqm(per) for m, per in methods.items() if set(per) == tasks}
+    return out
+
+
+def crossovers(
+    head: dict[int, dict[str, tuple[float, float, float]]], ctx: StudyContext
+) -> list[tuple[str, str, int | None, bool]]:
+    """(RL method, other method, first budget where the RL method's IQM is lower or None, ahead from there on)."""
+    budgets = sorted(head)
+    methods = ctx.order({m for per in head.values() for m in per})
+    out = []
+    for rl in (m for m in methods if m in ctx.rl_methods):
+        for other in (m for m in methods if m != rl):
+            shared = [b for b in budgets if rl in head[b] and other in head[b]]
+            wins = [b for b in shared if head[b][rl][0] < head[b][other][0]]
+            first = wins[0] if wins else None
+            stays = first is not None and all(head[b][rl][0] < head[b][other][0] for b in shared if b >= first)
+            out.append((rl, other, first, stays))
+    return out
+
+
+def _reach(row: LeaderboardRow, target: float) -> tuple[float, float] | None:
+    """(episodes, seconds) at which the run's best first came within ``target``; None if never."""
+    seconds = row.extra.get("history_seconds", [])
+    for i, (evals, best) in enumerate(row.history):
+        if best <= target:
+            return float(evals), float(seconds[i]) if i < len(seconds) else math.nan
+    return None
+
+
+def time_to_targets(rows: list[LeaderboardRow]) -> dict[tuple[str, str], dict]:
+    """{(task, method): {"budget", "runs", gap: (hits, median episodes, median seconds)}} at its largest budget."""
+    best_known = {}
+    for r in rows:
+        best_known[r.task] = min(best_known.get(r.task, math.inf), r.best_cost)
+    out = {}
+    by = defaultdict(list)
+    for r in rows:
+        by[(r.task, r.tuner)].append(r)
+    for (task, method), rs in by.items():
+        top = max(r.budget for r in rs)
+        runs = [r for r in rs if r.budget == top]
+        entry: dict = {"budget": top, "runs": len(runs)}
+        for gap in TARGET_GAPS:
+            hits = [h for h in (_reach(r, best_known[task] * (1 + gap)) for r in runs) if h is not None]
+            if hits:
+                entry[gap] = (len(hits), float(np.median([h[0] for h in hits])), float(np.median([h[1] for h in hits])))
+            else:
+                entry[gap] = (0, math.nan, math.nan)
+        out[(task, method)] = entry
+    return out
+
+
+def by_cell(rows: list[LeaderboardRow]) -> dict[tuple[str, str, int], list[LeaderboardRow]]:
+    g = defaultdict(list)
+    for r in rows:
+        g[(r.task, r.tuner, r.budget)].append(r)
+    return g
+
+
+def compute_per_evaluation(rows) -> dict[tuple[str, str], tuple[float, float, int, int]]:
+    """{(task, method): (tuner ms per evaluation, simulator ms per evaluation, evaluations, episodes)}."""
+    acc: dict[tuple[str, str], list[float]] = defaultdict(lambda: [0.0, 0.0, 0, 0])
+    for r in rows:
+        a = acc[(r.task, r.tuner)]
+        a[0] += r.extra.get("tuner_seconds", math.nan)
+        a[1] += r.extra.get("sim_seconds", math.nan)
+        a[2] += r.evaluations
+        a[3] += r.extra.get("sim_episodes", 0)
+    return {k: (1e3 * t / n, 1e3 * s / n, int(n), int(e)) for k, (t, s, n, e) in acc.items() if n}
+
+
+def family_headlines(rows, ctx: StudyContext) -> dict[str, dict]:
+    """{family: headline of its problems' rows}, then "overall" (every problem)."""
+    out = {}
+    for family in sorted({ctx.family_of(r.task) for r in rows}):
+        out[family] = headline([r for r in rows if ctx.family_of(r.task) == family])
+    out["overall"] = headline(rows)
+    return out
+
+
+def igwo_against_gwo(rows) -> dict[str, list[tuple[int, float, float]]]:
+    """{problem: [(budget, IGWO's IQM final cost, GWO's), ...]} where both ran."""
+    grid = by_cell(rows)
+    out: dict[str, list[tuple[int, float, float]]] = {}
+    for task in sorted({r.task for r in rows}):
+        for b in sorted({r.budget for r in rows if r.task == task}):
+            a, g = grid.get((task, "igwo", b)), grid.get((task, "gwo", b))
+            if a and g:
+                out.setdefault(task, []).append((b, iqm([r.best_cost for r in a]), iqm([r.best_cost for r in g])))
+    return out
+
+
+def revisions(rows) -> dict[str, int]:
+    """{code revision (with "+dirty" if uncommitted changes): rows}."""
+    out: dict[str, int] = defaultdict(int)
+    for r in rows:
+        p = r.provenance or {}
+        rev = (p.get("git_revision") or "unknown")[:12] + ("+dirty" if p.get("git_dirty") else "")
+        out[rev] += 1
+    return dict(sorted(out.items()))

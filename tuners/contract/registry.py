@@ -1,0 +1,81 @@
+"""The tuner registry, in the manner of Gymnasium's ``register``.
+
+>>> from tuners import make_tuner, available_tuners
+>>> tuner = make_tuner("igwo", seed=0, population=20)
+
+A user adds a tuner without editing the harness::
+
+    from tuners import Tuner, register_tuner
+    class MyTuner(Tuner):
+        name = "mine"
+        def _minimize(self, objective, bounds): ...
+    register_tuner("mine", MyTuner)
+
+after which ``python -m tuners.compare --tuners mine`` knows it (import the module
+that registers it with ``--plugin module``).
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from tuners.contract.base import Tuner
+
+__all__ = ["register_tuner", "make_tuner", "available_tuners", "tuner_class", "load_plugin"]
+
+_REGISTRY: dict[str, Callable[..., Tuner]] = {}
+
+
+def register_tuner(name: str, factory: Callable[..., Tuner], *, overwrite: bool = False) -> None:
+    """Register ``factory(seed=..., **options) -> Tuner`` under ``name``."""
+    if not isinstance(name, str) or not name:
+        raise ValueError("a tuner name must be a non-empty string")
+    if name in _REGISTRY and not overwrite:
+        raise ValueError(f"tuner {name!r} is already registered (pass overwrite=True to replace it)")
+    _REGISTRY[name] = factory
+
+
+def available_tuners() -> tuple[str, ...]:
+    """Names of the registered tuners, sorted."""
+    return tuple(sorted(_REGISTRY))
+
+
+def tuner_class(name: str) -> Callable[..., Tuner]:
+    """The factory registered under ``name``; ValueError listing the valid names if none."""
+    if name not in _REGISTRY:
+        raise ValueError(f"unknown tuner {name!r}; available tuners: {list(available_tuners())}")
+    return _REGISTRY[name]
+
+
+def make_tuner(name: str, seed: int = 0, **options) -> Tuner:
+    """Build the tuner registered under ``name`` with ``seed`` and its options."""
+    return tuner_class(name)(seed=seed, **options)
+
+
+def load_plugin(plugin: str) -> str:
+    """Import a module that registers tuners: a module name, or the path of a ``.py`` file.
+
+    Returns the plugin as worker processes should load it (a file path made
+    absolute). Loading the same plugin twice does nothing.
+    """
+    if plugin.endswith(".py"):
+        path = Path(plugin).resolve()
+        if not path.is_file():
+            raise ImportError(f"no plugin file {path}")
+        name = f"tuners_plugin_{path.stem}"
+        if name not in sys.modules:
+            spec = importlib.util.spec_from_file_location(name, path)
+            module = importlib.util.module_from_spec(spec)
+            sys.modules[name] = module
+            try:
+                spec.loader.exec_module(module)
+            except BaseException:
+                del sys.modules[name]
+                raise
+        return str(path)
+    importlib.import_module(plugin)
+    return plugin

@@ -1,0 +1,322 @@
+"""Equal-budget comparison of tuners across seeds and tasks: ``python -m tuners.compare``.
+
+With no flags it runs the default experiment (IGWO, GWO, PSO, PPO and the
+reference optimisers CMA-ES, DE and random search on the S-shape, 30 seeds, 1,000
+episodes each, on all cores) in under two minutes and prints the leaderboard.
+Results go to ``--out`` (default ``runs/compare``):
+
+* ``leaderboard.sqlite``: one row per finished cell, stored as cells finish
+  (:mod:`tuners.harness.store`; ``--export jsonl,csv`` also writes it as JSON lines and CSV);
+* ``summary.md``, ``summary.csv``: the statistics of the whole store;
+* ``convergence_<task>_<budget>.png`` and the anytime figures, per grid.
+
+Interrupting (even with ``SIGKILL``) keeps every finished row; ``--resume`` then
+skips the stored cells (and, with ``--checkpoint-every N``, continues a cell that
+was cut short from its checkpoint). ``--x0 paper`` (or ``FILE.json``) warm-starts
+every tuner. Several processes started on one ``--out`` (the later
+ones with ``--resume``) share the cells and store each once. Bad flags print a
+message and exit with 2 before any work.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import math
+import shutil
+import sys
+import warnings
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from tuners.analysis.summary import summarise
+from tuners.contract.registry import available_tuners, load_plugin, make_tuner, tuner_class
+from tuners.harness.cells import CellSpec, run_cell
+from tuners.harness.cli import (
+    HelpFormatter,
+    add_run_arguments,
+    check_run_arguments,
+    names,
+    parse_seeds,
+    run_grid,
+    unique,
+    warm_up_kernels,
+)
+from tuners.harness.export import EXPORT_FORMATS, export
+from tuners.harness.rows import LeaderboardRow
+from tuners.reporting.anytime import anytime_markdown, plot_anytime
+from tuners.reporting.scores import aggregate_markdown, plot_profiles
+from tuners.reporting.summary import plot_convergence, to_csv, to_markdown, to_text
+
+DEFAULT_TUNERS = ("igwo", "gwo", "pso", "ppo", "cma", "de", "ngopt", "random")
+DEFAULT_TASKS = ("s_shape",)
+DEFAULT_SEEDS = "0-29"
+DEFAULT_BUDGET = 1000
+
+
+def parse_variant(text: str) -> tuple[str, str, dict]:
+    """'igwo2=igwo:shared_draw=false,population=30' -> ('igwo2', 'igwo', {...}); values read as JSON."""
+    import json
+
+    label, sep, rest = text.partition("=")
+    if not sep or not label.strip() or not rest.strip():
+        raise ValueError("expected LABEL=TUNER[:KEY=VALUE,...]")
+    algorithm, _, opts = rest.partition(":")
+    options = {}
+    for item in filter(None, (o.strip() for o in opts.split(","))):
+        key, eq, value = item.partition("=")
+        if not eq or not key:
+            raise ValueError(f"bad option {item!r}; expected KEY=VALUE")
+        try:
+            options[key.strip()] = json.loads(value)
+        except json.JSONDecodeError:
+            options[key.strip()] = value
+    return label.strip(), algorithm.strip(), options
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m tuners.compare",
+        description="Equal-budget comparison of tuners of the WMR hybrid controller's gains.",
+        formatter_class=HelpFormatter,
+    )
+    p.add_argument("--tuners", default=",".join(DEFAULT_TUNERS), help="comma-separated tuner names (or variants)")
+    p.add_argument(
+        "--variant",
+        action="append",
+        default=[],
+        metavar="LABEL=TUNER[:KEY=VALUE,...]",
+        help="a named variant of a tuner for --tuners, e.g. igwo2=igwo:shared_draw=false",
+    )
+    p.add_argument("--tasks", default=",".join(DEFAULT_TASKS), help="comma-separated task names")
+    p.add_argument("--seeds", default=DEFAULT_SEEDS, help="e.g. 0-4 or 0,1,7")
+    p.add_argument("--budget", default=str(DEFAULT_BUDGET), help="evaluations per cell; several: 300,600")
+    p.add_argument(
+        "--population", type=int, default=None, help="population of the population-based tuners; None: each tuner's own"
+    )
+    p.add_argument("--dt", type=float, default=None, help="control period of the simulation, s; None: 0.02")
+    p.add_argument("--out", default="runs/compare", help="output folder")
+    p.add_argument(
+        "--plugin",
+        action="append",
+        default=[],
+        help="import a MODULE or a FILE.py first, here and in every worker (it may register tuners)",
+    )
+    p.add_argument(
+        "--export",
+        default="",
+        metavar="FORMATS",
+        help="also write the whole store as: jsonl (OUT/leaderboard.jsonl, a row per cell), csv "
+        "(OUT/leaderboard.csv, a row per cell, and OUT/best_so_far.csv, best so far per evaluation), ioh "
+        "(IOHprofiler files under OUT/ioh/, needs the 'bench' extra); comma-separated",
+    )
+    p.add_argument(
+        "--x0",
+        default=None,
+        metavar="paper|FILE.json",
+        help="warm-start every tuner: 'paper' (the published gains) or a JSON list of gain vectors",
+    )
+    p.add_argument(
+        "--checkpoint-every",
+        type=int,
+        default=0,
+        metavar="N",
+        help="write each running cell's checkpoint every N tells (OUT/checkpoints/); --resume continues a cell "
+        "from its checkpoint; 0: none",
+    )
+    add_run_arguments(p)
+    return p
+
+
+def parse_args(argv=None) -> tuple[argparse.Namespace, list[CellSpec]]:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    plugins = []
+    for plugin in args.plugin:
+        try:
+            plugins.append(load_plugin(plugin))
+        except (Exception, SystemExit) as exc:  # a plugin that fails in any way (even sys.exit) names itself
+            parser.error(f"--plugin {plugin}: {type(exc).__name__}: {exc}")
+    from wmr_gym import available_tasks
+
+    variants = {}
+    for text in args.variant:
+        try:
+            label, algorithm, options = parse_variant(text)
+        except ValueError as exc:
+            parser.error(f"--variant {text!r}: {exc}")
+        if algorithm not in available_tuners():
+            parser.error(f"--variant {text!r}: unknown tuner {algorithm!r}; available: {', '.join(available_tuners())}")
+        if label in available_tuners():
+            parser.error(f"--variant {text!r}: the label {label!r} is a registered tuner; name the variant otherwise")
+        if label in variants:
+            parser.error(f"--variant {text!r}: the label {label!r} is given twice")
+        try:
+            make_tuner(algorithm, **options)
+        except ValueError as exc:
+            parser.error(f"--variant {text!r}: {exc}")
+        variants[label] = (algorithm, options)
+    tuners, tasks = unique(names(args.tuners), "--tuners"), unique(names(args.tasks), "--tasks")
+    bad = [t for t in tuners if t not in available_tuners() and t not in variants]
+    if bad or not tuners:
+        parser.error(f"unknown tuner(s) {bad}; available: {', '.join(available_tuners())} (and --variant labels)")
+    bad = [t for t in tasks if t not in available_tasks()]
+    if bad or not tasks:
+        parser.error(f"unknown task(s) {bad}; available: {', '.join(available_tasks())}")
+    try:
+        seeds = parse_seeds(args.seeds)
+    except ValueError as exc:
+        parser.error(f"--seeds: {exc}")
+    try:
+        budgets = sorted({int(b) for b in args.budget.split(",") if b.strip()})
+    except ValueError:
+        parser.error(f"--budget must be integers, got {args.budget!r}")
+    if not budgets or min(budgets) < 1:
+        parser.error("--budget must be >= 1")
+    if args.population is not None and args.population < 1:
+        parser.error("--population must be >= 1")
+    if args.dt is not None and not (0 < args.dt <= 0.5):
+        parser.error("--dt must be in (0, 0.5] s")
+    check_run_arguments(parser, args)
+    args.export = names(args.export)
+    bad = [f for f in args.export if f not in EXPORT_FORMATS]
+    if bad:
+        parser.error(f"unknown --export format(s) {bad}; valid: {', '.join(EXPORT_FORMATS)}")
+    if "ioh" in args.export:
+        try:
+            import ioh  # noqa: F401
+        except ImportError:
+            parser.error("--export ioh needs the 'ioh' package: pip install -e '.[bench]'")
+    problem = {"sim": {"dt": args.dt}} if args.dt is not None else {}
+    x0 = read_x0(parser, args.x0)
+    if args.checkpoint_every < 0:
+        parser.error(f"--checkpoint-every must be >= 0 (0: no checkpoints), got {args.checkpoint_every}")
+    settings = _tuner_settings(parser, tuners, variants, args.population, x0)
+    cells = []
+    for task in tasks:
+        for budget in budgets:
+            for tuner in tuners:
+                algorithm, opts = settings[tuner]
+                for seed in seeds:
+                    cell = CellSpec(tuner, task, seed, budget, opts, problem, tuple(plugins), algorithm, x0)
+                    cells.append(_with_checkpoints(cell, Path(args.out), args))
+    return args, cells
+
+
+def read_x0(parser: argparse.ArgumentParser, text: str | None) -> tuple[tuple[float, ...], ...] | None:
+    """--x0: "paper" (the published gains as 11, ``wmr_gym.PAPER_GAINS``) or a JSON file of (k, 11) rows."""
+    from wmr_gym import GAIN_NAMES, PAPER_GAINS
+
+    if not text:
+        return None
+    if text == "paper":
+        rows = [PAPER_GAINS.tolist()]
+    else:
+        try:
+            data = json.loads(Path(text).read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            parser.error(f"--x0 {text}: cannot read it as JSON ({exc})")
+        rows = data.get("x0") if isinstance(data, dict) else data
+        rows = [rows] if isinstance(rows, list) and rows and not isinstance(rows[0], list) else rows
+        good = isinstance(rows, list) and rows and all(isinstance(r, list) for r in rows)
+        if not good or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for r in rows for v in r):
+            parser.error(f'--x0 {text}: expected a list of gain vectors (or {{"x0": [...]}}), numbers only')
+        widths = sorted({len(r) for r in rows})
+        if widths != [len(GAIN_NAMES)]:
+            parser.error(f"--x0 {text}: rows of width {widths}; the gain vector has width {len(GAIN_NAMES)}")
+        if not all(math.isfinite(v) for r in rows for v in r):
+            parser.error(f"--x0 {text}: non-finite entries")
+    return tuple(tuple(float(v) for v in r) for r in rows)
+
+
+def _tuner_settings(parser, tuners: list[str], variants: dict, population: int | None, x0) -> dict:
+    """(algorithm, options) per label; each tuner built once here with its options and warm start."""
+    from wmr_gym import DEFAULT_GAIN_BOUNDS
+
+    settings = {}
+    for tuner in tuners:
+        algorithm, opts = variants.get(tuner, (tuner, {}))
+        opts = dict(opts)
+        try:
+            if population is not None and "population" in tuner_class(algorithm)(seed=0).options:
+                opts.setdefault("population", population)
+            built = make_tuner(algorithm, seed=0, **opts)
+            if x0 is not None:  # the row limit is each tuner's; the clipping note is said once, below
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    built.check_x0(np.array(x0), np.array(DEFAULT_GAIN_BOUNDS))
+        except (ValueError, ImportError) as exc:
+            parser.error(f"--tuners {tuner}: {exc}")
+        settings[tuner] = (algorithm, opts)
+    lo, hi = np.array(DEFAULT_GAIN_BOUNDS).T
+    if x0 is not None and not np.all((np.array(x0) >= lo) & (np.array(x0) <= hi)):
+        print("note: --x0: rows outside the bounds are clipped into them", file=sys.stderr)
+    return settings
+
+
+def _with_checkpoints(cell: CellSpec, out: Path, args) -> CellSpec:
+    """The cell with its checkpoint file under ``out/checkpoints/`` when --checkpoint-every is set."""
+    if not args.checkpoint_every:
+        return cell
+    name = hashlib.sha1(cell.key.encode()).hexdigest()[:16]
+    path = str(out / CHECKPOINTS / f"{name}.json")
+    return replace(cell, checkpoint=path, checkpoint_every=args.checkpoint_every, resume_checkpoint=args.resume)
+
+
+#: What the report derives from the store; removed on --fresh, so no figure of an earlier grid outlives it.
+REPORT_FILES = ("summary.md", "summary.csv", "convergence_*.png", "ecdf_*.png", "fixed_budget_*.png", "profiles_*.png")
+STORE_NAME = "leaderboard.sqlite"
+CHECKPOINTS = "checkpoints"
+
+
+def _report(rows: list[LeaderboardRow], out: Path) -> str:
+    """summary.md (per task, anytime, across tasks), summary.csv and the figures; returns the terminal table."""
+    summaries = summarise(rows)
+    md = ["# Leaderboard\n", to_markdown(summaries), "## Anytime performance\n", anytime_markdown(rows)]
+    md += ["## Across tasks\n", aggregate_markdown(rows)]
+    (out / "summary.md").write_text("\n".join(md), encoding="utf-8")
+    (out / "summary.csv").write_text(to_csv(summaries), encoding="utf-8")
+    for task, budget in sorted({(r.task, r.budget) for r in rows}):
+        plot_convergence(rows, task, budget, out / f"convergence_{task}_{budget}.png")
+        plot_anytime(rows, task, budget, out)
+    for budget in sorted({r.budget for r in rows}):
+        plot_profiles(rows, budget, out / f"profiles_{budget}.png")
+    return to_text(summaries)
+
+
+def run(args: argparse.Namespace, cells: list[CellSpec]) -> int:
+    """Run the grid into ``--out``'s store, then summarise the whole store (every grid run into it)."""
+    out = Path(args.out)
+    if args.fresh:
+        for pattern in REPORT_FILES:
+            for stale in out.glob(pattern):
+                stale.unlink()
+        shutil.rmtree(out / CHECKPOINTS, ignore_errors=True)
+    warm_up_kernels()
+    outcome = run_grid(cells, out, STORE_NAME, args, runner=run_cell)
+    if outcome.report is None:
+        return outcome.code
+    rows = outcome.store.rows()
+    grids = {(r.task, r.budget) for r in rows} - {(c.task, c.budget) for c in cells}
+    print()
+    print(_report(rows, out))
+    if grids:
+        print(f"the summary covers the whole store: also {len(grids)} (task, budget) grid(s) of earlier runs")
+    report = outcome.report
+    print(f"{report.ran} cells run in {report.wall_time:.1f} s; results in {out}/ (summary.md, summary.csv, *.png)")
+    for path in export(rows, args.export, out) if args.export else []:
+        print(f"exported {path}")
+    outcome.store.close()
+    return outcome.code
+
+
+def main(argv=None) -> int:
+    args, cells = parse_args(argv)
+    return run(args, cells)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

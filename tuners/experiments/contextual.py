@@ -1,0 +1,242 @@
+"""Gain policies that generalise: ``python -m tuners.contextual [--quick]``.
+
+PPO learns a *policy* that maps a context (trajectory family, speed, size,
+payload; ``WMRTrack-v0`` with ``contexts=...``) to gains, on the training split.
+On held-out contexts it is compared with
+
+* the policy's one-shot gains (one episode per new task, no tuning);
+* IGWO tuned per task, at several budgets (episodes per new task);
+* fixed gains tuned once by IGWO on the nominal S-shape, reused everywhere;
+* the paper's published gains (no tuning at all).
+
+The table reports each method's mean and median cost over the held-out tasks
+and the episodes it spent in all (training or tuning plus evaluation), so the
+amortisation is visible: the policy pays once, per-task tuning pays per task.
+Writes ``results.csv``, ``results.md``, ``amortisation.png`` and
+``per_context.csv`` to ``--out`` (default ``runs/contextual``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tuners.contract.base import EvaluationBudget
+from tuners.contract.registry import make_tuner
+from tuners.contract.rng import preserved_global_rngs
+from tuners.harness.cli import HelpFormatter, out_problem
+
+
+def train_policy(
+    *,
+    episodes: int,
+    seed: int,
+    sim: dict,
+    contexts,
+    n_envs: int = 16,
+    n_steps: int = 8,
+    progress: bool = False,
+):
+    """PPO on the training contexts; returns (model, episodes used)."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from tuners.algorithms.one_step_env import SB3VecEnvAdapter
+    from wmr_gym.envs import WMRTrackVectorEnv
+
+    venv = WMRTrackVectorEnv(n_envs, contexts=contexts, split="train", reward_mode="log_cost", sim=sim)
+    budget = EvaluationBudget(episodes)
+    adapter = SB3VecEnvAdapter(venv, budget, reward_shape="raw", point_key="gains")
+    rollout = n_envs * n_steps
+    with preserved_global_rngs():
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)
+        try:
+            model = PPO(
+                "MlpPolicy",
+                adapter,
+                n_steps=n_steps,
+                batch_size=min(64, rollout),
+                n_epochs=10,
+                learning_rate=3e-4,
+                gamma=0.0,
+                gae_lambda=1.0,
+                ent_coef=0.0,
+                policy_kwargs={"net_arch": [64, 64], "log_std_init": -0.7},
+                seed=seed,
+                device="cpu",
+                verbose=0,
+            )
+
+            class Stop(BaseCallback):
+                def _on_step(self) -> bool:
+                    return not adapter.exhausted
+
+            model.learn(total_timesteps=(episodes // rollout) * rollout, callback=Stop(), progress_bar=False)
+        finally:
+            torch.set_num_threads(threads)
+    return model, budget.used
+
+
+def _policy_gains(model, contexts, bounds) -> np.ndarray:
+    from wmr_gym.gains import action_to_gains
+
+    obs = np.stack([c.features() for c in contexts])
+    with preserved_global_rngs():
+        actions, _ = model.predict(obs, deterministic=True)
+    return action_to_gains(np.clip(actions, -1, 1), bounds)
+
+
+def _objective(context, sim):
+    from wmr_gym import make_objective
+
+    return make_objective(context.task(), plant=context.plant(), sim=sim)
+
+
+def run(args) -> list[dict]:
+    from wmr_gym import PAPER_GAINS, make_objective
+    from wmr_gym.contexts import ContextDistribution
+
+    sim = {"dt": args.dt}
+    dist = ContextDistribution(seed=args.context_seed)
+    held_out = list(dist.split("test"))[: args.tasks]
+    m = len(held_out)
+    rows: list[dict] = []
+    per_context: list[list] = []
+
+    def record(method, tuning, per_task, costs):
+        costs = np.asarray(costs, dtype=float)
+        rows.append(
+            {
+                "method": method,
+                "tuning_episodes": int(tuning),
+                "episodes_per_new_task": int(per_task),
+                "total_episodes": int(tuning + per_task * m),
+                "mean_cost": float(costs.mean()),
+                "median_cost": float(np.median(costs)),
+            }
+        )
+        per_context.extend([[method, i, held_out[i].family, float(c)] for i, c in enumerate(costs)])
+        print(
+            f"  {method:<28} total episodes {rows[-1]['total_episodes']:>6}  mean cost {costs.mean():.4e}", flush=True
+        )
+
+    t0 = time.perf_counter()
+    print(f"training the PPO gain policy on {len(dist.split('train'))} training contexts, {args.episodes} episodes")
+    model, used = train_policy(episodes=args.episodes, seed=args.seed, sim=sim, contexts=dist)
+    bounds = make_objective("s_shape", sim=sim).bounds
+    gains = _policy_gains(model, held_out, bounds)
+    record(
+        "PPO policy, one shot", used, 1, [_objective(c, sim)(g[None])[0] for c, g in zip(held_out, gains, strict=True)]
+    )
+
+    for budget in args.budgets:
+        costs = []
+        for i, c in enumerate(held_out):
+            obj = _objective(c, sim)
+            res = make_tuner("igwo", seed=args.seed + i, population=min(20, budget)).minimize(obj, obj.bounds, budget)
+            costs.append(res.best_cost)
+        record(f"IGWO per task, {budget} ep", 0, budget, costs)
+
+    nominal = make_objective("s_shape", sim=sim)
+    res = make_tuner("igwo", seed=args.seed, population=20).minimize(nominal, nominal.bounds, args.nominal_budget)
+    record("IGWO on nominal S-shape", res.evaluations, 1, [_objective(c, sim)(res.best_x[None])[0] for c in held_out])
+    g_paper = PAPER_GAINS
+    record("paper's gains", 0, 1, [_objective(c, sim)(g_paper[None])[0] for c in held_out])
+    print(f"done in {time.perf_counter() - t0:.1f} s")
+    _write(Path(args.out), rows, per_context, m)
+    return rows
+
+
+def _write(out: Path, rows, per_context, m) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    keys = list(rows[0])
+    with open(out / "results.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+    with open(out / "per_context.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["method", "context", "family", "cost"])
+        w.writerows(per_context)
+    md = [f"Held-out contexts: {m}. Costs are MSE sums (m^2, m^2, rad^2) on each held-out task.\n"]
+    md.append("| method | tuning episodes | episodes per new task | total episodes | mean cost | median cost |")
+    md.append("|---|---:|---:|---:|---:|---:|")
+    for r in rows:
+        md.append(
+            f"| {r['method']} | {r['tuning_episodes']} | {r['episodes_per_new_task']} | {r['total_episodes']} | "
+            f"{r['mean_cost']:.4e} | {r['median_cost']:.4e} |"
+        )
+    (out / "results.md").write_text("\n".join(md) + "\n")
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7, 4.5), dpi=110)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    igwo = [r for r in rows if r["method"].startswith("IGWO per task")]
+    ax.plot([r["total_episodes"] for r in igwo], [r["mean_cost"] for r in igwo], "o-", label="IGWO per task")
+    for r in rows:
+        if r not in igwo:
+            ax.plot(r["total_episodes"], r["mean_cost"], "s", ms=8, label=r["method"])
+    ax.set_xscale("symlog", linthresh=10)
+    ax.set_yscale("log")
+    ax.set_xlabel(f"total episodes spent for {m} held-out tasks")
+    ax.set_ylabel("mean cost on the held-out tasks")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "amortisation.png")
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    """The flags, defaults filled in (an explicit value wins, 0 included); bad input exits 2 before any work."""
+    p = argparse.ArgumentParser(
+        prog="python -m tuners.contextual", description=__doc__.splitlines()[0], formatter_class=HelpFormatter
+    )
+    p.add_argument("--quick", action="store_true", help="tiny budgets (a pipeline check)")
+    p.add_argument("--episodes", type=int, default=None, help="PPO training episodes (None: 4096; --quick 128)")
+    p.add_argument("--tasks", type=int, default=None, help="held-out tasks to evaluate (None: 12; --quick 3)")
+    p.add_argument("--budgets", default=None, help="IGWO per-task budgets (None: 25,100,400; --quick 10,20)")
+    p.add_argument(
+        "--nominal-budget", type=int, default=None, help="IGWO budget on the nominal task (None: 400; --quick 20)"
+    )
+    p.add_argument("--dt", type=float, default=None, help="control period, s (None: 0.02; --quick 0.1)")
+    p.add_argument("--seed", type=int, default=0, help="seed of PPO and of the per-task tuners")
+    p.add_argument("--context-seed", type=int, default=0, help="seed of the context pool and its split")
+    p.add_argument("--out", default="runs/contextual", help="output folder")
+    args = p.parse_args(argv)
+
+    def given(value, quick, full):
+        return value if value is not None else (quick if args.quick else full)
+
+    args.episodes, args.tasks = given(args.episodes, 128, 4096), given(args.tasks, 3, 12)
+    try:
+        args.budgets = [int(b) for b in given(args.budgets, "10,20", "25,100,400").split(",")]
+    except ValueError:
+        p.error(f"--budgets must be comma-separated integers, got {args.budgets!r}")
+    args.nominal_budget, args.dt = given(args.nominal_budget, 20, 400), given(args.dt, 0.1, 0.02)
+    if min(args.budgets) < 1 or args.episodes < 2 or args.tasks < 1 or args.nominal_budget < 1:
+        p.error("budgets, --episodes (>= 2), --tasks and --nominal-budget must be positive")
+    if not 0 < args.dt <= 0.5:
+        p.error(f"--dt must be in (0, 0.5] s, got {args.dt}")
+    if args.seed < 0 or args.context_seed < 0:
+        p.error("--seed and --context-seed must be >= 0")
+    problem = out_problem(Path(args.out))
+    if problem:
+        p.error(f"--out {args.out}: {problem}")
+    return args
+
+
+def main(argv=None) -> int:
+    run(parse_args(argv))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,516 @@
+"""The RL-versus-metaheuristics study across orders of budget: ``python -m tuners.study --preset quick|full``.
+
+Every method of :mod:`tuners.experiments.study_settings` (IGWO, GWO, PSO, CMA-ES, DE, TPE,
+random search, PPO, SAC, TD3; NGOpt is unavailable here, as the report says) runs
+with its frozen settings on every task (the S-shape, the circle, the figure-8 and
+the robust objective: the S-shape's mean cost over 8 sampled plant scenarios) at
+every budget of the preset, from the same seeds, on the shared runner
+(``study.sqlite``: resumable, ``--jobs``, ``--scheduler``). Each cell also
+records the tuner's own compute beside the simulator's, the wall time of every
+improvement, and its best gains scored on 32 unseen robust scenarios.
+
+A budget below a method's minimum (a population, SAC's learning starts) or above
+its cap (TPE's own compute) is not run: the report lists such cells. Writes to
+``--out`` (default ``runs/study``): ``report.md``, ``study.csv`` and the figures
+(:mod:`tuners.reporting.study`). ``--search`` instead runs the settings search of
+:mod:`tuners.experiments.study_settings` and prints the winners to freeze.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tuners.analysis.study import StudyContext
+from tuners.contract.registry import make_tuner
+from tuners.experiments.study_problems import PROBLEMS, REPORTED, StudyProblem
+from tuners.experiments.study_problems import problem as problem_named
+from tuners.experiments.study_settings import (
+    CANDIDATES,
+    FROZEN,
+    FROZEN_PAPER,
+    METHODS,
+    RL_METHODS,
+    SEARCH,
+    SEARCH_PAPER,
+    UNAVAILABLE,
+    settings_of,
+)
+from tuners.harness.cells import PEAK_FIELDS, check_resimulation, in_physical
+from tuners.harness.cli import (
+    HelpFormatter,
+    add_run_arguments,
+    check_run_arguments,
+    grid_rows,
+    names,
+    unique,
+    warm_up_kernels,
+)
+from tuners.harness.provenance import provenance
+from tuners.harness.rows import LeaderboardRow, cell_key, jsonable
+
+__all__ = ["Preset", "PRESETS", "TASKS", "StudyCell", "study_cells", "run_study_cell", "search_cells", "main"]
+
+#: The study's problems (tuners.experiments.study_problems); "robust" is the S-shape's robust objective.
+TASKS: tuple[str, ...] = REPORTED
+STORE_NAME = "study.sqlite"
+TEST_SCENARIO_SEED = 10_000  # the unseen scenarios' seed (tuning draws its scenarios from seed 0)
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A study grid. ``seeds`` gives the number of seeds per budget; ``caps`` a method's largest budget."""
+
+    name: str
+    budgets: tuple[int, ...]
+    seeds: dict[int, int]
+    methods: tuple[str, ...] = METHODS
+    tasks: tuple[str, ...] = TASKS
+    caps: dict[str, int] = field(default_factory=dict)
+    robust_k: int = 8
+    test_k: int = 32
+    only: dict[int, tuple[str, ...]] = field(default_factory=dict)  # a budget run on these problems only
+
+    def seeds_at(self, budget: int) -> int:
+        return self.seeds[budget]
+
+    def runs_at(self, task: str, budget: int) -> bool:
+        return task in self.only.get(budget, (task,))
+
+
+PRESETS: dict[str, Preset] = {
+    "quick": Preset("quick", (100, 300), {100: 3, 300: 3}, tasks=("s_shape", "robust"), robust_k=4, test_k=8),
+    "full": Preset(
+        "full",
+        (300, 1000, 3000, 10000, 30000),
+        {300: 30, 1000: 30, 3000: 30, 10000: 10, 30000: 5},
+        caps={"tpe": 1000},  # TPE's own compute: ~28 s per 1,000 trials in 11-D, growing with the trials
+        only={30000: ("s_shape", "wide_s_shape")},
+    ),
+}
+
+
+@dataclass(frozen=True)
+class StudyCell:
+    """One run of the study: a method with its options on a task, a seed and a budget."""
+
+    method: str
+    task: str
+    seed: int
+    budget: int
+    options: dict[str, Any]
+    robust_k: int = 8
+    test_k: int = 32
+    task_kwargs: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def tuner(self) -> str:  # the runner's progress bar names it
+        return self.method
+
+    @property
+    def problem(self) -> StudyProblem:
+        return problem_named(self.task)
+
+    @property
+    def recorded_options(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"options": self.options, "test_k": self.test_k}
+        if self.problem.robust:
+            out["robust_k"] = self.robust_k
+        if self.task_kwargs:
+            out["task_kwargs"] = self.task_kwargs
+        if self.problem.definition:
+            out["problem"] = self.problem.definition
+        return out
+
+    @property
+    def key(self) -> str:
+        return cell_key(self.method, self.task, self.seed, self.budget, self.recorded_options)
+
+
+@dataclass(frozen=True)
+class Skipped:
+    """A cell of the grid that is not run, and why."""
+
+    method: str
+    task: str
+    budget: int
+    reason: str
+
+
+def study_cells(preset: Preset, *, frozen: bool = True) -> tuple[list[StudyCell], list[Skipped]]:
+    """The cells of ``preset`` and the ones left out (below a method's minimum budget, above its cap)."""
+    cells, skipped = [], []
+    for task in preset.tasks:
+        for budget in preset.budgets:
+            for method in preset.methods:
+                options = settings_of(method, frozen)
+                minimum = make_tuner(method, seed=0, **options).minimum_budget()
+                cap = preset.caps.get(method)
+                if not preset.runs_at(task, budget):
+                    continue
+                if budget < minimum:
+                    skipped.append(Skipped(method, task, budget, f"below its minimum budget of {minimum}"))
+                elif cap is not None and budget > cap:
+                    skipped.append(Skipped(method, task, budget, f"above its cap of {cap} (its own compute)"))
+                else:
+                    cells += [
+                        StudyCell(method, task, s, budget, options, preset.robust_k, preset.test_k)
+                        for s in range(preset.seeds_at(budget))
+                    ]
+    return cells, skipped
+
+
+def study_objective(cell: StudyCell, clock=None):
+    """The tuning objective of a cell (its problem's), its simulations timed on ``clock``."""
+    from wmr_gym import make_problem
+    from wmr_gym.objective import Objective, RobustObjective
+    from wmr_gym.scenarios import make_scenarios
+
+    prob = cell.problem
+    options = prob.options()
+    if cell.task_kwargs:
+        options["task_kwargs"] = cell.task_kwargs
+    problem = replace(make_problem(prob.task, **options), clock=clock)
+    if prob.robust:
+        return RobustObjective(problem, make_scenarios("robust"), cell.robust_k, seed=0)
+    return Objective(problem, constraints=prob.constraints)
+
+
+def run_study_cell(cell: StudyCell, progress=None) -> LeaderboardRow:
+    """Tune; then score the best gains on the nominal task and on ``test_k`` unseen robust scenarios."""
+    from wmr_gym.objective import Objective, make_robust_objective
+    from wmr_gym.problem import SimClock
+    from wmr_gym.search_space import search_view
+
+    clock = SimClock()
+    objective = study_objective(cell, clock)
+    view = search_view(objective)
+    tuner = make_tuner(cell.method, seed=cell.seed, **cell.options)
+    res = in_physical(tuner.minimize(view.target, view.bounds, cell.budget, progress=progress), view)
+    best = res.best_x[None, :]
+    nominal_objective = study_objective(replace(cell, task="s_shape") if cell.problem.robust else cell)
+    judged = nominal_objective.assess(best)
+    if not cell.problem.robust:  # the robust task's cost is a mean over scenarios, not the nominal cost
+        check_resimulation(judged.fitness[0], res.best_cost)
+    prob = cell.problem
+    unseen_objective = make_robust_objective(prob.task, k=cell.test_k, seed=TEST_SCENARIO_SEED, **prob.options())
+    unseen = unseen_objective.scenario_costs(best)[0]
+    extra = {
+        **jsonable(res.extra),
+        "sim_seconds": clock.seconds,
+        "sim_episodes": clock.episodes,
+        "tuner_seconds": max(0.0, res.wall_time - clock.seconds),
+        "history_seconds": [float(v) for v in res.history_seconds],
+        "nominal_cost": float(judged.cost[0]),
+        "unseen_mean": float(unseen.mean()),
+        "unseen_cvar": float(cvar(unseen)),
+        "peaks": {name: float(getattr(judged.result, name)[0]) for name in PEAK_FIELDS},
+    }
+    if isinstance(nominal_objective, Objective) and nominal_objective.constraints is not None:
+        extra["constraints"] = {
+            **nominal_objective.constraints.as_dict(),
+            "tracking_cost": float(judged.cost[0]),
+            "feasible": bool(judged.feasible[0]),
+            "violations": judged.violation_dict(0),
+        }
+    return LeaderboardRow(
+        tuner=cell.method,
+        task=cell.task,
+        seed=cell.seed,
+        budget=cell.budget,
+        best_cost=float(res.best_cost),
+        mse=[float(v) for v in judged.result.mse[0]],
+        evaluations=res.evaluations,
+        wall_time=res.wall_time,
+        best_gains=[float(v) for v in res.best_x],
+        history=res.history.tolist(),
+        options=cell.recorded_options,
+        extra=extra,
+        diverged=bool(judged.result.diverged[0]),
+        provenance=provenance(),
+    )
+
+
+def cvar(costs: np.ndarray, alpha: float = 0.2) -> float:
+    """The mean of the worst ``ceil(alpha n)`` costs."""
+    c = np.sort(np.asarray(costs, dtype=float))
+    return float(c[-int(np.ceil(alpha * c.size)) :].mean())
+
+
+def problem_evaluator(name: str, robust_k: int = 8):
+    """(evaluate, dim) of a study problem on the unit box, as :func:`tuners.analysis.landscape.landscape_card` takes it.
+
+    ``evaluate(U)`` gives the tuning objective's values (the fitness under limits, the scenario mean of the
+    robust task) and whether each run diverged (for the robust task: its nominal S-shape run).
+    """
+    cell = StudyCell("landscape", name, 0, 1, {}, robust_k=robust_k)
+    objective = study_objective(cell)
+    nominal = study_objective(replace(cell, task="s_shape")) if cell.problem.robust else objective
+    space = objective.space
+
+    def evaluate(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        x = space.from_unit(np.clip(u, 0.0, 1.0))
+        if cell.problem.robust:
+            return objective(x), nominal.evaluate(x).diverged
+        judged = objective.assess(x)
+        return judged.fitness, judged.result.diverged
+
+    return evaluate, space.dim
+
+
+CARDS_FILE = "cards.json"
+
+
+def load_cards(out: Path) -> list:
+    """The landscape cards stored in ``out/cards.json`` (none if absent)."""
+    import json
+
+    from tuners.analysis.landscape import LandscapeCard
+
+    path = Path(out) / CARDS_FILE
+    if not path.exists():
+        return []
+    stored = json.loads(path.read_text())
+    return [LandscapeCard.from_dict(d["card"]) for d in stored.values()]
+
+
+def compute_cards(tasks, out: Path, starts: int) -> list:
+    """The cards of ``tasks``: reused from ``out/cards.json`` when its problem definition and starts match."""
+    import json
+
+    from tuners.analysis.landscape import landscape_card
+
+    path = Path(out) / CARDS_FILE
+    stored = json.loads(path.read_text()) if path.exists() else {}
+    for name in tasks:
+        ident = {"definition": problem_named(name).definition, "starts": starts}
+        if name in stored and stored[name]["ident"] == ident:
+            continue
+        evaluate, dim = problem_evaluator(name)
+        print(f"landscape card of {name}: {starts} descents ...", file=sys.stderr, flush=True)
+        card = landscape_card(name, evaluate, dim, starts=starts)
+        stored[name] = {"ident": ident, "card": card.to_dict()}
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(stored, indent=1, sort_keys=True) + "\n")
+    return load_cards(out)
+
+
+def print_cards(tasks, out: Path, starts: int) -> int:
+    from tuners.reporting.study import card_lines
+
+    cards = [c for c in compute_cards(tasks, out, starts) if c.problem in tasks]
+    print("\n".join(card_lines(cards, lambda n: problem_named(n).describe())))
+    return 0
+
+
+def report_context() -> StudyContext:
+    """What the report's tables need to know of the study (tuners.analysis.study.StudyContext)."""
+    return StudyContext(
+        methods=METHODS,
+        rl_methods=RL_METHODS,
+        families={name: p.family for name, p in PROBLEMS.items()},
+        descriptions={name: p.describe() for name, p in PROBLEMS.items()},
+        settings={
+            "frozen": FROZEN,
+            "frozen_paper": FROZEN_PAPER,
+            "candidates": CANDIDATES,
+            "search": SEARCH,
+            "search_paper": SEARCH_PAPER,
+            "unavailable": UNAVAILABLE,
+        },
+    )
+
+
+def search_cells() -> list[StudyCell]:
+    """The settings search: every candidate of every method, the same seeds and budget, on the search task."""
+    return [
+        StudyCell(method, SEARCH["task"], seed, SEARCH["budget"], options, task_kwargs=SEARCH["task_kwargs"])
+        for method in METHODS
+        for options in CANDIDATES[method]
+        for seed in SEARCH["seeds"]
+    ]
+
+
+def search_winners(rows: dict[str, LeaderboardRow]) -> dict[str, tuple[dict, list[tuple[dict, float]]]]:
+    """{method: (winning options, [(candidate, median final cost), ...])}; ties go to the earlier candidate."""
+    cells = search_cells()
+    out = {}
+    for method in METHODS:
+        scored = []
+        for options in CANDIDATES[method]:
+            costs = [
+                rows[c.key].best_cost for c in cells if (c.method, c.options) == (method, options) and c.key in rows
+            ]
+            scored.append((options, float(np.median(costs)) if costs else float("inf")))
+        out[method] = (min(scored, key=lambda s: s[1])[0], scored)
+    return out
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m tuners.study", description=__doc__.splitlines()[0], formatter_class=HelpFormatter
+    )
+    p.add_argument("--preset", default="quick", help=f"one of {', '.join(PRESETS)}")
+    p.add_argument("--out", default="runs/study", help="output folder")
+    p.add_argument("--methods", default=None, help="a subset of the preset's methods (comma-separated)")
+    p.add_argument("--tasks", default=None, help=f"a subset of the preset's tasks, of {', '.join(TASKS)}")
+    p.add_argument("--budgets", default=None, help="a subset of the preset's budgets (comma-separated)")
+    p.add_argument("--defaults", action="store_true", help="every method with its defaults, not the frozen settings")
+    p.add_argument("--search", action="store_true", help="run the settings search instead (prints the winners)")
+    p.add_argument(
+        "--cells",
+        default=None,
+        metavar="DIR",
+        help="committed cells (one .jsonl.gz per problem, e.g. docs/results/study/cells): imported into the store "
+        "first, so that only the missing cells run; the finished cells are merged back into DIR afterwards",
+    )
+    p.add_argument("--no-run", action="store_true", help="run no cell: import and export --cells, write the report")
+    p.add_argument(
+        "--cards",
+        action="store_true",
+        help="compute the landscape cards of the chosen problems (cards.json in --out, reused when present)",
+    )
+    p.add_argument("--card-starts", type=int, default=32, help="Sobol starts per landscape card (>= 30 reported)")
+    add_run_arguments(p)
+    return p
+
+
+def _subset(parser, flag: str, text: str | None, valid: tuple, cast=str) -> tuple:
+    if text is None:
+        return valid
+    try:
+        items = [cast(x) for x in unique(names(text), flag)]
+    except ValueError:
+        parser.error(f"{flag}: not a list of numbers: {text!r}")
+    bad = [x for x in items if x not in valid]
+    if bad or not items:
+        shown = ", ".join(map(str, valid))
+        extra = [m for m in bad if m in UNAVAILABLE]
+        why = "".join(f"; {m}: {UNAVAILABLE[m]}" for m in extra)
+        parser.error(f"{flag}: {bad or 'none given'} not in the preset (valid: {shown}){why}")
+    return tuple(items)
+
+
+def parse_args(argv=None) -> tuple[argparse.Namespace, Preset]:
+    """The flags and the preset they ask for; bad input exits 2 with a message, before any work."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if args.preset not in PRESETS:
+        parser.error(f"unknown preset {args.preset!r}; valid: {', '.join(PRESETS)}")
+    preset = PRESETS[args.preset]
+    preset = replace(
+        preset,
+        methods=_subset(parser, "--methods", args.methods, preset.methods),
+        tasks=_subset(parser, "--tasks", args.tasks, preset.tasks),
+        budgets=_subset(parser, "--budgets", args.budgets, preset.budgets, int),
+    )
+    check_run_arguments(parser, args)
+    if args.card_starts < 2:
+        parser.error(f"--card-starts must be >= 2, got {args.card_starts}")
+    if args.cells is not None and Path(args.cells).exists() and not Path(args.cells).is_dir():
+        parser.error(f"--cells {args.cells}: not a folder")
+    if "ngopt" in preset.methods and not args.search:
+        try:
+            import nevergrad  # noqa: F401
+        except ImportError:
+            parser.error("--methods ngopt needs Nevergrad: pip install -e '.[hpo]' (the hpo extra)")
+    return args, preset
+
+
+def import_cells(args: argparse.Namespace, named: Preset, out: Path) -> int | None:
+    """Put the committed cells of ``--cells`` into the store before the run; an exit code if it cannot."""
+    from tuners.harness.committed_cells import read_cells
+    from tuners.harness.store import ResultStore, open_store
+
+    path = out / STORE_NAME
+    if args.fresh:
+        open_store(path, resume=False, fresh=True)[0].close()
+    store = ResultStore(path)
+    try:
+        if len(store) and not args.resume and not args.fresh:
+            print(f"error: {path} already holds {len(store)} rows; pass --resume or --fresh", file=sys.stderr)
+            return 2
+        valid = {c.key for c in study_cells(named, frozen=not args.defaults)[0]}
+        got = read_cells(args.cells, METHODS, valid)
+        for message in got.problems:
+            print(f"warning: {message}", file=sys.stderr)
+        added = store.extend(got.rows)
+        print(f"imported {added} committed cells of {args.cells} ({len(got.rows) - added} already stored)")
+    finally:
+        store.close()
+    args.resume, args.fresh = True, False
+    return None
+
+
+def export_cells(rows: dict[str, LeaderboardRow], args: argparse.Namespace, named: Preset) -> None:
+    """Merge the store's rows of the named preset into ``--cells`` (never dropping a committed row)."""
+    from tuners.harness.committed_cells import write_cells
+
+    valid = {c.key for c in study_cells(named, frozen=not args.defaults)[0]}
+    written, left = write_cells([r for k, r in rows.items() if k in valid], args.cells)
+    for message in left:
+        print(f"warning: {message}", file=sys.stderr)
+    total = sum(written.values())
+    print(f"{total} cells in {args.cells} ({', '.join(f'{n}: {k}' for n, k in written.items()) or 'none'})")
+
+
+def run(args: argparse.Namespace, preset: Preset) -> int:
+    from tuners.reporting.study import write_search_report, write_study_report
+
+    out = Path(args.out)
+    t0 = time.perf_counter()
+    named = replace(PRESETS[args.preset], methods=PRESETS[args.preset].methods)
+    if args.cards:
+        return print_cards(preset.tasks, out, args.card_starts)
+    if args.search:
+        cells, skipped = search_cells(), []
+    else:
+        cells, skipped = study_cells(preset, frozen=not args.defaults)
+        for s in skipped:
+            print(f"not run: {s.method} on {s.task} at {s.budget} episodes: {s.reason}", file=sys.stderr)
+    if args.cells is not None and not args.search:
+        code = import_cells(args, named, out)
+        if code is not None:
+            return code
+    if not args.no_run:
+        warm_up_kernels()
+    rows, code = grid_rows([] if args.no_run else cells, out, STORE_NAME, args, runner=run_study_cell)
+    if rows is None:
+        return code
+    wall = time.perf_counter() - t0
+    if args.search:
+        text = write_search_report(search_winners(rows), out, report_context())
+    else:
+        if args.cells is not None:
+            export_cells(rows, args, named)
+        mine = [rows[c.key] for c in cells if c.key in rows]
+        cards = load_cards(out)
+        text = write_study_report(
+            mine,
+            preset,
+            skipped,
+            out,
+            report_context(),
+            wall_time=wall,
+            frozen=not args.defaults,
+            named=named,
+            cards=cards,
+        )
+    print(text)
+    print(f"{len(cells)} cells in {wall:.1f} s; report in {out / 'report.md'}", file=sys.stderr)
+    return code
+
+
+def main(argv=None) -> int:
+    args, preset = parse_args(argv)
+    return run(args, preset)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,280 @@
+"""The results store: one SQLite row per finished cell, safe under crashes and concurrent writers.
+
+A cell (a tuner on a task with a seed and a budget, under its options and the
+problem's version: :func:`tuners.harness.rows.cell_key`) is stored at most once:
+
+* each row is written in one transaction, so a crash (even ``SIGKILL`` mid-write)
+  leaves the whole row or nothing;
+* the cell key is the table's primary key, so a second row for a cell is refused
+  by the database itself (:meth:`ResultStore.put` returns ``False``);
+* before running a cell, a process *claims* it with a lease
+  (:meth:`ResultStore.claim`); the lease is renewed while the cell runs and
+  expires if the process dies, so a crashed claimant's cells are taken over and
+  several ``tuners.experiments.compare`` processes on one store run each cell once.
+
+The file is ``<out>/leaderboard.sqlite`` (``tuning.sqlite`` for
+``baselines.reproduce``) in WAL mode, which suits several processes on one host.
+On a filesystem shared between hosts, use ``StoreConfig(journal_mode="delete")``
+(``--store-journal delete``): WAL needs shared memory, the rollback journal only
+the filesystem's POSIX locks (which NFSv4 and Lustre provide; hosts' clocks must
+agree to within a small part of the lease). A JSON-lines store of earlier versions
+beside it (``leaderboard.jsonl``) is imported when the SQLite file is created,
+a torn last line skipped and counted.
+
+Reading it in pandas::
+
+    pd.read_sql("select * from cells", sqlite3.connect("runs/compare/leaderboard.sqlite"))
+
+gives one row per cell with the flat columns (tuner, task, seed, budget,
+best_cost, ...) and ``row``, the whole :class:`~tuners.harness.rows.LeaderboardRow`
+as JSON; :meth:`ResultStore.rows` gives the rows as objects.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import sqlite3
+import time
+import uuid
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+from tuners.harness.rows import LeaderboardRow, LeaderboardStore
+
+__all__ = ["ResultStore", "StoreConfig", "StoreNotEmpty", "open_store", "read_rows", "STORE_SCHEMA"]
+
+STORE_SCHEMA = 1
+JOURNAL_MODES = ("wal", "delete")
+
+_TABLES = """
+create table if not exists meta (k text primary key, v text not null);
+create table if not exists cells (
+    key text primary key,
+    tuner text not null, task text not null, seed integer not null, budget integer not null,
+    best_cost real, evaluations integer, wall_time real, diverged integer,
+    host text, finished_at real,
+    row text not null
+);
+create table if not exists claims (key text primary key, owner text not null, expires real not null);
+"""
+
+
+@dataclass(frozen=True)
+class StoreConfig:
+    """How a store is opened: lease length (s), SQLite journal mode, lock wait (s)."""
+
+    lease_seconds: float = 60.0
+    journal_mode: str = "wal"
+    busy_timeout: float = 60.0
+
+    def __post_init__(self) -> None:
+        if not (self.lease_seconds > 0):
+            raise ValueError(f"lease_seconds must be > 0, got {self.lease_seconds}")
+        if self.journal_mode not in JOURNAL_MODES:
+            raise ValueError(f"journal_mode must be one of {JOURNAL_MODES}, got {self.journal_mode!r}")
+        if not (self.busy_timeout > 0):
+            raise ValueError(f"busy_timeout must be > 0, got {self.busy_timeout}")
+
+
+class StoreNotEmpty(RuntimeError):
+    """A store already holds rows and the caller asked neither to resume nor to start fresh."""
+
+
+def _owner() -> str:
+    return f"{platform.node()}:{os.getpid()}:{uuid.uuid4().hex[:8]}"
+
+
+def _owner_gone(owner: str) -> bool:
+    """Whether ``owner`` was a process of this host that no longer runs (its leases need not be waited out)."""
+    host, _, rest = owner.partition(":")
+    pid = rest.partition(":")[0]
+    if host != platform.node() or not pid.isdigit():
+        return False
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:
+        return False
+    return False
+
+
+class ResultStore:
+    """A SQLite file of :class:`LeaderboardRow`, one per cell key, with leases on cells being run.
+
+    Each thread that uses the store needs its own :class:`ResultStore` (SQLite
+    connections are per thread); :meth:`connection_copy` gives one with the same owner.
+    """
+
+    def __init__(self, path: str | os.PathLike, config: StoreConfig | None = None, *, owner: str | None = None):
+        self.path = Path(path)
+        self.config = config or StoreConfig()
+        self.owner = owner or _owner()
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        created = not self.path.exists()
+        self._db = sqlite3.connect(self.path, timeout=self.config.busy_timeout, isolation_level=None)
+        self._db.execute(f"pragma journal_mode={self.config.journal_mode}")
+        self._db.execute("pragma synchronous=full")
+        with self._write():
+            for statement in filter(str.strip, _TABLES.split(";")):
+                self._db.execute(statement)
+            self._db.execute("insert or ignore into meta values ('schema', ?)", (str(STORE_SCHEMA),))
+        schema = int(self._db.execute("select v from meta where k = 'schema'").fetchone()[0])
+        if schema > STORE_SCHEMA:
+            raise RuntimeError(f"{self.path} has store schema {schema}; this version reads up to {STORE_SCHEMA}")
+        self.imported = self._import_legacy() if created else (0, 0)
+
+    # --- plumbing ---------------------------------------------------------------------------------------------
+
+    def _write(self):
+        """A write transaction taken at once (``begin immediate``): writers queue instead of deadlocking."""
+        db = self._db
+
+        class _Tx:
+            def __enter__(self):
+                db.execute("begin immediate")
+
+            def __exit__(self, exc_type, exc, tb):
+                db.execute("commit" if exc_type is None else "rollback")
+
+        return _Tx()
+
+    def connection_copy(self) -> ResultStore:
+        """The same store and owner on a new connection (for another thread)."""
+        return ResultStore(self.path, self.config, owner=self.owner)
+
+    def close(self) -> None:
+        self._db.close()
+
+    def _import_legacy(self) -> tuple[int, int]:
+        """Rows of a JSON-lines store beside this file (same stem): (imported, torn lines skipped)."""
+        legacy = self.path.with_suffix(".jsonl")
+        if not legacy.exists():
+            return 0, 0
+        old = LeaderboardStore(legacy)
+        rows, torn = old.rows(), old.unreadable_lines()
+        added = sum(self.put(r) for r in rows)
+        return added, torn
+
+    # --- rows -------------------------------------------------------------------------------------------------
+
+    def put(self, row: LeaderboardRow) -> bool:
+        """Store a finished cell in one transaction and drop its claim; False if the cell is already stored."""
+        values = (row.key, row.tuner, row.task, int(row.seed), int(row.budget), float(row.best_cost))
+        values += (int(row.evaluations), float(row.wall_time), int(bool(row.diverged)), row.host, row.finished_at)
+        try:
+            with self._write():
+                self._db.execute(
+                    "insert into cells values (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", (*values, row.to_json())
+                )
+                self._db.execute("delete from claims where key = ?", (row.key,))
+        except sqlite3.IntegrityError:
+            self.release([row.key])
+            return False
+        return True
+
+    def rows(self) -> list[LeaderboardRow]:
+        """Every stored row, in the order they were stored."""
+        return [
+            LeaderboardRow.from_dict(json.loads(r)) for (r,) in self._db.execute("select row from cells order by rowid")
+        ]
+
+    def keys(self) -> set[str]:
+        return {k for (k,) in self._db.execute("select key from cells")}
+
+    def __len__(self) -> int:
+        return int(self._db.execute("select count(*) from cells").fetchone()[0])
+
+    def extend(self, rows: Iterable[LeaderboardRow]) -> int:
+        return sum(self.put(r) for r in rows)
+
+    # --- leases -----------------------------------------------------------------------------------------------
+
+    def claim(self, keys: Iterable[str], limit: int | None = None) -> list[str]:
+        """Claim up to ``limit`` of ``keys`` that are neither stored nor under another owner's live lease.
+
+        One transaction: two processes never claim the same cell. A claim of this
+        owner is renewed; an expired claim of anyone is taken over.
+        """
+        now = time.time()
+        expires = now + self.config.lease_seconds
+        got: list[str] = []
+        with self._write():
+            done = self.keys()
+            live = dict(self._db.execute("select key, owner from claims where expires > ?", (now,)).fetchall())
+            gone = {o for o in set(live.values()) if o != self.owner and _owner_gone(o)}
+            live = {k: o for k, o in live.items() if o not in gone}
+            for key in keys:
+                if limit is not None and len(got) >= limit:
+                    break
+                if key in done or live.get(key, self.owner) != self.owner:
+                    continue
+                self._db.execute("insert or replace into claims values (?, ?, ?)", (key, self.owner, expires))
+                got.append(key)
+        return got
+
+    def renew(self, keys: Iterable[str]) -> None:
+        """Extend this owner's leases on ``keys``."""
+        expires = time.time() + self.config.lease_seconds
+        with self._write():
+            self._db.executemany(
+                "update claims set expires = ? where key = ? and owner = ?", [(expires, k, self.owner) for k in keys]
+            )
+
+    def release(self, keys: Iterable[str]) -> None:
+        """Give up this owner's claims on ``keys`` (a failed or interrupted cell)."""
+        with self._write():
+            self._db.executemany("delete from claims where key = ? and owner = ?", [(k, self.owner) for k in keys])
+
+    def claimed_elsewhere(self, keys: Iterable[str]) -> set[str]:
+        """Which of ``keys`` another owner holds under a live lease."""
+        now = time.time()
+        live = {
+            k for (k,) in self._db.execute("select key from claims where expires > ? and owner != ?", (now, self.owner))
+        }
+        return live & set(keys)
+
+
+def open_store(
+    path: str | os.PathLike, *, resume: bool, fresh: bool, config: StoreConfig | None = None
+) -> tuple[ResultStore, set[str]]:
+    """Open the store of a run: (store, keys of the finished cells).
+
+    ``fresh`` discards an existing store (and a JSON-lines one of the same stem);
+    ``resume`` continues it; with neither, a store that already holds rows raises
+    :class:`StoreNotEmpty` (two experiments never mix in one file by accident; a
+    second process joins a running experiment with ``resume``).
+    """
+    if resume and fresh:
+        raise ValueError("resume and fresh exclude each other")
+    path = Path(path)
+    if fresh:
+        for stale in (path, path.with_name(path.name + "-wal"), path.with_name(path.name + "-shm")):
+            stale.unlink(missing_ok=True)
+        path.with_suffix(".jsonl").unlink(missing_ok=True)
+    store = ResultStore(path, config)
+    done = store.keys()
+    if done and not resume:
+        store.close()
+        raise StoreNotEmpty(
+            f"{path} already holds {len(done)} rows; pass --resume to continue it (or to join a run in progress) "
+            "or --fresh to start over"
+        )
+    return store, done
+
+
+def read_rows(path: str | os.PathLike) -> list[LeaderboardRow]:
+    """The rows of a store file, SQLite (``.sqlite``) or JSON lines (``.jsonl``), read only."""
+    path = Path(path)
+    if path.suffix == ".jsonl":
+        return LeaderboardStore(path).rows()
+    if not path.exists():
+        raise FileNotFoundError(path)
+    db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    try:
+        return [LeaderboardRow.from_dict(json.loads(r)) for (r,) in db.execute("select row from cells order by rowid")]
+    finally:
+        db.close()

@@ -1,0 +1,360 @@
+"""The study's report: what ``python -m tuners.study`` writes (docs/design.md §15).
+
+* the headline: per budget, the IQM of normalised scores across tasks with its
+  stratified-bootstrap interval, method x budget (:mod:`tuners.analysis.scores`);
+* the crossovers: the first budget at which each RL method's headline IQM beats
+  each other method's (and whether it stays ahead at the larger budgets run);
+* per task, the IQM of the final cost with its bootstrap interval, method x budget;
+* episodes and wall time to come within 1 %, 5 % and 20 % of the best cost known
+  on the task (any method, any budget), at each method's largest budget;
+* the tuner's own compute beside the simulator's, per episode;
+* the tuned gains on unseen robust scenarios: median mean cost, and its ratio to
+  the gains' nominal cost;
+* the cells not run, and why; ``study.csv``; the figures (IQM against budget per
+  task, performance profiles per budget, anytime ECDFs at the largest budget).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+
+from tuners.analysis.statistics import bootstrap_ci, iqm
+from tuners.analysis.study import (
+    TARGET_GAPS,
+    StudyContext,
+    by_cell,
+    compute_per_evaluation,
+    crossovers,
+    family_headlines,
+    headline,
+    igwo_against_gwo,
+    revisions,
+    time_to_targets,
+)
+from tuners.reporting.anytime import plot_anytime
+from tuners.reporting.plotting import new_axes, save
+from tuners.reporting.scores import plot_profiles
+
+__all__ = ["write_study_report", "write_search_report", "card_lines"]
+
+
+def _iqm_ci(costs) -> str:
+    point = iqm(costs)
+    lo, hi = bootstrap_ci(costs, "iqm")
+    return f"{point:.3e}" + ("" if math.isnan(lo) else f" [{lo:.3e}, {hi:.3e}]")
+
+
+def _headline_lines(head, ctx: StudyContext) -> list[str]:
+    budgets = sorted(head)
+    methods = ctx.order({m for per in head.values() for m in per})
+    lines = ["| method | " + " | ".join(f"{b:,}" for b in budgets) + " |", "|---|" + "---:|" * len(budgets)]
+    for m in methods:
+        cells = []
+        for b in budgets:
+            v = head[b].get(m)
+            ci = "" if v is None or math.isnan(v[1]) else f" [{v[1]:.3f}, {v[2]:.3f}]"
+            cells.append("-" if v is None else f"{v[0]:.3f}{ci}")
+        lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _crossover_lines(head, ctx: StudyContext) -> list[str]:
+    """RL method x other method: the first budget at which the RL method's headline IQM is lower."""
+    found = crossovers(head, ctx)
+    others = ctx.order({o for _, o, _, _ in found})
+    lines = [
+        "The first budget (episodes) at which the row's headline IQM is below the column's; '*': not at every "
+        "larger budget run; 'never': at no budget run.",
+        "",
+        "| RL method | " + " | ".join(others) + " |",
+        "|---|" + "---:|" * len(others),
+    ]
+    table = {(rl, o): (first, stays) for rl, o, first, stays in found}
+    for rl in ctx.order({rl for rl, _, _, _ in found}):
+        cells = []
+        for o in others:
+            if o == rl or (rl, o) not in table:
+                cells.append("-")
+                continue
+            first, stays = table[(rl, o)]
+            cells.append("never" if first is None else f"{first:,}" + ("" if stays else "*"))
+        lines.append(f"| {rl} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _per_task_lines(rows, grid, ctx: StudyContext) -> list[str]:
+    lines = []
+    for task in sorted({r.task for r in rows}):
+        budgets = sorted({r.budget for r in rows if r.task == task})
+        lines += [f"### {task}", "", "| method | " + " | ".join(f"{b:,}" for b in budgets) + " |"]
+        lines.append("|---|" + "---:|" * len(budgets))
+        for m in ctx.order({r.tuner for r in rows if r.task == task}):
+            cells = []
+            for b in budgets:
+                rs = grid.get((task, m, b))
+                cells.append(f"{_iqm_ci([r.best_cost for r in rs])} (n={len(rs)})" if rs else "-")
+            lines.append(f"| {m} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return lines
+
+
+def _target_lines(rows, ctx: StudyContext) -> list[str]:
+    ttt = time_to_targets(rows)
+    head = " | ".join(f"within {g:.0%}: runs, episodes, s" for g in TARGET_GAPS)
+    lines = [f"| task | method | budget | {head} |", "|---|---|---:|" + "---:|" * len(TARGET_GAPS)]
+    for (task, method), e in sorted(ttt.items(), key=lambda kv: (kv[0][0], ctx.order([kv[0][1]]))):
+        cells = []
+        for g in TARGET_GAPS:
+            hits, ep, sec = e[g]
+            cells.append(f"0/{e['runs']}" if hits == 0 else f"{hits}/{e['runs']}, {ep:,.0f}, {sec:.2f}")
+        lines.append(f"| {task} | {method} | {e['budget']:,} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _compute_lines(rows, ctx: StudyContext) -> list[str]:
+    head = "| task | method | tuner | simulator | evaluations | episodes simulated |"
+    lines = [head, "|---|---|---:|---:|---:|---:|"]
+    for (task, m), (t, s, n, e) in sorted(
+        compute_per_evaluation(rows).items(), key=lambda kv: (kv[0][0], ctx.order([kv[0][1]]))
+    ):
+        lines.append(f"| {task} | {m} | {t:.3f} | {s:.3f} | {n:,} | {e:,} |")
+    return lines
+
+
+def _generalisation_lines(rows, grid, ctx: StudyContext) -> list[str]:
+    lines = ["| task | method | budget | runs | nominal cost (median) | unseen mean (median) | unseen / nominal |"]
+    lines.append("|---|---|---:|---:|---:|---:|---:|")
+    for task in sorted({r.task for r in rows}):
+        for m in ctx.order({r.tuner for r in rows if r.task == task}):
+            b = max(r.budget for r in rows if r.task == task and r.tuner == m)
+            rs = grid[(task, m, b)]
+            nominal = np.median([r.extra["nominal_cost"] for r in rs])
+            unseen = np.median([r.extra["unseen_mean"] for r in rs])
+            ratio = np.median([r.extra["unseen_mean"] / r.extra["nominal_cost"] for r in rs])
+            lines.append(f"| {task} | {m} | {b:,} | {len(rs)} | {nominal:.3e} | {unseen:.3e} | {ratio:.2f} |")
+    return lines
+
+
+def _settings_lines(methods, frozen: bool, ctx: StudyContext) -> list[str]:
+    search, first, candidates = ctx.settings["search"], ctx.settings["search_paper"], ctx.settings["candidates"]
+    lines = [
+        f"Frozen by the search on {search['task']} (`python -m tuners.study --search`); the first search's "
+        f"winners (on {first['task']} {first['task_kwargs']}, the paper's box) beside them.",
+        "",
+        "| method | settings used | first search's | defaults |",
+        "|---|---|---|---|",
+    ]
+    for m in ctx.order(methods):
+        used = ctx.settings["frozen"].get(m, {}) if frozen else {}
+        old = ctx.settings["frozen_paper"].get(m, "not searched")
+        default = candidates[m][0] or "the tuner defaults"
+        lines.append(f"| {m} | {used or 'the defaults'} | {old or 'the defaults'} | {default} |")
+    return lines
+
+
+def _problem_lines(tasks, cards, ctx: StudyContext) -> list[str]:
+    lines = ["## Problems and their landscape cards", ""]
+    lines += [f"- **{t}** ({ctx.family_of(t)}): {ctx.descriptions[t]}" for t in tasks if t in ctx.descriptions]
+    shown = [c for c in cards if c.problem in tasks]
+    if shown:
+        lines += ["", "Multistart L-BFGS-B on forward differences from scrambled-Sobol starts in the unit box "
+                  "(`python -m tuners.study --cards`, tuners.analysis.landscape):", "", *card_lines(shown)]  # fmt: skip
+    return [*lines, ""]
+
+
+def write_csv(rows, path: Path) -> None:
+    grid = by_cell(rows)
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["task", "method", "budget", "runs", "iqm", "iqm_low", "iqm_high", "median", "tuner_seconds",
+                    "sim_seconds", "unseen_mean_median"])  # fmt: skip
+        for (task, m, b), rs in sorted(grid.items()):
+            costs = [r.best_cost for r in rs]
+            lo, hi = bootstrap_ci(costs, "iqm")
+            tuner_s = float(np.median([r.extra["tuner_seconds"] for r in rs]))
+            sim_s = float(np.median([r.extra["sim_seconds"] for r in rs]))
+            w.writerow([task, m, b, len(rs), iqm(costs), lo, hi, float(np.median(costs)), tuner_s, sim_s,
+                        float(np.median([r.extra["unseen_mean"] for r in rs]))])  # fmt: skip
+
+
+def plot_budgets(rows, task: str, path: Path, ctx: StudyContext) -> Path:
+    """IQM of the final cost against the budget, with its bootstrap interval, per method."""
+    fig, ax = new_axes()
+    grid = by_cell(rows)
+    for m in ctx.order({r.tuner for r in rows if r.task == task}):
+        budgets = sorted(b for (t, mm, b) in grid if t == task and mm == m)
+        finals = [[r.best_cost for r in grid[(task, m, b)]] for b in budgets]
+        arr = np.array([(b, iqm(c), *bootstrap_ci(c, "iqm")) for b, c in zip(budgets, finals, strict=True)])
+        style = "--" if m in ctx.rl_methods else "-"
+        line = ax.plot(arr[:, 0], arr[:, 1], style, marker="o", ms=3, label=m)[0]
+        ok = np.isfinite(arr[:, 2])
+        if ok.sum() > 1:
+            ax.fill_between(arr[ok, 0], arr[ok, 2], arr[ok, 3], color=line.get_color(), alpha=0.12)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    return save(fig, ax, path, xlabel="budget (episodes)", ylabel="final cost, IQM [95 % CI]",
+                title=f"{task}: cost against budget (RL dashed)")  # fmt: skip
+
+
+def _left_out_lines(preset, named) -> list[str]:
+    """What the named preset holds that this run left out (a cluster's rows, with --scheduler)."""
+    parts = []
+    for label, mine, full in (("tasks", preset.tasks, named.tasks), ("methods", preset.methods, named.methods),
+                              ("budgets", preset.budgets, named.budgets)):  # fmt: skip
+        missing = [x for x in full if x not in mine]
+        if missing:
+            parts.append(f"{label} {', '.join(f'{x:,}' if isinstance(x, int) else x for x in missing)}")
+    if not parts:
+        return []
+    return [
+        "## Not in this run",
+        "",
+        f"The {named.name} preset also holds {'; '.join(parts)}. Its cells are independent: "
+        f"`python -m tuners.study --preset {named.name} --resume --scheduler tcp://HOST:8786` adds them to this "
+        "store from a Dask cluster.",
+        "",
+    ]
+
+
+def _family_lines(rows, ctx: StudyContext) -> list[str]:
+    lines = []
+    for family, head in family_headlines(rows, ctx).items():
+        problems = sorted({r.task for r in rows if family == "overall" or ctx.family_of(r.task) == family})
+        lines += [f"### {family}: {', '.join(problems)}", "", *_headline_lines(head, ctx), ""]
+        if any(m in ctx.rl_methods for per in head.values() for m in per):
+            lines += ["Crossovers:", "", *_crossover_lines(head, ctx), ""]
+    return lines
+
+
+def _igwo_lines(rows) -> list[str]:
+    lines = [
+        "| problem | budgets where IGWO's IQM is above GWO's (trails) | budgets where it is below |",
+        "|---|---|---|",
+    ]
+    for task, entries in igwo_against_gwo(rows).items():
+        trails = [f"{b:,}" for b, a, g in entries if a > g]
+        leads = [f"{b:,}" for b, a, g in entries if a < g]
+        lines.append(f"| {task} | {', '.join(trails) or 'none'} | {', '.join(leads) or 'none'} |")
+    return lines
+
+
+def _feasibility_lines(rows, ctx: StudyContext) -> list[str]:
+    """Share of final points within the limits, per constrained problem, method and budget."""
+    limited = sorted({r.task for r in rows if "constraints" in r.extra})
+    if not limited:
+        return []
+    grid = by_cell(rows)
+    lines = ["## Final points within the limits (share of runs)", ""]
+    for task in limited:
+        budgets = sorted({r.budget for r in rows if r.task == task})
+        lines += [f"### {task}", "", "| method | " + " | ".join(f"{b:,}" for b in budgets) + " |"]
+        lines.append("|---|" + "---:|" * len(budgets))
+        for m in ctx.order({r.tuner for r in rows if r.task == task}):
+            cells = []
+            for b in budgets:
+                rs = grid.get((task, m, b))
+                cells.append(f"{np.mean([r.extra['constraints']['feasible'] for r in rs]):.0%}" if rs else "-")
+            lines.append(f"| {m} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return lines
+
+
+def write_study_report(
+    rows, preset, skipped, out: Path, ctx: StudyContext, *, wall_time: float, frozen: bool, named=None, cards=()
+) -> str:
+    """Write report.md, study.csv and the figures of the study's rows to ``out``; return the markdown."""
+    out.mkdir(parents=True, exist_ok=True)
+    grid = by_cell(rows)
+    head = headline(rows)
+    seeds = ", ".join(f"{preset.seeds_at(b)} at {b:,}" for b in preset.budgets)
+    lines = [
+        f"# RL against metaheuristics: the {preset.name} preset",
+        "",
+        f"Methods {', '.join(preset.methods)}; tasks {', '.join(preset.tasks)} (robust: the S-shape's mean over "
+        f"{preset.robust_k} scenarios); budgets {', '.join(f'{b:,}' for b in preset.budgets)} episodes; seeds: "
+        f"{seeds}. {len(rows)} cells stored; this invocation took {wall_time:.0f} s wall; the cells' own wall times "
+        f"add up to {sum(r.wall_time for r in rows):.0f} s (one core each).",
+        "",
+        *(f"- {m} is not in the study: {why}." for m, why in ctx.settings["unavailable"].items()),
+        "Code revisions of these rows: "
+        + "; ".join(f"{rev} ({n} rows)" for rev, n in revisions(rows).items())
+        + " (each row's full provenance is in its cells file).",
+        "",
+        *_problem_lines(preset.tasks, cards, ctx),
+        "## Settings",
+        "",
+        *_settings_lines(preset.methods, frozen, ctx),
+        "",
+        "## Headline: IQM of normalised scores [95 % stratified-bootstrap CI], per family and overall",
+        "",
+        "Per (problem, budget), on the log of the final cost (the fitness under limits): 0 = the best any run "
+        "found, 1 = random search's median; lower is better. A problem family's table pools its problems.",
+        "",
+        *_family_lines(rows, ctx),
+        "## IGWO against GWO (IQM of the final cost)",
+        "",
+        *_igwo_lines(rows),
+        "",
+    ]
+    lines += _feasibility_lines(rows, ctx)
+    lines += ["", "## Final cost per task: IQM [95 % bootstrap CI]", "", *_per_task_lines(rows, grid, ctx)]
+    lines += ["## Episodes and seconds to the targets (median over the runs that reached them)", ""]
+    lines += [*_target_lines(rows, ctx), "", "## Compute per evaluation (ms): the tuner's own and the simulator's", ""]
+    lines += ["An evaluation of the robust task simulates its scenarios (episodes) in one batch.", ""]
+    lines += _compute_lines(rows, ctx)
+    lines += ["", f"## The tuned gains on {preset.test_k} unseen robust scenarios (each method's largest budget)", ""]
+    lines += [*_generalisation_lines(rows, grid, ctx), ""]
+    lines += _left_out_lines(preset, named or preset)
+    if skipped:
+        lines += ["## Cells not run", ""] + [f"- {s.method}, {s.task}, {s.budget:,}: {s.reason}" for s in skipped]
+    text = "\n".join(lines) + "\n"
+    (out / "report.md").write_text(text)
+    write_csv(rows, out / "study.csv")
+    for task in sorted({r.task for r in rows}):
+        plot_budgets(rows, task, out / f"budget_{task}.png", ctx)
+        plot_anytime(rows, task, max(r.budget for r in rows if r.task == task), out)
+    for budget in sorted(head):
+        plot_profiles(rows, budget, out / f"profiles_{budget}.png")
+    return text
+
+
+def write_search_report(winners: dict, out: Path, ctx: StudyContext) -> str:
+    """The settings search: every candidate's median final cost and the winner (to freeze in study_settings)."""
+    out.mkdir(parents=True, exist_ok=True)
+    search = ctx.settings["search"]
+    task = f"{search['task']} {search['task_kwargs']}"
+    lines = [f"# Settings search: {task}, {len(search['seeds'])} seeds, {search['budget']} episodes a run", ""]
+    lines += ["| method | candidate | median final cost | |", "|---|---|---:|---|"]
+    for m, (won, scored) in winners.items():
+        for options, cost in scored:
+            lines.append(f"| {m} | {options or 'defaults'} | {cost:.4e} | {'winner' if options == won else ''} |")
+    lines += ["", "FROZEN = {", *(f"    {m!r}: {won!r}," for m, (won, _) in winners.items()), "}"]
+    text = "\n".join(lines) + "\n"
+    (out / "search.md").write_text(text)
+    return text
+
+
+def card_lines(cards, describe=None) -> list[str]:
+    """Landscape cards (:class:`~tuners.analysis.landscape.LandscapeCard`): a markdown table, then their ends."""
+    lines = [
+        "| problem | d | starts | best end cost | distinct ends | within 1 % | rollouts per descent (median, max) "
+        "| diverged | parameters on a bound | label |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|",
+    ]
+    for c in cards:
+        lines.append(
+            f"| {c.problem} | {c.dim} | {c.starts} | {c.best_cost:.4e} | {len(c.clusters)} | {c.share_within:.0%} "
+            f"| {c.rollouts_median:.0f}, {c.rollouts_max} | {c.diverged_share:.0%} | {c.on_bounds} of {c.dim} "
+            f"| {c.label} |"
+        )
+    lines.append("")
+    for c in cards:
+        head = f"- {c.problem}" + (f" ({describe(c.problem)})" if describe else "")
+        shown = ", ".join(f"{cost:.3e} x{n}" for cost, n in c.clusters[:8])
+        more = f", and {len(c.clusters) - 8} more" if len(c.clusters) > 8 else ""
+        lines.append(f"{head}: ends {shown}{more}")
+    return lines
