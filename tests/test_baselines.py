@@ -1,5 +1,3 @@
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -54,15 +52,6 @@ def test_the_ablation_fixes_the_orders():
     ablation = make_objective("circle", controller="pid_lqr")(p[None])
     full = make_objective("circle")(np.r_[p[:3], 0.0, 0.0, p[3:]][None])
     assert ablation[0] == full[0]
-
-
-@pytest.mark.slow
-def test_wmr_gym_imports_neither_tuners_nor_baselines():
-    code = (
-        "import sys, wmr_gym; bad = [m for m in sys.modules if m.split('.')[0] in ('tuners', 'baselines')]; print(bad)"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.strip() == "[]"
 
 
 EXPECTED = [

@@ -14,3 +14,21 @@ NAMES = [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_TUNERS else n for 
 @pytest.mark.parametrize("name", NAMES)
 def test_tuner_conforms(name, check):
     check(lambda seed: make_tuner(name, seed=seed))
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_tuner_minimises_a_wmr_gym_objective_subclass_it_is_given(name):
+    """A subclass of ``wmr_gym.Objective`` that redefines the cost is what the tuner minimises and reports."""
+    import numpy as np
+
+    from wmr_gym import Objective, make_problem
+
+    class Scaled(Objective):
+        def __call__(self, gains):
+            return 1000.0 * super().__call__(gains)
+
+    objective = Scaled(make_problem("circle", sim={"dt": 0.2}))
+    result = make_tuner(name, seed=0).minimize(objective, objective.bounds, 40)
+    assert np.isclose(result.best_cost, objective(result.best_x[None])[0], rtol=1e-9), (
+        "best cost is not the objective's"
+    )

@@ -72,6 +72,20 @@ class Objective:
         result = self.evaluate(gains, record=record)
         return assess_result(result, self.constraints, self.problem.sim.worst_tracking_cost)
 
+    def native_vector_env(self, num_envs: int, bounds):
+        """``WMRTrack-v0``'s vector env of this problem, for a tuner that runs episodes (the RL tuners' protocol).
+
+        Returned only when its reward is this objective's cost over ``bounds``: not for a subclass that
+        redefines the cost, not under constraints (the env's reward would be the unconstrained cost), not
+        for other bounds; None otherwise, and the tuner goes through its asks.
+        """
+        own = type(self).__call__ is Objective.__call__ and type(self).evaluate is Objective.evaluate
+        if not own or self.constraints is not None or not np.array_equal(self.bounds, bounds):
+            return None
+        from wmr_gym.envs.vector import WMRTrackVectorEnv
+
+        return WMRTrackVectorEnv(int(num_envs), problem=self.problem)
+
     def __call__(self, gains: np.ndarray) -> np.ndarray:
         if self.constraints is None:
             return self.evaluate(gains).cost

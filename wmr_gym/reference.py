@@ -79,8 +79,14 @@ def simulate_reference(
         if not sol.success:
             raise RuntimeError(f"solve_ivp failed at t={t[k]:.3f}: {sol.message}")
         y = sol.y[:, -1]
-    mse = sq / t.size
-    effort = effort / (4 * t.size)
+    return _as_result(sq, effort, peak_u, peak_x, t.size, task, sim)
+
+
+def _as_result(sq, effort, peak_u, peak_x, samples: int, task: Task, sim: SimConfig) -> SimResult:
+    """The :class:`SimResult` of the accumulated squares, effort and peaks (no run diverges here)."""
+    n = sq.shape[0]
+    mse = sq / samples
+    effort = effort / (4 * samples)
     diverged = np.zeros(n, dtype=bool)
     return SimResult(
         cost=tracking_cost(mse, effort, diverged, np.full(n, task.duration), task.duration, sim),

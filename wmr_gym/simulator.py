@@ -473,6 +473,28 @@ def _loop_inputs(batch: Batch, sim: SimConfig) -> LoopInputs:
     )
 
 
+def _accumulate(sq, effort, peak_u, peak_x, err, u, x, live) -> None:
+    """Add one sample to the accumulators, in place; ``live`` (n,) masks the runs that count (None: all)."""
+    if live is None:
+        sq += err * err
+        effort += (u * u).sum(axis=1)
+        np.maximum(peak_u, np.abs(u), out=peak_u)
+        np.maximum(peak_x, np.abs(x[:, :2]), out=peak_x)
+    else:
+        sq += np.where(live[:, None], err * err, 0.0)
+        effort += np.where(live, (u * u).sum(axis=1), 0.0)
+        np.maximum(peak_u, np.where(live[:, None], np.abs(u), 0.0), out=peak_u)
+        np.maximum(peak_x, np.where(live[:, None], np.abs(x[:, :2]), 0.0), out=peak_x)
+
+
+def _record_sample(rec, k, controller, pose, err, x, u, was_alive) -> None:
+    """Row k of the traces; a diverged run repeats the sample at which it diverged."""
+    command = controller.command if controller.command is not None else np.zeros((pose.shape[0], 2))
+    rec[k] = np.concatenate([pose, err, x, command, u], axis=1)
+    if was_alive is not None:
+        rec[k] = np.where(was_alive[:, None], rec[k], rec[k - 1])
+
+
 def numpy_loop(controller: Controller, batch: Batch, sim: SimConfig, *, record: bool = False) -> LoopOutputs:
     """The reference loop: one vectorised pass over the runs per control sample."""
     n, t, refs, run_steps, noise = batch.n, batch.t, batch.refs, batch.run_steps, batch.noise
@@ -509,21 +531,9 @@ def numpy_loop(controller: Controller, batch: Batch, sim: SimConfig, *, record: 
             if ragged and k == run_steps.min():
                 all_alive = False  # from here on some runs are past their end
             live = alive if not ragged else alive & (k < run_steps)
-            if all_alive:
-                sq += err * err
-                effort += (u * u).sum(axis=1)
-                np.maximum(peak_u, np.abs(u), out=peak_u)
-                np.maximum(peak_x, np.abs(x[:, :2]), out=peak_x)
-            else:
-                sq += np.where(live[:, None], err * err, 0.0)
-                effort += np.where(live, (u * u).sum(axis=1), 0.0)
-                np.maximum(peak_u, np.where(live[:, None], np.abs(u), 0.0), out=peak_u)
-                np.maximum(peak_x, np.where(live[:, None], np.abs(x[:, :2]), 0.0), out=peak_x)
+            _accumulate(sq, effort, peak_u, peak_x, err, u, x, None if all_alive else live)
             if record:
-                command = controller.command if controller.command is not None else np.zeros((n, 2))
-                rec[k] = np.concatenate([pose, err, x, command, u], axis=1)
-                if was_alive is not None:  # a diverged run repeats the sample at which it diverged
-                    rec[k] = np.where(was_alive[:, None], rec[k], rec[k - 1])
+                _record_sample(rec, k, controller, pose, err, x, u, was_alive)
             if not alive.any():
                 if record:
                     rec[k + 1 :] = rec[k]

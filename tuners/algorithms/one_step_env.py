@@ -23,7 +23,6 @@ from scipy.stats import rankdata
 from stable_baselines3.common.vec_env import VecEnv
 
 from tuners.contract.base import EvaluationBudget
-from wmr_gym.gains import action_to_gains
 
 __all__ = ["ObjectiveVectorEnv", "SB3VecEnvAdapter", "REWARD_SHAPES"]
 
@@ -32,8 +31,10 @@ _COST_FLOOR = 1e-12
 
 
 def to_box(action: np.ndarray, bounds: np.ndarray) -> np.ndarray:
-    """[-1, 1]^d -> the box (clipped first), the mapping of WMRTrack-v0's actions."""
-    return action_to_gains(np.clip(np.asarray(action, dtype=float), -1.0, 1.0), bounds)
+    """[-1, 1]^d -> the box (clipped first): SB3's convention, and the mapping of WMRTrack-v0's actions."""
+    a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
+    lo, hi = bounds[:, 0], bounds[:, 1]
+    return lo + 0.5 * (a + 1.0) * (hi - lo)
 
 
 class ObjectiveVectorEnv(VectorEnv):

@@ -9,7 +9,7 @@ base runs it on the objective as one-step episodes (docs/design.md §15):
   best point); the policy is not seeded with it;
 * one evaluation is kept for the final policy's deterministic action (its mean),
   evaluated at the end (``extra["policy_mean_x"]``, ``extra["policy_mean_cost"]``);
-* the episodes run on ``WMRTrack-v0``'s native vector env for a plain ``wmr_gym``
+* the episodes run on the objective's native vector env when it offers one (a plain ``wmr_gym``
   objective, else on an :class:`~tuners.algorithms.one_step_env.ObjectiveVectorEnv` that calls
   the objective (so a subclass's own cost, or a constrained objective's fitness, is
   what the agent sees; and every vector step is one ask of the run);
@@ -104,16 +104,16 @@ class SB3Tuner(Tuner):
     # --- the run ----------------------------------------------------------------------------------------------
 
     def _vector_env(self, f: BudgetedObjective, n_envs: int):
-        """WMRTrack-v0's native vector env for a plain wmr_gym objective, else an ObjectiveVectorEnv."""
-        from wmr_gym.envs.vector import WMRTrackVectorEnv
-        from wmr_gym.objective import Objective
+        """The objective's own vector env if it offers one for these bounds, else an ObjectiveVectorEnv.
 
-        objective = f.target
-        plain = isinstance(objective, Objective) and type(objective).__call__ is Objective.__call__
-        plain = plain and type(objective).evaluate is Objective.evaluate  # a subclass's own cost is respected
-        plain = plain and objective.constraints is None  # the native env's reward would be the unconstrained cost
-        if plain and np.array_equal(objective.bounds, f.bounds):
-            return WMRTrackVectorEnv(n_envs, problem=objective.problem), "gains"
+        The protocol: an objective may have ``native_vector_env(num_envs, bounds)``, which returns a
+        Gymnasium-style vector env whose ``infos["gains"]`` are the points it simulated and whose reward is
+        the objective's cost, or None when it cannot (a wmr_gym objective under constraints, say).
+        """
+        native = getattr(f.target, "native_vector_env", None)
+        env = native(n_envs, f.bounds) if callable(native) else None
+        if env is not None:
+            return env, "gains"
         return ObjectiveVectorEnv(f.objective, f.bounds, n_envs), "x"  # through the run's asks
 
     def _policy_kwargs(self, own: dict[str, Any]) -> dict[str, Any]:

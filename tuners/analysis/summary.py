@@ -30,8 +30,7 @@ import numpy as np
 from scipy import stats
 
 from tuners.analysis.statistics import bootstrap_ci, holm, iqm, mann_whitney, probability_of_improvement
-from tuners.harness.provenance import fingerprint
-from tuners.harness.rows import LeaderboardRow
+from tuners.harness.rows import LeaderboardRow, fingerprint
 
 __all__ = ["TunerSummary", "summarise", "best_so_far", "quartile_band"]
 

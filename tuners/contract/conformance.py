@@ -32,7 +32,7 @@ __all__ = [
     "check_improves_on_sphere",
     "check_dimensions",
     "check_survives_non_finite_costs",
-    "check_respects_the_objective_it_is_given",
+    "check_respects_an_objective_that_offers_no_native_env",
     "check_ask_tell_matches_minimize",
     "check_checkpoint_round_trip",
     "check_bad_tells_are_refused",
@@ -139,19 +139,20 @@ def check_survives_non_finite_costs(make: Factory, budget: int = 150) -> None:
     assert result.best_x[0] <= 2.0 and result.best_x[1] >= -2.0
 
 
-def check_respects_the_objective_it_is_given(make: Factory, budget: int = 40) -> None:
-    """A subclass of ``wmr_gym.Objective`` that redefines the cost is what the tuner minimises and reports."""
-    from wmr_gym import Objective, make_problem
+def check_respects_an_objective_that_offers_no_native_env(make: Factory, budget: int = 40) -> None:
+    """An objective whose ``native_vector_env`` declines (returns None) is minimised through the asks.
 
-    class Scaled(Objective):
-        def __call__(self, gains):
-            return 1000.0 * super().__call__(gains)
+    (The protocol of :mod:`tuners.algorithms.sb3_base`; a tuner without a native path ignores it.)
+    """
 
-    objective = Scaled(make_problem("circle", sim={"dt": 0.2}))
-    result = make(0).minimize(objective, objective.bounds, budget)
-    assert np.isclose(result.best_cost, objective(result.best_x[None])[0], rtol=1e-9), (
-        "best cost is not the objective's"
-    )
+    class Declines(RecordingObjective):
+        def native_vector_env(self, num_envs, bounds):
+            return None
+
+    f = Declines(lambda x: 1000.0 * sphere(x))
+    result = make(0).minimize(f, _box(3), budget)
+    assert len(f.evaluated) == result.evaluations, "the tuner evaluated points it did not ask for"
+    assert np.isclose(result.best_cost, 1000.0 * sphere(result.best_x[None])[0], rtol=1e-9)
 
 
 def _drive(tuner, f, stop_after: int | None = None) -> int:
@@ -262,7 +263,7 @@ CHECKS = (
     check_improves_on_sphere,
     check_dimensions,
     check_survives_non_finite_costs,
-    check_respects_the_objective_it_is_given,
+    check_respects_an_objective_that_offers_no_native_env,
     check_ask_tell_matches_minimize,
     check_checkpoint_round_trip,
     check_bad_tells_are_refused,

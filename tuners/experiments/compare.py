@@ -132,18 +132,44 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def parse_args(argv=None) -> tuple[argparse.Namespace, list[CellSpec]]:
+    """The flags and the cells they ask for; bad input exits 2 with a message, before any work."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    plugins = _load_plugins(parser, args.plugin)
+    variants = _variants(parser, args.variant)
+    tuners, tasks, seeds, budgets = _grid_flags(parser, args, variants)
+    check_run_arguments(parser, args)
+    args.export = _export_formats(parser, args.export)
+    problem = {"sim": {"dt": args.dt}} if args.dt is not None else {}
+    x0 = read_x0(parser, args.x0)
+    if args.checkpoint_every < 0:
+        parser.error(f"--checkpoint-every must be >= 0 (0: no checkpoints), got {args.checkpoint_every}")
+    settings = _tuner_settings(parser, tuners, variants, args.population, x0)
+    cells = []
+    for task in tasks:
+        for budget in budgets:
+            for tuner in tuners:
+                algorithm, opts = settings[tuner]
+                for seed in seeds:
+                    cell = CellSpec(tuner, task, seed, budget, opts, problem, tuple(plugins), algorithm, x0)
+                    cells.append(_with_checkpoints(cell, Path(args.out), args))
+    return args, cells
+
+
+def _load_plugins(parser: argparse.ArgumentParser, given: list[str]) -> list[str]:
     plugins = []
-    for plugin in args.plugin:
+    for plugin in given:
         try:
             plugins.append(load_plugin(plugin))
         except (Exception, SystemExit) as exc:  # a plugin that fails in any way (even sys.exit) names itself
             parser.error(f"--plugin {plugin}: {type(exc).__name__}: {exc}")
-    from wmr_gym import available_tasks
+    return plugins
 
+
+def _variants(parser: argparse.ArgumentParser, given: list[str]) -> dict[str, tuple[str, dict]]:
+    """--variant LABEL=TUNER:KEY=VALUE,...: {label: (algorithm, options)}, each checked by building it."""
     variants = {}
-    for text in args.variant:
+    for text in given:
         try:
             label, algorithm, options = parse_variant(text)
         except ValueError as exc:
@@ -159,6 +185,13 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, list[CellSpec]]:
         except ValueError as exc:
             parser.error(f"--variant {text!r}: {exc}")
         variants[label] = (algorithm, options)
+    return variants
+
+
+def _grid_flags(parser: argparse.ArgumentParser, args: argparse.Namespace, variants: dict):
+    """(tuners, tasks, seeds, budgets) of the flags, checked; also --population and --dt."""
+    from wmr_gym import available_tasks
+
     tuners, tasks = unique(names(args.tuners), "--tuners"), unique(names(args.tasks), "--tasks")
     bad = [t for t in tuners if t not in available_tuners() and t not in variants]
     if bad or not tuners:
@@ -180,30 +213,20 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, list[CellSpec]]:
         parser.error("--population must be >= 1")
     if args.dt is not None and not (0 < args.dt <= 0.5):
         parser.error("--dt must be in (0, 0.5] s")
-    check_run_arguments(parser, args)
-    args.export = names(args.export)
-    bad = [f for f in args.export if f not in EXPORT_FORMATS]
+    return tuners, tasks, seeds, budgets
+
+
+def _export_formats(parser: argparse.ArgumentParser, text: str) -> list[str]:
+    formats = names(text)
+    bad = [f for f in formats if f not in EXPORT_FORMATS]
     if bad:
         parser.error(f"unknown --export format(s) {bad}; valid: {', '.join(EXPORT_FORMATS)}")
-    if "ioh" in args.export:
+    if "ioh" in formats:
         try:
             import ioh  # noqa: F401
         except ImportError:
             parser.error("--export ioh needs the 'ioh' package: pip install -e '.[bench]'")
-    problem = {"sim": {"dt": args.dt}} if args.dt is not None else {}
-    x0 = read_x0(parser, args.x0)
-    if args.checkpoint_every < 0:
-        parser.error(f"--checkpoint-every must be >= 0 (0: no checkpoints), got {args.checkpoint_every}")
-    settings = _tuner_settings(parser, tuners, variants, args.population, x0)
-    cells = []
-    for task in tasks:
-        for budget in budgets:
-            for tuner in tuners:
-                algorithm, opts = settings[tuner]
-                for seed in seeds:
-                    cell = CellSpec(tuner, task, seed, budget, opts, problem, tuple(plugins), algorithm, x0)
-                    cells.append(_with_checkpoints(cell, Path(args.out), args))
-    return args, cells
+    return formats
 
 
 def read_x0(parser: argparse.ArgumentParser, text: str | None) -> tuple[tuple[float, ...], ...] | None:

@@ -36,6 +36,7 @@ from tuners.harness.cli import (
     check_run_arguments,
     grid_rows,
     names,
+    parse_limits,
     parse_seeds,
     unique,
 )
@@ -262,21 +263,6 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="2 controllers, 1 task, 2 limits, 1 seed, 60 episodes")
     add_run_arguments(p)
     return p
-
-
-def parse_limits(text: str) -> tuple[float, ...]:
-    values = []
-    for item in names(text):
-        try:
-            value = float(item)
-        except ValueError:
-            raise ValueError(f"not a number: {item!r}") from None
-        if not (np.isfinite(value) and value > 0):
-            raise ValueError(f"a limit must be finite and > 0, got {item}")
-        values.append(value)
-    if not values:
-        raise ValueError("give at least one limit")
-    return tuple(dict.fromkeys(values))
 
 
 def parse_args(argv=None) -> tuple[argparse.Namespace, LimitsConfig]:

@@ -33,7 +33,6 @@ from pathlib import Path
 import numpy as np
 
 from tuners.contract.registry import available_tuners
-from tuners.experiments.limits import parse_limits
 from tuners.harness.cells import CellSpec, run_cell
 from tuners.harness.cli import (
     HelpFormatter,
@@ -41,6 +40,7 @@ from tuners.harness.cli import (
     check_run_arguments,
     grid_rows,
     names,
+    parse_limits,
     parse_seeds,
     unique,
 )

@@ -10,6 +10,7 @@ the cells (:func:`tuners.harness.runner.run_cells`) and says what happened.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import tempfile
 from dataclasses import dataclass
@@ -32,6 +33,7 @@ __all__ = [
     "check_run_arguments",
     "names",
     "out_problem",
+    "parse_limits",
     "parse_seeds",
     "run_grid",
     "unique",
@@ -236,3 +238,19 @@ def grid_rows(
     rows = {r.key: r for r in outcome.store.rows()}
     outcome.store.close()
     return rows, outcome.code
+
+
+def parse_limits(text: str) -> tuple[float, ...]:
+    """'5, 10,10' -> (5.0, 10.0): positive finite limits, in order, without repeats; ValueError if bad."""
+    values = []
+    for item in names(text):
+        try:
+            value = float(item)
+        except ValueError:
+            raise ValueError(f"not a number: {item!r}") from None
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"a limit must be finite and > 0, got {item}")
+        values.append(value)
+    if not values:
+        raise ValueError("give at least one limit")
+    return tuple(dict.fromkeys(values))

@@ -17,6 +17,8 @@ from functools import lru_cache
 from importlib import metadata
 from pathlib import Path
 
+from tuners.harness.rows import fingerprint
+
 __all__ = ["provenance", "fingerprint", "PACKAGES"]
 
 #: Distributions whose versions are recorded (the project's own is "wmrtrack").
@@ -61,14 +63,3 @@ def provenance() -> dict:
             "cpus": os.cpu_count(),
         },
     }
-
-
-def fingerprint(prov: dict | None) -> str:
-    """What identifies the code of a row: package versions, backend and git revision ("unknown" if absent)."""
-    if not prov:
-        return "unknown (a row without provenance)"
-    pk = prov.get("packages", {})
-    parts = [f"{k} {pk.get(k)}" for k in sorted(pk)] + [f"backend {prov.get('backend')}"]
-    rev = prov.get("git_revision")
-    parts.append(f"git {rev[:10]}{'+dirty' if prov.get('git_dirty') else ''}" if rev else "git -")
-    return ", ".join(parts)

@@ -21,7 +21,7 @@ from typing import Any
 
 from tuners.contract.serial import jsonable
 
-__all__ = ["LeaderboardRow", "LeaderboardStore", "cell_key", "jsonable"]
+__all__ = ["fingerprint", "LeaderboardRow", "LeaderboardStore", "cell_key", "jsonable"]
 
 SCHEMA = 1
 
@@ -141,3 +141,14 @@ class LeaderboardStore:
 
     def __len__(self) -> int:
         return len(self.rows())
+
+
+def fingerprint(prov: dict | None) -> str:
+    """What identifies the code of a row: package versions, backend and git revision ("unknown" if absent)."""
+    if not prov:
+        return "unknown (a row without provenance)"
+    pk = prov.get("packages", {})
+    parts = [f"{k} {pk.get(k)}" for k in sorted(pk)] + [f"backend {prov.get('backend')}"]
+    rev = prov.get("git_revision")
+    parts.append(f"git {rev[:10]}{'+dirty' if prov.get('git_dirty') else ''}" if rev else "git -")
+    return ", ".join(parts)

@@ -270,29 +270,8 @@ def run_cells(
     bar = tqdm(total=len(todo), desc="cells", unit="cell", disable=not config.progress, file=sys.stderr)
     in_flight: dict[cf.Future, object] = {}
     interrupted = False
-    attempts: Counter[str] = Counter()
-    waiting_said = False
     try:
-        while True:
-            _fill(executor, store, heartbeat, todo, grid, in_flight, report, runner)
-            stored = store.keys()
-            bar.n = sum(c.key in stored for c in todo) + len(report.failed)
-            bar.refresh()
-            if not in_flight:
-                left = [c for c in todo if c.key not in stored and c.key not in report.failed]
-                if not left:
-                    break
-                if not waiting_said:
-                    _say(f"waiting for {len(left)} cell(s) that another process is running")
-                    waiting_said = True
-                time.sleep(config.poll_seconds)
-                continue
-            done, _ = cf.wait(list(in_flight), timeout=config.poll_seconds, return_when=cf.FIRST_COMPLETED)
-            for future in done:
-                cell = in_flight.pop(future)
-                with heartbeat.lock:
-                    heartbeat.held.discard(cell.key)
-                _collect(future, cell, store, report, attempts, config.retries)
+        _until_done(executor, store, heartbeat, todo, grid, in_flight, report, runner, config, bar)
     except BaseException:  # the claims taken, a cell interrupted inside an inline submit included
         with heartbeat.lock:
             store.release(list(heartbeat.held))
@@ -306,6 +285,32 @@ def run_cells(
     report.by_others = sum(c.key in stored for c in todo) - report.ran
     report.wall_time = time.perf_counter() - t0
     return report
+
+
+def _until_done(executor, store, heartbeat, todo, grid, in_flight, report, runner, config, bar) -> None:
+    """Keep cells in flight, collect the finished ones, wait for another process's: until nothing is left."""
+    attempts: Counter[str] = Counter()
+    waiting_said = False
+    while True:
+        _fill(executor, store, heartbeat, todo, grid, in_flight, report, runner)
+        stored = store.keys()
+        bar.n = sum(c.key in stored for c in todo) + len(report.failed)
+        bar.refresh()
+        if not in_flight:
+            left = [c for c in todo if c.key not in stored and c.key not in report.failed]
+            if not left:
+                return
+            if not waiting_said:
+                _say(f"waiting for {len(left)} cell(s) that another process is running")
+                waiting_said = True
+            time.sleep(config.poll_seconds)
+            continue
+        done, _ = cf.wait(list(in_flight), timeout=config.poll_seconds, return_when=cf.FIRST_COMPLETED)
+        for future in done:
+            cell = in_flight.pop(future)
+            with heartbeat.lock:
+                heartbeat.held.discard(cell.key)
+            _collect(future, cell, store, report, attempts, config.retries)
 
 
 def _fill(executor, store, heartbeat, todo, grid, in_flight, report, runner) -> None:

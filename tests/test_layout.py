@@ -1,0 +1,210 @@
+"""The layout's rules, read off the source (AST): which room may import which, no cycles, short functions.
+
+Every ``import`` and ``from ... import`` of the project's own packages counts, at
+module level or inside a function. A broken rule names both files.
+"""
+
+from __future__ import annotations
+
+import ast
+from collections import defaultdict
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("wmr_gym", "tuners", "baselines")
+EXPERIMENT_CLIS = ("compare", "study", "limits", "pareto", "robust", "contextual", "bbob")
+
+#: room -> the rooms it may import (its own always); a room is a module-name prefix.
+ALLOWED: dict[str, tuple[str, ...]] = {
+    "wmr_gym": (),
+    "tuners.contract": (),
+    "tuners.algorithms": ("tuners.contract",),
+    "tuners.integrations": ("tuners.contract",),
+    "tuners.harness": ("tuners.contract", "wmr_gym"),
+    "tuners.analysis": ("tuners.harness.rows", "tuners.contract.serial"),
+    "tuners.reporting": ("tuners.analysis", "tuners.harness.rows", "tuners.contract.serial"),
+    "tuners.experiments": (
+        "tuners.contract",
+        "tuners.algorithms",
+        "tuners.integrations",
+        "tuners.harness",
+        "tuners.analysis",
+        "tuners.reporting",
+        "wmr_gym",
+    ),
+    "baselines": ("wmr_gym", "tuners.contract", "tuners.harness", "tuners.analysis", "tuners.reporting"),
+    # the package itself registers the algorithms; the thin CLIs hand over to their experiment
+    "tuners": ("tuners.contract", "tuners.algorithms"),
+}
+#: third-party modules a room may not import
+FORBIDDEN_LIBS: dict[str, tuple[str, ...]] = {"tuners.analysis": ("matplotlib",), "tuners.contract": ("matplotlib",)}
+
+
+def module_name(path: Path, root: Path = ROOT) -> str:
+    parts = list(path.relative_to(root).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def room_of(module: str) -> str:
+    if module in {f"tuners.{c}" for c in EXPERIMENT_CLIS}:
+        return "tuners.cli_entry"
+    for room in sorted(ALLOWED, key=len, reverse=True):
+        if module == room or module.startswith(room + "."):
+            return room
+    return module
+
+
+def imports_of(path: Path, root: Path = ROOT) -> list[tuple[str, int]]:
+    """(imported module, line) for every import of the project's packages in ``path``."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out += [(a.name, node.lineno) for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            out.append((node.module, node.lineno))
+            # `from tuners.experiments import study` imports the module tuners.experiments.study
+            out += [
+                (f"{node.module}.{a.name}", node.lineno)
+                for a in node.names
+                if _is_module(f"{node.module}.{a.name}", root)
+            ]
+    return [(m, n) for m, n in out if m.split(".")[0] in PACKAGES or m.split(".")[0] in ("matplotlib",)]
+
+
+def _is_module(name: str, root: Path = ROOT) -> bool:
+    p = root.joinpath(*name.split("."))
+    return p.with_suffix(".py").exists() or (p / "__init__.py").exists()
+
+
+def project_files(root: Path = ROOT) -> list[Path]:
+    return sorted(p for pkg in PACKAGES for p in (root / pkg).rglob("*.py"))
+
+
+def _family(module: str) -> str:
+    """An experiment's own modules share its first word: study, study_problems, study_settings."""
+    return module.rsplit(".", 1)[-1].split("_")[0]
+
+
+def rule_breaks(files: list[Path], root: Path = ROOT) -> list[str]:
+    """Every import that breaks a room's rule, as 'a.py:line imports b: why'."""
+    breaks = []
+    for path in files:
+        me = module_name(path, root)
+        mine = room_of(me)
+        for target, line in imports_of(path, root):
+            where = f"{path.relative_to(root)}:{line} imports {target}"
+            if target.split(".")[0] == "matplotlib":
+                if any(mine == r for r, libs in FORBIDDEN_LIBS.items() if "matplotlib" in libs):
+                    breaks.append(f"{where}: {mine} never draws")
+                continue
+            theirs = room_of(target)
+            if theirs == mine or target == "tuners" and mine.startswith("tuners"):
+                if mine == "tuners.experiments" and target.startswith("tuners.experiments."):
+                    if _family(target) != _family(me) and target != "tuners.experiments":
+                        breaks.append(f"{where}: an experiment never imports another experiment")
+                continue
+            if mine == "tuners.cli_entry":
+                if target != f"tuners.experiments.{me.rsplit('.', 1)[-1]}":
+                    breaks.append(f"{where}: a python -m entry point only hands over to its experiment")
+                continue
+            allowed = ALLOWED.get(mine, ())
+            if not any(target == a or target.startswith(a + ".") for a in allowed):
+                breaks.append(f"{where}: {mine} may import only {', '.join(allowed) or 'itself'}")
+    return breaks
+
+
+def import_cycles(files: list[Path], root: Path = ROOT) -> list[list[str]]:
+    """Cycles among the project's modules (each as the modules around it)."""
+    graph: dict[str, set[str]] = defaultdict(set)
+    for path in files:
+        me = module_name(path, root)
+        for target, _ in imports_of(path, root):
+            if target.split(".")[0] in PACKAGES and _is_module(target, root) and target != me:
+                if not me.startswith(target + "."):  # a module importing its own package's __init__
+                    graph[me].add(target)
+    cycles, state = [], {}
+
+    def visit(node, stack):
+        state[node] = 1
+        stack.append(node)
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == 1:
+                cycles.append(stack[stack.index(nxt) :] + [nxt])
+            elif nxt not in state:
+                visit(nxt, stack)
+        stack.pop()
+        state[node] = 2
+
+    for node in sorted(graph):
+        if node not in state:
+            visit(node, [])
+    return cycles
+
+
+def test_every_import_keeps_to_its_room():
+    breaks = rule_breaks(project_files())
+    assert not breaks, "imports that break the layout's rules:\n" + "\n".join(breaks)
+
+
+def test_there_is_no_import_cycle():
+    cycles = import_cycles(project_files())
+    assert not cycles, "import cycles:\n" + "\n".join(" -> ".join(c) for c in cycles)
+
+
+def test_no_function_is_longer_than_60_lines_outside_the_compiled_kernels():
+    long = []
+    for path in project_files():
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                kernel = any(ast.unparse(d).split("(")[0].endswith("kernel") for d in node.decorator_list)
+                n = node.end_lineno - node.lineno + 1
+                if n > 60 and not kernel:
+                    long.append(f"{path.relative_to(ROOT)}:{node.lineno} {node.name} ({n} lines)")
+    assert not long, "functions over 60 lines:\n" + "\n".join(long)
+
+
+def _tree(root: Path, files: dict[str, str]) -> list[Path]:
+    """A small source tree of real files under ``root`` (packages get their __init__)."""
+    out = []
+    for rel, text in files.items():
+        path = root / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
+        for parent in path.relative_to(root).parents:
+            if str(parent) != ".":
+                (root / parent / "__init__.py").touch()
+        path.write_text(text)
+        out.append(path)
+    return out
+
+
+@pytest.mark.parametrize(
+    "source, expected",
+    [
+        ("from tuners.harness.cells import run_cell\n", "tuners/algorithms/bad.py:1 imports tuners.harness.cells"),
+        ("import wmr_gym\n", "tuners/contract/bad.py:1 imports wmr_gym"),
+        ("from tuners.experiments import limits\n", "tuners/experiments/bad.py:1 imports tuners.experiments.limits"),
+        ("import matplotlib.pyplot as plt\n", "tuners/analysis/bad.py:1 imports matplotlib.pyplot"),
+        ("from tuners.harness.cli import names\n", "wmr_gym/bad.py:1 imports tuners.harness.cli"),
+    ],
+)
+def test_a_deliberately_bad_import_is_named_with_both_files(tmp_path, source, expected):
+    room = expected.split("/bad.py")[0]
+    files = _tree(tmp_path, {f"{room}/bad.py": source, "tuners/experiments/limits.py": "", "tuners/harness/cli.py": ""})
+    breaks = rule_breaks([files[0]], tmp_path)
+    assert len(breaks) == 1 and breaks[0].startswith(expected), breaks
+
+
+def test_a_cycle_is_named(tmp_path):
+    files = _tree(
+        tmp_path,
+        {
+            "tuners/harness/a_mod.py": "from tuners.harness import b_mod\n",
+            "tuners/harness/b_mod.py": "import tuners.harness.a_mod\n",
+        },
+    )
+    assert import_cycles(files, tmp_path) == [["tuners.harness.a_mod", "tuners.harness.b_mod", "tuners.harness.a_mod"]]
