@@ -336,3 +336,81 @@ def test_a_cell_killed_mid_run_resumes_from_its_checkpoint_and_ends_as_if_uninte
     assert_complete(
         out, 1, f"SIGKILL mid-cell after {saved['evaluations']} of 4000 evaluations, resumed from its checkpoint"
     )
+
+
+@pytest.mark.parametrize("damage", ["not sqlite", "truncated"])
+def test_a_store_that_is_not_sqlite_or_is_truncated_gets_a_message_and_is_left_alone(tmp_path, damage):
+    out = tmp_path / "run"
+    if damage == "not sqlite":
+        out.mkdir()
+        (out / "leaderboard.sqlite").write_text("these are my notes, not a database\n" * 50)
+    else:  # a real store, cut in half
+        assert finish(compare(*GRID, "--seeds", "0-2", "--out", str(out), "--jobs", "1", *QUIET))[0] == 0
+        for side in ("-wal", "-shm"):
+            (out / f"leaderboard.sqlite{side}").unlink(missing_ok=True)
+        data = (out / "leaderboard.sqlite").read_bytes()
+        (out / "leaderboard.sqlite").write_bytes(data[: len(data) // 2])
+    before = (out / "leaderboard.sqlite").read_bytes()
+    code, _, err = finish(compare(*GRID, "--seeds", "0-2", "--out", str(out), "--resume", *QUIET))
+    assert code == 2, err
+    assert "is not a readable results store" in err and "Traceback" not in err
+    assert (out / "leaderboard.sqlite").read_bytes() == before  # nothing overwritten
+    print(f"\nFAULT | a store that is {damage} | exit {code} | file unchanged |")
+
+
+def test_a_store_written_by_a_newer_schema_is_refused_and_left_alone(tmp_path):
+    import sqlite3
+
+    out = tmp_path / "run"
+    assert finish(compare(*GRID, "--seeds", "0-1", "--out", str(out), "--jobs", "1", *QUIET))[0] == 0
+    db = sqlite3.connect(out / "leaderboard.sqlite")
+    db.execute("update meta set v = '99' where k = 'schema'")
+    db.commit()
+    db.close()
+    rows_before = len(read_rows(out / "leaderboard.sqlite"))
+    code, _, err = finish(compare(*GRID, "--seeds", "0-3", "--out", str(out), "--resume", *QUIET))
+    assert code == 2 and "has store schema 99; this version reads up to 1" in err and "Traceback" not in err
+    assert len(read_rows(out / "leaderboard.sqlite")) == rows_before  # no row written by the older version
+    print(f"\nFAULT | a store of a newer schema | exit {code} | {rows_before} rows unchanged |")
+
+
+SCRIPT_FULL_DISK = """
+set -u
+mount -t tmpfs -o size={small}k tmpfs {mnt}
+{python} -m tuners.compare {grid} --seeds 0-199 --out {mnt}/run --jobs 1 {quiet} > {log}.first.out 2> {log}.first.err
+echo "first=$?" > {log}.codes
+{python} -c "from tuners.harness.store import read_rows; print(len(read_rows('{mnt}/run/leaderboard.sqlite')))" > {log}.kept
+mount -o remount,size=64m {mnt}
+{python} -m tuners.compare {grid} --seeds 0-199 --out {mnt}/run --jobs 1 --resume {quiet} > {log}.second.out 2> {log}.second.err
+echo "second=$?" >> {log}.codes
+{python} -c "from tuners.harness.store import read_rows; print(len(read_rows('{mnt}/run/leaderboard.sqlite')))" > {log}.final
+"""
+
+
+@pytest.mark.skipif(shutil.which("unshare") is None or os.geteuid() != 0, reason="needs root and unshare")
+def test_a_full_disk_keeps_the_rows_before_it_and_resume_finishes_with_space(tmp_path):
+    """A small tmpfs, mounted in a mount namespace of the test's own, fills during the run."""
+    mnt, log = tmp_path / "mnt", tmp_path / "log"
+    mnt.mkdir()
+    grid = " ".join(["--tuners", "random", "--tasks", "circle", "--budget", "40", "--population", "20", "--dt", "0.1"])
+    script = SCRIPT_FULL_DISK.format(
+        small=192, mnt=mnt, python=sys.executable, grid=grid, quiet="--no-progress --export ''", log=log
+    )
+    done = subprocess.run(
+        ["unshare", "--mount", "--propagation", "private", "bash", "-c", script],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=Path(__file__).resolve().parents[1],
+    )
+    assert done.returncode == 0, done.stderr
+    codes = dict(line.split("=") for line in Path(f"{log}.codes").read_text().split())
+    first_err = Path(f"{log}.first.err").read_text()
+    kept, final = int(Path(f"{log}.kept").read_text()), int(Path(f"{log}.final").read_text())
+    assert codes["first"] == "3", first_err
+    assert "no space left to write" in first_err and "rerun with --resume" in first_err
+    assert "Traceback" not in first_err
+    assert 0 < kept < 200  # the rows committed before the disk filled are readable
+    assert codes["second"] == "0", Path(f"{log}.second.err").read_text()
+    assert final == 200
+    print(f"\nFAULT | a full disk (tmpfs) | exit 3, {kept} rows kept | resume with space: exit 0, 200 rows |")

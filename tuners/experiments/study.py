@@ -426,12 +426,16 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, Preset]:
 def import_cells(args: argparse.Namespace, named: Preset, out: Path) -> int | None:
     """Put the committed cells of ``--cells`` into the store before the run; an exit code if it cannot."""
     from tuners.harness.committed_cells import read_cells
-    from tuners.harness.store import ResultStore, open_store
+    from tuners.harness.store import ResultStore, StoreError, StoreFull, open_store
 
     path = out / STORE_NAME
-    if args.fresh:
-        open_store(path, resume=False, fresh=True)[0].close()
-    store = ResultStore(path)
+    try:
+        if args.fresh:
+            open_store(path, resume=False, fresh=True)[0].close()
+        store = ResultStore(path)
+    except StoreError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 3 if isinstance(exc, StoreFull) else 2
     try:
         if len(store) and not args.resume and not args.fresh:
             print(f"error: {path} already holds {len(store)} rows; pass --resume or --fresh", file=sys.stderr)

@@ -24,7 +24,15 @@ from tuners.harness.runner import (
     resolve_jobs,
     run_cells,
 )
-from tuners.harness.store import JOURNAL_MODES, ResultStore, StoreConfig, StoreNotEmpty, open_store
+from tuners.harness.store import (
+    JOURNAL_MODES,
+    ResultStore,
+    StoreConfig,
+    StoreError,
+    StoreFull,
+    StoreNotEmpty,
+    open_store,
+)
 
 __all__ = [
     "GridOutcome",
@@ -174,8 +182,11 @@ def run_grid(cells: list, out: Path, store_name: str, args: argparse.Namespace, 
     """Open ``out/store_name`` as the flags say, run the cells not stored yet, say what happened.
 
     Exit codes: 0 done; 1 some cells failed (the rest are stored); 2 the store
-    holds rows and neither --resume nor --fresh was given, or the scheduler is not
-    a Dask scheduler; 130 interrupted (every stored row kept).
+    holds rows and neither --resume nor --fresh was given, the store is not a
+    readable results store or was written by a newer version, or the scheduler
+    is not a Dask scheduler; 3 the store could not be written (a full disk: the
+    rows stored before are kept, and ``--resume`` goes on once there is space);
+    130 interrupted (every stored row kept).
     """
     try:
         store, done = open_store(
@@ -184,9 +195,9 @@ def run_grid(cells: list, out: Path, store_name: str, args: argparse.Namespace, 
             fresh=args.fresh,
             config=StoreConfig(lease_seconds=args.lease, journal_mode=args.store_journal),
         )
-    except StoreNotEmpty as exc:
+    except (StoreNotEmpty, StoreError) as exc:
         print(f"error: {exc}", file=sys.stderr)
-        return GridOutcome(None, None, 2)
+        return GridOutcome(None, None, 3 if isinstance(exc, StoreFull) else 2)
     if store.imported != (0, 0):
         added, torn = store.imported
         print(f"imported {added} rows of {store.path.with_suffix('.jsonl')} ({torn} torn line(s) skipped)")
@@ -203,6 +214,9 @@ def run_grid(cells: list, out: Path, store_name: str, args: argparse.Namespace, 
     except KeyboardInterrupt:
         print(f"\ninterrupted: {len(store)} rows kept in {store.path}; rerun with --resume", file=sys.stderr)
         return GridOutcome(store, None, 130)
+    except StoreError as exc:
+        print(f"error: {exc} ({len(store)} rows stored)", file=sys.stderr)
+        return GridOutcome(None, None, 3 if isinstance(exc, StoreFull) else 2)
     if report.by_others or report.duplicates:
         print(f"{report.by_others} cell(s) were run by another process; {report.duplicates} duplicate(s) refused")
     for key, error in report.failed.items():

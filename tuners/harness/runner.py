@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 from urllib.parse import urlparse
 
 from tuners.harness.cells import run_cell
-from tuners.harness.store import ResultStore
+from tuners.harness.store import ResultStore, StoreError
 
 __all__ = ["RunConfig", "RunReport", "SchedulerUnreachable", "check_dask_scheduler", "resolve_jobs", "run_cells"]
 
@@ -232,7 +232,11 @@ class _Heartbeat(threading.Thread):
                 with self.lock:
                     keys = list(self.held)
                 if keys:
-                    db.renew(keys)
+                    try:
+                        db.renew(keys)
+                    except StoreError as exc:  # the leases lapse; the parent meets the same error on its next write
+                        _say(f"lease heartbeat stopped: {exc}")
+                        return
         finally:
             db.close()
 

@@ -44,7 +44,18 @@ from pathlib import Path
 
 from tuners.harness.rows import LeaderboardRow, LeaderboardStore
 
-__all__ = ["ResultStore", "StoreConfig", "StoreNotEmpty", "open_store", "read_rows", "STORE_SCHEMA"]
+__all__ = [
+    "ResultStore",
+    "StoreConfig",
+    "StoreError",
+    "StoreFull",
+    "StoreNotEmpty",
+    "StoreTooNew",
+    "StoreUnreadable",
+    "open_store",
+    "read_rows",
+    "STORE_SCHEMA",
+]
 
 STORE_SCHEMA = 1
 JOURNAL_MODES = ("wal", "delete")
@@ -83,6 +94,52 @@ class StoreNotEmpty(RuntimeError):
     """A store already holds rows and the caller asked neither to resume nor to start fresh."""
 
 
+class StoreError(RuntimeError):
+    """A store that cannot be used as it is; the message says why and what to do. Nothing was overwritten."""
+
+
+class StoreUnreadable(StoreError):
+    """The file is not a SQLite database (another file, a truncated or corrupt one)."""
+
+
+class StoreTooNew(StoreError):
+    """The file was written by a newer store schema than this version reads."""
+
+
+class StoreFull(StoreError):
+    """A write failed for want of space (the disk or the filesystem's quota is full)."""
+
+
+def _is_full(exc: sqlite3.Error) -> bool:
+    code = getattr(exc, "sqlite_errorcode", None)
+    return code == getattr(sqlite3, "SQLITE_FULL", 13) or "disk is full" in str(exc) or "disk I/O error" in str(exc)
+
+
+class _Guard:
+    """Turns sqlite3's errors on ``path`` into :class:`StoreError` with a message a user can act on."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc is None or not isinstance(exc, sqlite3.Error) or isinstance(exc, sqlite3.IntegrityError):
+            return False
+        if isinstance(exc, sqlite3.OperationalError) and _is_full(exc):
+            raise StoreFull(
+                f"{self.path}: no space left to write ({exc}); every row stored before is kept: "
+                "free some space, then rerun with --resume"
+            ) from exc
+        if isinstance(exc, sqlite3.DatabaseError) and not isinstance(exc, sqlite3.OperationalError):
+            raise StoreUnreadable(
+                f"{self.path} is not a readable results store ({exc}): not SQLite, truncated or corrupt; "
+                "it was left as it is (move it away, or use --fresh to start over)"
+            ) from exc
+        return False
+
+
 def _owner() -> str:
     return f"{platform.node()}:{os.getpid()}:{uuid.uuid4().hex[:8]}"
 
@@ -102,6 +159,13 @@ def _owner_gone(owner: str) -> bool:
     return False
 
 
+def _rollback(db: sqlite3.Connection) -> None:
+    try:
+        db.execute("rollback")
+    except sqlite3.Error:  # SQLite may have rolled back already (after SQLITE_FULL, say)
+        pass
+
+
 class ResultStore:
     """A SQLite file of :class:`LeaderboardRow`, one per cell key, with leases on cells being run.
 
@@ -116,15 +180,32 @@ class ResultStore:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         created = not self.path.exists()
         self._db = sqlite3.connect(self.path, timeout=self.config.busy_timeout, isolation_level=None)
+        try:
+            with _Guard(self.path):
+                self._open(created)
+        except BaseException:
+            self._db.close()
+            raise
+
+    def _open(self, created: bool) -> None:
+        """Check the schema first (a newer or foreign file is never written to), then make the tables."""
         self._db.execute(f"pragma journal_mode={self.config.journal_mode}")
         self._db.execute("pragma synchronous=full")
+        tables = {t for (t,) in self._db.execute("select name from sqlite_master where type = 'table'")}
+        if "meta" in tables:
+            row = self._db.execute("select v from meta where k = 'schema'").fetchone()
+            schema = int(row[0]) if row and str(row[0]).isdigit() else None
+            if schema is None or schema > STORE_SCHEMA:
+                raise StoreTooNew(
+                    f"{self.path} has store schema {row[0] if row else 'none'}; this version reads up to "
+                    f"{STORE_SCHEMA}: read it with the newer version that wrote it (it was left as it is)"
+                )
+        elif tables and not created:
+            raise StoreUnreadable(f"{self.path} is a SQLite file but not a results store (tables {sorted(tables)})")
         with self._write():
             for statement in filter(str.strip, _TABLES.split(";")):
                 self._db.execute(statement)
             self._db.execute("insert or ignore into meta values ('schema', ?)", (str(STORE_SCHEMA),))
-        schema = int(self._db.execute("select v from meta where k = 'schema'").fetchone()[0])
-        if schema > STORE_SCHEMA:
-            raise RuntimeError(f"{self.path} has store schema {schema}; this version reads up to {STORE_SCHEMA}")
         self.imported = self._import_legacy() if created else (0, 0)
 
     # --- plumbing ---------------------------------------------------------------------------------------------
@@ -138,7 +219,14 @@ class ResultStore:
                 db.execute("begin immediate")
 
             def __exit__(self, exc_type, exc, tb):
-                db.execute("commit" if exc_type is None else "rollback")
+                if exc_type is None:
+                    try:
+                        db.execute("commit")
+                        return
+                    except sqlite3.Error:  # a commit that failed (a full disk) is rolled back, then raised
+                        _rollback(db)
+                        raise
+                _rollback(db)
 
         return _Tx()
 
@@ -166,7 +254,7 @@ class ResultStore:
         values = (row.key, row.tuner, row.task, int(row.seed), int(row.budget), float(row.best_cost))
         values += (int(row.evaluations), float(row.wall_time), int(bool(row.diverged)), row.host, row.finished_at)
         try:
-            with self._write():
+            with _Guard(self.path), self._write():
                 self._db.execute(
                     "insert into cells values (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", (*values, row.to_json())
                 )
@@ -202,7 +290,7 @@ class ResultStore:
         now = time.time()
         expires = now + self.config.lease_seconds
         got: list[str] = []
-        with self._write():
+        with _Guard(self.path), self._write():
             done = self.keys()
             live = dict(self._db.execute("select key, owner from claims where expires > ?", (now,)).fetchall())
             gone = {o for o in set(live.values()) if o != self.owner and _owner_gone(o)}
@@ -219,14 +307,14 @@ class ResultStore:
     def renew(self, keys: Iterable[str]) -> None:
         """Extend this owner's leases on ``keys``."""
         expires = time.time() + self.config.lease_seconds
-        with self._write():
+        with _Guard(self.path), self._write():
             self._db.executemany(
                 "update claims set expires = ? where key = ? and owner = ?", [(expires, k, self.owner) for k in keys]
             )
 
     def release(self, keys: Iterable[str]) -> None:
         """Give up this owner's claims on ``keys`` (a failed or interrupted cell)."""
-        with self._write():
+        with _Guard(self.path), self._write():
             self._db.executemany("delete from claims where key = ? and owner = ?", [(k, self.owner) for k in keys])
 
     def claimed_elsewhere(self, keys: Iterable[str]) -> set[str]:
@@ -275,6 +363,9 @@ def read_rows(path: str | os.PathLike) -> list[LeaderboardRow]:
         raise FileNotFoundError(path)
     db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
     try:
-        return [LeaderboardRow.from_dict(json.loads(r)) for (r,) in db.execute("select row from cells order by rowid")]
+        with _Guard(path):
+            return [
+                LeaderboardRow.from_dict(json.loads(r)) for (r,) in db.execute("select row from cells order by rowid")
+            ]
     finally:
         db.close()
