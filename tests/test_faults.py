@@ -376,14 +376,15 @@ def test_a_store_written_by_a_newer_schema_is_refused_and_left_alone(tmp_path):
 
 SCRIPT_FULL_DISK = """
 set -u
+count() {{ {python} -c "from tuners.harness.store import read_rows as r; print(len(r('{mnt}/run/leaderboard.sqlite')))"; }}
 mount -t tmpfs -o size={small}k tmpfs {mnt}
-{python} -m tuners.compare {grid} --seeds 0-199 --out {mnt}/run --jobs 1 {quiet} > {log}.first.out 2> {log}.first.err
+{python} -m tuners.compare {grid} --out {mnt}/run {quiet} > {log}.first.out 2> {log}.first.err
 echo "first=$?" > {log}.codes
-{python} -c "from tuners.harness.store import read_rows; print(len(read_rows('{mnt}/run/leaderboard.sqlite')))" > {log}.kept
+count > {log}.kept
 mount -o remount,size=64m {mnt}
-{python} -m tuners.compare {grid} --seeds 0-199 --out {mnt}/run --jobs 1 --resume {quiet} > {log}.second.out 2> {log}.second.err
+{python} -m tuners.compare {grid} --out {mnt}/run --resume {quiet} > {log}.second.out 2> {log}.second.err
 echo "second=$?" >> {log}.codes
-{python} -c "from tuners.harness.store import read_rows; print(len(read_rows('{mnt}/run/leaderboard.sqlite')))" > {log}.final
+count > {log}.final
 """
 
 
@@ -392,7 +393,7 @@ def test_a_full_disk_keeps_the_rows_before_it_and_resume_finishes_with_space(tmp
     """A small tmpfs, mounted in a mount namespace of the test's own, fills during the run."""
     mnt, log = tmp_path / "mnt", tmp_path / "log"
     mnt.mkdir()
-    grid = " ".join(["--tuners", "random", "--tasks", "circle", "--budget", "40", "--population", "20", "--dt", "0.1"])
+    grid = "--tuners random --tasks circle --budget 40 --population 20 --dt 0.1 --seeds 0-199 --jobs 1"
     script = SCRIPT_FULL_DISK.format(
         small=192, mnt=mnt, python=sys.executable, grid=grid, quiet="--no-progress --export ''", log=log
     )
