@@ -376,7 +376,8 @@ def test_a_store_written_by_a_newer_schema_is_refused_and_left_alone(tmp_path):
 
 SCRIPT_FULL_DISK = """
 set -u
-count() {{ {python} -c "from tuners.harness.store import read_rows as r; print(len(r('{mnt}/run/leaderboard.sqlite')))"; }}
+count() {{ {python} -c "import sys; from tuners.harness.store import read_rows; print(len(read_rows(sys.argv[1])))" \\
+  {mnt}/run/leaderboard.sqlite; }}
 mount -t tmpfs -o size={small}k tmpfs {mnt}
 {python} -m tuners.compare {grid} --out {mnt}/run {quiet} > {log}.first.out 2> {log}.first.err
 echo "first=$?" > {log}.codes
