@@ -23,10 +23,10 @@ def row(tuner, seed, history, task="t", budget=10):
         seed=seed,
         budget=budget,
         best_cost=h[-1][1],
-        mse=[0.0, 0.0, 0.0],
         evaluations=budget,
         wall_time=1.0,
-        best_gains=[0.0] * 3,
+        metrics={"mse": [0.0, 0.0, 0.0]},
+        best_x=[0.0] * 3,
         history=h,
     )
 

@@ -66,7 +66,7 @@ def test_bad_lines_are_named_the_good_rows_kept_and_the_file_left_alone(tmp_path
 def test_a_truncated_gzip_keeps_the_lines_before_the_tear(tmp_path):
     from tuners.harness.rows import LeaderboardRow
 
-    rows = [LeaderboardRow("igwo", "s_shape", s, 10, 1.0, [0, 0, 0], 10, 0.1, [0.0], [[10, 1.0]]) for s in range(50)]
+    rows = [LeaderboardRow("igwo", "s_shape", s, 10, 1.0, 10, 0.1, [0.0], [[10, 1.0]]) for s in range(50)]
     written, _ = write_cells(rows, tmp_path)
     path = tmp_path / "s_shape.jsonl.gz"
     assert written == {"s_shape.jsonl.gz": 50}

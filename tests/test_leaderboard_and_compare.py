@@ -21,10 +21,10 @@ def row(tuner, seed, cost, task="t", budget=10, history=None):
         seed=seed,
         budget=budget,
         best_cost=cost,
-        mse=[cost, 0.0, 0.0],
         evaluations=budget,
         wall_time=1.0,
-        best_gains=[0.0] * 11,
+        metrics={"mse": [cost, 0.0, 0.0]},
+        best_x=[0.0] * 11,
         history=history or [[5, 2 * cost], [10, cost]],
     )
 

@@ -26,7 +26,7 @@ class Cell:
 def toy_row(cell: Cell, progress=None) -> LeaderboardRow:
     if cell.seed == 3:
         raise RuntimeError("seed 3 is cursed")
-    return LeaderboardRow(cell.tuner, cell.task, cell.seed, cell.budget, 1.0, [1, 0, 0], 10, 0.0, [0.0], [[10, 1.0]])
+    return LeaderboardRow(cell.tuner, cell.task, cell.seed, cell.budget, 1.0, 10, 0.0, [0.0], [[10, 1.0]])
 
 
 def test_each_cell_is_stored_once_and_a_failing_cell_is_reported_not_fatal(tmp_path):

@@ -16,7 +16,9 @@ from tuners.harness.store import ResultStore, StoreConfig, StoreNotEmpty, open_s
 
 
 def row(tuner="igwo", seed=0, cost=1.0) -> LeaderboardRow:
-    return LeaderboardRow(tuner, "circle", seed, 10, cost, [cost, 0.0, 0.0], 10, 0.1, [0.5] * 11, [[10, cost]])
+    return LeaderboardRow(
+        tuner, "circle", seed, 10, cost, 10, 0.1, [0.5] * 11, [[10, cost]], metrics={"mse": [cost, 0.0, 0.0]}
+    )
 
 
 def test_a_second_row_for_a_cell_is_refused_by_the_database(tmp_path):
@@ -112,3 +114,32 @@ def test_bad_store_settings_are_refused():
     for bad in ({"lease_seconds": 0}, {"journal_mode": "memory"}, {"busy_timeout": -1}):
         with pytest.raises(ValueError):
             StoreConfig(**bad)
+
+
+def test_a_schema_1_row_is_read_as_written_and_keeps_its_key(tmp_path):
+    """Rows of stores and committed files written before the row lost its robot shape."""
+    import json
+
+    new = row("igwo", 3, 0.25)
+    old = {k: v for k, v in json.loads(new.to_json()).items() if k not in ("metrics", "best_x")}
+    old.update(schema=1, mse=[0.25, 0.0, 0.0], best_gains=[0.5] * 11, diverged=True)
+    back = LeaderboardRow.from_dict(old)
+    assert back.key == new.key and back.best_x == [0.5] * 11 and back.mse == [0.25, 0.0, 0.0] and back.diverged
+    path = tmp_path / "leaderboard.jsonl"
+    path.write_text(json.dumps(old) + "\n")
+    store = ResultStore(tmp_path / "leaderboard.sqlite")  # imports the JSON-lines store beside it
+    assert [r.key for r in store.rows()] == [new.key] and store.rows()[0].diverged
+    store.close()
+
+
+def test_a_row_of_another_domain_has_no_robot_fields():
+    from types import SimpleNamespace
+
+    from tuners.harness.rows import make_row
+
+    found = SimpleNamespace(
+        best_x=[1.0, 2.0], best_cost=0.5, evaluations=7, wall_time=0.1, budget=10, history=[[7, 0.5]]
+    )
+    r = make_row(found, tuner="igwo", task="f1_d2", seed=0, options={})
+    assert "mse" not in r.to_json() and "best_gains" not in r.to_json() and r.metrics == {}
+    assert LeaderboardRow.from_dict(__import__("json").loads(r.to_json())) == r

@@ -28,10 +28,10 @@ def row(method, task, budget, cost, seed=0, history=None, seconds=None):
         seed=seed,
         budget=budget,
         best_cost=cost,
-        mse=[0.0, 0.0, 0.0],
         evaluations=budget,
         wall_time=1.0,
-        best_gains=[0.0],
+        metrics={"mse": [0.0, 0.0, 0.0]},
+        best_x=[0.0],
         history=history or [[1, 2 * cost], [budget, cost]],
         extra={"history_seconds": seconds or [0.0, 1.0]},
     )

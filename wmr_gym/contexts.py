@@ -17,11 +17,11 @@ from functools import cached_property
 import numpy as np
 
 from wmr_gym.config import PlantOptions
-from wmr_gym.trajectories import Task, circle, figure8, s_shape
+from wmr_gym.trajectories import PAPER_TASKS, Task, circle, figure8, s_shape
 
 __all__ = ["Context", "ContextDistribution", "FAMILIES", "CONTEXT_FEATURES"]
 
-FAMILIES = ("s_shape", "circle", "figure8")
+FAMILIES = PAPER_TASKS  # the paper's three shapes
 CONTEXT_FEATURES = FAMILIES + ("speed", "size", "payload", "duration_min")
 _BASE_SIZE = {"s_shape": 0.25, "circle": 0.5, "figure8": 1.0}  # arc radius, radius, width (m)
 

@@ -13,7 +13,7 @@ from wmr_gym.problem import TuningProblem, make_problem
 from wmr_gym.scenarios import Scenario, ScenarioDistribution, make_scenarios
 from wmr_gym.simulator import SimResult
 
-__all__ = ["Objective", "RobustObjective", "make_objective", "make_robust_objective"]
+__all__ = ["Objective", "RobustObjective", "cvar", "make_objective", "make_robust_objective"]
 
 
 class Objective:
@@ -111,6 +111,13 @@ def make_objective(task="s_shape", *, seed: int = 0, constraints=None, **options
 RISKS = ("mean", "cvar")
 
 
+def cvar(costs, alpha: float = 0.2) -> np.ndarray:
+    """Conditional value at risk along the last axis: the mean of the worst ``ceil(alpha n)`` of n costs."""
+    c = np.asarray(costs, dtype=float)
+    worst = int(np.ceil(alpha * c.shape[-1]))
+    return np.sort(c, axis=-1)[..., -worst:].mean(axis=-1)
+
+
 class RobustObjective:
     """Cost of gain vectors over K sampled scenarios (mean or CVaR).
 
@@ -166,8 +173,7 @@ class RobustObjective:
         costs = self.scenario_costs(gains)
         if self.risk == "mean":
             return costs.mean(axis=1)
-        worst = int(np.ceil(self.alpha * self.k))
-        return np.sort(costs, axis=1)[:, -worst:].mean(axis=1)
+        return cvar(costs, self.alpha)
 
 
 def make_robust_objective(

@@ -30,7 +30,10 @@ import numpy as np
 
 from wmr_gym.config import PlantOptions, check_config_kwargs
 
-__all__ = ["Scenario", "ScenarioDistribution", "SCENARIO_PRESETS", "make_scenarios"]
+__all__ = ["Scenario", "ScenarioDistribution", "SCENARIO_PRESETS", "UNSEEN_SCENARIO_SEED", "make_scenarios"]
+
+#: The seed of the scenarios a tuned controller is tested on: never seen in tuning, which draws from small seeds.
+UNSEEN_SCENARIO_SEED = 10_000
 
 Range = tuple[float, float]
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = [
+    "PAPER_TASKS",
     "Task",
     "Segment",
     "SegmentTask",
@@ -247,6 +248,9 @@ def make_task(name: str | Task, **kwargs) -> Task:
         raise ValueError(f"unknown task {name!r}; available tasks: {list(available_tasks())}")
     return _REGISTRY[name](**kwargs)
 
+
+#: The paper's three reference trajectories (section 5), in its order.
+PAPER_TASKS: tuple[str, ...] = ("s_shape", "circle", "figure8")
 
 register_task("s_shape", s_shape)
 register_task("circle", circle)

@@ -31,13 +31,14 @@ import csv
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
 from tuners.analysis.statistics import holm, mann_whitney
 from tuners.contract.registry import make_tuner
 from tuners.harness.cli import HelpFormatter, add_run_arguments, check_run_arguments, parse_seeds, run_grid
-from tuners.harness.rows import LeaderboardRow, cell_key
+from tuners.harness.rows import LeaderboardRow, cell_key, make_row
 
 __all__ = ["OURS", "PEERS", "BBOBCell", "run_bbob_cell", "parse_args", "main"]
 
@@ -89,12 +90,16 @@ class _Recorder:
 
     def __init__(self, f) -> None:
         self.f, self.used, self.best, self.history = f, 0, np.inf, []
+        self.best_x: np.ndarray | None = None
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        y = np.asarray(self.f(np.atleast_2d(x)), dtype=float).reshape(-1)
-        for v in y:
+        x = np.atleast_2d(np.asarray(x, dtype=float))
+        y = np.asarray(self.f(x), dtype=float).reshape(-1)
+        for xi, v in zip(x, y, strict=True):
             self.used += 1
             if v < self.best or not self.history:
+                if v < self.best or self.best_x is None:
+                    self.best_x = xi.copy()
                 self.best = min(self.best, float(v))
                 self.history.append([float(self.used), self.best])
         return y
@@ -145,19 +150,11 @@ def run_bbob_cell(cell: BBOBCell, progress=None) -> LeaderboardRow:
         make_tuner(cell.algorithm, seed=cell.seed, population=POPULATION).minimize(rec, bounds, cell.budget)
     optimum = float(problem.optimum.y)
     history = [[e, max(b - optimum, 0.0)] for e, b in rec.history]
-    return LeaderboardRow(
-        tuner=cell.algorithm,
-        task=f"f{cell.fid}_d{cell.dim}",
-        seed=cell.seed,
-        budget=cell.budget,
-        best_cost=history[-1][1],
-        mse=[0.0, 0.0, 0.0],
-        evaluations=rec.used,
-        wall_time=time.perf_counter() - t0,
-        best_gains=[0.0] * cell.dim,
-        history=history,
-        options=cell.options,
-    )
+    found = SimpleNamespace(
+        best_x=rec.best_x, best_cost=history[-1][1], evaluations=rec.used, wall_time=time.perf_counter() - t0,
+        budget=cell.budget, history=history,
+    )  # fmt: skip
+    return make_row(found, tuner=cell.algorithm, task=f"f{cell.fid}_d{cell.dim}", seed=cell.seed, options=cell.options)
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -43,13 +43,14 @@ from tuners.harness.cli import (
 from tuners.harness.rows import LeaderboardRow
 from wmr_gym import available_controllers, available_tasks
 from wmr_gym.constraints import HANDLINGS
+from wmr_gym.trajectories import PAPER_TASKS
 
 __all__ = ["SETTINGS", "LimitsConfig", "LimitEntry", "limit_problem", "limit_cells", "summarise_limits", "main"]
 
 #: The ways a torque limit is imposed (module docstring): Deb's rules, a penalty, a saturating actuator.
 SETTINGS: tuple[str, ...] = (*HANDLINGS, "saturating")
 DEFAULT_CONTROLLERS = ("lqr_fopid", "kanayama_lqr", "integral_backstepping", "bsc_fopid")
-DEFAULT_TASKS = ("s_shape", "circle", "figure8")
+DEFAULT_TASKS = PAPER_TASKS
 DEFAULT_LIMITS = (5.0, 10.0, 20.0, 50.0)
 STORE_NAME = "limits.sqlite"
 REPORT_FILES = ("limits.csv", "report.md")

@@ -29,6 +29,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -45,7 +46,7 @@ from tuners.harness.cli import (
     unique,
 )
 from tuners.harness.provenance import provenance
-from tuners.harness.rows import LeaderboardRow, cell_key
+from tuners.harness.rows import LeaderboardRow, cell_key, make_row
 from wmr_gym import PAPER_GAINS, available_controllers, available_tasks, make_objective
 
 __all__ = ["FRONTS", "ParetoConfig", "ParetoCell", "Front", "run_nsga2", "fronts_of", "hypervolume", "main"]
@@ -130,18 +131,17 @@ def run_nsga2(cell: ParetoCell, progress=None) -> LeaderboardRow:
     pts = np.concatenate([a[1] for a in archive])
     keep = _non_dominated(pts[:, [0, 1 + FRONTS.index(cell.front)]])
     best = int(np.argmin(pts[:, 0]))
-    return LeaderboardRow(
+    found = SimpleNamespace(
+        best_x=xs[best], best_cost=float(pts[best, 0]), evaluations=int(xs.shape[0]),
+        wall_time=time.perf_counter() - t0, budget=cell.evaluations, history=[],
+    )  # fmt: skip
+    return make_row(
+        found,
         tuner="nsga2",
         task=cell.task,
         seed=cell.seed,
-        budget=cell.evaluations,
-        best_cost=float(pts[best, 0]),
-        mse=[float(v) for v in pts[best, 3:6]],
-        evaluations=int(xs.shape[0]),
-        wall_time=time.perf_counter() - t0,
-        best_gains=[float(v) for v in xs[best]],
-        history=[],
         options={"controller": cell.controller, "front": cell.front, "population": cell.population},
+        metrics={"mse": [float(v) for v in pts[best, 3:6]], "diverged": False},
         extra={"points": [[*map(float, pts[i]), *map(float, xs[i])] for i in keep]},
         provenance=provenance(),
     )

@@ -20,6 +20,8 @@ import numpy as np
 
 from tuners.contract.registry import available_tuners, make_tuner
 from tuners.harness.cli import HelpFormatter, out_problem, parse_seeds
+from wmr_gym.objective import cvar
+from wmr_gym.scenarios import UNSEEN_SCENARIO_SEED
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -73,16 +75,15 @@ def main(argv=None) -> int:
     budget, seeds, dt = args.budget, args.seeds, args.dt
     sim = {"dt": dt}
     nominal = make_objective(args.task, sim=sim)
-    test = make_robust_objective(args.task, scenarios=args.scenarios, k=args.test_k, seed=10_000, sim=sim)
+    test = make_robust_objective(args.task, scenarios=args.scenarios, k=args.test_k, seed=UNSEEN_SCENARIO_SEED, sim=sim)
     paper = PAPER_GAINS
     rows = []
     t0 = time.perf_counter()
 
     def score(label, seed, gains, episodes, train):
         c = test.scenario_costs(gains[None])[0]
-        worst = np.sort(c)[-max(1, int(np.ceil(0.2 * c.size))) :]
         diverged = int((c > test.problem.sim.worst_tracking_cost).sum())
-        row = [nominal(gains[None])[0], train(gains[None])[0], c.mean(), worst.mean(), c.max(), diverged]
+        row = [nominal(gains[None])[0], train(gains[None])[0], c.mean(), float(cvar(c, 0.2)), c.max(), diverged]
         rows.append([label, seed, episodes, *row])
         print(f"  {label:<18} seed {seed}: nominal {row[0]:.3e}, train {row[1]:.3e}, test mean {c.mean():.3e}")
 

@@ -42,7 +42,7 @@ from tuners.experiments.study_settings import (
     UNAVAILABLE,
     settings_of,
 )
-from tuners.harness.cells import PEAK_FIELDS, check_resimulation, in_physical
+from tuners.harness.cells import PEAK_FIELDS, check_resimulation, in_physical, robot_metrics
 from tuners.harness.cli import (
     HelpFormatter,
     add_run_arguments,
@@ -53,14 +53,13 @@ from tuners.harness.cli import (
     warm_up_kernels,
 )
 from tuners.harness.provenance import provenance
-from tuners.harness.rows import LeaderboardRow, cell_key, jsonable
+from tuners.harness.rows import LeaderboardRow, cell_key, jsonable, make_row
 
 __all__ = ["Preset", "PRESETS", "TASKS", "StudyCell", "study_cells", "run_study_cell", "search_cells", "main"]
 
 #: The study's problems (tuners.experiments.study_problems); "robust" is the S-shape's robust objective.
 TASKS: tuple[str, ...] = REPORTED
 STORE_NAME = "study.sqlite"
-TEST_SCENARIO_SEED = 10_000  # the unseen scenarios' seed (tuning draws its scenarios from seed 0)
 
 
 @dataclass(frozen=True)
@@ -184,8 +183,9 @@ def study_objective(cell: StudyCell, clock=None):
 
 def run_study_cell(cell: StudyCell, progress=None) -> LeaderboardRow:
     """Tune; then score the best gains on the nominal task and on ``test_k`` unseen robust scenarios."""
-    from wmr_gym.objective import Objective, make_robust_objective
+    from wmr_gym.objective import Objective, cvar, make_robust_objective
     from wmr_gym.problem import SimClock
+    from wmr_gym.scenarios import UNSEEN_SCENARIO_SEED
     from wmr_gym.search_space import search_view
 
     clock = SimClock()
@@ -199,7 +199,7 @@ def run_study_cell(cell: StudyCell, progress=None) -> LeaderboardRow:
     if not cell.problem.robust:  # the robust task's cost is a mean over scenarios, not the nominal cost
         check_resimulation(judged.fitness[0], res.best_cost)
     prob = cell.problem
-    unseen_objective = make_robust_objective(prob.task, k=cell.test_k, seed=TEST_SCENARIO_SEED, **prob.options())
+    unseen_objective = make_robust_objective(prob.task, k=cell.test_k, seed=UNSEEN_SCENARIO_SEED, **prob.options())
     unseen = unseen_objective.scenario_costs(best)[0]
     extra = {
         **jsonable(res.extra),
@@ -209,7 +209,7 @@ def run_study_cell(cell: StudyCell, progress=None) -> LeaderboardRow:
         "history_seconds": [float(v) for v in res.history_seconds],
         "nominal_cost": float(judged.cost[0]),
         "unseen_mean": float(unseen.mean()),
-        "unseen_cvar": float(cvar(unseen)),
+        "unseen_cvar": float(cvar(unseen, 0.2)),
         "peaks": {name: float(getattr(judged.result, name)[0]) for name in PEAK_FIELDS},
     }
     if isinstance(nominal_objective, Objective) and nominal_objective.constraints is not None:
@@ -219,28 +219,16 @@ def run_study_cell(cell: StudyCell, progress=None) -> LeaderboardRow:
             "feasible": bool(judged.feasible[0]),
             "violations": judged.violation_dict(0),
         }
-    return LeaderboardRow(
+    return make_row(
+        res,
         tuner=cell.method,
         task=cell.task,
         seed=cell.seed,
-        budget=cell.budget,
-        best_cost=float(res.best_cost),
-        mse=[float(v) for v in judged.result.mse[0]],
-        evaluations=res.evaluations,
-        wall_time=res.wall_time,
-        best_gains=[float(v) for v in res.best_x],
-        history=res.history.tolist(),
         options=cell.recorded_options,
+        metrics=robot_metrics(judged.result, 0),
         extra=extra,
-        diverged=bool(judged.result.diverged[0]),
         provenance=provenance(),
     )
-
-
-def cvar(costs: np.ndarray, alpha: float = 0.2) -> float:
-    """The mean of the worst ``ceil(alpha n)`` costs."""
-    c = np.sort(np.asarray(costs, dtype=float))
-    return float(c[-int(np.ceil(alpha * c.size)) :].mean())
 
 
 def problem_evaluator(name: str, robust_k: int = 8):

@@ -15,10 +15,10 @@ import numpy as np
 from tuners.contract.base import TunerResult
 from tuners.contract.registry import load_plugin, make_tuner
 from tuners.harness.provenance import provenance
-from tuners.harness.rows import LeaderboardRow, cell_key
+from tuners.harness.rows import LeaderboardRow, cell_key, make_row
 from wmr_gym.constraints import CONSTRAINT_METRICS
 
-__all__ = ["CellSpec", "PEAK_FIELDS", "check_resimulation", "in_physical", "run_cell", "result_row"]
+__all__ = ["CellSpec", "PEAK_FIELDS", "check_resimulation", "in_physical", "robot_metrics", "run_cell", "result_row"]
 
 #: What a row's ``extra["peaks"]`` holds of the best run (wmr_gym.constraints.CONSTRAINT_METRICS).
 PEAK_FIELDS = CONSTRAINT_METRICS
@@ -146,19 +146,18 @@ def result_row(
             "feasible": bool(judged.feasible[0]),
             "violations": judged.violation_dict(0),
         }
-    return LeaderboardRow(
+    return make_row(
+        result,
         tuner=tuner,
         task=task,
         seed=seed,
-        budget=result.budget,
-        best_cost=float(result.best_cost),
-        mse=[float(v) for v in check.mse[0]],
-        evaluations=result.evaluations,
-        wall_time=result.wall_time,
-        best_gains=[float(v) for v in result.best_x],
-        history=result.history.tolist(),
         options=options,
+        metrics=robot_metrics(check, 0),
         extra=extra,
-        diverged=bool(check.diverged[0]),
         provenance=provenance(),
     )
+
+
+def robot_metrics(sim_result, i: int) -> dict[str, Any]:
+    """The robot's metrics of run ``i`` of a :class:`wmr_gym.SimResult`: its MSE triple and divergence."""
+    return {"mse": [float(v) for v in sim_result.mse[i]], "diverged": bool(sim_result.diverged[i])}

@@ -21,9 +21,9 @@ from typing import Any
 
 from tuners.contract.serial import jsonable
 
-__all__ = ["fingerprint", "LeaderboardRow", "LeaderboardStore", "cell_key", "jsonable"]
+__all__ = ["fingerprint", "LeaderboardRow", "LeaderboardStore", "cell_key", "jsonable", "make_row", "SCHEMA"]
 
-SCHEMA = 1
+SCHEMA = 2  # 2: the robot's fields (mse, best_gains, diverged) moved into metrics and best_x
 
 
 def cell_key(
@@ -46,11 +46,18 @@ def _problem_version() -> int:
 
 @dataclass
 class LeaderboardRow:
-    """One finished cell.
+    """One finished cell: its identity, what the tuner found, and the domain's metrics of the best point.
 
-    ``mse`` is the MSE triple [e_x, e_y, e_theta] (m^2, m^2, rad^2) of ``best_gains``;
-    ``history`` the best cost so far against evaluations, [[evals, cost], ...];
-    ``provenance`` the code and machine that produced it (:mod:`tuners.harness.provenance`).
+    Identity: ``tuner``, ``task``, ``seed``, ``budget``, ``options`` and ``problem_version`` (:attr:`key`).
+    Result: ``best_cost``, ``evaluations``, ``wall_time``, ``best_x`` (the best point, in the problem's
+    own coordinates: physical gains for the robot) and ``history``, the best cost so far against
+    evaluations, [[evals, cost], ...]. ``metrics`` is whatever the domain measures of the best point
+    (the robot's: ``mse``, the MSE triple [e_x, e_y, e_theta] in m^2, m^2, rad^2, and ``diverged``; a
+    BBOB function's: none), ``extra`` what the tuner or the experiment adds, ``provenance`` the code and
+    machine that produced it (:mod:`tuners.harness.provenance`). Build one with :func:`make_row`.
+
+    Rows of schema 1 (``mse``, ``best_gains`` and ``diverged`` as fields) are read as they were written;
+    :attr:`mse`, :attr:`best_gains` and :attr:`diverged` read the robot's metrics of any row.
     """
 
     tuner: str
@@ -58,14 +65,13 @@ class LeaderboardRow:
     seed: int
     budget: int
     best_cost: float
-    mse: list[float]
     evaluations: int
     wall_time: float
-    best_gains: list[float]
+    best_x: list[float]
     history: list[list[float]]
     options: dict[str, Any] = field(default_factory=dict)
+    metrics: dict[str, Any] = field(default_factory=dict)
     extra: dict[str, Any] = field(default_factory=dict)
-    diverged: bool = False
     provenance: dict[str, Any] = field(default_factory=dict)  # see tuners.harness.provenance; empty in old stores
     problem_version: int = field(default_factory=lambda: _problem_version())  # 1 in stores that predate it
     host: str = field(default_factory=platform.node)
@@ -76,18 +82,68 @@ class LeaderboardRow:
     def key(self) -> str:
         return cell_key(self.tuner, self.task, self.seed, self.budget, self.options, self.problem_version)
 
+    @property
+    def mse(self) -> list[float]:
+        """The robot's MSE triple of the best point ([0, 0, 0] for a row of another domain)."""
+        return list(self.metrics.get("mse", [0.0, 0.0, 0.0]))
+
+    @property
+    def best_gains(self) -> list[float]:
+        """The best point (the robot's gains): :attr:`best_x`."""
+        return self.best_x
+
+    @property
+    def diverged(self) -> bool:
+        """Whether the best point's run diverged (False for a row of another domain)."""
+        return bool(self.metrics.get("diverged", False))
+
     def to_json(self) -> str:
         return json.dumps(jsonable(asdict(self)), sort_keys=True)
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> LeaderboardRow:
         d = dict(d)
+        if int(d.get("schema", 1)) < 2:  # schema 1: the robot's fields at the top
+            d["best_x"] = d.pop("best_gains")
+            d["metrics"] = {"mse": d.pop("mse"), "diverged": bool(d.pop("diverged", False))}
+        d["schema"] = SCHEMA  # the object is in the current layout, and is written so
         d["best_cost"] = float(d["best_cost"])
-        d["mse"] = [float(v) for v in d["mse"]]
         d["history"] = [[float(a), float(b)] for a, b in d["history"]]
         d.setdefault("problem_version", 1)
         known = {f for f in cls.__dataclass_fields__}
         return cls(**{k: v for k, v in d.items() if k in known})
+
+
+def make_row(
+    result,
+    *,
+    tuner: str,
+    task: str,
+    seed: int,
+    options: dict[str, Any],
+    metrics: dict[str, Any] | None = None,
+    extra: dict[str, Any] | None = None,
+    provenance: dict[str, Any] | None = None,
+) -> LeaderboardRow:
+    """The one constructor of a row: from a tuning result (``best_x``, ``best_cost``, ``evaluations``,
+    ``wall_time``, ``budget``, ``history`` as a :class:`~tuners.contract.base.TunerResult` has them),
+    the cell's identity, the domain's ``metrics`` and the ``extra`` outcomes."""
+    history = result.history.tolist() if hasattr(result.history, "tolist") else list(result.history)
+    return LeaderboardRow(
+        tuner=tuner,
+        task=task,
+        seed=int(seed),
+        budget=int(result.budget),
+        best_cost=float(result.best_cost),
+        evaluations=int(result.evaluations),
+        wall_time=float(result.wall_time),
+        best_x=[float(v) for v in result.best_x],
+        history=[[float(a), float(b)] for a, b in history],
+        options=options,
+        metrics=jsonable(metrics or {}),
+        extra=extra or {},
+        provenance=provenance or {},
+    )
 
 
 class LeaderboardStore:
