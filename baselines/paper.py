@@ -12,12 +12,12 @@ Read off the paper (section 5, Fig. 4-9 and Table 3; docs/design.md §5 and §10
 
 from __future__ import annotations
 
-from wmr_gym.trajectories import PAPER_TASKS
+from wmr_gym.tasks.trajectories import PAPER_TASKS
 
 __all__ = ["PAPER", "SETTLE_TOL", "TASKS"]
 
 #: The tasks of the paper's three comparisons, in its order.
-TASKS = PAPER_TASKS  # written once, in wmr_gym.trajectories
+TASKS = PAPER_TASKS  # written once, in wmr_gym.tasks.trajectories
 
 PAPER = {
     "s_shape_mse": (6.589e-4, 8.421e-5, 4.01e-3),

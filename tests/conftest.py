@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from wmr_gym.trajectories import Segment, SegmentTask
+from wmr_gym.tasks.trajectories import Segment, SegmentTask
 
 
 @pytest.fixture

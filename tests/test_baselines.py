@@ -4,7 +4,7 @@ import pytest
 from baselines import available_baselines, make_baseline, reproduce
 from tuners.harness.store import read_rows
 from wmr_gym import make_objective
-from wmr_gym.trajectories import PAPER_TASKS as TASKS
+from wmr_gym.tasks.trajectories import PAPER_TASKS as TASKS
 
 
 @pytest.mark.parametrize("task", TASKS)

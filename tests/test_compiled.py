@@ -30,7 +30,7 @@ from wmr_gym.controllers import (
 )
 from wmr_gym.jit import kernel, resolve_backend
 from wmr_gym.objective import make_robust_objective
-from wmr_gym.trajectories import Segment, SegmentTask
+from wmr_gym.tasks.trajectories import Segment, SegmentTask
 
 RTOL = 1e-9
 METRICS = ("cost", "mse", "effort", "peak_torque", "peak_force", "peak_speed", "peak_turn_rate", "diverge_time")

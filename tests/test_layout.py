@@ -61,8 +61,14 @@ def room_of(module: str) -> str:
 def imports_of(path: Path, root: Path = ROOT) -> list[tuple[str, int]]:
     """(imported module, line) for every import of the project's packages in ``path``."""
     tree = ast.parse(path.read_text(encoding="utf-8"))
+    typing_only = set()  # imports under `if TYPE_CHECKING:` are annotations, not imports at run time
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and ast.unparse(node.test).endswith("TYPE_CHECKING"):
+            typing_only |= {id(n) for child in node.body for n in ast.walk(child)}
     out = []
     for node in ast.walk(tree):
+        if id(node) in typing_only:
+            continue
         if isinstance(node, ast.Import):
             out += [(a.name, node.lineno) for a in node.names]
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:

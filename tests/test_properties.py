@@ -7,7 +7,7 @@ from hypothesis.extra.numpy import arrays
 
 from wmr_gym import make_objective
 from wmr_gym.envs import WMRTrackEnv, WMRTrackVectorEnv
-from wmr_gym.trajectories import Segment, SegmentTask
+from wmr_gym.tasks.trajectories import Segment, SegmentTask
 
 TASK = SegmentTask("tiny", (0.0, 0.0, 0.0), [Segment(0.15, 0.0, 0.6), Segment(0.15, 0.6, 0.6)])
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)

@@ -6,10 +6,10 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import wmr_gym
-from wmr_gym.contexts import ContextDistribution
 from wmr_gym.envs import WMRTrackEnv, WMRTrackVectorEnv
 from wmr_gym.objective import make_robust_objective
-from wmr_gym.scenarios import SCENARIO_PRESETS, ScenarioDistribution, make_scenarios
+from wmr_gym.tasks.contexts import ContextDistribution
+from wmr_gym.tasks.scenarios import SCENARIO_PRESETS, ScenarioDistribution, make_scenarios
 
 FAST = {"sim": {"dt": 0.05}}
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import wmr_gym
-from wmr_gym.trajectories import S_SHAPE_TABLE, Segment, SegmentTask, make_task
+from wmr_gym.tasks.trajectories import S_SHAPE_TABLE, Segment, SegmentTask, make_task
 
 
 def test_registry_lists_the_built_in_tasks():

@@ -20,7 +20,7 @@ from wmr_gym.gains import DEFAULT_GAIN_BOUNDS, GAIN_NAMES, PAPER_GAINS, PAPER_HY
 from wmr_gym.objective import Objective, make_objective
 from wmr_gym.problem import PROBLEM_VERSION, TuningProblem, make_problem
 from wmr_gym.simulator import SimResult, Traces, simulate
-from wmr_gym.trajectories import Task, available_tasks, make_task, register_task
+from wmr_gym.tasks.trajectories import Task, available_tasks, make_task, register_task
 
 __version__ = "0.1.0"
 

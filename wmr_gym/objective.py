@@ -10,8 +10,8 @@ import numpy as np
 
 from wmr_gym.constraints import Assessment, Constraints, assess_result, make_constraints
 from wmr_gym.problem import TuningProblem, make_problem
-from wmr_gym.scenarios import Scenario, ScenarioDistribution, make_scenarios
 from wmr_gym.simulator import SimResult
+from wmr_gym.tasks.scenarios import Scenario, ScenarioDistribution, make_scenarios
 
 __all__ = ["Objective", "RobustObjective", "cvar", "make_objective", "make_robust_objective"]
 
@@ -121,7 +121,7 @@ def cvar(costs, alpha: float = 0.2) -> np.ndarray:
 class RobustObjective:
     """Cost of gain vectors over K sampled scenarios (mean or CVaR).
 
-    The K scenarios (:class:`wmr_gym.scenarios.Scenario`: plant, initial offset,
+    The K scenarios (:class:`wmr_gym.tasks.scenarios.Scenario`: plant, initial offset,
     noise seed) are drawn once from ``seed``; every candidate of every call meets
     the same K (common random numbers), so tuners compare fairly. ``risk="mean"``
     averages the K costs; ``risk="cvar"`` averages the worst ``ceil(alpha K)``.

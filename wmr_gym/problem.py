@@ -20,7 +20,7 @@ from wmr_gym.controllers.base import Controller
 from wmr_gym.jit import BACKENDS
 from wmr_gym.search_space import SearchSpace
 from wmr_gym.simulator import SimResult, simulate
-from wmr_gym.trajectories import Task, make_task
+from wmr_gym.tasks.trajectories import Task, make_task
 
 __all__ = ["PROBLEM_VERSION", "SimClock", "TuningProblem", "make_problem"]
 

@@ -100,7 +100,7 @@ def _objective(context, sim):
 
 def run(args) -> list[dict]:
     from wmr_gym import PAPER_GAINS, make_objective
-    from wmr_gym.contexts import ContextDistribution
+    from wmr_gym.tasks.contexts import ContextDistribution
 
     sim = {"dt": args.dt}
     dist = ContextDistribution(seed=args.context_seed)

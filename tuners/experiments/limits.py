@@ -43,7 +43,7 @@ from tuners.harness.cli import (
 from tuners.harness.rows import LeaderboardRow
 from wmr_gym import available_controllers, available_tasks
 from wmr_gym.constraints import HANDLINGS
-from wmr_gym.trajectories import PAPER_TASKS
+from wmr_gym.tasks.trajectories import PAPER_TASKS
 
 __all__ = ["SETTINGS", "LimitsConfig", "LimitEntry", "limit_problem", "limit_cells", "summarise_limits", "main"]
 

@@ -21,7 +21,7 @@ import numpy as np
 from tuners.contract.registry import available_tuners, make_tuner
 from tuners.harness.cli import HelpFormatter, out_problem, parse_seeds
 from wmr_gym.objective import cvar
-from wmr_gym.scenarios import UNSEEN_SCENARIO_SEED
+from wmr_gym.tasks.scenarios import UNSEEN_SCENARIO_SEED
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -41,7 +41,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--out", default="runs/robust", help="output folder")
     args = p.parse_args(argv)
     from wmr_gym import available_tasks
-    from wmr_gym.scenarios import SCENARIO_PRESETS
+    from wmr_gym.tasks.scenarios import SCENARIO_PRESETS
 
     def given(value, quick, full):
         return value if value is not None else (quick if args.quick else full)

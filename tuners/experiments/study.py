@@ -169,7 +169,7 @@ def study_objective(cell: StudyCell, clock=None):
     """The tuning objective of a cell (its problem's), its simulations timed on ``clock``."""
     from wmr_gym import make_problem
     from wmr_gym.objective import Objective, RobustObjective
-    from wmr_gym.scenarios import make_scenarios
+    from wmr_gym.tasks.scenarios import make_scenarios
 
     prob = cell.problem
     options = prob.options()
@@ -185,8 +185,8 @@ def run_study_cell(cell: StudyCell, progress=None) -> LeaderboardRow:
     """Tune; then score the best gains on the nominal task and on ``test_k`` unseen robust scenarios."""
     from wmr_gym.objective import Objective, cvar, make_robust_objective
     from wmr_gym.problem import SimClock
-    from wmr_gym.scenarios import UNSEEN_SCENARIO_SEED
     from wmr_gym.search_space import search_view
+    from wmr_gym.tasks.scenarios import UNSEEN_SCENARIO_SEED
 
     clock = SimClock()
     objective = study_objective(cell, clock)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wmr_gym.errors import robot_frame_errors, world_errors
+from wmr_gym.tracking_errors import robot_frame_errors, world_errors
 
 __all__ = ["Controller", "KinematicLaw", "DynamicLaw", "CascadeController", "LawKernel"]
 

@@ -13,10 +13,10 @@ from functools import lru_cache
 
 import numpy as np
 
-from wmr_gym.contexts import Context, ContextDistribution
 from wmr_gym.problem import TuningProblem
-from wmr_gym.scenarios import ScenarioDistribution, make_scenarios
 from wmr_gym.simulator import SimResult
+from wmr_gym.tasks.contexts import Context, ContextDistribution
+from wmr_gym.tasks.scenarios import ScenarioDistribution, make_scenarios
 
 __all__ = ["EpisodeSource"]
 

@@ -9,11 +9,11 @@ import numpy as np
 from gymnasium import spaces
 
 from wmr_gym.constraints import Assessment, assess_result, make_constraints
-from wmr_gym.contexts import CONTEXT_FEATURES
 from wmr_gym.envs.episodes import EpisodeSource
 from wmr_gym.problem import TuningProblem, make_problem
 from wmr_gym.simulator import SimResult
-from wmr_gym.trajectories import FEATURE_NAMES
+from wmr_gym.tasks.contexts import CONTEXT_FEATURES
+from wmr_gym.tasks.trajectories import FEATURE_NAMES
 
 __all__ = ["WMRTrackEnv", "REWARD_MODES", "check_action", "constraint_info", "reward_from_cost", "step_info"]
 
@@ -109,7 +109,7 @@ class WMRTrackEnv(gym.Env):
 
     With ``contexts`` (contextual tuning) it is ``Box(0, 1e4, (7,), float32)``:
     the episode's context, drawn at reset from the ``split`` of a
-    :class:`wmr_gym.contexts.ContextDistribution`: trajectory family (one-hot
+    :class:`wmr_gym.tasks.contexts.ContextDistribution`: trajectory family (one-hot
     S-shape, circle, figure-8), speed (m/s), size factor, payload (mass factor),
     duration (min). ``info["context"]`` holds the :class:`Context`.
 
@@ -166,9 +166,9 @@ class WMRTrackEnv(gym.Env):
     * ``problem``: a prebuilt :class:`wmr_gym.TuningProblem` instead of the
       options above (what ``make_objective(...).problem`` holds).
     * ``scenarios``: a preset name (``"robust"``), a
-      :class:`wmr_gym.scenarios.ScenarioDistribution` or a dict: each episode
+      :class:`wmr_gym.tasks.scenarios.ScenarioDistribution` or a dict: each episode
       draws its plant variation, initial offset and sensor noise from its seed.
-    * ``contexts``: ``True``, a :class:`wmr_gym.contexts.ContextDistribution` or a
+    * ``contexts``: ``True``, a :class:`wmr_gym.tasks.contexts.ContextDistribution` or a
       dict of its fields: contextual tuning (see Observation Space); ``split``
       ``"train"`` (default) or ``"test"`` (the held-out contexts).
 

@@ -19,10 +19,10 @@ from scipy.integrate import solve_ivp
 from wmr_gym.config import PlantOptions, RobotParams, SimConfig
 from wmr_gym.controllers.base import Controller
 from wmr_gym.cost import tracking_cost
-from wmr_gym.errors import world_errors
 from wmr_gym.model import dynamics_matrices, state_derivative
 from wmr_gym.simulator import Actuation, SimResult, sample_times
-from wmr_gym.trajectories import Task
+from wmr_gym.tasks.trajectories import Task
+from wmr_gym.tracking_errors import world_errors
 
 __all__ = ["simulate_reference"]
 

@@ -17,7 +17,7 @@ from functools import cached_property
 import numpy as np
 
 from wmr_gym.config import PlantOptions
-from wmr_gym.trajectories import PAPER_TASKS, Task, circle, figure8, s_shape
+from wmr_gym.tasks.trajectories import PAPER_TASKS, Task, circle, figure8, s_shape
 
 __all__ = ["Context", "ContextDistribution", "FAMILIES", "CONTEXT_FEATURES"]
 

@@ -29,6 +29,22 @@ import numpy as np
 
 from wmr_gym.controllers.base import LawKernel
 from wmr_gym.jit import HAVE_NUMBA, KERNEL_OPTIONS, disable_compiled, kernel
+from wmr_gym.loops.layout import (
+    ACC_ALIVE,
+    ACC_EFFORT,
+    ACC_PEAK_U,
+    ACC_PEAK_X,
+    ACC_SQ,
+    ACC_T_DIV,
+    ACC_WIDTH,
+    REC_COMMAND,
+    REC_ERRORS,
+    REC_INPUTS,
+    REC_POSE,
+    REC_STATE,
+    REC_WIDTH,
+    RECORD_FIELDS,
+)
 
 if HAVE_NUMBA:
     from numba import prange
@@ -37,9 +53,6 @@ else:  # pragma: no cover - the numpy backend runs instead
 
 __all__ = ["LoopInputs", "LoopOutputs", "run_loop", "RECORD_FIELDS", "PARALLEL_MIN_RUNS", "PARALLEL_CHUNK"]
 
-#: Trace columns of the kernel's record array, in order, with their widths.
-RECORD_FIELDS = (("pose", 3), ("errors", 3), ("state", 4), ("command", 2), ("inputs", 4))
-_REC_WIDTH = sum(w for _, w in RECORD_FIELDS)
 #: Batches at least this large run on all of numba's threads (``prange``); smaller ones on one.
 PARALLEL_MIN_RUNS = 8
 #: Runs a thread takes at a time from the shared queue (numba's dynamic scheduling).
@@ -93,7 +106,7 @@ class LoopOutputs:
 
 @kernel(inline="always")
 def _wrap(a):
-    """wrap_angle of :mod:`wmr_gym.errors`, bit for bit; the modulo only when a is out of range."""
+    """wrap_angle of :mod:`wmr_gym.tracking_errors`, bit for bit; the modulo only when a is out of range."""
     y = a + math.pi
     if 0.0 <= y < 2.0 * math.pi:
         return y - math.pi
@@ -169,23 +182,23 @@ def _run_one(i, kin, dyn, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, p
                 v = -lim
             u[j] = v + ac[4 + j]
         if alive and scored:
-            out[0] += ex * ex
-            out[1] += ey * ey
-            out[2] += eth * eth
-            out[3] += u[0] * u[0] + u[1] * u[1] + u[2] * u[2] + u[3] * u[3]
+            out[ACC_SQ] += ex * ex
+            out[ACC_SQ + 1] += ey * ey
+            out[ACC_SQ + 2] += eth * eth
+            out[ACC_EFFORT] += u[0] * u[0] + u[1] * u[1] + u[2] * u[2] + u[3] * u[3]
             for j in range(4):
-                out[4 + j] = max(out[4 + j], abs(u[j]))
-            out[8] = max(out[8], abs(x[0]))
-            out[9] = max(out[9], abs(x[1]))
+                out[ACC_PEAK_U + j] = max(out[ACC_PEAK_U + j], abs(u[j]))
+            out[ACC_PEAK_X] = max(out[ACC_PEAK_X], abs(x[0]))
+            out[ACC_PEAK_X + 1] = max(out[ACC_PEAK_X + 1], abs(x[1]))
         if recording:
             row = rec[i, k]
-            row[0], row[1], row[2] = pose[0], pose[1], pose[2]
-            row[3], row[4], row[5] = ex, ey, eth
+            row[REC_POSE], row[REC_POSE + 1], row[REC_POSE + 2] = pose[0], pose[1], pose[2]
+            row[REC_ERRORS], row[REC_ERRORS + 1], row[REC_ERRORS + 2] = ex, ey, eth
             for j in range(4):
-                row[6 + j] = x[j]
-            row[10], row[11] = cmd[0], cmd[1]
+                row[REC_STATE + j] = x[j]
+            row[REC_COMMAND], row[REC_COMMAND + 1] = cmd[0], cmd[1]
             for j in range(4):
-                row[12 + j] = u[j]
+                row[REC_INPUTS + j] = u[j]
         if not alive:
             if recording:
                 for kk in range(k + 1, rec.shape[1]):
@@ -207,8 +220,8 @@ def _run_one(i, kin, dyn, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, p
         pose[2] = pose[2] + dtheta
         for j in range(4):
             x[j] = x[j] * pl[j] + bu[j] * pl[4 + j]
-    out[10] = 1.0 if alive else 0.0
-    out[11] = t_div
+    out[ACC_ALIVE] = 1.0 if alive else 0.0
+    out[ACC_T_DIV] = t_div
 
 
 def _loop_body(kin, dyn, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec):
@@ -358,8 +371,8 @@ def run_loop(kin: LawKernel, dyn: LawKernel, inputs: LoopInputs, *, record: bool
     if record:
         ints = ints.copy()
         ints[:, 2] = n_steps  # simulate every sample (past a run's own end too) for the traces
-    acc = np.zeros((n, 12))
-    rec = np.zeros((n, n_steps if record else 0, _REC_WIDTH))
+    acc = np.zeros((n, ACC_WIDTH))
+    rec = np.zeros((n, n_steps if record else 0, REC_WIDTH))
     kin_s, dyn_s = kin.state.copy(), dyn.state.copy()
     try:
         loop = _loop(n >= PARALLEL_MIN_RUNS)
@@ -376,11 +389,11 @@ def run_loop(kin: LawKernel, dyn: LawKernel, inputs: LoopInputs, *, record: bool
     else:
         loop(*args, acc, rec)
     return LoopOutputs(
-        sq=acc[:, 0:3],
-        effort=acc[:, 3],
-        peak_u=acc[:, 4:8],
-        peak_x=acc[:, 8:10],
-        alive=acc[:, 10] != 0.0,
-        t_div=acc[:, 11].copy(),
+        sq=acc[:, ACC_SQ : ACC_SQ + 3],
+        effort=acc[:, ACC_EFFORT],
+        peak_u=acc[:, ACC_PEAK_U : ACC_PEAK_U + 4],
+        peak_x=acc[:, ACC_PEAK_X : ACC_PEAK_X + 2],
+        alive=acc[:, ACC_ALIVE] != 0.0,
+        t_div=acc[:, ACC_T_DIV].copy(),
         rec=rec if record else None,
     )

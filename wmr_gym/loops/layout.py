@@ -1,0 +1,39 @@
+"""The layout both loops share: the per-run accumulator row and the trace columns (docs/design.md §8).
+
+The compiled kernel writes these offsets (numba reads module constants as compile-time constants) and
+the Python side reads them back; the numpy loop builds the same traces from :data:`RECORD_FIELDS`.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "ACC_SQ",
+    "ACC_EFFORT",
+    "ACC_PEAK_U",
+    "ACC_PEAK_X",
+    "ACC_ALIVE",
+    "ACC_T_DIV",
+    "ACC_WIDTH",
+    "RECORD_FIELDS",
+    "REC_WIDTH",
+    "REC_POSE",
+    "REC_ERRORS",
+    "REC_STATE",
+    "REC_COMMAND",
+    "REC_INPUTS",
+]
+
+#: The accumulator row of a run: squared errors (x, y, theta), effort, peak |u| (4), peak |v|, |omega|,
+#: alive (1.0 or 0.0), divergence time.
+ACC_SQ = 0
+ACC_EFFORT = 3
+ACC_PEAK_U = 4
+ACC_PEAK_X = 8
+ACC_ALIVE = 10
+ACC_T_DIV = 11
+ACC_WIDTH = 12
+
+#: Trace columns of a recorded run, in order, with their widths.
+RECORD_FIELDS: tuple[tuple[str, int], ...] = (("pose", 3), ("errors", 3), ("state", 4), ("command", 2), ("inputs", 4))
+REC_WIDTH = sum(w for _, w in RECORD_FIELDS)
+REC_POSE, REC_ERRORS, REC_STATE, REC_COMMAND, REC_INPUTS = 0, 3, 6, 10, 12
