@@ -154,8 +154,9 @@ def test_the_quick_preset_runs_in_under_3_minutes_and_resumes(tmp_path):
                     "unseen robust scenarios", "## Cells not run"):  # fmt: skip
         assert section in text
     assert "sac, s_shape, 100: below its minimum budget of 265" in text
-    assert len((out / "study.csv").read_text().splitlines()) == 1 + 2 * (10 * 2 - 2)  # tasks x (methods x budgets)
+    runs = 2 * (len(METHODS) * 2 - 2)  # tasks x (methods x budgets, less SAC's and TD3's below their minimum)
+    assert len((out / "study.csv").read_text().splitlines()) == 1 + runs
     for name in ("budget_s_shape.png", "budget_robust.png", "profiles_300.png", "ecdf_s_shape_300.png"):
         assert (out / name).stat().st_size > 5_000
     again = subprocess.run([*cmd, "--resume"], cwd=ROOT, capture_output=True, text=True, timeout=300)
-    assert again.returncode == 0 and "(108 already stored)" in again.stdout
+    assert again.returncode == 0 and f"({3 * runs} already stored)" in again.stdout

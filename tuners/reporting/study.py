@@ -30,7 +30,6 @@ from tuners.analysis.study import (
     compute_per_evaluation,
     crossovers,
     family_headlines,
-    headline,
     igwo_against_gwo,
     revisions,
     time_to_targets,
@@ -220,13 +219,14 @@ def _left_out_lines(preset, named) -> list[str]:
     ]
 
 
-def _family_lines(rows, ctx: StudyContext) -> list[str]:
+def _family_lines(heads: dict, rows, ctx: StudyContext) -> list[str]:
+    """Each family's headline with its crossovers (the overall crossovers have their own section)."""
     lines = []
-    for family, head in family_headlines(rows, ctx).items():
+    for family, head in heads.items():
         problems = sorted({r.task for r in rows if family == "overall" or ctx.family_of(r.task) == family})
         lines += [f"### {family}: {', '.join(problems)}", "", *_headline_lines(head, ctx), ""]
-        if any(m in ctx.rl_methods for per in head.values() for m in per):
-            lines += ["Crossovers:", "", *_crossover_lines(head, ctx), ""]
+        if family != "overall" and any(m in ctx.rl_methods for per in head.values() for m in per):
+            lines += [f"Crossovers within {family}:", "", *_crossover_lines(head, ctx), ""]
     return lines
 
 
@@ -269,7 +269,8 @@ def write_study_report(
     """Write report.md, study.csv and the figures of the study's rows to ``out``; return the markdown."""
     out.mkdir(parents=True, exist_ok=True)
     grid = by_cell(rows)
-    head = headline(rows)
+    heads = family_headlines(rows, ctx)
+    head = heads["overall"]
     seeds = ", ".join(f"{preset.seeds_at(b)} at {b:,}" for b in preset.budgets)
     lines = [
         f"# RL against metaheuristics: the {preset.name} preset",
@@ -294,7 +295,13 @@ def write_study_report(
         "Per (problem, budget), on the log of the final cost (the fitness under limits): 0 = the best any run "
         "found, 1 = random search's median; lower is better. A problem family's table pools its problems.",
         "",
-        *_family_lines(rows, ctx),
+        *_family_lines(heads, rows, ctx),
+        "## Crossovers",
+        "",
+        "Over all the problems of this report.",
+        "",
+        *_crossover_lines(heads["overall"], ctx),
+        "",
         "## IGWO against GWO (IQM of the final cost)",
         "",
         *_igwo_lines(rows),
