@@ -6,7 +6,7 @@ import json
 import pytest
 
 from tuners.experiments import study
-from tuners.harness.committed_cells import read_cells, write_cells
+from tuners.harness.committed_cells import read_cells, read_cells_file, write_cells
 
 FLAGS = ["--preset", "quick", "--methods", "igwo,random", "--tasks", "s_shape", "--budgets", "100"]
 
@@ -85,3 +85,19 @@ def test_cells_not_a_folder_exits_2(tmp_path):
     with pytest.raises(SystemExit) as exc:
         study.parse_args([*FLAGS, "--out", str(tmp_path / "o"), "--cells", str(f)])
     assert exc.value.code == 2
+
+
+def test_the_committed_cells_of_the_study_read_back_whole():
+    """Every committed cells file is clean: each row a cell of the full preset, once, under its problem's file."""
+    from pathlib import Path
+
+    folder = Path(__file__).resolve().parents[1] / "docs" / "results" / "study" / "cells"
+    files = sorted(folder.glob("*.jsonl.gz"))
+    if not files:
+        pytest.skip("no committed cells yet")
+    valid = {c.key for c in study.study_cells(study.PRESETS["full"])[0]}
+    got = read_cells(folder, study.METHODS, valid)
+    assert not got.problems, got.problems[:5]
+    assert len({r.key for r in got.rows}) == len(got.rows) > 0
+    for path in files:
+        assert {r.task for r in read_cells_file(path).rows} == {path.name.removesuffix(".jsonl.gz")}

@@ -41,7 +41,7 @@ EXPECTED = {
     "06_rl_vs_metaheuristics_study": (
         2,
         [(rf"exit {NUMBER}", 0, 0)],
-        ["## Headline", "lowest IQM per budget:", "## Compute per evaluation", "sac"],
+        ["## Headline", "lowest IQM per problem and budget:", "## Compute per evaluation", "sac", "landscape"],
     ),
     "07_hardware_in_the_loop": (
         1,

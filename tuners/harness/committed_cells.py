@@ -120,6 +120,7 @@ def _write_atomic(path: Path, rows: list[LeaderboardRow]) -> None:
     try:
         with os.fdopen(fd, "wb") as raw, gzip.GzipFile(filename="", fileobj=raw, mode="wb", mtime=0) as gz:
             gz.write(data)
+        os.chmod(tmp, 0o644)  # mkstemp's 0600 is not what a file of the repository should have
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
