@@ -24,6 +24,8 @@ __all__ = [
     "revisions",
     "compute_per_evaluation",
     "by_cell",
+    "CellStats",
+    "cell_stats",
 ]
 
 
@@ -164,3 +166,49 @@ def revisions(rows) -> dict[str, int]:
         rev = (p.get("git_revision") or "unknown")[:12] + ("+dirty" if p.get("git_dirty") else "")
         out[rev] += 1
     return dict(sorted(out.items()))
+
+
+@dataclass(frozen=True)
+class CellStats:
+    """What the report says of one (problem, method, budget) cell of the study, over its runs."""
+
+    runs: int
+    iqm: float
+    iqm_low: float
+    iqm_high: float
+    median: float
+    tuner_seconds: float  # medians over the runs
+    sim_seconds: float
+    nominal_cost: float
+    unseen_mean: float
+    unseen_ratio: float  # median of unseen mean / nominal cost
+    feasible_share: float | None  # None for a problem without limits
+
+
+def cell_stats(rows) -> dict[tuple[str, str, int], CellStats]:
+    """{(task, method, budget): CellStats} of the study's rows (costs: the final cost, the fitness under limits)."""
+    from tuners.analysis.statistics import bootstrap_ci
+
+    out = {}
+    for key, rs in sorted(by_cell(rows).items()):
+        costs = [r.best_cost for r in rs]
+        lo, hi = bootstrap_ci(costs, "iqm")
+        limited = all("constraints" in r.extra for r in rs)
+
+        def med(field: str, rs=rs) -> float:
+            return float(np.median([r.extra.get(field, math.nan) for r in rs]))
+
+        out[key] = CellStats(
+            runs=len(rs),
+            iqm=iqm(costs),
+            iqm_low=lo,
+            iqm_high=hi,
+            median=float(np.median(costs)),
+            tuner_seconds=med("tuner_seconds"),
+            sim_seconds=med("sim_seconds"),
+            nominal_cost=med("nominal_cost"),
+            unseen_mean=med("unseen_mean"),
+            unseen_ratio=float(np.median([r.extra["unseen_mean"] / r.extra["nominal_cost"] for r in rs])),
+            feasible_share=float(np.mean([r.extra["constraints"]["feasible"] for r in rs])) if limited else None,
+        )
+    return out

@@ -22,11 +22,11 @@ from pathlib import Path
 
 import numpy as np
 
-from tuners.analysis.statistics import bootstrap_ci, iqm
 from tuners.analysis.study import (
     TARGET_GAPS,
+    CellStats,
     StudyContext,
-    by_cell,
+    cell_stats,
     compute_per_evaluation,
     crossovers,
     family_headlines,
@@ -41,9 +41,8 @@ from tuners.reporting.scores import plot_profiles
 __all__ = ["write_study_report", "write_search_report", "card_lines"]
 
 
-def _iqm_ci(costs) -> str:
-    point = iqm(costs)
-    lo, hi = bootstrap_ci(costs, "iqm")
+def _iqm_ci(c: CellStats) -> str:
+    point, lo, hi = c.iqm, c.iqm_low, c.iqm_high
     return f"{point:.3e}" + ("" if math.isnan(lo) else f" [{lo:.3e}, {hi:.3e}]")
 
 
@@ -85,20 +84,23 @@ def _crossover_lines(head, ctx: StudyContext) -> list[str]:
     return lines
 
 
-def _per_task_lines(rows, grid, ctx: StudyContext) -> list[str]:
+def _method_budget_lines(stats: dict, tasks, ctx: StudyContext, cell) -> list[str]:
+    """Per task, a method x budget table whose entries are ``cell(CellStats)``."""
     lines = []
-    for task in sorted({r.task for r in rows}):
-        budgets = sorted({r.budget for r in rows if r.task == task})
+    for task in tasks:
+        budgets = sorted({b for (t, _, b) in stats if t == task})
         lines += [f"### {task}", "", "| method | " + " | ".join(f"{b:,}" for b in budgets) + " |"]
         lines.append("|---|" + "---:|" * len(budgets))
-        for m in ctx.order({r.tuner for r in rows if r.task == task}):
-            cells = []
-            for b in budgets:
-                rs = grid.get((task, m, b))
-                cells.append(f"{_iqm_ci([r.best_cost for r in rs])} (n={len(rs)})" if rs else "-")
-            lines.append(f"| {m} | " + " | ".join(cells) + " |")
+        for m in ctx.order({mm for (t, mm, _) in stats if t == task}):
+            entries = [cell(stats[(task, m, b)]) if (task, m, b) in stats else "-" for b in budgets]
+            lines.append(f"| {m} | " + " | ".join(entries) + " |")
         lines.append("")
     return lines
+
+
+def _final_cost_lines(stats: dict, ctx: StudyContext) -> list[str]:
+    tasks = sorted({t for (t, _, _) in stats})
+    return _method_budget_lines(stats, tasks, ctx, lambda c: f"{_iqm_ci(c)} (n={c.runs})")
 
 
 def _target_lines(rows, ctx: StudyContext) -> list[str]:
@@ -124,17 +126,15 @@ def _compute_lines(rows, ctx: StudyContext) -> list[str]:
     return lines
 
 
-def _generalisation_lines(rows, grid, ctx: StudyContext) -> list[str]:
+def _generalisation_lines(stats: dict, ctx: StudyContext) -> list[str]:
     lines = ["| task | method | budget | runs | nominal cost (median) | unseen mean (median) | unseen / nominal |"]
     lines.append("|---|---|---:|---:|---:|---:|---:|")
-    for task in sorted({r.task for r in rows}):
-        for m in ctx.order({r.tuner for r in rows if r.task == task}):
-            b = max(r.budget for r in rows if r.task == task and r.tuner == m)
-            rs = grid[(task, m, b)]
-            nominal = np.median([r.extra["nominal_cost"] for r in rs])
-            unseen = np.median([r.extra["unseen_mean"] for r in rs])
-            ratio = np.median([r.extra["unseen_mean"] / r.extra["nominal_cost"] for r in rs])
-            lines.append(f"| {task} | {m} | {b:,} | {len(rs)} | {nominal:.3e} | {unseen:.3e} | {ratio:.2f} |")
+    for task in sorted({t for (t, _, _) in stats}):
+        for m in ctx.order({mm for (t, mm, _) in stats if t == task}):
+            b = max(bb for (t, mm, bb) in stats if t == task and mm == m)
+            c = stats[(task, m, b)]
+            scores = f"{c.nominal_cost:.3e} | {c.unseen_mean:.3e} | {c.unseen_ratio:.2f}"
+            lines.append(f"| {task} | {m} | {b:,} | {c.runs} | {scores} |")
     return lines
 
 
@@ -165,29 +165,23 @@ def _problem_lines(tasks, cards, ctx: StudyContext) -> list[str]:
     return [*lines, ""]
 
 
-def write_csv(rows, path: Path) -> None:
-    grid = by_cell(rows)
+def write_csv(stats: dict, path: Path) -> None:
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["task", "method", "budget", "runs", "iqm", "iqm_low", "iqm_high", "median", "tuner_seconds",
                     "sim_seconds", "unseen_mean_median"])  # fmt: skip
-        for (task, m, b), rs in sorted(grid.items()):
-            costs = [r.best_cost for r in rs]
-            lo, hi = bootstrap_ci(costs, "iqm")
-            tuner_s = float(np.median([r.extra["tuner_seconds"] for r in rs]))
-            sim_s = float(np.median([r.extra["sim_seconds"] for r in rs]))
-            w.writerow([task, m, b, len(rs), iqm(costs), lo, hi, float(np.median(costs)), tuner_s, sim_s,
-                        float(np.median([r.extra["unseen_mean"] for r in rs]))])  # fmt: skip
+        for (task, m, b), c in sorted(stats.items()):
+            w.writerow([task, m, b, c.runs, c.iqm, c.iqm_low, c.iqm_high, c.median, c.tuner_seconds, c.sim_seconds,
+                        c.unseen_mean])  # fmt: skip
 
 
-def plot_budgets(rows, task: str, path: Path, ctx: StudyContext) -> Path:
+def plot_budgets(stats: dict, task: str, path: Path, ctx: StudyContext) -> Path:
     """IQM of the final cost against the budget, with its bootstrap interval, per method."""
     fig, ax = new_axes()
-    grid = by_cell(rows)
-    for m in ctx.order({r.tuner for r in rows if r.task == task}):
-        budgets = sorted(b for (t, mm, b) in grid if t == task and mm == m)
-        finals = [[r.best_cost for r in grid[(task, m, b)]] for b in budgets]
-        arr = np.array([(b, iqm(c), *bootstrap_ci(c, "iqm")) for b, c in zip(budgets, finals, strict=True)])
+    for m in ctx.order({mm for (t, mm, _) in stats if t == task}):
+        budgets = sorted(b for (t, mm, b) in stats if t == task and mm == m)
+        arr = np.array([(b, stats[(task, m, b)].iqm, stats[(task, m, b)].iqm_low, stats[(task, m, b)].iqm_high)
+                        for b in budgets])  # fmt: skip
         style = "--" if m in ctx.rl_methods else "-"
         line = ax.plot(arr[:, 0], arr[:, 1], style, marker="o", ms=3, label=m)[0]
         ok = np.isfinite(arr[:, 2])
@@ -242,25 +236,13 @@ def _igwo_lines(rows) -> list[str]:
     return lines
 
 
-def _feasibility_lines(rows, ctx: StudyContext) -> list[str]:
+def _feasibility_lines(stats: dict, ctx: StudyContext) -> list[str]:
     """Share of final points within the limits, per constrained problem, method and budget."""
-    limited = sorted({r.task for r in rows if "constraints" in r.extra})
+    limited = sorted({t for (t, _, _), c in stats.items() if c.feasible_share is not None})
     if not limited:
         return []
-    grid = by_cell(rows)
     lines = ["## Final points within the limits (share of runs)", ""]
-    for task in limited:
-        budgets = sorted({r.budget for r in rows if r.task == task})
-        lines += [f"### {task}", "", "| method | " + " | ".join(f"{b:,}" for b in budgets) + " |"]
-        lines.append("|---|" + "---:|" * len(budgets))
-        for m in ctx.order({r.tuner for r in rows if r.task == task}):
-            cells = []
-            for b in budgets:
-                rs = grid.get((task, m, b))
-                cells.append(f"{np.mean([r.extra['constraints']['feasible'] for r in rs]):.0%}" if rs else "-")
-            lines.append(f"| {m} | " + " | ".join(cells) + " |")
-        lines.append("")
-    return lines
+    return lines + _method_budget_lines(stats, limited, ctx, lambda c: f"{c.feasible_share:.0%}")
 
 
 def write_study_report(
@@ -268,7 +250,7 @@ def write_study_report(
 ) -> str:
     """Write report.md, study.csv and the figures of the study's rows to ``out``; return the markdown."""
     out.mkdir(parents=True, exist_ok=True)
-    grid = by_cell(rows)
+    stats = cell_stats(rows)
     heads = family_headlines(rows, ctx)
     head = heads["overall"]
     seeds = ", ".join(f"{preset.seeds_at(b)} at {b:,}" for b in preset.budgets)
@@ -307,22 +289,22 @@ def write_study_report(
         *_igwo_lines(rows),
         "",
     ]
-    lines += _feasibility_lines(rows, ctx)
-    lines += ["", "## Final cost per task: IQM [95 % bootstrap CI]", "", *_per_task_lines(rows, grid, ctx)]
+    lines += _feasibility_lines(stats, ctx)
+    lines += ["", "## Final cost per task: IQM [95 % bootstrap CI]", "", *_final_cost_lines(stats, ctx)]
     lines += ["## Episodes and seconds to the targets (median over the runs that reached them)", ""]
     lines += [*_target_lines(rows, ctx), "", "## Compute per evaluation (ms): the tuner's own and the simulator's", ""]
     lines += ["An evaluation of the robust task simulates its scenarios (episodes) in one batch.", ""]
     lines += _compute_lines(rows, ctx)
     lines += ["", f"## The tuned gains on {preset.test_k} unseen robust scenarios (each method's largest budget)", ""]
-    lines += [*_generalisation_lines(rows, grid, ctx), ""]
+    lines += [*_generalisation_lines(stats, ctx), ""]
     lines += _left_out_lines(preset, named or preset)
     if skipped:
         lines += ["## Cells not run", ""] + [f"- {s.method}, {s.task}, {s.budget:,}: {s.reason}" for s in skipped]
     text = "\n".join(lines) + "\n"
     (out / "report.md").write_text(text)
-    write_csv(rows, out / "study.csv")
+    write_csv(stats, out / "study.csv")
     for task in sorted({r.task for r in rows}):
-        plot_budgets(rows, task, out / f"budget_{task}.png", ctx)
+        plot_budgets(stats, task, out / f"budget_{task}.png", ctx)
         plot_anytime(rows, task, max(r.budget for r in rows if r.task == task), out)
     for budget in sorted(head):
         plot_profiles(rows, budget, out / f"profiles_{budget}.png")
