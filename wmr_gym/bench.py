@@ -5,7 +5,8 @@ the numpy and the compiled backends side by side in one run (medians of R
 repeats, the two timed alternately so that the machine's noise hits both):
 
 * milliseconds per episode of one ``WMRTrack-v0`` step (N = 1) and of the batched
-  objective at N = 1, 20 and 300;
+  objective at N = 1, 20 and 300; one step's time split into the kernel alone, the
+  controller's build and the rest;
 * the compiled loop's thread scaling (numba threads 1 and all);
 * compile time: the first call in a fresh process with an empty numba cache, and
   the first call of a second process that finds the cache;
@@ -84,6 +85,28 @@ def episode_times(task: str, sim: SimConfig, gains: np.ndarray, repeat: int) -> 
             (f"batched objective N={n}", _median_ms(fns, max(1, repeat if n < 300 else repeat // 2 + 1), per=n))
         )
     return rows
+
+
+def single_episode_parts(task: str, sim: SimConfig, gains: np.ndarray, repeat: int) -> dict[str, float]:
+    """ms of one env.step beside its parts: the kernel alone, the controller's build, and the rest."""
+    from wmr_gym.loops.compiled import run_loop
+    from wmr_gym.problem import make_problem
+    from wmr_gym.simulator import _prepared
+
+    problem = make_problem(task, sim=sim, backend="compiled")
+    env = gym.make("WMRTrack-v0", problem=problem)
+    env.reset(seed=0)
+    action = np.zeros(gains.shape[1], dtype=np.float32)
+    g = problem.space.from_action(action)[None, :]
+    ctrl = problem.build(g)
+    batch, inputs = _prepared(1, problem.task, problem.robot, problem.plant, sim, None, None)
+    kernels = ctrl.kernels(dt=batch.dt, horizon=batch.t.size * batch.dt, x=batch.x0)
+    fns = {
+        "env.step": lambda: env.step(action),
+        "kernel alone": lambda: run_loop(*kernels, inputs, record=False),
+        "controller build": lambda: problem.build(g),
+    }
+    return _median_ms(fns, repeat)
 
 
 def thread_scaling(task: str, sim: SimConfig, gains: np.ndarray, repeat: int) -> list[tuple[int, int, float]]:
@@ -209,6 +232,13 @@ def main(argv=None) -> int:
     steps = int(round(make_task(args.task).duration / args.dt))
     print(f"task {args.task}, dt = {args.dt} s, {steps} samples per episode, medians of {repeat} repeats\n")
     _print_episode_table(episode_times(args.task, sim, gains, repeat))
+    parts = single_episode_parts(args.task, sim, gains, repeat)
+    rest = parts["env.step"] - parts["kernel alone"] - parts["controller build"]
+    print("\none env.step, where the time goes (ms, compiled):")
+    print(
+        f"  env.step {parts['env.step']:.4f} = kernel alone {parts['kernel alone']:.4f} + controller build "
+        f"(LQR solve, FOPID weights) {parts['controller build']:.4f} + the rest (checks, dispatch, result) {rest:.4f}"
+    )
     print("\ncompiled loop, thread scaling (ms per episode):")
     for threads, n, ms in thread_scaling(args.task, sim, gains, repeat):
         print(f"  {threads} thread(s), N={n:<4} {ms:.4f}")
