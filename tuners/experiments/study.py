@@ -1,18 +1,21 @@
 """The RL-versus-metaheuristics study across orders of budget: ``python -m tuners.study --preset quick|full``.
 
-Every method of :mod:`tuners.experiments.study_settings` (IGWO, GWO, PSO, CMA-ES, DE, TPE,
-random search, PPO, SAC, TD3; NGOpt is unavailable here, as the report says) runs
-with its frozen settings on every task (the S-shape, the circle, the figure-8 and
-the robust objective: the S-shape's mean cost over 8 sampled plant scenarios) at
+Every method of :mod:`tuners.experiments.study_settings` (IGWO, GWO, PSO, CMA-ES, DE,
+NGOpt, TPE, random search, PPO, SAC, TD3) runs with its frozen settings on every
+problem of :mod:`tuners.experiments.study_problems` (the paper's box on the
+S-shape, the circle, the figure-8 and the robust objective; a wide log-scaled box
+under a force limit on the S-shape and the figure-8; BSC-FOPID on the figure-8) at
 every budget of the preset, from the same seeds, on the shared runner
-(``study.sqlite``: resumable, ``--jobs``, ``--scheduler``). Each cell also
-records the tuner's own compute beside the simulator's, the wall time of every
+(``study.sqlite``: resumable, ``--jobs``, ``--scheduler``). Each cell also records
+the tuner's own compute beside the simulator's, the wall time of every
 improvement, and its best gains scored on 32 unseen robust scenarios.
 
 A budget below a method's minimum (a population, SAC's learning starts) or above
 its cap (TPE's own compute) is not run: the report lists such cells. Writes to
 ``--out`` (default ``runs/study``): ``report.md``, ``study.csv`` and the figures
-(:mod:`tuners.reporting.study`). ``--search`` instead runs the settings search of
+(:mod:`tuners.reporting.study`). ``--cells DIR`` imports committed cells first and
+merges the finished ones back (a study that lands in pieces); ``--cards`` computes
+the problems' landscape cards; ``--search`` runs the settings search of
 :mod:`tuners.experiments.study_settings` and prints the winners to freeze.
 """
 
@@ -457,7 +460,7 @@ def run(args: argparse.Namespace, preset: Preset) -> int:
 
     out = Path(args.out)
     t0 = time.perf_counter()
-    named = replace(PRESETS[args.preset], methods=PRESETS[args.preset].methods)
+    named = PRESETS[args.preset]
     if args.cards:
         return print_cards(preset.tasks, out, args.card_starts)
     if args.search:
