@@ -263,11 +263,29 @@ def test_contextual_experiment_quick_writes_its_table(tmp_path):
 def test_robust_experiment_quick_writes_its_table(tmp_path):
     from tuners.experiments import robust
 
-    assert robust.main(["--quick", "--out", str(tmp_path), "--k", "2", "--test-k", "3"]) == 0
+    flags = ["--quick", "--out", str(tmp_path), "--k", "2", "--test-k", "3", "--jobs", "1", "--no-progress"]
+    assert robust.main(flags) == 0
     text = (tmp_path / "robust.md").read_text()
     assert "tuned on nominal" in text and "tuned robust" in text and "paper's gains" in text
     rows = (tmp_path / "robust.csv").read_text().splitlines()
     assert len(rows) == 1 + 3
+
+
+def test_the_robust_experiment_runs_on_the_store_and_resumes(tmp_path, capsys):
+    from tuners.experiments import robust
+    from tuners.harness.store import read_rows
+
+    flags = ["--quick", "--out", str(tmp_path), "--k", "2", "--test-k", "3", "--seeds", "0-1", "--jobs", "1"]
+    assert robust.main([*flags, "--no-progress"]) == 0
+    first = (tmp_path / "robust.csv").read_text()
+    stored = {r.key: r.to_json() for r in read_rows(tmp_path / robust.STORE_NAME)}
+    assert len(stored) == 4  # 2 seeds x (nominal, robust)
+    assert robust.main([*flags, "--no-progress"]) == 2  # a store with rows: --resume or --fresh
+    capsys.readouterr()
+    assert robust.main([*flags, "--no-progress", "--resume"]) == 0
+    assert "4 cells (4 already stored)" in capsys.readouterr().out
+    assert (tmp_path / "robust.csv").read_text() == first
+    assert {r.key: r.to_json() for r in read_rows(tmp_path / robust.STORE_NAME)} == stored
 
 
 @pytest.mark.parametrize("jobs", ["1", pytest.param("2", marks=pytest.mark.slow)])

@@ -5,8 +5,10 @@ evaluations: on the nominal objective (one episode per evaluation) and on the
 robust objective (mean cost over K training scenarios: K episodes per
 evaluation). Both gain sets, and the paper's published gains, are then scored on
 the nominal robot and on a fresh set of test scenarios never seen in tuning
-(mean, CVaR at 20 % and worst cost). Writes ``robust.csv`` and ``robust.md`` to
-``--out`` (default ``runs/robust``).
+(mean, CVaR at 20 % and worst cost). Each (gains, seed) tuning is one cell of the
+shared store (``robust.sqlite``: ``--resume``, ``--fresh``, ``--jobs``), so an
+interrupted run goes on where it stopped. Writes ``robust.csv`` and ``robust.md``
+to ``--out`` (default ``runs/robust``).
 """
 
 from __future__ import annotations
@@ -14,14 +16,20 @@ from __future__ import annotations
 import argparse
 import csv
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from tuners.contract.registry import available_tuners, make_tuner
-from tuners.harness.cli import HelpFormatter, out_problem, parse_seeds
+from tuners.harness.cli import HelpFormatter, add_run_arguments, check_run_arguments, grid_rows, parse_seeds
+from tuners.harness.provenance import provenance
+from tuners.harness.rows import LeaderboardRow, cell_key, make_row
 from wmr_gym.objective import cvar
 from wmr_gym.tasks.scenarios import UNSEEN_SCENARIO_SEED
+
+STORE_NAME = "robust.sqlite"
+LABELS = {"nominal": "tuned on nominal", "robust": "tuned robust"}
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -39,6 +47,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--dt", type=float, default=None, help="control period, s (None: 0.02; --quick 0.1)")
     p.add_argument("--tuner", default="igwo", help="the tuner for both")
     p.add_argument("--out", default="runs/robust", help="output folder")
+    add_run_arguments(p, dask=False)
     args = p.parse_args(argv)
     from wmr_gym import available_tasks
     from wmr_gym.tasks.scenarios import SCENARIO_PRESETS
@@ -61,62 +70,124 @@ def parse_args(argv=None) -> argparse.Namespace:
         p.error(f"unknown scenario preset {args.scenarios!r}; presets: {', '.join(SCENARIO_PRESETS)}")
     if args.tuner not in available_tuners():
         p.error(f"unknown tuner {args.tuner!r}; available: {', '.join(available_tuners())}")
-    problem = out_problem(Path(args.out))
-    if problem:
-        p.error(f"--out {args.out}: {problem}")
+    check_run_arguments(p, args)
     return args
 
 
-def main(argv=None) -> int:
-    args = parse_args(argv)
-    from wmr_gym import PAPER_GAINS, make_objective
+@dataclass(frozen=True)
+class RobustCell:
+    """One tuning of the experiment: the gains tuned on the nominal objective or on the robust one, one seed."""
+
+    kind: str  # "nominal" or "robust"
+    tuner: str
+    task: str
+    scenarios: str
+    k: int
+    test_k: int
+    budget: int
+    seed: int
+    dt: float
+
+    @property
+    def key(self) -> str:
+        options = {"kind": self.kind, "scenarios": self.scenarios, "k": self.k, "test_k": self.test_k, "dt": self.dt}
+        return cell_key(self.tuner, self.task, self.seed, self.budget, options)
+
+
+def _objectives(cell: RobustCell):
+    """(nominal, training scenarios of the cell's seed, unseen test scenarios)."""
+    from wmr_gym import make_objective
     from wmr_gym.objective import make_robust_objective
 
-    budget, seeds, dt = args.budget, args.seeds, args.dt
-    sim = {"dt": dt}
-    nominal = make_objective(args.task, sim=sim)
-    test = make_robust_objective(args.task, scenarios=args.scenarios, k=args.test_k, seed=UNSEEN_SCENARIO_SEED, sim=sim)
-    paper = PAPER_GAINS
-    rows = []
-    t0 = time.perf_counter()
+    sim = {"dt": cell.dt}
+    nominal = make_objective(cell.task, sim=sim)
+    train = make_robust_objective(cell.task, scenarios=cell.scenarios, k=cell.k, seed=cell.seed, sim=sim)
+    test = make_robust_objective(cell.task, scenarios=cell.scenarios, k=cell.test_k, seed=UNSEEN_SCENARIO_SEED, sim=sim)
+    return nominal, train, test
 
-    def score(label, seed, gains, episodes, train):
-        c = test.scenario_costs(gains[None])[0]
-        diverged = int((c > test.problem.sim.worst_tracking_cost).sum())
-        row = [nominal(gains[None])[0], train(gains[None])[0], c.mean(), float(cvar(c, 0.2)), c.max(), diverged]
-        rows.append([label, seed, episodes, *row])
-        print(f"  {label:<18} seed {seed}: nominal {row[0]:.3e}, train {row[1]:.3e}, test mean {c.mean():.3e}")
 
-    for seed in seeds:
-        train = make_robust_objective(args.task, scenarios=args.scenarios, k=args.k, seed=seed, sim=sim)
-        g_nom = make_tuner(args.tuner, seed=seed).minimize(nominal, nominal.bounds, budget).best_x
-        g_rob = make_tuner(args.tuner, seed=seed).minimize(train, train.bounds, budget).best_x
-        score("tuned on nominal", seed, g_nom, budget, train)
-        score("tuned robust", seed, g_rob, budget * args.k, train)
-    score("paper's gains", "-", paper, 0, make_robust_objective(args.task, scenarios=args.scenarios, k=args.k, sim=sim))
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    header = ["gains", "seed", "episodes", "nominal_cost", "train_mean", "test_mean", "test_cvar20", "test_worst"]
-    header.append("test_diverged")
-    with open(out / "robust.csv", "w", newline="") as fh:
-        csv.writer(fh).writerows([header, *rows])
+def scores(gains: np.ndarray, nominal, train, test) -> dict[str, float]:
+    """The gains on the nominal robot, the training scenarios and the unseen test scenarios."""
+    c = test.scenario_costs(gains[None])[0]
+    return {
+        "nominal_cost": float(nominal(gains[None])[0]),
+        "train_mean": float(train(gains[None])[0]),
+        "test_mean": float(c.mean()),
+        "test_cvar20": float(cvar(c, 0.2)),
+        "test_worst": float(c.max()),
+        "test_diverged": int((c > test.problem.sim.worst_tracking_cost).sum()),
+    }
+
+
+def run_robust_cell(cell: RobustCell, progress=None) -> LeaderboardRow:
+    """Tune on the cell's objective, then score the gains (outside the budget)."""
+    nominal, train, test = _objectives(cell)
+    objective = nominal if cell.kind == "nominal" else train
+    result = make_tuner(cell.tuner, seed=cell.seed).minimize(
+        objective, objective.bounds, cell.budget, progress=progress
+    )
+    extra = {
+        **scores(result.best_x, nominal, train, test),
+        "episodes": cell.budget * (cell.k if cell.kind == "robust" else 1),
+    }
+    options = {"kind": cell.kind, "scenarios": cell.scenarios, "k": cell.k, "test_k": cell.test_k, "dt": cell.dt}
+    return make_row(result, tuner=cell.tuner, task=cell.task, seed=cell.seed, options=options, extra=extra,
+                    provenance=provenance())  # fmt: skip
+
+
+HEADER = ["gains", "seed", "episodes", "nominal_cost", "train_mean", "test_mean", "test_cvar20", "test_worst",
+          "test_diverged"]  # fmt: skip
+
+
+def table(rows: list[LeaderboardRow], paper: dict[str, float]) -> list[list]:
+    """robust.csv's rows: each tuned gain set, then the paper's gains."""
+    out = [[LABELS[r.options["kind"]], r.seed, r.extra["episodes"], *(r.extra[h] for h in HEADER[3:])] for r in rows]
+    return [*out, ["paper's gains", "-", 0, *(paper[h] for h in HEADER[3:])]]
+
+
+def report(csv_rows: list[list], args: argparse.Namespace) -> str:
     md = [
-        f"Task {args.task}, preset `{args.scenarios}`, {args.tuner} {budget} evaluations, K = {args.k} training "
-        f"scenarios, {args.test_k} unseen test scenarios, control period {dt} s; mean over seeds "
-        f"{', '.join(map(str, seeds))}.\n",
+        f"Task {args.task}, preset `{args.scenarios}`, {args.tuner} {args.budget} evaluations, K = {args.k} training "
+        f"scenarios, {args.test_k} unseen test scenarios, control period {args.dt} s; mean over seeds "
+        f"{', '.join(map(str, args.seeds))}.\n",
         "| gains | episodes | nominal cost | training scenarios, mean | test mean | test CVaR 20 % | test worst "
         "| diverged |",
         "|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    for label in ("tuned on nominal", "tuned robust", "paper's gains"):
-        rs = [r for r in rows if r[0] == label]
+    for label in (*LABELS.values(), "paper's gains"):
+        rs = [r for r in csv_rows if r[0] == label]
         m = np.array([r[3:] for r in rs], dtype=float).mean(axis=0)
-        cells = " | ".join(f"{v:.3e}" for v in m[:5])
-        md.append(f"| {label} | {rs[0][2]} | {cells} | {m[5]:.1f} |")
-    (out / "robust.md").write_text("\n".join(md) + "\n")
-    print("\n".join(md))
+        md.append(f"| {label} | {rs[0][2]} | {' | '.join(f'{v:.3e}' for v in m[:5])} | {m[5]:.1f} |")
+    return "\n".join(md) + "\n"
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    from wmr_gym import PAPER_GAINS
+
+    t0 = time.perf_counter()
+    cells = [
+        RobustCell(kind, args.tuner, args.task, args.scenarios, args.k, args.test_k, args.budget, seed, args.dt)
+        for seed in args.seeds
+        for kind in LABELS
+    ]
+    out = Path(args.out)
+    stored, code = grid_rows(cells, out, STORE_NAME, args, runner=run_robust_cell)
+    if stored is None:
+        return code
+    rows = [stored[c.key] for c in cells if c.key in stored]
+    nominal, _, test = _objectives(cells[0])
+    from wmr_gym.objective import make_robust_objective
+
+    paper_train = make_robust_objective(args.task, scenarios=args.scenarios, k=args.k, sim={"dt": args.dt})
+    csv_rows = table(rows, scores(np.asarray(PAPER_GAINS), nominal, paper_train, test))
+    with open(out / "robust.csv", "w", newline="") as fh:
+        csv.writer(fh).writerows([HEADER, *csv_rows])
+    text = report(csv_rows, args)
+    (out / "robust.md").write_text(text)
+    print(text)
     print(f"done in {time.perf_counter() - t0:.1f} s")
-    return 0
+    return code
 
 
 if __name__ == "__main__":

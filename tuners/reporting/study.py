@@ -263,9 +263,7 @@ def write_study_report(
         f"add up to {sum(r.wall_time for r in rows):.0f} s (one core each).",
         "",
         *(f"- {m} is not in the study: {why}." for m, why in ctx.settings["unavailable"].items()),
-        "Code revisions of these rows: "
-        + "; ".join(f"{rev} ({n} rows)" for rev, n in revisions(rows).items())
-        + " (each row's full provenance is in its cells file).",
+        f"Code revisions of these rows: {_revision_text(rows)} (each row's full provenance is in its cells file).",
         "",
         *_problem_lines(preset.tasks, cards, ctx),
         "## Settings",
@@ -302,13 +300,21 @@ def write_study_report(
         lines += ["## Cells not run", ""] + [f"- {s.method}, {s.task}, {s.budget:,}: {s.reason}" for s in skipped]
     text = "\n".join(lines) + "\n"
     (out / "report.md").write_text(text)
+    _write_tables_and_figures(rows, stats, head, out, ctx)
+    return text
+
+
+def _revision_text(rows) -> str:
+    return "; ".join(f"{rev} ({n} rows)" for rev, n in revisions(rows).items())
+
+
+def _write_tables_and_figures(rows, stats: dict, head: dict, out: Path, ctx: StudyContext) -> None:
     write_csv(stats, out / "study.csv")
     for task in sorted({r.task for r in rows}):
         plot_budgets(stats, task, out / f"budget_{task}.png", ctx)
         plot_anytime(rows, task, max(r.budget for r in rows if r.task == task), out)
     for budget in sorted(head):
         plot_profiles(rows, budget, out / f"profiles_{budget}.png")
-    return text
 
 
 def write_search_report(winners: dict, out: Path, ctx: StudyContext) -> str:
