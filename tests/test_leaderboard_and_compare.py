@@ -438,3 +438,20 @@ def test_a_warm_started_cell_evaluates_the_paper_gains_first(tmp_path):
     row = run_cell(cells[0])
     paper_cost = wmr_gym.make_objective("s_shape", sim={"dt": 0.1})(wmr_gym.PAPER_GAINS[None])[0]
     assert row.history[0] == [1.0, paper_cost]  # the first evaluation is the warm start
+
+
+@pytest.mark.slow
+def test_the_contextual_experiment_runs_on_the_store_and_resumes(tmp_path, capsys):
+    from tuners.experiments import contextual
+    from tuners.harness.store import read_rows
+
+    flags = ["--quick", "--out", str(tmp_path), "--jobs", "1", "--no-progress"]
+    assert contextual.main(flags) == 0
+    first = (tmp_path / "results.csv").read_text()
+    stored = {r.key: r.to_json() for r in read_rows(tmp_path / contextual.STORE_NAME)}
+    assert len(stored) == 1 + 2 * 3 + 1  # the policy, IGWO on 3 held-out tasks at 2 budgets, IGWO on the nominal
+    capsys.readouterr()
+    assert contextual.main([*flags, "--resume"]) == 0
+    assert "8 cells (8 already stored)" in capsys.readouterr().out
+    assert (tmp_path / "results.csv").read_text() == first
+    assert {r.key: r.to_json() for r in read_rows(tmp_path / contextual.STORE_NAME)} == stored

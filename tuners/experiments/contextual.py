@@ -12,6 +12,9 @@ On held-out contexts it is compared with
 The table reports each method's mean and median cost over the held-out tasks
 and the episodes it spent in all (training or tuning plus evaluation), so the
 amortisation is visible: the policy pays once, per-task tuning pays per task.
+Each of them is a cell of the shared store (``contextual.sqlite``: ``--resume``,
+``--fresh``, ``--jobs``): the policy's training, one per-task tuning per held-out
+task and budget, the nominal tuning; an interrupted run goes on where it stopped.
 Writes ``results.csv``, ``results.md``, ``amortisation.png`` and
 ``per_context.csv`` to ``--out`` (default ``runs/contextual``).
 """
@@ -21,6 +24,7 @@ from __future__ import annotations
 import argparse
 import csv
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +32,11 @@ import numpy as np
 from tuners.contract.base import EvaluationBudget
 from tuners.contract.registry import make_tuner
 from tuners.contract.rng import preserved_global_rngs
-from tuners.harness.cli import HelpFormatter, out_problem
+from tuners.harness.cli import HelpFormatter, add_run_arguments, check_run_arguments, grid_rows
+from tuners.harness.provenance import provenance
+from tuners.harness.rows import LeaderboardRow, cell_key, make_row
+
+STORE_NAME = "contextual.sqlite"
 
 
 def train_policy(
@@ -98,59 +106,114 @@ def _objective(context, sim):
     return make_objective(context.task(), plant=context.plant(), sim=sim)
 
 
-def run(args) -> list[dict]:
-    from wmr_gym import PAPER_GAINS, make_objective
+@dataclass(frozen=True)
+class ContextualCell:
+    """One piece of the experiment: the policy's training (``policy``), IGWO on held-out task ``task_index`` at
+    ``budget`` (``per_task``), or IGWO on the nominal S-shape (``nominal``); ``config`` is the run's settings."""
+
+    kind: str
+    seed: int
+    budget: int
+    config: tuple[tuple[str, object], ...]
+    task_index: int = -1
+
+    @property
+    def tuner(self) -> str:  # the runner's progress bar names it
+        return "ppo" if self.kind == "policy" else "igwo"
+
+    @property
+    def key(self) -> str:
+        options = {"kind": self.kind, "task_index": self.task_index, **dict(self.config)}
+        return cell_key(self.tuner, "contexts", self.seed, self.budget, options)
+
+
+def _held_out(config: dict):
     from wmr_gym.tasks.contexts import ContextDistribution
 
-    sim = {"dt": args.dt}
-    dist = ContextDistribution(seed=args.context_seed)
-    held_out = list(dist.split("test"))[: args.tasks]
+    dist = ContextDistribution(seed=config["context_seed"])
+    return dist, list(dist.split("test"))[: config["tasks"]]
+
+
+def run_contextual_cell(cell: ContextualCell, progress=None) -> LeaderboardRow:
+    """Run one cell; its row's extra holds the held-out costs it produced."""
+    from types import SimpleNamespace
+
+    from wmr_gym import make_objective
+
+    config = dict(cell.config)
+    sim = {"dt": config["dt"]}
+    dist, held_out = _held_out(config)
+    t0 = time.perf_counter()
+    if cell.kind == "policy":
+        model, used = train_policy(episodes=cell.budget, seed=cell.seed, sim=sim, contexts=dist)
+        gains = _policy_gains(model, held_out, make_objective("s_shape", sim=sim).bounds)
+        costs = [float(_objective(c, sim)(g[None])[0]) for c, g in zip(held_out, gains, strict=True)]
+        found = SimpleNamespace(best_x=gains[0], best_cost=min(costs), evaluations=used, budget=cell.budget,
+                                wall_time=time.perf_counter() - t0, history=[])  # fmt: skip
+        extra = {"costs": costs, "tuning_episodes": used}
+    elif cell.kind == "per_task":
+        obj = _objective(held_out[cell.task_index], sim)
+        tuner = make_tuner("igwo", seed=cell.seed + cell.task_index, population=min(20, cell.budget))
+        found = tuner.minimize(obj, obj.bounds, cell.budget, progress=progress)
+        extra = {"costs": [float(found.best_cost)], "tuning_episodes": 0}
+    else:
+        nominal = make_objective("s_shape", sim=sim)
+        found = make_tuner("igwo", seed=cell.seed, population=20).minimize(nominal, nominal.bounds, cell.budget)
+        costs = [float(_objective(c, sim)(found.best_x[None])[0]) for c in held_out]
+        extra = {"costs": costs, "tuning_episodes": found.evaluations}
+    options = {"kind": cell.kind, "task_index": cell.task_index, **dict(cell.config)}
+    return make_row(found, tuner=cell.tuner, task="contexts", seed=cell.seed, options=options, extra=extra,
+                    provenance=provenance())  # fmt: skip
+
+
+def contextual_cells(args) -> list[ContextualCell]:
+    config = (("context_seed", args.context_seed), ("dt", args.dt), ("tasks", args.tasks))
+    cells = [ContextualCell("policy", args.seed, args.episodes, config)]
+    cells += [ContextualCell("per_task", args.seed, b, config, i) for b in args.budgets for i in range(args.tasks)]
+    return [*cells, ContextualCell("nominal", args.seed, args.nominal_budget, config)]
+
+
+def run(args) -> tuple[list[dict] | None, int]:
+    """Run the cells not stored yet, then write the tables: (the table's rows, the exit code).
+
+    The rows are None when the store could not be used (exit 2: it holds rows and neither --resume nor
+    --fresh was given, or it is unreadable; 3: a full disk; 130: interrupted).
+    """
+    from wmr_gym import PAPER_GAINS
+
+    t0 = time.perf_counter()
+    cells = contextual_cells(args)
+    stored, code = grid_rows(cells, Path(args.out), STORE_NAME, args, runner=run_contextual_cell)
+    if stored is None:
+        return None, code
+    config = dict(cells[0].config)
+    _, held_out = _held_out(config)
     m = len(held_out)
     rows: list[dict] = []
     per_context: list[list] = []
 
     def record(method, tuning, per_task, costs):
         costs = np.asarray(costs, dtype=float)
-        rows.append(
-            {
-                "method": method,
-                "tuning_episodes": int(tuning),
-                "episodes_per_new_task": int(per_task),
-                "total_episodes": int(tuning + per_task * m),
-                "mean_cost": float(costs.mean()),
-                "median_cost": float(np.median(costs)),
-            }
-        )
+        rows.append({"method": method, "tuning_episodes": int(tuning), "episodes_per_new_task": int(per_task),
+                     "total_episodes": int(tuning + per_task * m), "mean_cost": float(costs.mean()),
+                     "median_cost": float(np.median(costs))})  # fmt: skip
         per_context.extend([[method, i, held_out[i].family, float(c)] for i, c in enumerate(costs)])
         print(
             f"  {method:<28} total episodes {rows[-1]['total_episodes']:>6}  mean cost {costs.mean():.4e}", flush=True
         )
 
-    t0 = time.perf_counter()
-    print(f"training the PPO gain policy on {len(dist.split('train'))} training contexts, {args.episodes} episodes")
-    model, used = train_policy(episodes=args.episodes, seed=args.seed, sim=sim, contexts=dist)
-    bounds = make_objective("s_shape", sim=sim).bounds
-    gains = _policy_gains(model, held_out, bounds)
-    record(
-        "PPO policy, one shot", used, 1, [_objective(c, sim)(g[None])[0] for c, g in zip(held_out, gains, strict=True)]
-    )
-
+    policy = stored[cells[0].key]
+    record("PPO policy, one shot", policy.extra["tuning_episodes"], 1, policy.extra["costs"])
     for budget in args.budgets:
-        costs = []
-        for i, c in enumerate(held_out):
-            obj = _objective(c, sim)
-            res = make_tuner("igwo", seed=args.seed + i, population=min(20, budget)).minimize(obj, obj.bounds, budget)
-            costs.append(res.best_cost)
+        costs = [stored[c.key].extra["costs"][0] for c in cells if c.kind == "per_task" and c.budget == budget]
         record(f"IGWO per task, {budget} ep", 0, budget, costs)
-
-    nominal = make_objective("s_shape", sim=sim)
-    res = make_tuner("igwo", seed=args.seed, population=20).minimize(nominal, nominal.bounds, args.nominal_budget)
-    record("IGWO on nominal S-shape", res.evaluations, 1, [_objective(c, sim)(res.best_x[None])[0] for c in held_out])
-    g_paper = PAPER_GAINS
-    record("paper's gains", 0, 1, [_objective(c, sim)(g_paper[None])[0] for c in held_out])
+    nominal = stored[cells[-1].key]
+    record("IGWO on nominal S-shape", nominal.extra["tuning_episodes"], 1, nominal.extra["costs"])
+    sim = {"dt": args.dt}
+    record("paper's gains", 0, 1, [_objective(c, sim)(PAPER_GAINS[None])[0] for c in held_out])
     print(f"done in {time.perf_counter() - t0:.1f} s")
     _write(Path(args.out), rows, per_context, m)
-    return rows
+    return rows, code
 
 
 def _write(out: Path, rows, per_context, m) -> None:
@@ -210,6 +273,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0, help="seed of PPO and of the per-task tuners")
     p.add_argument("--context-seed", type=int, default=0, help="seed of the context pool and its split")
     p.add_argument("--out", default="runs/contextual", help="output folder")
+    add_run_arguments(p, dask=False)
     args = p.parse_args(argv)
 
     def given(value, quick, full):
@@ -227,15 +291,12 @@ def parse_args(argv=None) -> argparse.Namespace:
         p.error(f"--dt must be in (0, 0.5] s, got {args.dt}")
     if args.seed < 0 or args.context_seed < 0:
         p.error("--seed and --context-seed must be >= 0")
-    problem = out_problem(Path(args.out))
-    if problem:
-        p.error(f"--out {args.out}: {problem}")
+    check_run_arguments(p, args)
     return args
 
 
 def main(argv=None) -> int:
-    run(parse_args(argv))
-    return 0
+    return run(parse_args(argv))[1]
 
 
 if __name__ == "__main__":
