@@ -207,8 +207,9 @@ def _left_out_lines(preset, named) -> list[str]:
         "## Not in this run",
         "",
         f"The {named.name} preset also holds {'; '.join(parts)}. Its cells are independent: "
-        f"`python -m tuners.study --preset {named.name} --resume --scheduler tcp://HOST:8786` adds them to this "
-        "store from a Dask cluster.",
+        f"`python -m tuners.study --preset {named.name} --cells docs/results/study/cells` runs only the missing "
+        "ones (from the committed cells, on a fresh clone too) and merges them back; add "
+        "`--scheduler tcp://HOST:8786` to run them on a Dask cluster.",
         "",
     ]
 
