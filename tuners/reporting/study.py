@@ -207,8 +207,8 @@ def _left_out_lines(preset, named) -> list[str]:
         "## Not in this run",
         "",
         f"The {named.name} preset also holds {'; '.join(parts)}. Its cells are independent: "
-        f"`python -m tuners.study --preset {named.name} --cells docs/results/study/cells` runs only the missing "
-        "ones (from the committed cells, on a fresh clone too) and merges them back; add "
+        f"`python -m tuners.study --preset {named.name} --cells docs/results/study/cells --resume` runs only "
+        "the missing ones (from the committed cells, on a fresh clone too) and merges them back; add "
         "`--scheduler tcp://HOST:8786` to run them on a Dask cluster.",
         "",
     ]
@@ -265,6 +265,7 @@ def write_study_report(
         "",
         *(f"- {m} is not in the study: {why}." for m, why in ctx.settings["unavailable"].items()),
         f"Code revisions of these rows: {_revision_text(rows)} (each row's full provenance is in its cells file).",
+        *_missing_lines(rows, preset),
         "",
         *_problem_lines(preset.tasks, cards, ctx),
         "## Settings",
@@ -303,6 +304,13 @@ def write_study_report(
     (out / "report.md").write_text(text)
     _write_tables_and_figures(rows, stats, head, out, ctx)
     return text
+
+
+def _missing_lines(rows, preset) -> list[str]:
+    """The problems of the preset with no stored cell yet (a study that lands in pieces)."""
+    have = {r.task for r in rows}
+    missing = [t for t in preset.tasks if t not in have]
+    return [f"Problems with no stored cell yet: {', '.join(missing)}."] if missing else []
 
 
 def _revision_text(rows) -> str:
