@@ -328,3 +328,18 @@ def test_an_empty_batch_gives_empty_results(backend):
     assert res.mse.shape == (0, 3) and res.traces.pose.shape[0] == 0
     assert make_robust_objective("circle", k=2, backend=backend)(np.zeros((0, 11))).shape == (0,)
     assert make_objective("circle", controller="kanayama_lqr", backend=backend)(np.zeros((0, 9))).shape == (0,)
+
+
+def test_a_cold_numba_cache_is_told_from_a_warm_one(tmp_path, monkeypatch):
+    """The compile notice looks where numba caches the loop kernel (it moved once: the check must follow it)."""
+    from pathlib import Path
+
+    import wmr_gym.loops.compiled as loop
+    from wmr_gym.jit import KERNEL_MODULE, cache_is_cold
+
+    assert Path(loop.__file__).resolve() == (Path(wmr_gym.jit.__file__).resolve().parent / KERNEL_MODULE)
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    assert cache_is_cold()
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / f"{Path(KERNEL_MODULE).stem}._loop_body-1.py311.nbi").write_bytes(b"")
+    assert not cache_is_cold()

@@ -29,7 +29,6 @@ def test_ngopt_shim_is_still_needed():
 
     if not shim_needed():
         pytest.skip("this numpy converts one-element arrays: the shim is not applied")
-    tuner = make_tuner("ngopt", seed=0)
     from nevergrad.optimization import metamodel
 
     with pytest.raises(TypeError, match="only 0-dimensional arrays"):
@@ -42,7 +41,6 @@ def test_ngopt_shim_is_still_needed():
                 for c in cands:
                     opt.tell(c, float(_quadratic(c.value[None])[0]))
     assert "float" not in vars(metamodel)  # nothing is left behind
-    assert tuner.name == "ngopt"
 
 
 @pytest.mark.parametrize(

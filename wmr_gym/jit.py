@@ -115,6 +115,8 @@ def resolve_backend(backend: str | None) -> str:
     return backend
 
 
+#: The loop kernel's source, relative to this package (its numba cache tells a cold install from a warm one).
+KERNEL_MODULE = "loops/compiled.py"
 #: Seconds the first compile of the default controller's kernels takes on the project's 2-core machine.
 FIRST_COMPILE_SECONDS = 25
 
@@ -125,8 +127,10 @@ def cache_is_cold() -> bool:
         return False
     from pathlib import Path
 
-    root = Path(__file__).resolve().parent
-    return not any(root.glob("**/__pycache__/compiled_loop.*.nbi"))
+    source = Path(__file__).resolve().parent / KERNEL_MODULE  # numba writes its index files beside it
+    custom = os.environ.get("NUMBA_CACHE_DIR")
+    where = Path(custom) if custom else source.parent / "__pycache__"
+    return not any(where.glob(f"**/{source.stem}.*.nbi"))
 
 
 def announce_compile(stream=None) -> bool:

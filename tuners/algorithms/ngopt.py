@@ -117,7 +117,9 @@ class NGOptTuner(PopulationTuner):
     def _check_options(self, options: dict[str, Any]) -> None:
         super()._check_options(options)
         if not isinstance(options["optimizer"], str):
-            raise ValueError(f"option 'optimizer' must be a registered Nevergrad optimizer name, got {options!r}")
+            raise ValueError(
+                f"option 'optimizer' must be a registered Nevergrad optimizer name, got {options['optimizer']!r}"
+            )
 
     def _minimize(self, f: BudgetedObjective, bounds: np.ndarray) -> dict[str, Any]:
         ng = _nevergrad()

@@ -77,8 +77,8 @@ def _value_and_gradient(evaluate: Evaluate, u: np.ndarray, counter: list[int]) -
     return float(costs[0]), (costs[1:] - costs[0]) / steps
 
 
-def descend(evaluate: Evaluate, u0: np.ndarray, *, maxiter: int = 200) -> tuple[np.ndarray, float, int]:
-    """One bounded L-BFGS-B descent from ``u0``: (end point, end cost, rollouts)."""
+def descend(evaluate: Evaluate, u0: np.ndarray, *, maxiter: int = 200) -> tuple[np.ndarray, float, bool, int]:
+    """One bounded L-BFGS-B descent from ``u0``: (end point, end cost, whether it diverged, rollouts)."""
     counter = [0]
     res = minimize(
         lambda u: _value_and_gradient(evaluate, np.clip(u, 0.0, 1.0), counter),
@@ -89,7 +89,8 @@ def descend(evaluate: Evaluate, u0: np.ndarray, *, maxiter: int = 200) -> tuple[
         options={"maxiter": maxiter, "ftol": 1e-12, "gtol": 1e-14},  # costs are ~1e-4 to 1e-9: scale-free stops
     )
     end = np.clip(res.x, 0.0, 1.0)
-    return end, float(evaluate(end[None])[0][0]), counter[0] + 1
+    cost, diverged = evaluate(end[None])
+    return end, float(cost[0]), bool(diverged[0]), counter[0] + 1
 
 
 def cluster_costs(costs: np.ndarray, rtol: float) -> tuple[tuple[float, int], ...]:
@@ -113,14 +114,8 @@ def landscape_card(
         raise ValueError(f"a landscape card needs at least 2 starts, got {starts}")
     t0 = time.perf_counter()
     points = qmc.Sobol(dim, scramble=True, seed=seed).random(starts)
-    ends, costs, rollouts = [], [], []
-    for u0 in points:
-        end, cost, n = descend(evaluate, u0)
-        ends.append(end)
-        costs.append(cost)
-        rollouts.append(n)
-    ends_arr, cost_arr = np.array(ends), np.array(costs)
-    diverged = evaluate(ends_arr)[1]
+    ends, costs, diverged, rollouts = zip(*(descend(evaluate, u0) for u0 in points), strict=True)
+    ends_arr, cost_arr, diverged = np.array(ends), np.array(costs), np.array(diverged)
     best_i = int(np.argmin(cost_arr))
     best = float(cost_arr[best_i])
     within = cost_arr <= best * (1 + WITHIN)

@@ -112,7 +112,7 @@ class StoreFull(StoreError):
 
 def _is_full(exc: sqlite3.Error) -> bool:
     code = getattr(exc, "sqlite_errorcode", None)
-    return code == getattr(sqlite3, "SQLITE_FULL", 13) or "disk is full" in str(exc) or "disk I/O error" in str(exc)
+    return code == getattr(sqlite3, "SQLITE_FULL", 13) or "disk is full" in str(exc)
 
 
 class _Guard:
