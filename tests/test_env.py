@@ -87,8 +87,8 @@ def test_bad_options_raise_listing_the_valid_choices():
         gym.make("WMRTrack-v0", task="nope")
     with pytest.raises(ValueError, match="valid fields"):
         gym.make("WMRTrack-v0", robot={"mas": 3.0})
-    with pytest.raises(ValueError, match="reward_mode"):
-        gym.make("WMRTrack-v0", reward_mode="exp")
+    with pytest.raises(TypeError, match="reward_mode"):  # the reward is -cost; shaping is a wrapper's job
+        gym.make("WMRTrack-v0", reward_mode="log_cost")
     with pytest.raises(ValueError, match="lambda"):
         gym.make("WMRTrack-v0", bounds=np.r_[DEFAULT_GAIN_BOUNDS[:3], [(0, 2.0)], DEFAULT_GAIN_BOUNDS[4:]])
 
@@ -103,8 +103,8 @@ def test_every_gain_at_a_bound_gives_a_finite_bounded_reward(short_task):
         assert info["diverged"] == (info["cost"] > worst)
 
 
-def test_log_cost_reward():
-    env = WMRTrackEnv("circle", reward_mode="log_cost")
+def test_a_log_cost_reward_is_a_gymnasium_wrapper():
+    env = gym.wrappers.TransformReward(WMRTrackEnv("circle"), lambda r: -np.log10(-r))
     env.reset(seed=0)
     _, reward, _, _, info = env.step(np.zeros(11))
     assert reward == pytest.approx(-np.log10(info["cost"]))

@@ -4,6 +4,7 @@ import numpy as np
 import wmr_gym
 from tuners import make_tuner
 from tuners.algorithms.one_step_env import ObjectiveVectorEnv, SB3VecEnvAdapter
+from tuners.algorithms.rewards import REWARD_SHAPES, ShapedReward, shape_rewards
 from tuners.contract.base import BudgetedObjective, EvaluationBudget
 from tuners.contract.conformance import sphere
 from wmr_gym.envs import WMRTrackVectorEnv
@@ -47,9 +48,9 @@ def test_ppo_on_the_robot_stays_in_budget_and_reports_its_policy():
 def test_sb3_adapter_trains_ppo_on_gym_make_vec_wmrtrack():
     from stable_baselines3 import PPO
 
-    venv = gym.make_vec("WMRTrack-v0", num_envs=4, task="circle", reward_mode="log_cost", **FAST)
+    venv = ShapedReward(gym.make_vec("WMRTrack-v0", num_envs=4, task="circle", **FAST), "log")
     budget = EvaluationBudget(24)
-    adapter = SB3VecEnvAdapter(venv, budget, reward_shape="raw", point_key="gains")
+    adapter = SB3VecEnvAdapter(venv, budget, point_key="gains")
     model = PPO("MlpPolicy", adapter, n_steps=2, batch_size=8, n_epochs=1, seed=0, device="cpu")
     model.learn(total_timesteps=16)
     assert budget.used == 16 and budget.history[0][0] == 1  # the first evaluation, then every batch's end:
@@ -62,6 +63,44 @@ def test_sb3_adapter_trains_ppo_on_gym_make_vec_wmrtrack():
     adapter.step_async(np.zeros((4, 11)))
     _, rewards, _, _ = adapter.step_wait()  # 24 used: the third batch no longer fits
     assert budget.used == 24 and adapter.exhausted and np.all(rewards == 0)
+
+
+def test_the_reward_shapes_of_a_batch_of_costs():
+    cost = np.array([1e-4, 1e-2, np.nan, 10.0])
+    np.testing.assert_allclose(shape_rewards(cost, "rank"), [0.375, 0.125, -0.375, -0.125])
+    np.testing.assert_allclose(shape_rewards(cost, "log"), [4.0, 2.0, -2.0, -1.0])  # NaN: lowest minus one
+    np.testing.assert_allclose(shape_rewards(cost, "raw"), [-1e-4, -1e-2, -11.0, -10.0])
+    assert shape_rewards(np.array([5.0]), "rank").tolist() == [0.0]
+    import pytest
+
+    with pytest.raises(ValueError, match="valid: \\['rank', 'raw', 'log'\\]"):
+        shape_rewards(cost, "exp")
+    with pytest.raises(ValueError, match="reward_shape"):
+        make_tuner("ppo", reward_shape="exp")
+    assert REWARD_SHAPES == ("rank", "raw", "log")
+
+
+def test_shaped_reward_wraps_the_vector_env_and_leaves_its_infos():
+    base = gym.make_vec("WMRTrack-v0", num_envs=3, task="circle", **FAST)
+    actions = np.linspace(-0.5, 0.5, 33).reshape(3, 11)
+    base.reset(seed=0)
+    _, raw, _, _, infos = base.step(actions)
+    np.testing.assert_array_equal(raw, -infos["cost"])  # the env's own reward is -cost
+    for shape in REWARD_SHAPES:
+        venv = ShapedReward(gym.make_vec("WMRTrack-v0", num_envs=3, task="circle", **FAST), shape)
+        venv.reset(seed=0)
+        _, rewards, _, _, shaped_infos = venv.step(actions)
+        np.testing.assert_array_equal(rewards, shape_rewards(infos["cost"], shape))
+        np.testing.assert_array_equal(shaped_infos["cost"], infos["cost"])
+
+
+def test_the_adapter_without_a_budget_trains_and_records_nothing():
+    from stable_baselines3 import PPO
+
+    adapter = SB3VecEnvAdapter(ShapedReward(gym.make_vec("WMRTrack-v0", num_envs=4, task="circle", **FAST), "log"))
+    model = PPO("MlpPolicy", adapter, n_steps=2, batch_size=8, n_epochs=1, seed=0, device="cpu")
+    model.learn(total_timesteps=16)
+    assert model.num_timesteps == 16 and not adapter.exhausted
 
 
 def test_ppo_passes_policy_kwargs_and_callbacks_to_sb3():

@@ -11,8 +11,6 @@ repeats, the two timed alternately so that the machine's noise hits both):
 * compile time: the first call in a fresh process with an empty numba cache, and
   the first call of a second process that finds the cache;
 * the memory of a batch of 10,000 runs without traces;
-* stable-baselines3 PPO episodes per second on one plain env and on the native
-  vector env (skipped without the ``rl`` extra or with ``--skip-ppo``);
 * the solve_ivp reference's time and the simulator's accuracy against it, and the
   cost of the paper's gains against the control period.
 """
@@ -163,29 +161,6 @@ def compile_and_memory(big: int) -> dict:
     return {"cold": cold, "warm": warm, "memory": mem}
 
 
-def ppo_episodes_per_second(task: str, sim: SimConfig, timesteps: dict) -> list[tuple[str, str, float]]:
-    """SB3 PPO learning throughput, episodes/s: one plain env (DummyVecEnv) and the native vector env."""
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.env_util import make_vec_env
-
-    from wmr_gym.envs.sb3 import WMRTrackSB3VecEnv
-
-    out = []
-    for backend in BACKENDS:
-        kw = {"task": task, "sim": sim, "backend": backend, "reward_mode": "log_cost"}
-        cases = (
-            ("one gym.make env (DummyVecEnv)", make_vec_env("WMRTrack-v0", n_envs=1, env_kwargs=kw), 64),
-            ("native vector env, 16 sub-envs", WMRTrackSB3VecEnv(16, **kw), 4),
-        )
-        for label, env, n_steps in cases:
-            model = PPO("MlpPolicy", env, n_steps=n_steps, batch_size=64, gamma=0.0, seed=0, device="cpu")
-            total = timesteps[backend]
-            t0 = time.perf_counter()
-            model.learn(total_timesteps=total)
-            out.append((label, backend, model.num_timesteps / (time.perf_counter() - t0)))
-    return out
-
-
 def _print_episode_table(rows) -> None:
     print(f"{'ms per episode':<32} {'numpy':>10} {'compiled':>10} {'speed-up':>9}")
     for label, t in rows:
@@ -215,8 +190,7 @@ def main(argv=None) -> int:
     parser.add_argument("--repeat", type=int, default=7, help="repeats per timing, median reported")
     parser.add_argument("--dt", type=float, default=SimConfig().dt, help="control period, s")
     parser.add_argument("--task", default="s_shape", help="task")
-    parser.add_argument("--quick", action="store_true", help="fewer repeats, no PPO, small memory probe")
-    parser.add_argument("--skip-ppo", action="store_true", help="skip the SB3 PPO throughput")
+    parser.add_argument("--quick", action="store_true", help="fewer repeats, small memory probe")
     args = parser.parse_args(argv)
     if args.repeat < 1:
         parser.error("--repeat must be >= 1")
@@ -247,15 +221,6 @@ def main(argv=None) -> int:
     print(f"\nfirst call, empty numba cache: {c['first']:.2f} s (import wmr_gym {c['import']:.2f} s)")
     print(f"first call, second process with the cache: {w['first']:.3f} s (import {w['import']:.2f} s)")
     print(f"peak memory added by a batch of {1_000 if args.quick else 10_000} runs (no traces): {m['rss_mib']:.0f} MiB")
-    if not (args.quick or args.skip_ppo):
-        try:
-            rates = ppo_episodes_per_second(args.task, sim, {"numpy": 128, "compiled": 2048})
-        except ImportError as exc:
-            print(f"\nPPO throughput skipped ({exc})")
-        else:
-            print("\nSB3 PPO learning, episodes per second:")
-            for label, backend, rate in rates:
-                print(f"  {label:<32} {backend:<9} {rate:8.1f}")
     _accuracy(args.task, sim, gains)
     return 0
 

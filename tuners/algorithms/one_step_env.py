@@ -4,10 +4,20 @@
   env of one-step episodes: the action in [-1, 1]^d maps affinely onto the
   bounds, the reward is -cost, the observation a constant. For the robot the PPO
   tuner uses ``WMRTrack-v0``'s own native vector env instead (same mapping).
-* :class:`SB3VecEnvAdapter` presents such a Gymnasium vector env (one-step
-  episodes, same-step autoreset) to stable-baselines3 as a ``VecEnv``, counting
-  every episode against the tuner's :class:`~tuners.contract.base.EvaluationBudget` and
-  refusing a batch that would not fit (the training callback then stops).
+* :class:`SB3VecEnvAdapter`, the one stable-baselines3 ``VecEnv`` of the project,
+  presents such a Gymnasium vector env (one-step episodes, same-step autoreset) to
+  SB3; given an :class:`~tuners.contract.base.EvaluationBudget`, it counts every
+  episode against it and refuses a batch that would not fit (the training callback
+  then stops). The reward reaches SB3 as the env gives it: shape it first with
+  :class:`~tuners.algorithms.rewards.ShapedReward`.
+
+>>> import gymnasium as gym
+>>> import wmr_gym  # registers WMRTrack-v0
+>>> from stable_baselines3 import PPO
+>>> from tuners.algorithms.one_step_env import SB3VecEnvAdapter
+>>> from tuners.algorithms.rewards import ShapedReward
+>>> venv = SB3VecEnvAdapter(ShapedReward(gym.make_vec("WMRTrack-v0", num_envs=16), "log"))
+>>> model = PPO("MlpPolicy", venv, n_steps=4, batch_size=64, gamma=0.0)
 """
 
 from __future__ import annotations
@@ -19,15 +29,11 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
-from scipy.stats import rankdata
 from stable_baselines3.common.vec_env import VecEnv
 
 from tuners.contract.base import EvaluationBudget
 
-__all__ = ["ObjectiveVectorEnv", "SB3VecEnvAdapter", "REWARD_SHAPES"]
-
-REWARD_SHAPES = ("rank", "raw", "log")
-_COST_FLOOR = 1e-12
+__all__ = ["ObjectiveVectorEnv", "SB3VecEnvAdapter", "to_box"]
 
 
 def to_box(action: np.ndarray, bounds: np.ndarray) -> np.ndarray:
@@ -65,34 +71,24 @@ class ObjectiveVectorEnv(VectorEnv):
 
 
 class SB3VecEnvAdapter(VecEnv):
-    """stable-baselines3 ``VecEnv`` over a one-step Gymnasium vector env, under a budget.
+    """stable-baselines3 ``VecEnv`` over a one-step Gymnasium vector env, optionally under a budget.
 
     Parameters
     ----------
     env : gymnasium.vector.VectorEnv
         One-step episodes, ``infos["cost"]`` per sub-env, and the physical point
-        in ``infos[point_key]``.
-    budget : EvaluationBudget
-        Every sub-env step is one evaluation. A step whose batch does not fit in
-        the remaining budget is not taken: ``exhausted`` turns True and zeros are
-        returned (the PPO tuner's callback stops training before that rollout is
-        used).
-    reward_shape : "rank", "raw" or "log"
-        "rank": the reward of each episode is the centred rank of its cost within
-        the batch, in [-0.5, 0.5] (lower cost, higher reward), as in natural
-        evolution strategies: invariant to the cost's scale and to the huge costs
-        of diverged runs (on-policy: every batch is fresh). "raw": the env's own
-        reward. "log": ``-log10(cost)``, stationary across batches, which a replay
-        buffer needs (the off-policy tuners' default), and compressed over the
-        decades the costs span.
+        in ``infos[point_key]`` (``"gains"`` for ``WMRTrack-v0``, ``"x"`` for an
+        :class:`ObjectiveVectorEnv`); its reward, shaped or not, goes to SB3.
+    budget : EvaluationBudget, optional
+        Every sub-env step is one evaluation, recorded with its cost. A step whose
+        batch does not fit in the remaining budget is not taken: ``exhausted``
+        turns True and zeros are returned (the tuners' callback stops training
+        before that rollout is used). None: no budget, nothing recorded.
     """
 
-    def __init__(self, env: VectorEnv, budget: EvaluationBudget, *, reward_shape: str = "rank", point_key="x"):
-        if reward_shape not in REWARD_SHAPES:
-            raise ValueError(f"unknown reward_shape {reward_shape!r}; valid: {list(REWARD_SHAPES)}")
+    def __init__(self, env: VectorEnv, budget: EvaluationBudget | None = None, *, point_key: str = "gains"):
         self.env = env
         self.budget = budget
-        self.reward_shape = reward_shape
         self.point_key = point_key
         self.exhausted = False
         self._actions: np.ndarray | None = None
@@ -108,24 +104,16 @@ class SB3VecEnvAdapter(VecEnv):
 
     def step_wait(self):
         n = self.num_envs
-        if self.exhausted or self.budget.remaining < n:
+        if self.budget is not None and (self.exhausted or self.budget.remaining < n):
             self.exhausted = True
             obs, _ = self.env.reset()
             return obs, np.zeros(n, dtype=np.float32), np.ones(n, dtype=bool), [{} for _ in range(n)]
-        self.budget.take(n)
+        if self.budget is not None:
+            self.budget.take(n)
         obs, rewards, terminated, truncated, infos = self.env.step(self._actions)
         cost = np.asarray(infos["cost"], dtype=float)
-        safe = np.where(np.isfinite(cost), cost, np.inf)
-        self.budget.record(np.asarray(infos[self.point_key]), safe)
-        if self.reward_shape == "rank":
-            rewards = 0.5 - (rankdata(safe) - 0.5) / n if n > 1 else np.zeros(1)
-        else:
-            if self.reward_shape == "log":
-                rewards = -np.log10(np.maximum(safe, _COST_FLOOR))
-            rewards = np.asarray(rewards, dtype=float)
-            ok = np.isfinite(rewards)
-            floor = rewards[ok].min() - 1.0 if ok.any() else -1.0
-            rewards = np.where(ok, rewards, floor)
+        if self.budget is not None:
+            self.budget.record(np.asarray(infos[self.point_key]), np.where(np.isfinite(cost), cost, np.inf))
         dones = np.asarray(terminated) | np.asarray(truncated)
         info_list = [{"terminal_observation": obs[i], "cost": float(cost[i])} for i in range(n)]
         return obs, np.asarray(rewards, dtype=np.float32), dones, info_list

@@ -25,7 +25,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from tuners.algorithms.one_step_env import REWARD_SHAPES, ObjectiveVectorEnv, SB3VecEnvAdapter, to_box
+from tuners.algorithms.one_step_env import ObjectiveVectorEnv, SB3VecEnvAdapter, to_box
+from tuners.algorithms.rewards import REWARD_SHAPES, ShapedReward
 from tuners.contract.base import BudgetedObjective, Tuner
 from tuners.contract.rng import preserved_global_rngs
 
@@ -51,7 +52,7 @@ def check_net_arch(options: dict[str, Any]) -> None:
 class SB3Tuner(Tuner):
     """Base of the stable-baselines3 tuners (module docstring).
 
-    Options every subclass has: ``reward_shape`` (:data:`~tuners.algorithms.one_step_env.REWARD_SHAPES`),
+    Options every subclass has: ``reward_shape`` (:data:`~tuners.algorithms.rewards.REWARD_SHAPES`),
     and, passed through to SB3, ``policy_kwargs`` (a dict merged over the tuner's
     own), ``tensorboard_log`` (a folder) and ``callbacks`` (a list of SB3
     callbacks, run after the budget's own stop callback). These are not recorded
@@ -132,7 +133,7 @@ class SB3Tuner(Tuner):
             torch.set_num_threads(1)
             try:
                 env, key = self._vector_env(f, plan.n_envs)  # the adapter counts its episodes
-                venv = SB3VecEnvAdapter(env, f.budget, reward_shape=o["reward_shape"], point_key=key)
+                venv = SB3VecEnvAdapter(ShapedReward(env, o["reward_shape"]), f.budget, point_key=key)
                 model = self._model(venv, plan, int(self.rng.integers(2**31 - 1)))
 
                 class StopWhenExhausted(BaseCallback):
@@ -143,7 +144,7 @@ class SB3Tuner(Tuner):
                     model.learn(total_timesteps=plan.timesteps, callback=[StopWhenExhausted(), *(o["callbacks"] or [])])
                 obs = np.zeros((1, *venv.observation_space.shape), dtype=np.float32)
                 if key == "gains":
-                    obs = venv.env.reset()[0][:1]
+                    obs = env.reset()[0][:1]
                 mean_action, _ = model.predict(obs, deterministic=True)
             finally:
                 torch.set_num_threads(threads)

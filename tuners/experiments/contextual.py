@@ -55,11 +55,12 @@ def train_policy(
     from stable_baselines3.common.callbacks import BaseCallback
 
     from tuners.algorithms.one_step_env import SB3VecEnvAdapter
+    from tuners.algorithms.rewards import ShapedReward
     from wmr_gym.envs import WMRTrackVectorEnv
 
-    venv = WMRTrackVectorEnv(n_envs, contexts=contexts, split="train", reward_mode="log_cost", sim=sim)
+    venv = WMRTrackVectorEnv(n_envs, contexts=contexts, split="train", sim=sim)
     budget = EvaluationBudget(episodes)
-    adapter = SB3VecEnvAdapter(venv, budget, reward_shape="raw", point_key="gains")
+    adapter = SB3VecEnvAdapter(ShapedReward(venv, "log"), budget, point_key="gains")
     rollout = n_envs * n_steps
     with preserved_global_rngs():
         threads = torch.get_num_threads()

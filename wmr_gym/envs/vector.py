@@ -7,7 +7,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from wmr_gym.envs.wmr_track import WMRTrackEnv, check_action, reward_from_cost
+from wmr_gym.envs.wmr_track import WMRTrackEnv, check_action
 
 __all__ = ["WMRTrackVectorEnv"]
 
@@ -38,7 +38,6 @@ class WMRTrackVectorEnv(VectorEnv):
         kwargs.pop("max_episode_steps", None)
         self._template = WMRTrackEnv(**kwargs)
         self.problem = self._template.problem
-        self.reward_mode = self._template.reward_mode
         self.num_envs = int(num_envs)
         self.single_action_space = self._template.action_space
         self.single_observation_space = self._template.observation_space
@@ -70,7 +69,7 @@ class WMRTrackVectorEnv(VectorEnv):
         episode_seeds = [int(rng.integers(2**63 - 1)) for rng in self._rngs]
         result = self.episodes.run(gains, self._contexts, episode_seeds)
         judged = self._template.assess(result)
-        rewards = reward_from_cost(judged.fitness, self.reward_mode).astype(np.float64)
+        rewards = -np.asarray(judged.fitness, dtype=np.float64)
         n = self.num_envs
         infos = {
             "cost": result.cost.copy(),

@@ -15,18 +15,9 @@ from wmr_gym.simulator import SimResult
 from wmr_gym.tasks.contexts import CONTEXT_FEATURES
 from wmr_gym.tasks.trajectories import FEATURE_NAMES
 
-__all__ = ["WMRTrackEnv", "REWARD_MODES", "check_action", "constraint_info", "reward_from_cost", "step_info"]
+__all__ = ["WMRTrackEnv", "check_action", "constraint_info", "step_info"]
 
-REWARD_MODES = ("cost", "log_cost")
-_COST_FLOOR = 1e-12
 OBS_HIGH = 1.0e4  # bound of the task features (s, m, m/s, rad/s)
-
-
-def reward_from_cost(cost: np.ndarray, mode: str) -> np.ndarray:
-    """Reward of a cost: ``-cost`` ("cost") or ``-log10(cost)`` ("log_cost")."""
-    if mode == "cost":
-        return -cost
-    return -np.log10(np.maximum(cost, _COST_FLOOR))
 
 
 def check_action(action, shape: tuple[int, ...], names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
@@ -115,8 +106,7 @@ class WMRTrackEnv(gym.Env):
 
     ## Rewards
 
-    ``-cost`` (``reward_mode="cost"``, default) or ``-log10(cost)``
-    (``reward_mode="log_cost"``, better scaled for RL). The cost is the weighted
+    ``-cost``. The cost is the weighted
     sum of MSE(e_x), MSE(e_y), MSE(e_theta) over the control samples (plus an
     optional effort term); a run that diverges gets a finite cost worse than any
     run that did not. ``info`` holds ``cost`` (raw), ``mse`` (3,), ``gains`` (k,),
@@ -128,6 +118,11 @@ class WMRTrackEnv(gym.Env):
     a penalty: :mod:`wmr_gym.constraints`), and ``info`` adds ``fitness``,
     ``feasible`` and ``violations`` (``{metric: relative violation}``, 0 where
     the limit holds).
+
+    The reward is not reshaped here: an agent that wants ``-log10(cost)`` or
+    within-batch ranks wraps the env, as Gymnasium does it
+    (``gymnasium.wrappers.TransformReward``, or the RL tuners' one vocabulary,
+    ``tuners.algorithms.rewards.ShapedReward``, on the vector env).
 
     ## Starting State
 
@@ -142,7 +137,7 @@ class WMRTrackEnv(gym.Env):
     ```python
     gym.make("WMRTrack-v0", task="s_shape", controller="lqr_fopid", robot=None, plant=None,
              controller_config=None, sim=None, bounds=None, initial_offset=None,
-             task_kwargs=None, reward_mode="cost", render_mode=None, problem=None,
+             task_kwargs=None, render_mode=None, problem=None,
              scenarios=None, contexts=None, split="train", backend=None, constraints=None,
              log_scale=None)
     ```
@@ -190,7 +185,6 @@ class WMRTrackEnv(gym.Env):
         bounds=None,
         initial_offset=None,
         task_kwargs=None,
-        reward_mode: str = "cost",
         render_mode: str | None = None,
         problem: TuningProblem | None = None,
         scenarios=None,
@@ -200,8 +194,6 @@ class WMRTrackEnv(gym.Env):
         constraints=None,
         log_scale=None,
     ) -> None:
-        if reward_mode not in REWARD_MODES:
-            raise ValueError(f"unknown reward_mode {reward_mode!r}; valid: {list(REWARD_MODES)}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; valid: {self.metadata['render_modes']}")
         options = {
@@ -225,7 +217,6 @@ class WMRTrackEnv(gym.Env):
             self.problem = problem
         else:
             self.problem = make_problem(task, **options)
-        self.reward_mode = reward_mode
         self.constraints = make_constraints(constraints)
         self.render_mode = render_mode
         self.episodes = EpisodeSource(self.problem, scenarios, contexts, split)
@@ -251,7 +242,7 @@ class WMRTrackEnv(gym.Env):
         result = self.episodes.run(gains, [self.context], [episode_seed], record=self.render_mode is not None)
         self._traces = result.traces
         judged = self.assess(result)
-        reward = float(reward_from_cost(judged.fitness, self.reward_mode)[0])
+        reward = -float(judged.fitness[0])
         info = step_info(result, 0, gains, clipped[None, :], self.param_names)
         if self.constraints is not None:
             info.update(constraint_info(judged, 0))
