@@ -188,7 +188,7 @@ def test_compare_runs_resumes_and_never_duplicates(tmp_path, capsys):
 def test_interrupt_keeps_finished_rows(tmp_path, monkeypatch):
     out = tmp_path / "run"
     calls = {"n": 0}
-    real = compare.run_cell
+    real = compare.Compare.runner
 
     def flaky(spec, progress=None):
         calls["n"] += 1
@@ -196,7 +196,7 @@ def test_interrupt_keeps_finished_rows(tmp_path, monkeypatch):
             raise KeyboardInterrupt
         return real(spec, progress)
 
-    monkeypatch.setattr(compare, "run_cell", flaky)
+    monkeypatch.setattr(compare.Compare, "runner", staticmethod(flaky))  # the experiment's cell runner
     assert compare.main([*ARGS, *FAST, "--jobs", "1", "--out", str(out)]) == 130
     assert len(read_rows(out / "leaderboard.sqlite")) == 2
 

@@ -37,7 +37,9 @@ import numpy as np
 
 from tuners.analysis.statistics import holm, mann_whitney
 from tuners.contract.registry import make_tuner
-from tuners.harness.cli import HelpFormatter, add_run_arguments, check_run_arguments, parse_seeds, run_grid
+from tuners.harness import experiment as driver
+from tuners.harness.cli import parse_seeds
+from tuners.harness.experiment import Experiment, Finished
 from tuners.harness.rows import LeaderboardRow, cell_key, make_row
 
 __all__ = ["OURS", "PEERS", "BBOBCell", "run_bbob_cell", "parse_args", "main"]
@@ -46,7 +48,6 @@ OURS = ("igwo", "gwo", "pso", "cma", "de", "random")
 PEERS = {"mealpy_gwo": "gwo", "pyswarms_pso": "pso"}  # peer -> our counterpart
 LOWER, UPPER = -5.0, 5.0
 POPULATION = 20
-STORE_NAME = "bbob.sqlite"
 
 
 @dataclass(frozen=True)
@@ -157,22 +158,13 @@ def run_bbob_cell(cell: BBOBCell, progress=None) -> LeaderboardRow:
     return make_row(found, tuner=cell.algorithm, task=f"f{cell.fid}_d{cell.dim}", seed=cell.seed, options=cell.options)
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="python -m tuners.bbob", description=__doc__.splitlines()[0], formatter_class=HelpFormatter
-    )
-    p.add_argument("--quick", action="store_true", help="4 functions, d = 2, 1 instance, 3 runs, budget 50 d")
-    p.add_argument("--functions", default="1-24", help="BBOB function ids")
-    p.add_argument("--dims", default="5,20", help="dimensions")
-    p.add_argument("--instances", default="1-5", help="instances")
-    p.add_argument("--runs", type=int, default=15, help="runs per function, dimension and instance")
-    p.add_argument("--budget-factor", type=int, default=100, help="evaluations per run = factor x d")
-    p.add_argument("--out", default="runs/bbob", help="output folder")
-    add_run_arguments(p, dask=False)
-    return p
-
-
 def _cells(args, parser) -> list[BBOBCell]:
+    try:
+        import ioh  # noqa: F401
+        import mealpy  # noqa: F401
+        import pyswarms  # noqa: F401
+    except ImportError as exc:
+        parser.error(f"{exc.name} is missing: pip install -e '.[bench]'")
     if args.quick:
         fids, dims, instances, runs, factor = [1, 8, 15, 21], [2], [1], 3, 50
     else:
@@ -185,7 +177,6 @@ def _cells(args, parser) -> list[BBOBCell]:
         parser.error(f"BBOB function ids are 1-24, got {fids}")
     if min(dims) < 2 or max(dims) > 100 or min(instances) < 1 or runs < 2 or factor < 2 * POPULATION // min(dims):
         parser.error("need dims in [2, 100], instances >= 1, --runs >= 2 and a budget of at least two populations")
-    check_run_arguments(parser, args)
     algorithms = OURS + tuple(PEERS)
     return [
         BBOBCell(a, f, d, i, r, factor * d)
@@ -248,56 +239,68 @@ def _report(rows: list[LeaderboardRow], wall: float) -> str:
     return "\n".join(lines) + "\n"
 
 
-def parse_args(argv=None) -> tuple[argparse.Namespace, list[BBOBCell]]:
-    """The flags and the cells they ask for; bad input exits 2 with a message, before any work."""
-    parser = _parser()
-    args = parser.parse_args(argv)
-    try:
-        import ioh  # noqa: F401
-        import mealpy  # noqa: F401
-        import pyswarms  # noqa: F401
-    except ImportError as exc:
-        parser.error(f"{exc.name} is missing: pip install -e '.[bench]'")
-    return args, _cells(args, parser)
-
-
-def main(argv=None) -> int:
-    args, cells = parse_args(argv)
-    out = Path(args.out)
-    t0 = time.perf_counter()
-    outcome = run_grid(cells, out, STORE_NAME, args, runner=run_bbob_cell)
-    if outcome.code != 0:
-        return outcome.code
-    keys = {c.key for c in cells}
-    rows = [r for r in outcome.store.rows() if r.key in keys]
-    outcome.store.close()
-    wall = time.perf_counter() - t0
-    with open(out / "results.csv", "w", newline="", encoding="utf-8") as fh:
+def write_results(rows: list[LeaderboardRow], path: Path) -> None:
+    """results.csv: one line per run."""
+    with open(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(["algorithm", "fid", "dim", "instance", "run", "budget", "evaluations", "precision", "seconds"])
         for r in rows:
             o = r.options
-            w.writerow(
-                [
-                    r.tuner,
-                    o["fid"],
-                    o["dim"],
-                    o["instance"],
-                    o["run"],
-                    r.budget,
-                    r.evaluations,
-                    r.best_cost,
-                    r.wall_time,
-                ]
-            )
-    from tuners.harness.export import export_ioh
+            w.writerow([r.tuner, o["fid"], o["dim"], o["instance"], o["run"], r.budget, r.evaluations, r.best_cost,
+                        r.wall_time])  # fmt: skip
 
-    export_ioh(rows, out / "ioh", problem_of=lambda r: (f"bbob_f{r.options['fid']}", r.options["instance"]))
-    report = _report(rows, wall)
-    (out / "report.md").write_text(report, encoding="utf-8")
-    print(report)
-    print(f"done in {wall:.1f} s; {out}/report.md, results.csv, ioh/")
-    return 0
+
+class BBOB(Experiment):
+    """Our GWO and PSO against mealpy's and pyswarms' on the BBOB suite (module docstring)."""
+
+    prog = "python -m tuners.bbob"
+    description = __doc__.splitlines()[0]
+    store_name = "bbob.sqlite"
+    default_out = "runs/bbob"
+    dask = False
+    compiles = False
+    runner = staticmethod(run_bbob_cell)
+
+    def add_arguments(self, p: argparse.ArgumentParser) -> None:
+        p.add_argument("--quick", action="store_true", help="4 functions, d = 2, 1 instance, 3 runs, budget 50 d")
+        p.add_argument("--functions", default="1-24", help="BBOB function ids")
+        p.add_argument("--dims", default="5,20", help="dimensions")
+        p.add_argument("--instances", default="1-5", help="instances")
+        p.add_argument("--runs", type=int, default=15, help="runs per function, dimension and instance")
+        p.add_argument("--budget-factor", type=int, default=100, help="evaluations per run = factor x d")
+
+    def configure(self, parser: argparse.ArgumentParser, args: argparse.Namespace) -> list[BBOBCell]:
+        """The cells the flags ask for."""
+        return _cells(args, parser)
+
+    def cells(self, args: argparse.Namespace, plan: list[BBOBCell]) -> list[BBOBCell]:
+        return plan
+
+    def report(self, args: argparse.Namespace, plan, cells, finished: Finished) -> None:
+        """results.csv, ioh/ and report.md."""
+        from tuners.harness.export import export_ioh
+
+        out = finished.out
+        rows = [finished.rows[c.key] for c in cells if c.key in finished.rows]
+        write_results(rows, out / "results.csv")
+        export_ioh(rows, out / "ioh", problem_of=lambda r: (f"bbob_f{r.options['fid']}", r.options["instance"]))
+        report = _report(rows, finished.wall_time)
+        (out / "report.md").write_text(report, encoding="utf-8")
+        print(report)
+        print(f"done in {finished.wall_time:.1f} s; {out}/report.md, results.csv, ioh/")
+
+
+EXPERIMENT = BBOB()
+STORE_NAME = BBOB.store_name
+
+
+def parse_args(argv=None) -> tuple[argparse.Namespace, list[BBOBCell]]:
+    """The flags and the cells they ask for; bad input exits 2 with a message, before any work."""
+    return driver.parse(EXPERIMENT, argv)
+
+
+def main(argv=None) -> int:
+    return driver.main(EXPERIMENT, argv)
 
 
 if __name__ == "__main__":

@@ -34,17 +34,10 @@ import numpy as np
 
 from tuners.analysis.summary import summarise
 from tuners.contract.registry import available_tuners, load_plugin, make_tuner, tuner_class
+from tuners.harness import experiment as driver
 from tuners.harness.cells import CellSpec, run_cell
-from tuners.harness.cli import (
-    HelpFormatter,
-    add_run_arguments,
-    check_run_arguments,
-    names,
-    parse_seeds,
-    run_grid,
-    unique,
-    warm_up_kernels,
-)
+from tuners.harness.cli import names, parse_seeds, unique
+from tuners.harness.experiment import Experiment, Finished
 from tuners.harness.export import EXPORT_FORMATS, export
 from tuners.harness.rows import LeaderboardRow
 from tuners.reporting.anytime import anytime_markdown, plot_anytime
@@ -77,83 +70,116 @@ def parse_variant(text: str) -> tuple[str, str, dict]:
     return label.strip(), algorithm.strip(), options
 
 
+class Compare(Experiment):
+    """The equal-budget comparison (module docstring): cells of tuner x task x budget x seed."""
+
+    prog = "python -m tuners.compare"
+    description = "Equal-budget comparison of tuners of the WMR hybrid controller's gains."
+    store_name = "leaderboard.sqlite"
+    default_out = "runs/compare"
+    runner = staticmethod(run_cell)
+
+    def add_arguments(self, p: argparse.ArgumentParser) -> None:
+        p.add_argument("--tuners", default=",".join(DEFAULT_TUNERS), help="comma-separated tuner names (or variants)")
+        p.add_argument(
+            "--variant",
+            action="append",
+            default=[],
+            metavar="LABEL=TUNER[:KEY=VALUE,...]",
+            help="a named variant of a tuner for --tuners, e.g. igwo2=igwo:shared_draw=false",
+        )
+        p.add_argument("--tasks", default=",".join(DEFAULT_TASKS), help="comma-separated task names")
+        p.add_argument("--seeds", default=DEFAULT_SEEDS, help="e.g. 0-4 or 0,1,7")
+        p.add_argument("--budget", default=str(DEFAULT_BUDGET), help="evaluations per cell; several: 300,600")
+        p.add_argument(
+            "--population", type=int, default=None, help="population of the population-based tuners; None: each's own"
+        )
+        p.add_argument("--dt", type=float, default=None, help="control period of the simulation, s; None: 0.02")
+        p.add_argument(
+            "--plugin",
+            action="append",
+            default=[],
+            help="import a MODULE or a FILE.py first, here and in every worker (it may register tuners)",
+        )
+        p.add_argument(
+            "--export",
+            default="",
+            metavar="FORMATS",
+            help="also write the whole store as: jsonl (OUT/leaderboard.jsonl, a row per cell), csv "
+            "(OUT/leaderboard.csv, a row per cell, and OUT/best_so_far.csv, best so far per evaluation), ioh "
+            "(IOHprofiler files under OUT/ioh/, needs the 'bench' extra); comma-separated",
+        )
+        p.add_argument(
+            "--x0",
+            default=None,
+            metavar="paper|FILE.json",
+            help="warm-start every tuner: 'paper' (the published gains) or a JSON list of gain vectors",
+        )
+        p.add_argument(
+            "--checkpoint-every",
+            type=int,
+            default=0,
+            metavar="N",
+            help="write each running cell's checkpoint every N tells (OUT/checkpoints/); --resume continues a "
+            "cell from its checkpoint; 0: none",
+        )
+
+    def configure(self, parser: argparse.ArgumentParser, args: argparse.Namespace) -> list[CellSpec]:
+        """The cells the flags ask for (the plan)."""
+        plugins = _load_plugins(parser, args.plugin)
+        variants = _variants(parser, args.variant)
+        tuners, tasks, seeds, budgets = _grid_flags(parser, args, variants)
+        args.export = _export_formats(parser, args.export)
+        problem = {"sim": {"dt": args.dt}} if args.dt is not None else {}
+        x0 = read_x0(parser, args.x0)
+        if args.checkpoint_every < 0:
+            parser.error(f"--checkpoint-every must be >= 0 (0: no checkpoints), got {args.checkpoint_every}")
+        settings = _tuner_settings(parser, tuners, variants, args.population, x0)
+        cells = []
+        for task in tasks:
+            for budget in budgets:
+                for tuner in tuners:
+                    algorithm, opts = settings[tuner]
+                    for seed in seeds:
+                        cell = CellSpec(tuner, task, seed, budget, opts, problem, tuple(plugins), algorithm, x0)
+                        cells.append(_with_checkpoints(cell, Path(args.out), args))
+        return cells
+
+    def cells(self, args: argparse.Namespace, plan: list[CellSpec]) -> list[CellSpec]:
+        return plan
+
+    def before_run(self, args: argparse.Namespace, plan, cells) -> None:
+        out = Path(args.out)
+        if args.fresh:
+            for pattern in REPORT_FILES:
+                for stale in out.glob(pattern):
+                    stale.unlink()
+            shutil.rmtree(out / CHECKPOINTS, ignore_errors=True)
+
+    def report(self, args: argparse.Namespace, plan, cells, finished: Finished) -> None:
+        """Summarise the whole store (every grid run into it)."""
+        out, rows = finished.out, list(finished.rows.values())
+        grids = {(r.task, r.budget) for r in rows} - {(c.task, c.budget) for c in cells}
+        print()
+        print(_report(rows, out))
+        if grids:
+            print(f"the summary covers the whole store: also {len(grids)} (task, budget) grid(s) of earlier runs")
+        ran = finished.run
+        print(f"{ran.ran} cells run in {ran.wall_time:.1f} s; results in {out}/ (summary.md, summary.csv, *.png)")
+        for path in export(rows, args.export, out) if args.export else []:
+            print(f"exported {path}")
+
+
+EXPERIMENT = Compare()
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="python -m tuners.compare",
-        description="Equal-budget comparison of tuners of the WMR hybrid controller's gains.",
-        formatter_class=HelpFormatter,
-    )
-    p.add_argument("--tuners", default=",".join(DEFAULT_TUNERS), help="comma-separated tuner names (or variants)")
-    p.add_argument(
-        "--variant",
-        action="append",
-        default=[],
-        metavar="LABEL=TUNER[:KEY=VALUE,...]",
-        help="a named variant of a tuner for --tuners, e.g. igwo2=igwo:shared_draw=false",
-    )
-    p.add_argument("--tasks", default=",".join(DEFAULT_TASKS), help="comma-separated task names")
-    p.add_argument("--seeds", default=DEFAULT_SEEDS, help="e.g. 0-4 or 0,1,7")
-    p.add_argument("--budget", default=str(DEFAULT_BUDGET), help="evaluations per cell; several: 300,600")
-    p.add_argument(
-        "--population", type=int, default=None, help="population of the population-based tuners; None: each tuner's own"
-    )
-    p.add_argument("--dt", type=float, default=None, help="control period of the simulation, s; None: 0.02")
-    p.add_argument("--out", default="runs/compare", help="output folder")
-    p.add_argument(
-        "--plugin",
-        action="append",
-        default=[],
-        help="import a MODULE or a FILE.py first, here and in every worker (it may register tuners)",
-    )
-    p.add_argument(
-        "--export",
-        default="",
-        metavar="FORMATS",
-        help="also write the whole store as: jsonl (OUT/leaderboard.jsonl, a row per cell), csv "
-        "(OUT/leaderboard.csv, a row per cell, and OUT/best_so_far.csv, best so far per evaluation), ioh "
-        "(IOHprofiler files under OUT/ioh/, needs the 'bench' extra); comma-separated",
-    )
-    p.add_argument(
-        "--x0",
-        default=None,
-        metavar="paper|FILE.json",
-        help="warm-start every tuner: 'paper' (the published gains) or a JSON list of gain vectors",
-    )
-    p.add_argument(
-        "--checkpoint-every",
-        type=int,
-        default=0,
-        metavar="N",
-        help="write each running cell's checkpoint every N tells (OUT/checkpoints/); --resume continues a cell "
-        "from its checkpoint; 0: none",
-    )
-    add_run_arguments(p)
-    return p
+    return driver.build_parser(EXPERIMENT)
 
 
 def parse_args(argv=None) -> tuple[argparse.Namespace, list[CellSpec]]:
     """The flags and the cells they ask for; bad input exits 2 with a message, before any work."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    plugins = _load_plugins(parser, args.plugin)
-    variants = _variants(parser, args.variant)
-    tuners, tasks, seeds, budgets = _grid_flags(parser, args, variants)
-    check_run_arguments(parser, args)
-    args.export = _export_formats(parser, args.export)
-    problem = {"sim": {"dt": args.dt}} if args.dt is not None else {}
-    x0 = read_x0(parser, args.x0)
-    if args.checkpoint_every < 0:
-        parser.error(f"--checkpoint-every must be >= 0 (0: no checkpoints), got {args.checkpoint_every}")
-    settings = _tuner_settings(parser, tuners, variants, args.population, x0)
-    cells = []
-    for task in tasks:
-        for budget in budgets:
-            for tuner in tuners:
-                algorithm, opts = settings[tuner]
-                for seed in seeds:
-                    cell = CellSpec(tuner, task, seed, budget, opts, problem, tuple(plugins), algorithm, x0)
-                    cells.append(_with_checkpoints(cell, Path(args.out), args))
-    return args, cells
+    return driver.parse(EXPERIMENT, argv)
 
 
 def _load_plugins(parser: argparse.ArgumentParser, given: list[str]) -> list[str]:
@@ -291,7 +317,7 @@ def _with_checkpoints(cell: CellSpec, out: Path, args) -> CellSpec:
 
 #: What the report derives from the store; removed on --fresh, so no figure of an earlier grid outlives it.
 REPORT_FILES = ("summary.md", "summary.csv", "convergence_*.png", "ecdf_*.png", "fixed_budget_*.png", "profiles_*.png")
-STORE_NAME = "leaderboard.sqlite"
+STORE_NAME = Compare.store_name
 CHECKPOINTS = "checkpoints"
 
 
@@ -312,33 +338,11 @@ def _report(rows: list[LeaderboardRow], out: Path) -> str:
 
 def run(args: argparse.Namespace, cells: list[CellSpec]) -> int:
     """Run the grid into ``--out``'s store, then summarise the whole store (every grid run into it)."""
-    out = Path(args.out)
-    if args.fresh:
-        for pattern in REPORT_FILES:
-            for stale in out.glob(pattern):
-                stale.unlink()
-        shutil.rmtree(out / CHECKPOINTS, ignore_errors=True)
-    warm_up_kernels()
-    outcome = run_grid(cells, out, STORE_NAME, args, runner=run_cell)
-    if outcome.report is None:
-        return outcome.code
-    rows = outcome.store.rows()
-    grids = {(r.task, r.budget) for r in rows} - {(c.task, c.budget) for c in cells}
-    print()
-    print(_report(rows, out))
-    if grids:
-        print(f"the summary covers the whole store: also {len(grids)} (task, budget) grid(s) of earlier runs")
-    report = outcome.report
-    print(f"{report.ran} cells run in {report.wall_time:.1f} s; results in {out}/ (summary.md, summary.csv, *.png)")
-    for path in export(rows, args.export, out) if args.export else []:
-        print(f"exported {path}")
-    outcome.store.close()
-    return outcome.code
+    return driver.run_experiment(EXPERIMENT, args, cells)
 
 
 def main(argv=None) -> int:
-    args, cells = parse_args(argv)
-    return run(args, cells)
+    return driver.main(EXPERIMENT, argv)
 
 
 if __name__ == "__main__":

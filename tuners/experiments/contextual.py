@@ -32,11 +32,10 @@ import numpy as np
 from tuners.contract.base import EvaluationBudget
 from tuners.contract.registry import make_tuner
 from tuners.contract.rng import preserved_global_rngs
-from tuners.harness.cli import HelpFormatter, add_run_arguments, check_run_arguments, grid_rows
+from tuners.harness import experiment as driver
+from tuners.harness.experiment import Experiment, Finished
 from tuners.harness.provenance import provenance
 from tuners.harness.rows import LeaderboardRow, cell_key, make_row
-
-STORE_NAME = "contextual.sqlite"
 
 
 def train_policy(
@@ -174,19 +173,10 @@ def contextual_cells(args) -> list[ContextualCell]:
     return [*cells, ContextualCell("nominal", args.seed, args.nominal_budget, config)]
 
 
-def run(args) -> tuple[list[dict] | None, int]:
-    """Run the cells not stored yet, then write the tables: (the table's rows, the exit code).
-
-    The rows are None when the store could not be used (exit 2: it holds rows and neither --resume nor
-    --fresh was given, or it is unreadable; 3: a full disk; 130: interrupted).
-    """
+def tables(args, cells: list[ContextualCell], stored: dict[str, LeaderboardRow]) -> tuple[list[dict], list[list], int]:
+    """(results rows, per-context rows, held-out tasks) of the stored cells, printing each method's line."""
     from wmr_gym import PAPER_GAINS
 
-    t0 = time.perf_counter()
-    cells = contextual_cells(args)
-    stored, code = grid_rows(cells, Path(args.out), STORE_NAME, args, runner=run_contextual_cell)
-    if stored is None:
-        return None, code
     config = dict(cells[0].config)
     _, held_out = _held_out(config)
     m = len(held_out)
@@ -212,9 +202,7 @@ def run(args) -> tuple[list[dict] | None, int]:
     record("IGWO on nominal S-shape", nominal.extra["tuning_episodes"], 1, nominal.extra["costs"])
     sim = {"dt": args.dt}
     record("paper's gains", 0, 1, [_objective(c, sim)(PAPER_GAINS[None])[0] for c in held_out])
-    print(f"done in {time.perf_counter() - t0:.1f} s")
-    _write(Path(args.out), rows, per_context, m)
-    return rows, code
+    return rows, per_context, m
 
 
 def _write(out: Path, rows, per_context, m) -> None:
@@ -258,46 +246,68 @@ def _write(out: Path, rows, per_context, m) -> None:
     fig.savefig(out / "amortisation.png")
 
 
+class Contextual(Experiment):
+    """Gain policies against per-task tuning (module docstring)."""
+
+    prog = "python -m tuners.contextual"
+    description = __doc__.splitlines()[0]
+    store_name = "contextual.sqlite"
+    default_out = "runs/contextual"
+    dask = False
+    runner = staticmethod(run_contextual_cell)
+
+    def add_arguments(self, p: argparse.ArgumentParser) -> None:
+        p.add_argument("--quick", action="store_true", help="tiny budgets (a pipeline check)")
+        p.add_argument("--episodes", type=int, default=None, help="PPO training episodes (None: 4096; --quick 128)")
+        p.add_argument("--tasks", type=int, default=None, help="held-out tasks to evaluate (None: 12; --quick 3)")
+        p.add_argument("--budgets", default=None, help="IGWO per-task budgets (None: 25,100,400; --quick 10,20)")
+        p.add_argument(
+            "--nominal-budget", type=int, default=None, help="IGWO budget on the nominal task (None: 400; --quick 20)"
+        )
+        p.add_argument("--dt", type=float, default=None, help="control period, s (None: 0.02; --quick 0.1)")
+        p.add_argument("--seed", type=int, default=0, help="seed of PPO and of the per-task tuners")
+        p.add_argument("--context-seed", type=int, default=0, help="seed of the context pool and its split")
+
+    def configure(self, p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+        """Fill in the defaults (an explicit value wins, 0 included) and check the flags."""
+
+        def given(value, quick, full):
+            return value if value is not None else (quick if args.quick else full)
+
+        args.episodes, args.tasks = given(args.episodes, 128, 4096), given(args.tasks, 3, 12)
+        try:
+            args.budgets = [int(b) for b in given(args.budgets, "10,20", "25,100,400").split(",")]
+        except ValueError:
+            p.error(f"--budgets must be comma-separated integers, got {args.budgets!r}")
+        args.nominal_budget, args.dt = given(args.nominal_budget, 20, 400), given(args.dt, 0.1, 0.02)
+        if min(args.budgets) < 1 or args.episodes < 2 or args.tasks < 1 or args.nominal_budget < 1:
+            p.error("budgets, --episodes (>= 2), --tasks and --nominal-budget must be positive")
+        if not 0 < args.dt <= 0.5:
+            p.error(f"--dt must be in (0, 0.5] s, got {args.dt}")
+        if args.seed < 0 or args.context_seed < 0:
+            p.error("--seed and --context-seed must be >= 0")
+
+    def cells(self, args: argparse.Namespace, plan) -> list[ContextualCell]:
+        return contextual_cells(args)
+
+    def report(self, args: argparse.Namespace, plan, cells, finished: Finished) -> None:
+        """results.csv, results.md, per_context.csv and amortisation.png."""
+        rows, per_context, m = tables(args, cells, finished.rows)
+        print(f"done in {finished.wall_time:.1f} s")
+        _write(finished.out, rows, per_context, m)
+
+
+EXPERIMENT = Contextual()
+STORE_NAME = Contextual.store_name
+
+
 def parse_args(argv=None) -> argparse.Namespace:
     """The flags, defaults filled in (an explicit value wins, 0 included); bad input exits 2 before any work."""
-    p = argparse.ArgumentParser(
-        prog="python -m tuners.contextual", description=__doc__.splitlines()[0], formatter_class=HelpFormatter
-    )
-    p.add_argument("--quick", action="store_true", help="tiny budgets (a pipeline check)")
-    p.add_argument("--episodes", type=int, default=None, help="PPO training episodes (None: 4096; --quick 128)")
-    p.add_argument("--tasks", type=int, default=None, help="held-out tasks to evaluate (None: 12; --quick 3)")
-    p.add_argument("--budgets", default=None, help="IGWO per-task budgets (None: 25,100,400; --quick 10,20)")
-    p.add_argument(
-        "--nominal-budget", type=int, default=None, help="IGWO budget on the nominal task (None: 400; --quick 20)"
-    )
-    p.add_argument("--dt", type=float, default=None, help="control period, s (None: 0.02; --quick 0.1)")
-    p.add_argument("--seed", type=int, default=0, help="seed of PPO and of the per-task tuners")
-    p.add_argument("--context-seed", type=int, default=0, help="seed of the context pool and its split")
-    p.add_argument("--out", default="runs/contextual", help="output folder")
-    add_run_arguments(p, dask=False)
-    args = p.parse_args(argv)
-
-    def given(value, quick, full):
-        return value if value is not None else (quick if args.quick else full)
-
-    args.episodes, args.tasks = given(args.episodes, 128, 4096), given(args.tasks, 3, 12)
-    try:
-        args.budgets = [int(b) for b in given(args.budgets, "10,20", "25,100,400").split(",")]
-    except ValueError:
-        p.error(f"--budgets must be comma-separated integers, got {args.budgets!r}")
-    args.nominal_budget, args.dt = given(args.nominal_budget, 20, 400), given(args.dt, 0.1, 0.02)
-    if min(args.budgets) < 1 or args.episodes < 2 or args.tasks < 1 or args.nominal_budget < 1:
-        p.error("budgets, --episodes (>= 2), --tasks and --nominal-budget must be positive")
-    if not 0 < args.dt <= 0.5:
-        p.error(f"--dt must be in (0, 0.5] s, got {args.dt}")
-    if args.seed < 0 or args.context_seed < 0:
-        p.error("--seed and --context-seed must be >= 0")
-    check_run_arguments(p, args)
-    return args
+    return driver.parse(EXPERIMENT, argv)[0]
 
 
 def main(argv=None) -> int:
-    return run(parse_args(argv))[1]
+    return driver.main(EXPERIMENT, argv)
 
 
 if __name__ == "__main__":

@@ -22,24 +22,16 @@ from __future__ import annotations
 import argparse
 import csv
 import sys
-import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from tuners.contract.registry import available_tuners
+from tuners.harness import experiment as driver
 from tuners.harness.cells import CellSpec, run_cell
-from tuners.harness.cli import (
-    HelpFormatter,
-    add_run_arguments,
-    check_run_arguments,
-    grid_rows,
-    names,
-    parse_limits,
-    parse_seeds,
-    unique,
-)
+from tuners.harness.cli import names, parse_limits, parse_seeds, unique
+from tuners.harness.experiment import Experiment, Finished
 from tuners.harness.rows import LeaderboardRow
 from wmr_gym import available_controllers, available_tasks
 from wmr_gym.constraints import HANDLINGS
@@ -52,7 +44,6 @@ SETTINGS: tuple[str, ...] = (*HANDLINGS, "saturating")
 DEFAULT_CONTROLLERS = ("lqr_fopid", "kanayama_lqr", "integral_backstepping", "bsc_fopid")
 DEFAULT_TASKS = PAPER_TASKS
 DEFAULT_LIMITS = (5.0, 10.0, 20.0, 50.0)
-STORE_NAME = "limits.sqlite"
 REPORT_FILES = ("limits.csv", "report.md")
 
 
@@ -248,76 +239,84 @@ def report_markdown(entries: list[LimitEntry], config: LimitsConfig) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="python -m tuners.limits", description=__doc__.splitlines()[0], formatter_class=HelpFormatter
-    )
-    p.add_argument("--out", default="runs/limits", help="output folder")
-    p.add_argument("--controllers", default=",".join(DEFAULT_CONTROLLERS), help="comma-separated controllers")
-    p.add_argument("--tasks", default=",".join(DEFAULT_TASKS), help="comma-separated tasks")
-    p.add_argument("--limits", default=",".join(f"{x:g}" for x in DEFAULT_LIMITS), help="limits (N m, or N)")
-    p.add_argument("--metric", default="peak_torque", choices=list(SATURATES), help="the limited quantity")
-    p.add_argument("--settings", default=",".join(SETTINGS), help=f"comma-separated, of {', '.join(SETTINGS)}")
-    p.add_argument("--seeds", default="0-4", help="seeds, e.g. 0-4 or 1,3")
-    p.add_argument("--budget", type=int, default=1000, help="episodes per run")
-    p.add_argument("--tuner", default="igwo", help="the tuner of every run")
-    p.add_argument("--quick", action="store_true", help="2 controllers, 1 task, 2 limits, 1 seed, 60 episodes")
-    add_run_arguments(p)
-    return p
+class Limits(Experiment):
+    """The torque-limits table (module docstring)."""
+
+    prog = "python -m tuners.limits"
+    description = __doc__.splitlines()[0]
+    store_name = "limits.sqlite"
+    default_out = "runs/limits"
+    runner = staticmethod(run_cell)
+
+    def add_arguments(self, p: argparse.ArgumentParser) -> None:
+        p.add_argument("--controllers", default=",".join(DEFAULT_CONTROLLERS), help="comma-separated controllers")
+        p.add_argument("--tasks", default=",".join(DEFAULT_TASKS), help="comma-separated tasks")
+        p.add_argument("--limits", default=",".join(f"{x:g}" for x in DEFAULT_LIMITS), help="limits (N m, or N)")
+        p.add_argument("--metric", default="peak_torque", choices=list(SATURATES), help="the limited quantity")
+        p.add_argument("--settings", default=",".join(SETTINGS), help=f"comma-separated, of {', '.join(SETTINGS)}")
+        p.add_argument("--seeds", default="0-4", help="seeds, e.g. 0-4 or 1,3")
+        p.add_argument("--budget", type=int, default=1000, help="episodes per run")
+        p.add_argument("--tuner", default="igwo", help="the tuner of every run")
+        p.add_argument("--quick", action="store_true", help="2 controllers, 1 task, 2 limits, 1 seed, 60 episodes")
+
+    def configure(self, parser: argparse.ArgumentParser, args: argparse.Namespace) -> LimitsConfig:
+        """The grid the flags ask for."""
+        try:
+            limits = parse_limits(args.limits)
+            seeds = tuple(parse_seeds(args.seeds))
+        except ValueError as exc:
+            parser.error(str(exc))
+        chosen = {}
+        for flag, text, valid in (
+            ("--controllers", args.controllers, available_controllers()),
+            ("--tasks", args.tasks, available_tasks()),
+            ("--settings", args.settings, SETTINGS),
+        ):
+            items = unique(names(text), flag)
+            bad = [x for x in items if x not in valid]
+            if bad or not items:
+                parser.error(f"{flag}: unknown {bad or 'none given'}; valid: {', '.join(valid)}")
+            chosen[flag] = tuple(items)
+        if args.tuner not in available_tuners():
+            parser.error(f"unknown tuner {args.tuner!r}; available: {', '.join(available_tuners())}")
+        if args.budget < 1:
+            parser.error(f"--budget must be >= 1, got {args.budget}")
+        config = LimitsConfig(chosen["--controllers"], chosen["--tasks"], limits, chosen["--settings"], seeds,
+                              args.budget, args.tuner, args.metric)  # fmt: skip
+        if args.quick:
+            config = replace(config, controllers=config.controllers[:2], tasks=config.tasks[:1],
+                             limits=config.limits[-2:], seeds=config.seeds[:1], budget=60)  # fmt: skip
+        return config
+
+    def cells(self, args: argparse.Namespace, plan: LimitsConfig) -> list[CellSpec]:
+        return [c.spec for c in limit_cells(plan)]
+
+    def report(self, args: argparse.Namespace, plan: LimitsConfig, cells, finished: Finished) -> None:
+        """limits.csv and report.md."""
+        entries = summarise_limits(limit_cells(plan), finished.rows, plan.metric)
+        write_csv(entries, finished.out / "limits.csv")
+        text = report_markdown(entries, plan)
+        (finished.out / "report.md").write_text(text)
+        print(text)
+        print(f"{len(cells)} cells in {finished.wall_time:.1f} s; table in {finished.out / 'limits.csv'}",
+              file=sys.stderr)  # fmt: skip
+
+
+EXPERIMENT = Limits()
+STORE_NAME = Limits.store_name
 
 
 def parse_args(argv=None) -> tuple[argparse.Namespace, LimitsConfig]:
     """The flags and the grid they ask for; bad input exits 2 with a message, before any work."""
-    parser = _parser()
-    args = parser.parse_args(argv)
-    try:
-        limits = parse_limits(args.limits)
-        seeds = tuple(parse_seeds(args.seeds))
-    except ValueError as exc:
-        parser.error(str(exc))
-    chosen = {}
-    for flag, text, valid in (
-        ("--controllers", args.controllers, available_controllers()),
-        ("--tasks", args.tasks, available_tasks()),
-        ("--settings", args.settings, SETTINGS),
-    ):
-        items = unique(names(text), flag)
-        bad = [x for x in items if x not in valid]
-        if bad or not items:
-            parser.error(f"{flag}: unknown {bad or 'none given'}; valid: {', '.join(valid)}")
-        chosen[flag] = tuple(items)
-    if args.tuner not in available_tuners():
-        parser.error(f"unknown tuner {args.tuner!r}; available: {', '.join(available_tuners())}")
-    if args.budget < 1:
-        parser.error(f"--budget must be >= 1, got {args.budget}")
-    check_run_arguments(parser, args)
-    config = LimitsConfig(chosen["--controllers"], chosen["--tasks"], limits, chosen["--settings"], seeds,
-                          args.budget, args.tuner, args.metric)  # fmt: skip
-    if args.quick:
-        config = replace(config, controllers=config.controllers[:2], tasks=config.tasks[:1],
-                         limits=config.limits[-2:], seeds=config.seeds[:1], budget=60)  # fmt: skip
-    return args, config
+    return driver.parse(EXPERIMENT, argv)
 
 
 def run(args: argparse.Namespace, config: LimitsConfig) -> int:
-    out = Path(args.out)
-    cells = limit_cells(config)
-    t0 = time.perf_counter()
-    rows, code = grid_rows([c.spec for c in cells], out, STORE_NAME, args, runner=run_cell)
-    if rows is None:
-        return code
-    entries = summarise_limits(cells, rows, config.metric)
-    write_csv(entries, out / "limits.csv")
-    text = report_markdown(entries, config)
-    (out / "report.md").write_text(text)
-    print(text)
-    print(f"{len(cells)} cells in {time.perf_counter() - t0:.1f} s; table in {out / 'limits.csv'}", file=sys.stderr)
-    return code
+    return driver.run_experiment(EXPERIMENT, args, config)
 
 
 def main(argv=None) -> int:
-    args, config = parse_args(argv)
-    return run(args, config)
+    return driver.main(EXPERIMENT, argv)
 
 
 if __name__ == "__main__":

@@ -34,17 +34,10 @@ from types import SimpleNamespace
 import numpy as np
 
 from tuners.contract.registry import available_tuners
+from tuners.harness import experiment as driver
 from tuners.harness.cells import CellSpec, run_cell
-from tuners.harness.cli import (
-    HelpFormatter,
-    add_run_arguments,
-    check_run_arguments,
-    grid_rows,
-    names,
-    parse_limits,
-    parse_seeds,
-    unique,
-)
+from tuners.harness.cli import names, parse_limits, parse_seeds, unique
+from tuners.harness.experiment import Experiment, Finished
 from tuners.harness.provenance import provenance
 from tuners.harness.rows import LeaderboardRow, cell_key, make_row
 from wmr_gym import PAPER_GAINS, available_controllers, available_tasks, make_objective
@@ -53,7 +46,6 @@ __all__ = ["FRONTS", "ParetoConfig", "ParetoCell", "Front", "run_nsga2", "fronts
 
 #: The second objective of each front (the first is the tracking cost); SimResult fields.
 FRONTS: tuple[str, ...] = ("peak_torque", "effort")
-STORE_NAME = "pareto.sqlite"
 DEFAULT_SWEEP = (5.0, 10.0, 20.0, 50.0, 75.0, 100.0, 150.0, 200.0, 300.0, 400.0)
 
 
@@ -340,92 +332,101 @@ def report_markdown(fronts: list[Front], notes: list[str], config: ParetoConfig)
     return "\n".join(lines) + "\n"
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="python -m tuners.pareto", description=__doc__.splitlines()[0], formatter_class=HelpFormatter
-    )
-    d = ParetoConfig()
-    p.add_argument("--out", default="runs/pareto", help="output folder")
-    p.add_argument("--tasks", default="s_shape", help="comma-separated tasks")
-    p.add_argument("--controller", default=d.controller, help="the controller whose parameters are tuned")
-    p.add_argument("--seeds", default="0-2", help="seeds of every run")
-    p.add_argument("--nsga-evaluations", type=int, default=d.nsga_evaluations, help="episodes per NSGA-II run")
-    p.add_argument("--nsga-population", type=int, default=d.nsga_population, help="NSGA-II population")
-    p.add_argument("--sweep", default=",".join(f"{x:g}" for x in DEFAULT_SWEEP), help="torque limits, N m")
-    p.add_argument("--sweep-budget", type=int, default=d.sweep_budget, help="episodes per constrained run")
-    p.add_argument("--tuner", default=d.tuner, help="the tuner of the sweep")
-    p.add_argument("--ref-cost", type=float, default=d.ref_cost, help="reference point: tracking cost")
-    p.add_argument("--ref-torque", type=float, default=d.ref_torque, help="reference point: peak torque, N m")
-    p.add_argument("--ref-effort", type=float, default=d.ref_effort, help="reference point: effort")
-    p.add_argument("--quick", action="store_true", help="1 seed, 200 NSGA-II episodes, 2 limits of 60 episodes")
-    add_run_arguments(p)
-    return p
-
-
-def parse_args(argv=None) -> tuple[argparse.Namespace, ParetoConfig]:
-    """The flags and the runs they ask for; bad input exits 2 with a message, before any work."""
-    parser = _parser()
-    args = parser.parse_args(argv)
-    try:
-        import pymoo  # noqa: F401
-    except ImportError:
-        parser.error("NSGA-II needs pymoo: pip install 'wmrtrack[moo]'")
-    tasks = unique(names(args.tasks), "--tasks")
-    bad = [t for t in tasks if t not in available_tasks()]
-    if bad or not tasks:
-        parser.error(f"--tasks: unknown {bad or 'none given'}; valid: {', '.join(available_tasks())}")
-    if args.controller not in available_controllers():
-        parser.error(f"unknown controller {args.controller!r}; valid: {', '.join(available_controllers())}")
-    if args.tuner not in available_tuners():
-        parser.error(f"unknown tuner {args.tuner!r}; available: {', '.join(available_tuners())}")
-    try:
-        seeds = tuple(parse_seeds(args.seeds))
-        sweep = parse_limits(args.sweep)
-    except ValueError as exc:
-        parser.error(str(exc))
-    if args.nsga_population < 2 or args.nsga_evaluations < args.nsga_population or args.sweep_budget < 1:
-        parser.error("need --nsga-population >= 2, --nsga-evaluations >= --nsga-population and --sweep-budget >= 1")
-    for flag in ("ref_cost", "ref_torque", "ref_effort"):
-        value = getattr(args, flag)
-        if not (np.isfinite(value) and value > 0):
-            parser.error(f"--{flag.replace('_', '-')} must be finite and > 0, got {value}")
-    check_run_arguments(parser, args)
-    config = ParetoConfig(tuple(tasks), args.controller, seeds, args.nsga_evaluations, args.nsga_population, sweep,
-                          args.sweep_budget, args.tuner, args.ref_cost, args.ref_torque, args.ref_effort)  # fmt: skip
-    if args.quick:
-        config = ParetoConfig(config.tasks, config.controller, seeds[:1], 200, 20, sweep[-2:], 60, config.tuner,
-                              config.ref_cost, config.ref_torque, config.ref_effort)  # fmt: skip
-    return args, config
-
-
 def _runner(cell, progress=None) -> LeaderboardRow:
     """Both kinds of cell on one grid."""
     return run_nsga2(cell, progress) if isinstance(cell, ParetoCell) else run_cell(cell, progress)
 
 
+class Pareto(Experiment):
+    """The tracking-against-torque fronts (module docstring): NSGA-II runs and a constrained sweep on one grid."""
+
+    prog = "python -m tuners.pareto"
+    description = __doc__.splitlines()[0]
+    store_name = "pareto.sqlite"
+    default_out = "runs/pareto"
+    runner = staticmethod(_runner)
+
+    def add_arguments(self, p: argparse.ArgumentParser) -> None:
+        d = ParetoConfig()
+        p.add_argument("--tasks", default="s_shape", help="comma-separated tasks")
+        p.add_argument("--controller", default=d.controller, help="the controller whose parameters are tuned")
+        p.add_argument("--seeds", default="0-2", help="seeds of every run")
+        p.add_argument("--nsga-evaluations", type=int, default=d.nsga_evaluations, help="episodes per NSGA-II run")
+        p.add_argument("--nsga-population", type=int, default=d.nsga_population, help="NSGA-II population")
+        p.add_argument("--sweep", default=",".join(f"{x:g}" for x in DEFAULT_SWEEP), help="torque limits, N m")
+        p.add_argument("--sweep-budget", type=int, default=d.sweep_budget, help="episodes per constrained run")
+        p.add_argument("--tuner", default=d.tuner, help="the tuner of the sweep")
+        p.add_argument("--ref-cost", type=float, default=d.ref_cost, help="reference point: tracking cost")
+        p.add_argument("--ref-torque", type=float, default=d.ref_torque, help="reference point: peak torque, N m")
+        p.add_argument("--ref-effort", type=float, default=d.ref_effort, help="reference point: effort")
+        p.add_argument("--quick", action="store_true", help="1 seed, 200 NSGA-II episodes, 2 limits of 60 episodes")
+
+    def configure(self, parser: argparse.ArgumentParser, args: argparse.Namespace) -> ParetoConfig:
+        """The runs the flags ask for."""
+        try:
+            import pymoo  # noqa: F401
+        except ImportError:
+            parser.error("NSGA-II needs pymoo: pip install 'wmrtrack[moo]'")
+        tasks = unique(names(args.tasks), "--tasks")
+        bad = [t for t in tasks if t not in available_tasks()]
+        if bad or not tasks:
+            parser.error(f"--tasks: unknown {bad or 'none given'}; valid: {', '.join(available_tasks())}")
+        if args.controller not in available_controllers():
+            parser.error(f"unknown controller {args.controller!r}; valid: {', '.join(available_controllers())}")
+        if args.tuner not in available_tuners():
+            parser.error(f"unknown tuner {args.tuner!r}; available: {', '.join(available_tuners())}")
+        try:
+            seeds = tuple(parse_seeds(args.seeds))
+            sweep = parse_limits(args.sweep)
+        except ValueError as exc:
+            parser.error(str(exc))
+        if args.nsga_population < 2 or args.nsga_evaluations < args.nsga_population or args.sweep_budget < 1:
+            parser.error("need --nsga-population >= 2, --nsga-evaluations >= --nsga-population, --sweep-budget >= 1")
+        for flag in ("ref_cost", "ref_torque", "ref_effort"):
+            value = getattr(args, flag)
+            if not (np.isfinite(value) and value > 0):
+                parser.error(f"--{flag.replace('_', '-')} must be finite and > 0, got {value}")
+        config = ParetoConfig(tuple(tasks), args.controller, seeds, args.nsga_evaluations, args.nsga_population,
+                              sweep, args.sweep_budget, args.tuner, args.ref_cost, args.ref_torque,
+                              args.ref_effort)  # fmt: skip
+        if args.quick:
+            config = ParetoConfig(config.tasks, config.controller, seeds[:1], 200, 20, sweep[-2:], 60, config.tuner,
+                                  config.ref_cost, config.ref_torque, config.ref_effort)  # fmt: skip
+        return config
+
+    def cells(self, args: argparse.Namespace, plan: ParetoConfig) -> list:
+        return [*nsga_cells(plan), *(spec for _, spec in sweep_cells(plan))]
+
+    def report(self, args: argparse.Namespace, plan: ParetoConfig, cells, finished: Finished) -> None:
+        """fronts.csv, hypervolume.csv, a figure per task and report.md."""
+        out, rows = finished.out, finished.rows
+        fronts, notes = fronts_of(plan, rows)
+        param_names = make_objective(plan.tasks[0], controller=plan.controller).param_names
+        write_fronts(fronts, out / "fronts.csv", param_names)
+        write_hypervolumes(fronts, plan, out / "hypervolume.csv")
+        for task in plan.tasks:
+            plot_task(task, fronts, markers(task, plan, rows), out / f"pareto_{task}.png")
+        text = report_markdown(fronts, notes, plan)
+        (out / "report.md").write_text(text)
+        print(text)
+        print(f"{len(cells)} runs in {finished.wall_time:.1f} s; fronts in {out / 'fronts.csv'}", file=sys.stderr)
+
+
+EXPERIMENT = Pareto()
+STORE_NAME = Pareto.store_name
+
+
+def parse_args(argv=None) -> tuple[argparse.Namespace, ParetoConfig]:
+    """The flags and the runs they ask for; bad input exits 2 with a message, before any work."""
+    return driver.parse(EXPERIMENT, argv)
+
+
 def run(args: argparse.Namespace, config: ParetoConfig) -> int:
-    out = Path(args.out)
-    cells = [*nsga_cells(config), *(spec for _, spec in sweep_cells(config))]
-    t0 = time.perf_counter()
-    rows, code = grid_rows(cells, out, STORE_NAME, args, runner=_runner)
-    if rows is None:
-        return code
-    fronts, notes = fronts_of(config, rows)
-    param_names = make_objective(config.tasks[0], controller=config.controller).param_names
-    write_fronts(fronts, out / "fronts.csv", param_names)
-    write_hypervolumes(fronts, config, out / "hypervolume.csv")
-    for task in config.tasks:
-        plot_task(task, fronts, markers(task, config, rows), out / f"pareto_{task}.png")
-    text = report_markdown(fronts, notes, config)
-    (out / "report.md").write_text(text)
-    print(text)
-    print(f"{len(cells)} runs in {time.perf_counter() - t0:.1f} s; fronts in {out / 'fronts.csv'}", file=sys.stderr)
-    return code
+    return driver.run_experiment(EXPERIMENT, args, config)
 
 
 def main(argv=None) -> int:
-    args, config = parse_args(argv)
-    return run(args, config)
+    return driver.main(EXPERIMENT, argv)
 
 
 if __name__ == "__main__":

@@ -15,63 +15,20 @@ from __future__ import annotations
 
 import argparse
 import csv
-import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from tuners.contract.registry import available_tuners, make_tuner
-from tuners.harness.cli import HelpFormatter, add_run_arguments, check_run_arguments, grid_rows, parse_seeds
+from tuners.harness import experiment as driver
+from tuners.harness.cli import parse_seeds
+from tuners.harness.experiment import Experiment, Finished
 from tuners.harness.provenance import provenance
 from tuners.harness.rows import LeaderboardRow, cell_key, make_row
 from wmr_gym.objective import cvar
 from wmr_gym.tasks.scenarios import UNSEEN_SCENARIO_SEED
 
-STORE_NAME = "robust.sqlite"
 LABELS = {"nominal": "tuned on nominal", "robust": "tuned robust"}
-
-
-def parse_args(argv=None) -> argparse.Namespace:
-    """The flags, defaults filled in (an explicit value wins, 0 included); bad input exits 2 before any work."""
-    p = argparse.ArgumentParser(
-        prog="python -m tuners.robust", description=__doc__.splitlines()[0], formatter_class=HelpFormatter
-    )
-    p.add_argument("--quick", action="store_true", help="tiny budgets: a pipeline check")
-    p.add_argument("--task", default="s_shape", help="the task")
-    p.add_argument("--scenarios", default="robust", help="scenario preset")
-    p.add_argument("--k", type=int, default=8, help="training scenarios per evaluation")
-    p.add_argument("--test-k", type=int, default=32, help="test scenarios")
-    p.add_argument("--budget", type=int, default=None, help="tuner evaluations (None: 600; --quick 24)")
-    p.add_argument("--seeds", default=None, help="None: 0-2; --quick 0")
-    p.add_argument("--dt", type=float, default=None, help="control period, s (None: 0.02; --quick 0.1)")
-    p.add_argument("--tuner", default="igwo", help="the tuner for both")
-    p.add_argument("--out", default="runs/robust", help="output folder")
-    add_run_arguments(p, dask=False)
-    args = p.parse_args(argv)
-    from wmr_gym import available_tasks
-    from wmr_gym.tasks.scenarios import SCENARIO_PRESETS
-
-    def given(value, quick, full):
-        return value if value is not None else (quick if args.quick else full)
-
-    args.budget, args.dt = given(args.budget, 24, 600), given(args.dt, 0.1, 0.02)
-    try:
-        args.seeds = parse_seeds(given(args.seeds, "0", "0-2"))
-    except ValueError as exc:
-        p.error(f"--seeds: {exc}")
-    if args.budget < 1 or args.k < 1 or args.test_k < 1:
-        p.error(f"--budget, --k and --test-k must be >= 1, got {args.budget}, {args.k}, {args.test_k}")
-    if not 0 < args.dt <= 0.5:
-        p.error(f"--dt must be in (0, 0.5] s, got {args.dt}")
-    if args.task not in available_tasks():
-        p.error(f"unknown task {args.task!r}; available: {', '.join(available_tasks())}")
-    if args.scenarios not in SCENARIO_PRESETS:
-        p.error(f"unknown scenario preset {args.scenarios!r}; presets: {', '.join(SCENARIO_PRESETS)}")
-    if args.tuner not in available_tuners():
-        p.error(f"unknown tuner {args.tuner!r}; available: {', '.join(available_tuners())}")
-    check_run_arguments(p, args)
-    return args
 
 
 @dataclass(frozen=True)
@@ -161,33 +118,86 @@ def report(csv_rows: list[list], args: argparse.Namespace) -> str:
     return "\n".join(md) + "\n"
 
 
+class Robust(Experiment):
+    """Nominal against robust tuning (module docstring): one cell per (kind, seed)."""
+
+    prog = "python -m tuners.robust"
+    description = __doc__.splitlines()[0]
+    store_name = "robust.sqlite"
+    default_out = "runs/robust"
+    dask = False
+    runner = staticmethod(run_robust_cell)
+
+    def add_arguments(self, p: argparse.ArgumentParser) -> None:
+        p.add_argument("--quick", action="store_true", help="tiny budgets: a pipeline check")
+        p.add_argument("--task", default="s_shape", help="the task")
+        p.add_argument("--scenarios", default="robust", help="scenario preset")
+        p.add_argument("--k", type=int, default=8, help="training scenarios per evaluation")
+        p.add_argument("--test-k", type=int, default=32, help="test scenarios")
+        p.add_argument("--budget", type=int, default=None, help="tuner evaluations (None: 600; --quick 24)")
+        p.add_argument("--seeds", default=None, help="None: 0-2; --quick 0")
+        p.add_argument("--dt", type=float, default=None, help="control period, s (None: 0.02; --quick 0.1)")
+        p.add_argument("--tuner", default="igwo", help="the tuner for both")
+
+    def configure(self, p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+        """Fill in the defaults (an explicit value wins, 0 included) and check the flags."""
+        from wmr_gym import available_tasks
+        from wmr_gym.tasks.scenarios import SCENARIO_PRESETS
+
+        def given(value, quick, full):
+            return value if value is not None else (quick if args.quick else full)
+
+        args.budget, args.dt = given(args.budget, 24, 600), given(args.dt, 0.1, 0.02)
+        try:
+            args.seeds = parse_seeds(given(args.seeds, "0", "0-2"))
+        except ValueError as exc:
+            p.error(f"--seeds: {exc}")
+        if args.budget < 1 or args.k < 1 or args.test_k < 1:
+            p.error(f"--budget, --k and --test-k must be >= 1, got {args.budget}, {args.k}, {args.test_k}")
+        if not 0 < args.dt <= 0.5:
+            p.error(f"--dt must be in (0, 0.5] s, got {args.dt}")
+        if args.task not in available_tasks():
+            p.error(f"unknown task {args.task!r}; available: {', '.join(available_tasks())}")
+        if args.scenarios not in SCENARIO_PRESETS:
+            p.error(f"unknown scenario preset {args.scenarios!r}; presets: {', '.join(SCENARIO_PRESETS)}")
+        if args.tuner not in available_tuners():
+            p.error(f"unknown tuner {args.tuner!r}; available: {', '.join(available_tuners())}")
+
+    def cells(self, args: argparse.Namespace, plan) -> list[RobustCell]:
+        return [
+            RobustCell(kind, args.tuner, args.task, args.scenarios, args.k, args.test_k, args.budget, seed, args.dt)
+            for seed in args.seeds
+            for kind in LABELS
+        ]
+
+    def report(self, args: argparse.Namespace, plan, cells, finished: Finished) -> None:
+        """robust.csv and robust.md."""
+        from wmr_gym import PAPER_GAINS
+        from wmr_gym.objective import make_robust_objective
+
+        rows = [finished.rows[c.key] for c in cells if c.key in finished.rows]
+        nominal, _, test = _objectives(cells[0])
+        paper_train = make_robust_objective(args.task, scenarios=args.scenarios, k=args.k, sim={"dt": args.dt})
+        csv_rows = table(rows, scores(np.asarray(PAPER_GAINS), nominal, paper_train, test))
+        with open(finished.out / "robust.csv", "w", newline="") as fh:
+            csv.writer(fh).writerows([HEADER, *csv_rows])
+        text = report(csv_rows, args)
+        (finished.out / "robust.md").write_text(text)
+        print(text)
+        print(f"done in {finished.wall_time:.1f} s")
+
+
+EXPERIMENT = Robust()
+STORE_NAME = Robust.store_name
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    """The flags, defaults filled in (an explicit value wins, 0 included); bad input exits 2 before any work."""
+    return driver.parse(EXPERIMENT, argv)[0]
+
+
 def main(argv=None) -> int:
-    args = parse_args(argv)
-    from wmr_gym import PAPER_GAINS
-
-    t0 = time.perf_counter()
-    cells = [
-        RobustCell(kind, args.tuner, args.task, args.scenarios, args.k, args.test_k, args.budget, seed, args.dt)
-        for seed in args.seeds
-        for kind in LABELS
-    ]
-    out = Path(args.out)
-    stored, code = grid_rows(cells, out, STORE_NAME, args, runner=run_robust_cell)
-    if stored is None:
-        return code
-    rows = [stored[c.key] for c in cells if c.key in stored]
-    nominal, _, test = _objectives(cells[0])
-    from wmr_gym.objective import make_robust_objective
-
-    paper_train = make_robust_objective(args.task, scenarios=args.scenarios, k=args.k, sim={"dt": args.dt})
-    csv_rows = table(rows, scores(np.asarray(PAPER_GAINS), nominal, paper_train, test))
-    with open(out / "robust.csv", "w", newline="") as fh:
-        csv.writer(fh).writerows([HEADER, *csv_rows])
-    text = report(csv_rows, args)
-    (out / "robust.md").write_text(text)
-    print(text)
-    print(f"done in {time.perf_counter() - t0:.1f} s")
-    return code
+    return driver.main(EXPERIMENT, argv)
 
 
 if __name__ == "__main__":

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -45,16 +44,10 @@ from tuners.experiments.study_settings import (
     UNAVAILABLE,
     settings_of,
 )
+from tuners.harness import experiment as driver
 from tuners.harness.cells import PEAK_FIELDS, check_resimulation, in_physical, robot_metrics
-from tuners.harness.cli import (
-    HelpFormatter,
-    add_run_arguments,
-    check_run_arguments,
-    grid_rows,
-    names,
-    unique,
-    warm_up_kernels,
-)
+from tuners.harness.cli import names, unique
+from tuners.harness.experiment import Experiment, Finished
 from tuners.harness.provenance import provenance
 from tuners.harness.rows import LeaderboardRow, cell_key, jsonable, make_row
 
@@ -62,7 +55,6 @@ __all__ = ["Preset", "PRESETS", "TASKS", "StudyCell", "study_cells", "run_study_
 
 #: The study's problems (tuners.experiments.study_problems); "robust" is the S-shape's robust objective.
 TASKS: tuple[str, ...] = REPORTED
-STORE_NAME = "study.sqlite"
 
 
 @dataclass(frozen=True)
@@ -343,35 +335,6 @@ def search_winners(rows: dict[str, LeaderboardRow]) -> dict[str, tuple[dict, lis
     return out
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="python -m tuners.study", description=__doc__.splitlines()[0], formatter_class=HelpFormatter
-    )
-    p.add_argument("--preset", default="quick", help=f"one of {', '.join(PRESETS)}")
-    p.add_argument("--out", default="runs/study", help="output folder")
-    p.add_argument("--methods", default=None, help="a subset of the preset's methods (comma-separated)")
-    p.add_argument("--tasks", default=None, help=f"a subset of the preset's tasks, of {', '.join(TASKS)}")
-    p.add_argument("--budgets", default=None, help="a subset of the preset's budgets (comma-separated)")
-    p.add_argument("--defaults", action="store_true", help="every method with its defaults, not the frozen settings")
-    p.add_argument("--search", action="store_true", help="run the settings search instead (prints the winners)")
-    p.add_argument(
-        "--cells",
-        default=None,
-        metavar="DIR",
-        help="committed cells (one .jsonl.gz per problem, e.g. docs/results/study/cells): imported into the store "
-        "first, so that only the missing cells run; the finished cells are merged back into DIR afterwards",
-    )
-    p.add_argument("--no-run", action="store_true", help="run no cell: import and export --cells, write the report")
-    p.add_argument(
-        "--cards",
-        action="store_true",
-        help="compute the landscape cards of the chosen problems (cards.json in --out, reused when present)",
-    )
-    p.add_argument("--card-starts", type=int, default=32, help="Sobol starts per landscape card (>= 30 reported)")
-    add_run_arguments(p)
-    return p
-
-
 def _subset(parser, flag: str, text: str | None, valid: tuple, cast=str) -> tuple:
     if text is None:
         return valid
@@ -386,32 +349,6 @@ def _subset(parser, flag: str, text: str | None, valid: tuple, cast=str) -> tupl
         why = "".join(f"; {m}: {UNAVAILABLE[m]}" for m in extra)
         parser.error(f"{flag}: {bad or 'none given'} not in the preset (valid: {shown}){why}")
     return tuple(items)
-
-
-def parse_args(argv=None) -> tuple[argparse.Namespace, Preset]:
-    """The flags and the preset they ask for; bad input exits 2 with a message, before any work."""
-    parser = _parser()
-    args = parser.parse_args(argv)
-    if args.preset not in PRESETS:
-        parser.error(f"unknown preset {args.preset!r}; valid: {', '.join(PRESETS)}")
-    preset = PRESETS[args.preset]
-    preset = replace(
-        preset,
-        methods=_subset(parser, "--methods", args.methods, preset.methods),
-        tasks=_subset(parser, "--tasks", args.tasks, preset.tasks),
-        budgets=_subset(parser, "--budgets", args.budgets, preset.budgets, int),
-    )
-    check_run_arguments(parser, args)
-    if args.card_starts < 2:
-        parser.error(f"--card-starts must be >= 2, got {args.card_starts}")
-    if args.cells is not None and Path(args.cells).exists() and not Path(args.cells).is_dir():
-        parser.error(f"--cells {args.cells}: not a folder")
-    if "ngopt" in preset.methods and not args.search:
-        try:
-            import nevergrad  # noqa: F401
-        except ImportError:
-            parser.error("--methods ngopt needs Nevergrad: pip install -e '.[hpo]' (the hpo extra)")
-    return args, preset
 
 
 def import_cells(args: argparse.Namespace, named: Preset, out: Path) -> int | None:
@@ -455,56 +392,113 @@ def export_cells(rows: dict[str, LeaderboardRow], args: argparse.Namespace, name
     print(f"{total} cells in {args.cells} ({', '.join(f'{n}: {k}' for n, k in written.items()) or 'none'})")
 
 
-def run(args: argparse.Namespace, preset: Preset) -> int:
-    from tuners.reporting.study import write_search_report, write_study_report
+def _grid(args: argparse.Namespace, preset: Preset) -> tuple[list[StudyCell], list[Skipped]]:
+    """The cells the flags ask for (the settings search's, or the preset's) and the ones left out."""
+    return (search_cells(), []) if args.search else study_cells(preset, frozen=not args.defaults)
 
-    out = Path(args.out)
-    t0 = time.perf_counter()
-    named = PRESETS[args.preset]
-    if args.cards:
-        return print_cards(preset.tasks, out, args.card_starts)
-    if args.search:
-        cells, skipped = search_cells(), []
-    else:
-        cells, skipped = study_cells(preset, frozen=not args.defaults)
+
+class Study(Experiment):
+    """The RL-versus-metaheuristics study (module docstring): cells of method x problem x budget x seed."""
+
+    prog = "python -m tuners.study"
+    description = __doc__.splitlines()[0]
+    store_name = "study.sqlite"
+    default_out = "runs/study"
+    runner = staticmethod(run_study_cell)
+
+    def add_arguments(self, p: argparse.ArgumentParser) -> None:
+        p.add_argument("--preset", default="quick", help=f"one of {', '.join(PRESETS)}")
+        p.add_argument("--methods", default=None, help="a subset of the preset's methods (comma-separated)")
+        p.add_argument("--tasks", default=None, help=f"a subset of the preset's tasks, of {', '.join(TASKS)}")
+        p.add_argument("--budgets", default=None, help="a subset of the preset's budgets (comma-separated)")
+        p.add_argument("--defaults", action="store_true", help="every method with its defaults, not the frozen ones")
+        p.add_argument("--search", action="store_true", help="run the settings search instead (prints the winners)")
+        p.add_argument(
+            "--cells",
+            default=None,
+            metavar="DIR",
+            help="committed cells (one .jsonl.gz per problem, e.g. docs/results/study/cells): imported into the "
+            "store first, so that only the missing cells run; the finished cells are merged back into DIR afterwards",
+        )
+        p.add_argument("--no-run", action="store_true", help="run no cell: import and export --cells, write the report")
+        p.add_argument(
+            "--cards",
+            action="store_true",
+            help="compute the landscape cards of the chosen problems (cards.json in --out, reused when present)",
+        )
+        p.add_argument("--card-starts", type=int, default=32, help="Sobol starts per landscape card (>= 30 reported)")
+
+    def configure(self, parser: argparse.ArgumentParser, args: argparse.Namespace) -> Preset:
+        """The preset, narrowed by --methods, --tasks and --budgets."""
+        if args.preset not in PRESETS:
+            parser.error(f"unknown preset {args.preset!r}; valid: {', '.join(PRESETS)}")
+        preset = PRESETS[args.preset]
+        preset = replace(
+            preset,
+            methods=_subset(parser, "--methods", args.methods, preset.methods),
+            tasks=_subset(parser, "--tasks", args.tasks, preset.tasks),
+            budgets=_subset(parser, "--budgets", args.budgets, preset.budgets, int),
+        )
+        if args.card_starts < 2:
+            parser.error(f"--card-starts must be >= 2, got {args.card_starts}")
+        if args.cells is not None and Path(args.cells).exists() and not Path(args.cells).is_dir():
+            parser.error(f"--cells {args.cells}: not a folder")
+        if "ngopt" in preset.methods and not args.search:
+            try:
+                import nevergrad  # noqa: F401
+            except ImportError:
+                parser.error("--methods ngopt needs Nevergrad: pip install -e '.[hpo]' (the hpo extra)")
+        return preset
+
+    def cells(self, args: argparse.Namespace, plan: Preset) -> list[StudyCell]:
+        if args.cards:
+            return []
+        cells, skipped = _grid(args, plan)
         for s in skipped:
             print(f"not run: {s.method} on {s.task} at {s.budget} episodes: {s.reason}", file=sys.stderr)
-    if args.cells is not None and not args.search:
-        code = import_cells(args, named, out)
-        if code is not None:
-            return code
-    if not args.no_run:
-        warm_up_kernels()
-    rows, code = grid_rows([] if args.no_run else cells, out, STORE_NAME, args, runner=run_study_cell)
-    if rows is None:
-        return code
-    wall = time.perf_counter() - t0
-    if args.search:
-        text = write_search_report(search_winners(rows), out, report_context())
-    else:
-        if args.cells is not None:
-            export_cells(rows, args, named)
-        mine = [rows[c.key] for c in cells if c.key in rows]
-        cards = load_cards(out)
-        text = write_study_report(
-            mine,
-            preset,
-            skipped,
-            out,
-            report_context(),
-            wall_time=wall,
-            frozen=not args.defaults,
-            named=named,
-            cards=cards,
-        )
-    print(text)
-    print(f"{len(cells)} cells in {wall:.1f} s; report in {out / 'report.md'}", file=sys.stderr)
-    return code
+        return [] if args.no_run else cells
+
+    def before_run(self, args: argparse.Namespace, plan: Preset, cells) -> int | None:
+        """--cards answers without a run; --cells imports the committed cells into the store."""
+        if args.cards:
+            return print_cards(plan.tasks, Path(args.out), args.card_starts)
+        if args.cells is not None and not args.search:
+            return import_cells(args, PRESETS[args.preset], Path(args.out))
+        return None
+
+    def report(self, args: argparse.Namespace, plan: Preset, cells, finished: Finished) -> None:
+        """report.md, study.csv and the figures (or the search's winners); --cells gets the finished cells."""
+        from tuners.reporting.study import write_search_report, write_study_report
+
+        out, rows, named = finished.out, finished.rows, PRESETS[args.preset]
+        every, skipped = _grid(args, plan)
+        if args.search:
+            text = write_search_report(search_winners(rows), out, report_context())
+        else:
+            if args.cells is not None:
+                export_cells(rows, args, named)
+            mine = [rows[c.key] for c in every if c.key in rows]
+            text = write_study_report(mine, plan, skipped, out, report_context(), wall_time=finished.wall_time,
+                                      frozen=not args.defaults, named=named, cards=load_cards(out))  # fmt: skip
+        print(text)
+        print(f"{len(every)} cells in {finished.wall_time:.1f} s; report in {out / 'report.md'}", file=sys.stderr)
+
+
+EXPERIMENT = Study()
+STORE_NAME = Study.store_name
+
+
+def parse_args(argv=None) -> tuple[argparse.Namespace, Preset]:
+    """The flags and the preset they ask for; bad input exits 2 with a message, before any work."""
+    return driver.parse(EXPERIMENT, argv)
+
+
+def run(args: argparse.Namespace, preset: Preset) -> int:
+    return driver.run_experiment(EXPERIMENT, args, preset)
 
 
 def main(argv=None) -> int:
-    args, preset = parse_args(argv)
-    return run(args, preset)
+    return driver.main(EXPERIMENT, argv)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,119 @@
+"""The one experiment driver: every experiment plugs into it, and it stores, resumes and reports the same way."""
+
+import argparse
+import importlib
+import json
+
+import numpy as np
+import pytest
+
+from tuners import make_tuner
+from tuners.contract.conformance import sphere
+from tuners.harness import experiment as driver
+from tuners.harness.cells import CellSpec
+from tuners.harness.experiment import Experiment, Finished
+from tuners.harness.rows import cell_key, make_row
+from tuners.harness.store import read_rows
+
+EXPERIMENTS = ("compare", "study", "limits", "pareto", "robust", "contextual", "bbob")
+RUN_FLAGS = ("--out", "--jobs", "--resume", "--fresh", "--lease", "--store-journal", "--no-progress")
+
+
+@pytest.mark.parametrize("name", EXPERIMENTS)
+def test_every_experiment_is_one_of_the_driver_and_has_the_run_flags(name):
+    module = importlib.import_module(f"tuners.experiments.{name}")
+    experiment = module.EXPERIMENT
+    assert isinstance(experiment, Experiment)
+    assert module.STORE_NAME == experiment.store_name and experiment.store_name.endswith(".sqlite")
+    flags = {s for a in driver.build_parser(experiment)._actions for s in a.option_strings}
+    assert set(RUN_FLAGS) <= flags, sorted(set(RUN_FLAGS) - flags)
+
+
+class ToyCell:
+    def __init__(self, seed: int, budget: int = 30, fail: bool = False) -> None:
+        self.seed, self.budget, self.fail = seed, budget, fail
+        self.tuner, self.task = "random", "sphere"
+
+    @property
+    def key(self) -> str:
+        return cell_key("random", "sphere", self.seed, self.budget, {"fail": self.fail})
+
+
+def run_toy_cell(cell: ToyCell, progress=None):
+    if cell.fail:
+        raise RuntimeError("this cell fails on purpose")
+    bounds = np.tile([-1.0, 1.0], (3, 1))
+    result = make_tuner("random", seed=cell.seed).minimize(sphere, bounds, cell.budget)
+    return make_row(result, tuner="random", task="sphere", seed=cell.seed, options={"fail": cell.fail})
+
+
+class Toy(Experiment):
+    prog, description, store_name, default_out = "toy", "A toy experiment.", "toy.sqlite", "runs/toy"
+    dask, compiles = False, False
+    runner = staticmethod(run_toy_cell)
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("--seeds", type=int, default=3)
+        parser.add_argument("--fail-seed", type=int, default=-1)
+
+    def configure(self, parser, args):
+        if args.seeds < 1:
+            parser.error(f"--seeds must be >= 1, got {args.seeds}")
+        return args.seeds
+
+    def cells(self, args, plan):
+        return [ToyCell(s, fail=s == args.fail_seed) for s in range(plan)]
+
+    def report(self, args, plan, cells, finished: Finished) -> None:
+        mine = sorted((finished.rows[c.key] for c in cells if c.key in finished.rows), key=lambda r: r.seed)
+        summary = {"seeds": [r.seed for r in mine], "best": [r.best_cost for r in mine], "ran": finished.run.ran}
+        (finished.out / "toy.json").write_text(json.dumps(summary))
+
+
+def _run(tmp_path, *flags) -> int:
+    return driver.main(Toy(), ["--out", str(tmp_path), "--jobs", "1", "--no-progress", *flags])
+
+
+def test_the_driver_runs_stores_and_reports(tmp_path):
+    assert _run(tmp_path) == 0
+    summary = json.loads((tmp_path / "toy.json").read_text())
+    assert summary["seeds"] == [0, 1, 2] and summary["ran"] == 3
+    assert len(read_rows(tmp_path / "toy.sqlite")) == 3
+    direct = run_toy_cell(ToyCell(1))
+    assert summary["best"][1] == direct.best_cost  # the stored row is the cell's own result
+
+
+def test_the_driver_refuses_a_full_store_without_resume_and_resumes_with_it(tmp_path, capsys):
+    assert _run(tmp_path, "--seeds", "2") == 0
+    assert _run(tmp_path, "--seeds", "3") == 2
+    assert "--resume" in capsys.readouterr().err
+    assert _run(tmp_path, "--seeds", "3", "--resume") == 0
+    summary = json.loads((tmp_path / "toy.json").read_text())
+    assert summary["ran"] == 1 and summary["seeds"] == [0, 1, 2]  # only the new seed ran
+    assert _run(tmp_path, "--seeds", "1", "--fresh") == 0
+    assert len(read_rows(tmp_path / "toy.sqlite")) == 1
+
+
+def test_a_failing_cell_exits_1_and_the_rest_are_reported(tmp_path, capsys):
+    assert _run(tmp_path, "--fail-seed", "1") == 1
+    assert "this cell fails on purpose" in capsys.readouterr().err
+    assert json.loads((tmp_path / "toy.json").read_text())["seeds"] == [0, 2]
+
+
+def test_bad_flags_exit_2_before_any_work(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        _run(tmp_path, "--seeds", "0")
+    assert exc.value.code == 2 and "--seeds must be >= 1" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        _run(tmp_path, "--jobs", "0")
+    assert exc.value.code == 2
+    assert not (tmp_path / "toy.sqlite").exists()
+
+
+def test_compare_cells_are_the_plan_of_its_flags(tmp_path):
+    from tuners.experiments import compare
+
+    args, plan = driver.parse(compare.EXPERIMENT, ["--tuners", "igwo,pso", "--seeds", "0-1", "--out", str(tmp_path)])
+    cells = compare.EXPERIMENT.cells(args, plan)
+    assert all(isinstance(c, CellSpec) for c in cells) and len(cells) == 4
+    assert {(c.tuner, c.seed) for c in cells} == {("igwo", 0), ("igwo", 1), ("pso", 0), ("pso", 1)}
