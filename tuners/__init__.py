@@ -9,6 +9,7 @@ Every tuner maps ``objective(X (n, d)) -> (n,)`` costs over ``bounds (d, 2)`` wi
 ``budget`` evaluations; see :class:`tuners.contract.base.Tuner`.
 """
 
+from tuners.algorithms.gradient import DiffTuneTuner, LBFGSBTuner
 from tuners.algorithms.gwo import GWO, IGWO
 from tuners.algorithms.pso import PSO
 from tuners.algorithms.reference import CMAES, DifferentialEvolution, RandomSearch, SobolSearch
@@ -67,7 +68,7 @@ def _optuna_cmaes(seed: int = 0, **options) -> Tuner:
     return OptunaCmaEsTuner(seed=seed, **options)
 
 
-for _cls in (IGWO, GWO, PSO, CMAES, DifferentialEvolution, RandomSearch, SobolSearch):
+for _cls in (IGWO, GWO, PSO, CMAES, DifferentialEvolution, RandomSearch, SobolSearch, LBFGSBTuner, DiffTuneTuner):
     register_tuner(_cls.name, _cls)
 register_tuner("ppo", _ppo)
 register_tuner("sac", _sac)

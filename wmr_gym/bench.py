@@ -7,6 +7,8 @@ repeats, the two timed alternately so that the machine's noise hits both):
 * milliseconds per episode of one ``WMRTrack-v0`` step (N = 1) and of the batched
   objective at N = 1, 20 and 300; one step's time split into the kernel alone, the
   controller's build and the rest;
+* the cost of one value and gradient (all d partials: :mod:`wmr_gym.gradients`) against a
+  plain rollout, at N = 1 and 20;
 * the compiled loop's thread scaling (numba threads 1 and all);
 * compile time: the first call in a fresh process with an empty numba cache, and
   the first call of a second process that finds the cache;
@@ -105,6 +107,18 @@ def single_episode_parts(task: str, sim: SimConfig, gains: np.ndarray, repeat: i
         "controller build": lambda: problem.build(g),
     }
     return _median_ms(fns, repeat)
+
+
+def gradient_cost(task: str, sim: SimConfig, gains: np.ndarray, repeat: int) -> list[tuple[int, float, float]]:
+    """[(N, ms of the plain objective, ms of value_and_grad)] per call at N = 1 and 20, timed alternately."""
+    obj = make_objective(task, sim=sim, backend="compiled")
+    inside = np.clip(gains, obj.bounds[:, 0], obj.bounds[:, 1])
+    out = []
+    for n in (1, 20):
+        x = inside[:n]
+        t = _median_ms({"plain": lambda x=x: obj(x), "grad": lambda x=x: obj.value_and_grad(x)}, repeat)
+        out.append((n, t["plain"], t["grad"]))
+    return out
 
 
 def thread_scaling(task: str, sim: SimConfig, gains: np.ndarray, repeat: int) -> list[tuple[int, int, float]]:
@@ -213,6 +227,9 @@ def main(argv=None) -> int:
         f"  env.step {parts['env.step']:.4f} = kernel alone {parts['kernel alone']:.4f} + controller build "
         f"(LQR solve, FOPID weights) {parts['controller build']:.4f} + the rest (checks, dispatch, result) {rest:.4f}"
     )
+    print("\nvalue and gradient (all partials, complex step) against a plain rollout, ms per call:")
+    for n, plain, grad in gradient_cost(args.task, sim, gains, repeat):
+        print(f"  N={n:<3} plain {plain:8.3f}  value_and_grad {grad:8.3f}  ratio {grad / plain:5.1f}x")
     print("\ncompiled loop, thread scaling (ms per episode):")
     for threads, n, ms in thread_scaling(args.task, sim, gains, repeat):
         print(f"  {threads} thread(s), N={n:<4} {ms:.4f}")

@@ -22,12 +22,30 @@ size only, never on the simulator backend, so both backends see the same K;
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
+
 import control
 import numpy as np
 
 from wmr_gym.jit import compiled_available, kernel
 
-__all__ = ["lqr_gain", "lqr_gains", "riccati_rows", "COMPILED_MAX_ROWS"]
+__all__ = ["lqr_gain", "lqr_gains", "lqr_gain_tangents", "riccati_rows", "skip_solve", "COMPILED_MAX_ROWS"]
+
+_SKIP_SOLVE = contextvars.ContextVar("wmrtrack_skip_riccati", default=False)
+
+
+@contextlib.contextmanager
+def skip_solve():
+    """Inside it, :func:`lqr_gains` returns zeros without solving: for controllers built only to read their
+    other constants (the gradient's stencil, :mod:`wmr_gym.gradients.rollout`, whose K comes from
+    :func:`lqr_gain_tangents`). Never around a simulation. Scoped to the context (thread- and task-safe)."""
+    token = _SKIP_SOLVE.set(True)
+    try:
+        yield
+    finally:
+        _SKIP_SOLVE.reset(token)
+
 
 #: Batches up to this many rows use the compiled solve when numba works.
 COMPILED_MAX_ROWS = 8
@@ -67,6 +85,8 @@ def lqr_gains(
         raise ValueError("Q weights must be finite and >= 0")
     if np.any(~np.isfinite(r_diag)) or np.any(r_diag <= 0):
         raise ValueError("R weights must be finite and > 0")
+    if _SKIP_SOLVE.get():
+        return np.zeros((q_diag.shape[0], b.shape[1], a.shape[0]))
     if compiled is None:
         compiled = q_diag.shape[0] <= COMPILED_MAX_ROWS and compiled_available()
     plant = _square_plant(a, b) if compiled else None
@@ -87,6 +107,38 @@ def lqr_gains(
                 except np.linalg.LinAlgError:
                     pass
     return k
+
+
+def lqr_gain_tangents(
+    a: np.ndarray, b: np.ndarray, r_diag: np.ndarray, k: np.ndarray, dq: np.ndarray, dr: np.ndarray
+) -> np.ndarray:
+    """Exact directional derivatives of K for diagonal weights: dK (N, D, m, n).
+
+    Differentiating the Riccati equation ``A^T P + P A - P B R^-1 B^T P + Q = 0`` along
+    ``(dQ, dR) = (diag(dq[i, d]), diag(dr[i, d]))`` gives the Lyapunov equation
+    ``Acl^T dP + dP Acl = -(dQ + K^T dR K)`` with ``Acl = A - B K`` (stable), and
+    ``K = R^-1 B^T P`` gives ``dK = R^-1 (B^T dP - dR K)``. One 16 x 16 Kronecker
+    system per run, solved for its D right-hand sides at once.
+
+    Parameters
+    ----------
+    a, b : (n, n), (n, m) the plant; r_diag : (N, m); k : (N, m, n) the gains of :func:`lqr_gains`;
+    dq : (N, D, n), dr : (N, D, m) the directions.
+    """
+    n = a.shape[0]
+    batch, dirs = dq.shape[0], dq.shape[1]
+    acl_t = np.swapaxes(a[None] - np.einsum("im,Nmj->Nij", b, k), 1, 2)  # (N, n, n)
+    eye = np.eye(n)
+    lyap = np.einsum("ik,Njl->Nijkl", eye, acl_t) + np.einsum("Nik,jl->Nijkl", acl_t, eye)
+    lyap = lyap.reshape(batch, n * n, n * n)  # row-major vec of Acl^T X + X Acl
+    rhs = -np.einsum("Nmi,NDm,Nmj->NDij", k, dr, k)
+    idx = np.arange(n)
+    rhs[:, :, idx, idx] -= dq
+    dp = np.linalg.solve(lyap, rhs.reshape(batch, dirs, n * n).transpose(0, 2, 1)).transpose(0, 2, 1)
+    dp = dp.reshape(batch, dirs, n, n)
+    dp = 0.5 * (dp + np.swapaxes(dp, 2, 3))
+    bt_dp = np.einsum("im,NDij->NDmj", b, dp)
+    return (bt_dp - dr[:, :, :, None] * k[:, None]) / r_diag[:, None, :, None]
 
 
 _SQUARE: dict[bytes, tuple | None] = {}

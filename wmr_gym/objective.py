@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from wmr_gym.constraints import Assessment, Constraints, assess_result, make_constraints
+from wmr_gym.controllers.registry import check_differentiable
 from wmr_gym.problem import TuningProblem, make_problem
 from wmr_gym.simulator import SimResult
 from wmr_gym.tasks.scenarios import Scenario, ScenarioDistribution, make_scenarios
@@ -85,6 +86,29 @@ class Objective:
         from wmr_gym.envs.vector import WMRTrackVectorEnv
 
         return WMRTrackVectorEnv(int(num_envs), problem=self.problem)
+
+    def value_and_grad(self, gains: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Costs (n,) and exact gradients (n, k) of (n, k) physical parameters, in the coordinates of ``__call__``.
+
+        The complex-step rollout of :mod:`wmr_gym.gradients.rollout` (docs/design.md §18): the costs are
+        those ``__call__`` returns; a run that diverges gets a zero gradient (``diverged`` of
+        :meth:`grad_info`). Only for a controller with ``spec.differentiable`` and without constraints.
+        """
+        info = self.grad_info(gains)
+        return info.cost, info.grad
+
+    def grad_info(self, gains: np.ndarray):
+        """:meth:`value_and_grad` with the divergence flags and the plain rollouts' result (a ``Gradient``)."""
+        from wmr_gym.gradients.rollout import value_and_grad
+
+        check_differentiable(self.problem.controller)
+        if type(self).__call__ is not Objective.__call__ or type(self).evaluate is not Objective.evaluate:
+            raise ValueError(f"value_and_grad: {type(self).__name__} redefines the cost, whose gradient is not known")
+        if self.constraints is not None:
+            raise ValueError("value_and_grad: the constrained fitness has no gradient here; drop the constraints")
+        g = self.problem.controller.check_params(gains, name="parameters")
+        seeds = [self.seed] * g.shape[0] if self.problem.plant.noisy else None
+        return value_and_grad(self.problem, g, seeds=seeds)
 
     def __call__(self, gains: np.ndarray) -> np.ndarray:
         if self.constraints is None:
@@ -168,6 +192,26 @@ class RobustObjective:
         seeds = [sc.noise_seed for sc in self.scenarios] * n if noisy else None
         ctrl = self.problem.build(np.repeat(g, k, axis=0))
         return self.problem.run(ctrl, seeds=seeds, plant=plants, initial_offset=offsets).cost.reshape(n, k)
+
+    def value_and_grad(self, gains: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Robust costs (n,) and their gradients (n, k): the mean of the K scenarios' gradients, or for the CVaR
+        the mean of the gradients of the worst ``ceil(alpha K)`` scenarios (a subgradient where two tie)."""
+        from wmr_gym.gradients.rollout import value_and_grad
+
+        check_differentiable(self.problem.controller)
+        g = self.problem.controller.check_params(gains, name="parameters")
+        n, k = g.shape[0], self.k
+        plants = [sc.plant for sc in self.scenarios] * n
+        offsets = np.tile(np.array([sc.initial_offset for sc in self.scenarios]), (n, 1))
+        seeds = [sc.noise_seed for sc in self.scenarios] * n if any(p.noisy for p in plants) else None
+        out = value_and_grad(self.problem, np.repeat(g, k, axis=0), seeds=seeds, plants=plants, offsets=offsets)
+        costs, grads = out.cost.reshape(n, k), out.grad.reshape(n, k, -1)
+        if self.risk == "mean":
+            return costs.mean(axis=1), grads.mean(axis=1)
+        worst = int(np.ceil(self.alpha * k))
+        idx = np.argsort(costs, axis=1, kind="stable")[:, -worst:]
+        picked = np.take_along_axis(grads, idx[:, :, None], axis=1)
+        return np.take_along_axis(costs, idx, axis=1).mean(axis=1), picked.mean(axis=1)
 
     def __call__(self, gains: np.ndarray) -> np.ndarray:
         costs = self.scenario_costs(gains)

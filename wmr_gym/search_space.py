@@ -87,6 +87,20 @@ class SearchSpace:
         """Actions in [-1, 1] of physical parameters; the inverse of :meth:`from_action`."""
         return 2.0 * self.to_unit(x) - 1.0
 
+    def unit_jacobian(self, x) -> np.ndarray:
+        """d x / d u at physical points x (..., k) (diagonal): ``hi - lo``, or ``x log(hi / lo)`` on a log scale.
+
+        A gradient in physical coordinates times this is the gradient in the unit box (the chain rule).
+        """
+        x = np.asarray(x, dtype=float)
+        lo, hi = self.bounds[:, 0], self.bounds[:, 1]
+        linear = np.broadcast_to(hi - lo, x.shape)
+        if not self.any_log:
+            return np.array(linear)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            logged = x * np.log(hi / lo)
+        return np.where(self.log, logged, linear)
+
 
 def make_search_space(names: Sequence[str], bounds, log_scale=None) -> SearchSpace:
     """A :class:`SearchSpace` from names, (k, 2) bounds and ``log_scale``: None, k bools, or parameter names."""

@@ -91,7 +91,7 @@ class BudgetedObjective:
     def remaining(self) -> int:
         return self.budget.remaining
 
-    def __call__(self, x: np.ndarray) -> np.ndarray:
+    def _check_points(self, x: np.ndarray) -> np.ndarray:
         x = np.asarray(x, dtype=float)
         if x.ndim != 2 or x.shape[1] != self.dim:
             raise ValueError(f"the tuner passed points of shape {x.shape}, expected (n, {self.dim})")
@@ -100,6 +100,37 @@ class BudgetedObjective:
             raise RuntimeError("the tuner evaluated points outside the bounds (a bug in the tuner)")
         if self.budget.remaining <= 0:
             raise BudgetExhausted
+        return x
+
+    @property
+    def has_gradient(self) -> bool:
+        """Whether the objective the points are scored by offers exact gradients (``value_and_grad``)."""
+        return callable(getattr(self.target, "value_and_grad", None))
+
+    def value_and_grad(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Costs (n,) and gradients (n, d) from the target's ``value_and_grad``: one evaluation a row.
+
+        The protocol (like ``native_vector_env``): an objective may offer ``value_and_grad(X) -> (costs,
+        grads)``; :attr:`has_gradient` says whether it does. Rows past the budget come back as +inf with a
+        zero gradient; a non-finite cost counts as +inf, a non-finite gradient is returned as it is (the
+        tuner decides). The target may raise ValueError (no gradient for this controller or objective).
+        """
+        x = self._check_points(x)
+        k = self.budget.take(x.shape[0])
+        costs, grads = np.full(x.shape[0], np.inf), np.zeros(x.shape)
+        if k:
+            try:
+                raw, g = self.target.value_and_grad(x[:k])
+            except Exception:
+                self.budget.used -= k  # nothing was evaluated
+                raise
+            costs[:k] = np.where(np.isfinite(raw), raw, np.inf)
+            grads[:k] = np.asarray(g, dtype=float).reshape(k, self.dim)
+            self.budget.record(x[:k], costs[:k])
+        return costs, grads
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        x = self._check_points(x)
         k = self.budget.take(x.shape[0])
         costs = np.full(x.shape[0], np.inf)
         if k:

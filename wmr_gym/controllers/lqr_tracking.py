@@ -7,7 +7,7 @@ import numpy as np
 from wmr_gym.config import ControllerConfig, RobotParams
 from wmr_gym.controllers.base import DynamicLaw, LawKernel
 from wmr_gym.jit import kernel
-from wmr_gym.lqr import lqr_gains
+from wmr_gym.lqr import lqr_gain_tangents, lqr_gains
 from wmr_gym.model import InverseDynamics, inverse_dynamics_step, wheel_speed_pair, wheel_speeds
 
 __all__ = ["LQRDynamics", "lqr_dynamics_step"]
@@ -40,6 +40,8 @@ class LQRDynamics(DynamicLaw):
         self.config = config
         self.inverse = InverseDynamics.of(robot)
         self.a, self.b = self.inverse.matrices
+        self.q_diag = np.atleast_2d(np.asarray(q_diag, dtype=float))
+        self.r_diag = np.atleast_2d(np.asarray(r_diag, dtype=float))
         self.k = lqr_gains(self.a, self.b, q_diag, r_diag)  # (n, 4, 4)
         self._filter_state: np.ndarray | None = None
 
@@ -63,6 +65,14 @@ class LQRDynamics(DynamicLaw):
         state = np.zeros((n, 12))
         state[:, :4] = x
         return LawKernel(lqr_dynamics_step, params, state)
+
+    #: The columns of :meth:`kernel`'s rows that hold K (row-major).
+    K_COLUMNS = slice(5, 21)
+
+    def gain_tangents(self, dq: np.ndarray, dr: np.ndarray) -> np.ndarray:
+        """dK (n, D, 16), row-major like :attr:`K_COLUMNS`, for D directions dQ = diag(dq), dR = diag(dr) (n, D, 4)."""
+        dk = lqr_gain_tangents(self.a, self.b, self.r_diag, self.k, dq, dr)
+        return dk.reshape(dk.shape[0], dk.shape[1], 16)
 
     def reference_state(self, command: np.ndarray) -> np.ndarray:
         """x_ref (n, 4) for commanded body speeds (n, 2)."""

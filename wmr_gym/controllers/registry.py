@@ -202,6 +202,15 @@ class ControllerSpec:
                 raise ValueError(f"{name} outside the bounds: {where}")
         return p
 
+    @property
+    def differentiable(self) -> bool:
+        """Whether ``value_and_grad`` gives this controller's exact gradient: tunable, and its default controller
+        has compiled laws (their complex twins are made from them: :mod:`wmr_gym.gradients.complex_step`)."""
+        if not self.tunable:
+            return False
+        ctrl = self.controller(np.array(self.default)[None])
+        return ctrl.kernels(dt=0.02, horizon=1.0, x=np.zeros((1, 4))) is not None
+
     def controller(self, params, robot: RobotParams | None = None, config: ControllerConfig | None = None):
         """The batched :class:`Controller` of (n, k) parameters (checked first)."""
         return self.build(self.check_params(params), robot or RobotParams(), config or ControllerConfig())
@@ -231,3 +240,13 @@ def controller_spec(name: str | ControllerSpec) -> ControllerSpec:
     if not isinstance(name, str) or name not in _REGISTRY:
         raise ValueError(f"unknown controller {name!r}; available controllers: {list(available_controllers())}")
     return _REGISTRY[name]
+
+
+def check_differentiable(spec) -> None:
+    """ValueError naming the differentiable controllers when ``spec`` has no exact gradient."""
+    if not spec.differentiable:
+        ok = [name for name in available_controllers() if controller_spec(name).differentiable]
+        raise ValueError(
+            f"controller {spec.name!r} has no exact gradient (its laws have no compiled form, or it is not tuned); "
+            f"differentiable controllers: {', '.join(ok)}"
+        )

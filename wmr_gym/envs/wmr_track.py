@@ -139,7 +139,7 @@ class WMRTrackEnv(gym.Env):
              controller_config=None, sim=None, bounds=None, initial_offset=None,
              task_kwargs=None, render_mode=None, problem=None,
              scenarios=None, contexts=None, split="train", backend=None, constraints=None,
-             log_scale=None)
+             log_scale=None, gradient=False)
     ```
 
     * ``task``: a registered task name (``wmr_gym.available_tasks()``) or a Task.
@@ -167,6 +167,11 @@ class WMRTrackEnv(gym.Env):
       dict of its fields: contextual tuning (see Observation Space); ``split``
       ``"train"`` (default) or ``"test"`` (the held-out contexts).
 
+    * ``gradient``: ``True`` adds ``info["gradient"]`` (d cost / d parameters, physical,
+      exact: :mod:`wmr_gym.gradients`) and ``info["action_gradient"]`` (d cost / d action;
+      0 where the action was clipped); plain episodes only (no scenarios, contexts or
+      constraints), and a differentiable controller (``spec.differentiable``).
+
     ``gym.make_vec("WMRTrack-v0", num_envs=N)`` returns :class:`WMRTrackVectorEnv`,
     which simulates N gain vectors in one batched pass.
     """
@@ -193,6 +198,7 @@ class WMRTrackEnv(gym.Env):
         backend: str | None = None,
         constraints=None,
         log_scale=None,
+        gradient: bool = False,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; valid: {self.metadata['render_modes']}")
@@ -220,6 +226,7 @@ class WMRTrackEnv(gym.Env):
         self.constraints = make_constraints(constraints)
         self.render_mode = render_mode
         self.episodes = EpisodeSource(self.problem, scenarios, contexts, split)
+        self.gradient = self._check_gradient(gradient, scenarios, contexts)
         self.param_names = self.problem.controller.param_names
         self.action_space = spaces.Box(-1.0, 1.0, (self.problem.dim,), dtype=np.float32)
         n_obs = len(CONTEXT_FEATURES) if self.episodes.contextual else len(FEATURE_NAMES)
@@ -239,6 +246,8 @@ class WMRTrackEnv(gym.Env):
         a, clipped = check_action(action, self.action_space.shape, self.param_names)
         gains = self.problem.space.from_action(a)[None, :]
         episode_seed = int(self.np_random.integers(2**63 - 1))
+        if self.gradient:
+            return self._step_with_gradient(gains, clipped, episode_seed)
         result = self.episodes.run(gains, [self.context], [episode_seed], record=self.render_mode is not None)
         self._traces = result.traces
         judged = self.assess(result)
@@ -249,6 +258,29 @@ class WMRTrackEnv(gym.Env):
         if self.context is not None:
             info["context"] = self.context
         return self._obs.copy(), reward, True, False, info
+
+    def _check_gradient(self, gradient: bool, scenarios, contexts) -> bool:
+        if gradient and (scenarios is not None or contexts is not None or self.constraints is not None):
+            raise ValueError("gradient=True needs plain episodes: no scenarios, contexts or constraints")
+        if gradient:
+            from wmr_gym.controllers.registry import check_differentiable
+
+            check_differentiable(self.problem.controller)
+        return bool(gradient)
+
+    def _step_with_gradient(self, gains: np.ndarray, clipped: np.ndarray, episode_seed: int):
+        """One episode with ``info["gradient"]`` (d cost / d gains) and ``info["action_gradient"]`` (d cost / d a)."""
+        from wmr_gym.gradients.rollout import value_and_grad
+
+        seeds = [episode_seed] if self.problem.plant.noisy else None
+        out = value_and_grad(self.problem, gains, seeds=seeds)
+        result = out.result
+        self._traces = None
+        info = step_info(result, 0, gains, clipped[None, :], self.param_names)
+        info["gradient"] = out.grad[0].copy()
+        dx_da = 0.5 * self.problem.space.unit_jacobian(gains[0])
+        info["action_gradient"] = np.where(clipped, 0.0, out.grad[0] * dx_da)  # a clipped action does not move x
+        return self._obs.copy(), -float(result.cost[0]), True, False, info
 
     def assess(self, result: SimResult) -> Assessment:
         """A batch of runs judged against the env's constraints (none: fitness is the cost)."""
