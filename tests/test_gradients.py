@@ -166,3 +166,15 @@ def test_a_non_finite_gradient_stops_the_run_cleanly_with_its_best_point():
     result = make_tuner("difftune", seed=0).minimize(Poisoned(), np.tile([-1.0, 1.0], (2, 1)), 50)
     assert "non-finite gradient" in result.extra["stopped"] and result.evaluations == 4
     assert np.isfinite(result.best_cost) and result.best_x is not None
+
+
+def test_without_restarts_a_gradient_tuner_makes_one_descent_and_leaves_the_rest():
+    def bowl(x):
+        return ((x - 0.3) ** 2).sum(axis=1)
+
+    one = make_tuner("gradient", seed=0, restarts=0).minimize(bowl, np.tile([-1.0, 1.0], (3, 1)), 500)
+    many = make_tuner("gradient", seed=0).minimize(bowl, np.tile([-1.0, 1.0], (3, 1)), 500)
+    assert one.extra["restarts"] == 0 and one.evaluations < 500
+    assert many.evaluations == 500 and many.extra["restarts"] > 0
+    with pytest.raises(ValueError, match="restarts"):
+        make_tuner("difftune", restarts=-2)

@@ -9,7 +9,8 @@ one measured trajectory and the model). Without one (ask/tell with no objective,
 constrained objective, a plain function) they take central differences through the
 asks, counted in the budget: 2d + 1 evaluations a gradient.
 
-A non-finite gradient stops the run cleanly (``extra["stopped"]``), the best point kept.
+A non-finite exact gradient stops the run cleanly (``extra["stopped"]``), the best point kept; a
+non-finite cost inside a finite-difference stencil ends that descent, and the next starts elsewhere.
 """
 
 from __future__ import annotations
@@ -33,6 +34,10 @@ __all__ = ["GradientTuner", "LBFGSBTuner", "DiffTuneTuner", "NonFiniteGradient"]
 FD_STEP = 1e-6
 
 
+class _EndDescent(Exception):
+    """The current descent cannot go on (a non-finite cost inside a finite-difference stencil)."""
+
+
 class NonFiniteGradient(Exception):
     """A gradient with NaN or inf entries: the run stops, its best point kept."""
 
@@ -41,11 +46,12 @@ class GradientTuner(Tuner):
     """What both gradient tuners share: the unit box, the exact gradient or its fallback, restarts."""
 
     def _start_point(self, f: BudgetedObjective, bounds: np.ndarray, restart: int) -> np.ndarray:
-        """The first start is the warm start's first row (if any), else the box's centre; then uniform draws."""
+        """The first start is the warm start's first row (if any); every other start a uniform draw."""
         lo, width = bounds[:, 0], bounds[:, 1] - bounds[:, 0]
-        if restart == 0:
-            return (f.x0[0] - lo) / width if f.x0 is not None else np.full(bounds.shape[0], 0.5)
-        return self.rng.random(bounds.shape[0])
+        u = self.rng.random(bounds.shape[0])
+        if restart == 0 and f.x0 is not None:
+            return (f.x0[0] - lo) / width
+        return u
 
     def _value_and_grad(self, f: BudgetedObjective, bounds: np.ndarray, u: np.ndarray) -> tuple[float, np.ndarray]:
         """Cost and unit-box gradient at u (one evaluation if exact, else 2d + 1 through the asks)."""
@@ -68,17 +74,20 @@ class GradientTuner(Tuner):
         if not np.all(np.isfinite(costs)):
             if f.remaining <= 0:  # the budget ended inside the stencil: the run is over, its best kept
                 raise BudgetExhausted
-            raise NonFiniteGradient("a finite-difference gradient met a non-finite cost")
+            raise _EndDescent  # a non-finite cost near u: this descent ends, the next starts elsewhere
         span = np.maximum(np.diag(up - down), 1e-300)
         return float(costs[0]), (costs[1 : d + 1] - costs[d + 1 :]) / span
 
     def _minimize(self, f: BudgetedObjective, bounds: np.ndarray) -> dict[str, Any]:
         self._no_exact = False
         restarts, stopped, descents = 0, None, []
+        limit = self.options["restarts"]
         try:
-            while f.remaining > 0:
-                steps = self._descent(f, bounds, self._start_point(f, bounds, restarts))
-                descents.append(steps)
+            while f.remaining > 0 and (limit < 0 or restarts <= limit):
+                try:
+                    descents.append(self._descent(f, bounds, self._start_point(f, bounds, restarts)))
+                except _EndDescent:
+                    pass
                 restarts += 1
         except NonFiniteGradient as exc:
             stopped = str(exc)
@@ -94,19 +103,26 @@ class GradientTuner(Tuner):
         """One local descent from u0 until it converges or the budget ends; returns its evaluations."""
         raise NotImplementedError
 
+    def _check_options(self, options: dict[str, Any]) -> None:
+        r = options["restarts"]
+        if not isinstance(r, (int, np.integer)) or isinstance(r, bool) or r < -1:
+            raise ValueError(f"option 'restarts' must be an integer >= 0 (or -1: as many as fit), got {r!r}")
+
 
 class LBFGSBTuner(GradientTuner):
     """L-BFGS-B (scipy's) in the unit box with exact gradients, restarted from uniform points until the budget ends.
 
-    The first start is the centre of the box (or the warm start's first row). A descent ends when scipy's
-    L-BFGS-B converges (``ftol``, ``gtol``) or after ``maxiter`` iterations; the next starts from a uniform
-    point. Options: ``ftol`` (1e-12: the costs are small, ~1e-4), ``gtol`` (1e-10), ``maxiter`` (200).
+    Every start is a uniform point (the first one the warm start's first row, if given). A descent ends
+    when scipy's L-BFGS-B converges (``ftol``, ``gtol``) or after ``maxiter`` iterations; the next starts
+    from a new point. Options: ``ftol`` (1e-12: the costs are small, ~1e-4), ``gtol`` (1e-10), ``maxiter``
+    (200), ``restarts`` (-1: as many as the budget allows; 0: one descent, the rest of the budget unspent).
     """
 
     name = "gradient"
-    defaults: ClassVar[dict[str, Any]] = {"ftol": 1e-12, "gtol": 1e-10, "maxiter": 200}
+    defaults: ClassVar[dict[str, Any]] = {"ftol": 1e-12, "gtol": 1e-10, "maxiter": 200, "restarts": -1}
 
     def _check_options(self, options: dict[str, Any]) -> None:
+        super()._check_options(options)
         check_float_option(options, "ftol", 0.0, 1.0)
         check_float_option(options, "gtol", 0.0, 1.0)
         check_int_option(options, "maxiter", 1)
@@ -130,13 +146,15 @@ class DiffTuneTuner(GradientTuner):
     ``u <- clip(u - s, 0, 1)`` with ``s = lr * g / J`` (the gradient of log J, so that one learning rate
     fits costs of any scale), its norm clipped at ``max_step`` (DiffTune clips its steps so that one bad
     gradient cannot throw the gains away). A descent restarts from a uniform point after ``patience`` steps
-    without a relative improvement of 1e-6. Options: ``lr`` (0.05), ``max_step`` (0.1), ``patience`` (10).
+    without a relative improvement of 1e-6. Options: ``lr`` (0.05), ``max_step`` (0.1), ``patience`` (10),
+    ``restarts`` (-1: as many as the budget allows).
     """
 
     name = "difftune"
-    defaults: ClassVar[dict[str, Any]] = {"lr": 0.05, "max_step": 0.1, "patience": 10}
+    defaults: ClassVar[dict[str, Any]] = {"lr": 0.05, "max_step": 0.1, "patience": 10, "restarts": -1}
 
     def _check_options(self, options: dict[str, Any]) -> None:
+        super()._check_options(options)
         check_float_option(options, "lr", 1e-9, 1e3)
         check_float_option(options, "max_step", 1e-9, 10.0)
         check_int_option(options, "patience", 1)
