@@ -7,41 +7,14 @@ import pytest
 import wmr_gym
 from tuners import make_tuner
 from wmr_gym.controllers.registry import controller_spec
+from wmr_gym.gradients.oracle import interior_points, relative_errors
 from wmr_gym.objective import make_robust_objective
 
 DIFFERENTIABLE = ("lqr_fopid", "kanayama_lqr", "integral_backstepping", "bsc_fopid", "pid_lqr")
 
 
-def oracle(f, x: np.ndarray, rel: float = 1e-4) -> np.ndarray:
-    """Fourth-order central differences of the plain cost, step ``rel * max(1, |x_j|)``.
-
-    The step balances the stencil's truncation error (O(h^4) times the fifth derivative) against rounding
-    (~1e-16 * cost / h): at 1e-4 both stay near 1e-9 relative for these costs, where a second-order
-    stencil at 1e-6 leaves ~1e-6 (tried: median 1e-7 against 2e-9).
-    """
-    d = x.size
-    out = np.empty(d)
-    for j in range(d):
-        h = rel * max(1.0, abs(x[j]))
-        e = np.zeros(d)
-        e[j] = h
-        pts = np.stack([x + 2 * e, x + e, x - e, x - 2 * e])
-        c = f(pts)
-        out[j] = (-c[0] + 8 * c[1] - 8 * c[2] + c[3]) / (12 * h)
-    return out
-
-
 def interior(obj, n: int, seed: int) -> np.ndarray:
-    lo, hi = obj.bounds[:, 0], obj.bounds[:, 1]
-    return lo + (0.2 + 0.6 * np.random.default_rng(seed).random((n, obj.dim))) * (hi - lo)
-
-
-def relative_errors(obj, x: np.ndarray, grad: np.ndarray) -> np.ndarray:
-    errs = []
-    for i in range(x.shape[0]):
-        ref = oracle(obj, x[i])
-        errs.extend(np.abs(ref - grad[i]) / np.maximum(np.abs(ref), 1e-300))
-    return np.array(errs)
+    return interior_points(obj.bounds, n, seed)
 
 
 def test_the_gradient_of_the_paper_controller_matches_the_oracle():
@@ -94,9 +67,13 @@ def test_value_and_grad_refuses_what_it_cannot_differentiate():
     fixed = wmr_gym.make_objective("circle", controller="paper_gains")
     with pytest.raises(ValueError, match="differentiable controllers: lqr_fopid"):
         fixed.value_and_grad(np.array(fixed.problem.controller.default)[None])
-    limited = wmr_gym.make_objective("circle", constraints={"peak_torque": 10.0})
-    with pytest.raises(ValueError, match="constrained"):
-        limited.value_and_grad(interior(limited, 1, 0))
+    class Scaled(wmr_gym.Objective):
+        def __call__(self, gains):
+            return 2.0 * super().__call__(gains)
+
+    scaled = Scaled(wmr_gym.make_problem("circle"))
+    with pytest.raises(ValueError, match="redefines the cost"):
+        scaled.value_and_grad(interior(scaled, 1, 0))
     obj = wmr_gym.make_objective("circle")
     bad = interior(obj, 1, 0)
     bad[0, 3] = 1.5  # lambda outside [0, 1]
@@ -178,3 +155,46 @@ def test_without_restarts_a_gradient_tuner_makes_one_descent_and_leaves_the_rest
     assert many.evaluations == 500 and many.extra["restarts"] > 0
     with pytest.raises(ValueError, match="restarts"):
         make_tuner("difftune", restarts=-2)
+
+
+def test_the_plant_sensitivity_matches_differences_of_the_plant_factors():
+    from wmr_gym import PAPER_GAINS
+    from wmr_gym.gradients.rollout import PLANT_FACTORS, plant_sensitivity
+
+    obj = wmr_gym.make_objective("circle")
+    g = np.asarray(PAPER_GAINS)[None]
+    slope = plant_sensitivity(obj.problem, g)[0]
+    for j, name in enumerate(PLANT_FACTORS):
+        h = 1e-4
+        up = wmr_gym.make_objective("circle", plant={name: 1 + h})(g)[0]
+        down = wmr_gym.make_objective("circle", plant={name: 1 - h})(g)[0]
+        assert slope[j] == pytest.approx((up - down) / (2 * h), rel=1e-6), name
+
+
+@pytest.mark.parametrize("handling", ["feasibility", "penalty"])
+def test_the_constrained_fitness_has_the_oracle_gradient_on_both_sides_of_the_limit(handling):
+    limits = {"limits": {"peak_torque": 80.0}, "handling": handling}  # these points peak at 78.8-81.1 N m
+    obj = wmr_gym.make_objective("circle", constraints=limits, sim={"dt": 0.05})
+    x = interior(obj, 12, seed=3)
+    judged = obj.assess(x)
+    fitness, grad = obj.value_and_grad(x)
+    np.testing.assert_array_equal(fitness, judged.fitness)
+    clear = np.abs(judged.result.peak_torque / 80.0 - 1.0) > 0.002  # the stencil stays on one side
+    assert judged.feasible[clear].any() and (~judged.feasible[clear]).any()
+    # an infeasible run's fitness carries the ceiling (~2), whose rounding in the oracle (~1e-11) swamps the
+    # entries that are truly 0 (the peak at the first sample does not depend on the kinematic gains)
+    errs = relative_errors(obj, x[clear], grad[clear], floor=1e-3)
+    assert np.median(errs) <= 1e-6 and errs.max() <= 1e-3, (np.median(errs), errs.max())
+
+
+def test_a_log_scaled_view_passes_the_gradient_through_the_chain_rule():
+    from wmr_gym.search_space import search_view
+
+    names = wmr_gym.make_objective("circle").param_names
+    obj = wmr_gym.make_objective("circle", log_scale=names[5:], sim={"dt": 0.05})
+    view = search_view(obj)
+    u = np.random.default_rng(4).uniform(0.2, 0.8, (2, len(names)))
+    cost, grad = view.target.value_and_grad(u)
+    np.testing.assert_array_equal(cost, view.target(u))
+    errs = relative_errors(view.target, u, grad)
+    assert np.median(errs) <= 1e-6 and errs.max() <= 1e-3

@@ -88,24 +88,30 @@ class Objective:
         return WMRTrackVectorEnv(int(num_envs), problem=self.problem)
 
     def value_and_grad(self, gains: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Costs (n,) and exact gradients (n, k) of (n, k) physical parameters, in the coordinates of ``__call__``.
+        """What ``__call__`` returns (n,) and its exact gradient (n, k), in the same physical coordinates.
 
-        The complex-step rollout of :mod:`wmr_gym.gradients.rollout` (docs/design.md §18): the costs are
-        those ``__call__`` returns; a run that diverges gets a zero gradient (``diverged`` of
-        :meth:`grad_info`). Only for a controller with ``spec.differentiable`` and without constraints.
+        The complex-step rollout of :mod:`wmr_gym.gradients.rollout` (docs/design.md §18). Under constraints,
+        the fitness and its gradient (:func:`~wmr_gym.gradients.rollout.fitness_gradient`). A run that
+        diverges gets a zero gradient (``diverged`` of :meth:`grad_info`). Only for a controller with
+        ``spec.differentiable``.
         """
         info = self.grad_info(gains)
-        return info.cost, info.grad
+        if self.constraints is None:
+            return info.cost, info.grad
+        from wmr_gym.gradients.rollout import fitness_gradient
+
+        worst = self.problem.sim.worst_tracking_cost
+        fitness = assess_result(info.result, self.constraints, worst).fitness
+        return fitness, fitness_gradient(info, self.constraints, worst)
 
     def grad_info(self, gains: np.ndarray):
-        """:meth:`value_and_grad` with the divergence flags and the plain rollouts' result (a ``Gradient``)."""
+        """The tracking cost's value and gradient with the divergence flags, the metrics' gradients and the
+        plain rollouts' result (a :class:`wmr_gym.gradients.rollout.Gradient`)."""
         from wmr_gym.gradients.rollout import value_and_grad
 
         check_differentiable(self.problem.controller)
         if type(self).__call__ is not Objective.__call__ or type(self).evaluate is not Objective.evaluate:
             raise ValueError(f"value_and_grad: {type(self).__name__} redefines the cost, whose gradient is not known")
-        if self.constraints is not None:
-            raise ValueError("value_and_grad: the constrained fitness has no gradient here; drop the constraints")
         g = self.problem.controller.check_params(gains, name="parameters")
         seeds = [self.seed] * g.shape[0] if self.problem.plant.noisy else None
         return value_and_grad(self.problem, g, seeds=seeds)

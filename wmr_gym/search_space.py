@@ -133,10 +133,7 @@ class SearchView:
         self.space = space
         self.unit = space.any_log
         self.bounds = np.tile([0.0, 1.0], (space.dim, 1)) if self.unit else np.array(space.bounds)
-        self.target = self._unit_target if self.unit else objective
-
-    def _unit_target(self, u: np.ndarray) -> np.ndarray:
-        return self.objective(self.to_physical(u))
+        self.target = UnitTarget(self) if self.unit else objective
 
     def to_physical(self, x) -> np.ndarray:
         """Physical parameters of points in the tuner's coordinates."""
@@ -147,6 +144,25 @@ class SearchView:
     def to_search(self, x) -> np.ndarray:
         """The tuner's coordinates of physical parameters (a warm start, say)."""
         return self.space.to_unit(x) if self.unit else np.asarray(x, dtype=float)
+
+
+class UnitTarget:
+    """The objective on the unit box of a log-scaled space: ``target(U)``, and ``value_and_grad(U)`` by the chain
+    rule (``d/du = d/dx * dx/du``, :meth:`SearchSpace.unit_jacobian`) when the objective has one."""
+
+    def __init__(self, view: SearchView) -> None:
+        self.view = view
+
+    def __call__(self, u: np.ndarray) -> np.ndarray:
+        return self.view.objective(self.view.to_physical(u))
+
+    def value_and_grad(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        inner = getattr(self.view.objective, "value_and_grad", None)
+        if inner is None:
+            raise ValueError(f"{type(self.view.objective).__name__} offers no gradient")
+        x = self.view.to_physical(u)
+        cost, grad = inner(x)
+        return cost, grad * self.view.space.unit_jacobian(x)
 
 
 def search_view(objective) -> SearchView:

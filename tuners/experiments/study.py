@@ -78,13 +78,30 @@ class Preset:
         return task in self.only.get(budget, (task,))
 
 
+#: Why a method has a cap on its budget (a cell above it is listed as not run, with this reason).
+CAP_REASONS: dict[str, str] = {
+    "tpe": "its own compute",
+    "gradient": "a value and gradient costs 8-20 plain episodes of compute",
+    "difftune": "a value and gradient costs 8-20 plain episodes of compute",
+}
+
 PRESETS: dict[str, Preset] = {
-    "quick": Preset("quick", (100, 300), {100: 3, 300: 3}, tasks=("s_shape", "robust"), robust_k=4, test_k=8),
+    "quick": Preset(
+        "quick",
+        (100, 300),
+        {100: 3, 300: 3},
+        tasks=("s_shape", "robust"),
+        robust_k=4,
+        test_k=8,
+        caps={"gradient": 100, "difftune": 100},
+    ),
     "full": Preset(
         "full",
         (300, 1000, 3000, 10000, 30000),
         {300: 30, 1000: 30, 3000: 30, 10000: 10, 30000: 5},
-        caps={"tpe": 1000},  # TPE's own compute: ~28 s per 1,000 trials in 11-D, growing with the trials
+        # TPE's own compute: ~28 s per 1,000 trials in 11-D, growing with the trials; the gradient tuners' episodes
+        # cost 8-20 plain ones of compute (a value and gradient: docs/design.md §18) and converge within hundreds
+        caps={"tpe": 1000, "gradient": 3000, "difftune": 3000},
         only={30000: ("s_shape", "wide_s_shape")},
     ),
 }
@@ -151,7 +168,7 @@ def study_cells(preset: Preset, *, frozen: bool = True) -> tuple[list[StudyCell]
                 if budget < minimum:
                     skipped.append(Skipped(method, task, budget, f"below its minimum budget of {minimum}"))
                 elif cap is not None and budget > cap:
-                    skipped.append(Skipped(method, task, budget, f"above its cap of {cap} (its own compute)"))
+                    skipped.append(Skipped(method, task, budget, f"above its cap of {cap} ({CAP_REASONS[method]})"))
                 else:
                     cells += [
                         StudyCell(method, task, s, budget, options, preset.robust_k, preset.test_k)

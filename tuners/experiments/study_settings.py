@@ -18,6 +18,7 @@ from typing import Any
 __all__ = [
     "METHODS",
     "RL_METHODS",
+    "GRADIENT_METHODS",
     "UNAVAILABLE",
     "CANDIDATES",
     "SEARCH",
@@ -28,8 +29,12 @@ __all__ = [
 ]
 
 #: The study's methods, metaheuristics and reference optimisers first, then the RL agents.
-METHODS: tuple[str, ...] = ("igwo", "gwo", "pso", "cma", "de", "ngopt", "tpe", "random", "ppo", "sac", "td3")
+#: The gradient tuners (docs/design.md §18) come last: they joined after the settings search.
+METHODS: tuple[str, ...] = (
+    "igwo", "gwo", "pso", "cma", "de", "ngopt", "tpe", "random", "ppo", "sac", "td3", "gradient", "difftune",
+)  # fmt: skip
 RL_METHODS: tuple[str, ...] = ("ppo", "sac", "td3")
+GRADIENT_METHODS: tuple[str, ...] = ("gradient", "difftune")
 #: Methods the issue names that cannot run here, and why (none since NGOpt's shim, tuners.algorithms.ngopt).
 UNAVAILABLE: dict[str, str] = {}
 
@@ -57,6 +62,8 @@ CANDIDATES: dict[str, tuple[dict[str, Any], ...]] = {
     "ppo": ({}, {"learning_rate": 3e-4}, {"net_arch": (64, 64)}, {"learning_rate": 3e-4, "net_arch": (64, 64)}),
     "sac": ({}, {"ent_coef": 0.01}, {"ent_coef": 0.01, "gradient_steps": 16}, {"ent_coef": 0.001}),
     "td3": ({}, {"action_noise": 0.1}, {"gradient_steps": 16}, {"learning_rate": 3e-4, "net_arch": (256, 256)}),
+    "gradient": ({}, {"maxiter": 50}, {"ftol": 1e-9}, {"restarts": 0}),
+    "difftune": ({}, {"lr": 0.02}, {"lr": 0.2}, {"max_step": 0.3}),
 }
 
 #: The search's winners on SEARCH (``python -m tuners.study --search``, 2026-12-17, 1,068 s wall on 2 cores; its
@@ -73,6 +80,8 @@ FROZEN: dict[str, dict[str, Any]] = {
     "ppo": {"learning_rate": 3e-4, "net_arch": (64, 64)},
     "sac": {},
     "td3": {},
+    "gradient": {},  # not searched (they joined after the search): their defaults
+    "difftune": {},
 }
 
 #: The first search's winners (2026-12-14, on SEARCH_PAPER; docs/results/study_search.md); ngopt was not in it.

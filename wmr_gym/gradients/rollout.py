@@ -25,12 +25,13 @@ the derivative of the branch it is on. Nothing is NaN.
 from __future__ import annotations
 
 import contextlib
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from wmr_gym.gradients.complex_step import complex_loop
-from wmr_gym.loops.layout import ACC_ALIVE, ACC_EFFORT, ACC_SQ, ACC_WIDTH, REC_WIDTH
+from wmr_gym.loops.layout import ACC_ALIVE, ACC_EFFORT, ACC_PEAK_U, ACC_PEAK_X, ACC_SQ, ACC_WIDTH, REC_WIDTH
 from wmr_gym.lqr import skip_solve
 
 __all__ = ["Gradient", "value_and_grad", "STEP", "FD_STEP"]
@@ -43,12 +44,31 @@ FD_STEP = 1e-6
 
 @dataclass(frozen=True)
 class Gradient:
-    """The value and gradient of a batch: ``cost`` (n,), ``grad`` (n, d), ``diverged`` (n,) (gradient 0 there)."""
+    """The value and gradient of a batch: ``cost`` (n,), ``grad`` (n, d), ``diverged`` (n,) (gradient 0 there),
+    ``metric_grads`` {metric: (n, d)} the gradients of the constraint metrics (peaks, effort), ``result`` the
+    plain rollouts' SimResult."""
 
     cost: np.ndarray
     grad: np.ndarray
     diverged: np.ndarray
-    result: object  # the plain rollouts' SimResult
+    result: object
+    metric_grads: dict
+
+
+def _metric_slopes(acc: np.ndarray, steps: np.ndarray) -> dict[str, np.ndarray]:
+    """d metric (n * d,) of every constraint metric, from the complex accumulators; a peak's is its argmax's."""
+
+    def peak(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return np.where(a.real >= b.real, a.imag, b.imag) / STEP
+
+    u = acc[:, ACC_PEAK_U : ACC_PEAK_U + 4]
+    return {
+        "peak_force": peak(u[:, 0], u[:, 1]),
+        "peak_torque": peak(u[:, 2], u[:, 3]),
+        "peak_speed": acc[:, ACC_PEAK_X].imag / STEP,
+        "peak_turn_rate": acc[:, ACC_PEAK_X + 1].imag / STEP,
+        "effort": acc[:, ACC_EFFORT].imag / (4 * steps) / STEP,
+    }
 
 
 @dataclass(frozen=True)
@@ -144,6 +164,7 @@ def value_and_grad(problem, theta: np.ndarray, *, seeds=None, plants=None, offse
     """
     n, d = theta.shape
     result = problem.run(problem.build(theta), seeds=seeds, plant=plants, initial_offset=offsets)
+    t0 = time.perf_counter()
     batch, (refs, ints, reals, scal, plant, act, noise) = _complex_inputs(problem, n, d, seeds, plants, offsets)
     kin, dyn, (dkp, dks, ddp, dds) = constant_tangents(problem, theta, batch)
 
@@ -163,4 +184,73 @@ def value_and_grad(problem, theta: np.ndarray, *, seeds=None, plants=None, offse
     alive = acc[:, ACC_ALIVE].real != 0.0
     grad = np.where(alive & np.isfinite(slope), slope, 0.0).reshape(n, d)
     grad[result.diverged] = 0.0
-    return Gradient(cost=result.cost, grad=grad, diverged=result.diverged.copy(), result=result)
+    metric_grads = {}
+    for name, m in _metric_slopes(acc, steps).items():
+        g = np.where(alive & np.isfinite(m), m, 0.0).reshape(n, d)
+        g[result.diverged] = 0.0
+        metric_grads[name] = g
+    if problem.clock is not None:  # the derivative's simulation is the simulator's time too (the study's clock)
+        problem.clock.seconds += time.perf_counter() - t0
+    return Gradient(result.cost, grad, result.diverged.copy(), result, metric_grads)
+
+
+#: The plant parameters whose error :func:`plant_sensitivity` differentiates (factors on the nominal robot).
+PLANT_FACTORS = ("mass_factor", "inertia_factor", "friction_factor")
+
+
+def plant_sensitivity(problem, theta: np.ndarray, factors: tuple[str, ...] = PLANT_FACTORS) -> np.ndarray:
+    """d cost / d factor (n, F) at the problem's plant, for fixed controller parameters ``theta`` (n, d).
+
+    The controller keeps its nominal model; only the simulated plant moves (a model error). The plant's packed
+    step (exp(a h), phi, B: :class:`wmr_gym.model.PlantStep`) is differentiated in each factor by a central
+    difference (step 1e-6, a per-run constant), the 3,000 steps by the complex step.
+    """
+    from dataclasses import replace
+
+    from wmr_gym.simulator import plant_step
+
+    n, f = theta.shape[0], len(factors)
+    if problem.plant.noisy:
+        raise ValueError("plant_sensitivity: a noisy plant has no gradient here; use a noise-free plant")
+    batch, (refs, ints, reals, scal, plant, act, noise) = _complex_inputs(problem, n, f, None, None, None)
+    dt, h = batch.dt, 1e-6
+    tangents = []
+    for name in factors:
+        value = getattr(problem.plant, name)
+        up = plant_step(problem.robot, replace(problem.plant, **{name: value + h}), dt).packed(1)[0]
+        down = plant_step(problem.robot, replace(problem.plant, **{name: value - h}), dt).packed(1)[0]
+        tangents.append((up - down) / (2 * h))
+    plant_c = plant.astype(np.complex128) + 1j * STEP * np.tile(np.array(tangents), (n, 1))
+    kin, dyn = _kernels(problem.build(np.repeat(theta, f, axis=0)), batch)
+    acc = np.zeros((n * f, ACC_WIDTH), dtype=np.complex128)
+    rec = np.zeros((n * f, 0, REC_WIDTH), dtype=np.complex128)
+    loop = complex_loop(kin.step, dyn.step)
+    c = np.complex128
+    loop(kin.params.astype(c), kin.state.astype(c), dyn.params.astype(c), dyn.state.astype(c), refs.astype(c),
+         ints, reals.astype(c), scal, plant_c, act, noise, acc, rec)  # fmt: skip
+    steps = np.broadcast_to(batch.run_steps, (n * f,)).astype(float)
+    w = np.asarray(problem.sim.mse_weights)
+    slope = ((acc[:, ACC_SQ : ACC_SQ + 3] / steps[:, None]) @ w + problem.sim.effort_weight * acc[:, ACC_EFFORT]
+             / (4 * steps)).imag / STEP  # fmt: skip
+    alive = acc[:, ACC_ALIVE].real != 0.0
+    return np.where(alive, slope, 0.0).reshape(n, f)
+
+
+def fitness_gradient(out: Gradient, constraints, worst_cost: float) -> np.ndarray:
+    """The gradient (n, d) of the constrained fitness (:mod:`wmr_gym.constraints`) where it is differentiable.
+
+    Feasibility (Deb): a feasible run's is the cost's; an infeasible run's is that of ``ceiling + violation``,
+    the sum over the violated limits of d metric / limit. Penalty: the product rule on
+    ``cost (1 + w violation)``. At a limit (violation exactly 0) the feasible side's is taken.
+    """
+    from wmr_gym.constraints import assess_result
+
+    judged = assess_result(out.result, constraints, worst_cost)
+    dv = np.zeros_like(out.grad)
+    for j, (name, limit) in enumerate(constraints.limits):
+        violated = judged.violations[:, j] > 0
+        dv += np.where(violated[:, None], out.metric_grads[name] / limit, 0.0)
+    if constraints.handling == "feasibility":
+        return np.where((judged.violation > 0)[:, None], dv, out.grad)
+    w = constraints.penalty_weight
+    return out.grad * (1.0 + w * judged.violation)[:, None] + judged.cost[:, None] * w * dv
