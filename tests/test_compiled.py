@@ -61,8 +61,11 @@ def both(make, *args, **kwargs):
     return make(*args, backend="compiled", **kwargs), make(*args, backend="numpy", **kwargs)
 
 
+COMPILED = [n for n in available_controllers() if controller_spec(n).compiled]
+
+
 @pytest.mark.parametrize("task", ["s_shape", "circle", "figure8"])
-@pytest.mark.parametrize("name", available_controllers())
+@pytest.mark.parametrize("name", COMPILED)
 def test_backends_agree_for_every_controller_and_task(name, task):
     fast, ref = both(make_objective, task, controller=name)
     params = random_params(name, 5, seed=len(name))
@@ -243,7 +246,7 @@ def test_kernels_pass_with_numba_bounds_checking(tmp_path):
         import numpy as np, wmr_gym
         from wmr_gym import PlantOptions, make_objective, available_controllers, controller_spec
         from wmr_gym.objective import make_robust_objective
-        for name in available_controllers():
+        for name in [n for n in available_controllers() if controller_spec(n).compiled]:
             b = np.array(controller_spec(name).bounds)
             p = b[:, 0] + np.random.default_rng(0).random((3, b.shape[0])) * (b[:, 1] - b[:, 0])
             for backend in ("compiled", "numpy"):
@@ -256,7 +259,7 @@ def test_kernels_pass_with_numba_bounds_checking(tmp_path):
     env = {**os.environ, "NUMBA_BOUNDSCHECK": "1", "NUMBA_CACHE_DIR": str(tmp_path)}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=900)
     assert out.returncode == 0, out.stderr[-3000:]
-    assert len(out.stdout.splitlines()) == 7  # the built-in controllers (a fresh process)
+    assert len(out.stdout.splitlines()) == 7  # the built-in compiled controllers (a fresh process)
 
 
 def test_wmr_gym_registers_every_controller_of_the_paper_comparison():

@@ -67,6 +67,7 @@ def test_value_and_grad_refuses_what_it_cannot_differentiate():
     fixed = wmr_gym.make_objective("circle", controller="paper_gains")
     with pytest.raises(ValueError, match="differentiable controllers: lqr_fopid"):
         fixed.value_and_grad(np.array(fixed.problem.controller.default)[None])
+
     class Scaled(wmr_gym.Objective):
         def __call__(self, gains):
             return 2.0 * super().__call__(gains)

@@ -13,6 +13,7 @@ integral_backstepping 11  integral action on Kanayama's errors (after [11]) + LQ
 bsc_fopid          13     backstepping kinematics + a FOPID per velocity channel (after [5])
 pid_lqr            9      the hybrid with lambda = mu = 0 (D^0 = identity)
 pid_lqr_integer    9      the hybrid with lambda = mu = 1 (a true PID)
+nmpc               6      a nonlinear MPC on the same plant (CasADi, the ``mpc`` extra; numpy backend only)
 ================== ====== =============================================================
 """
 
@@ -158,5 +159,28 @@ _SPECS = (
     ),
 )
 
-for _spec in _SPECS:
+
+def _nmpc(p, robot, config):
+    from wmr_gym.controllers.nmpc import NMPCController
+
+    return NMPCController(p, robot, config)
+
+
+def _nmpc_spec() -> ControllerSpec:
+    from wmr_gym.controllers.nmpc import NMPC_BOUNDS, NMPC_DEFAULT, NMPC_PARAMS
+
+    return ControllerSpec(
+        name="nmpc",
+        label="nonlinear MPC (CasADi)",
+        description="Multiple-shooting NMPC on the simulator's own plant, 10 samples ahead; its weights are tuned.",
+        param_names=NMPC_PARAMS,
+        bounds=NMPC_BOUNDS,
+        default=NMPC_DEFAULT,
+        domain=("[0, inf)",) * len(NMPC_PARAMS),
+        build=_nmpc,
+        log_scale=NMPC_PARAMS,
+    )
+
+
+for _spec in (*_SPECS, _nmpc_spec()):
     register_controller(_spec)

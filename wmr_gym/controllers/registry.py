@@ -203,13 +203,19 @@ class ControllerSpec:
         return p
 
     @property
-    def differentiable(self) -> bool:
-        """Whether ``value_and_grad`` gives this controller's exact gradient: tunable, and its default controller
-        has compiled laws (their complex twins are made from them: :mod:`wmr_gym.gradients.complex_step`)."""
-        if not self.tunable:
+    def compiled(self) -> bool:
+        """Whether the controller runs in the compiled loop (its laws have compiled forms); else numpy only."""
+        try:
+            ctrl = self.controller(np.array(self.default)[None])
+        except ImportError:  # an optional dependency missing (the NMPC's CasADi)
             return False
-        ctrl = self.controller(np.array(self.default)[None])
         return ctrl.kernels(dt=0.02, horizon=1.0, x=np.zeros((1, 4))) is not None
+
+    @property
+    def differentiable(self) -> bool:
+        """Whether ``value_and_grad`` gives this controller's exact gradient: tunable, and compiled (the complex
+        twins of its laws are made from their compiled forms: :mod:`wmr_gym.gradients.complex_step`)."""
+        return self.tunable and self.compiled
 
     def controller(self, params, robot: RobotParams | None = None, config: ControllerConfig | None = None):
         """The batched :class:`Controller` of (n, k) parameters (checked first)."""

@@ -50,6 +50,8 @@ def numpy_loop(controller: Controller, batch: Batch, sim: SimConfig, *, record: 
     n_steps, ragged = t.size, batch.ragged
     pose, x = batch.pose0.copy(), batch.x0.copy()
     controller.reset(dt=batch.dt, horizon=n_steps * batch.dt, pose=pose, x=x)
+    if hasattr(controller, "preview"):  # a controller that plans ahead (an MPC) gets the reference samples
+        controller.preview(refs)
     sq, effort = np.zeros((n, 3)), np.zeros(n)
     peak_u, peak_x = np.zeros((n, 4)), np.zeros((n, 2))
     alive = np.ones(n, dtype=bool)

@@ -1,0 +1,134 @@
+"""The nonlinear MPC on the simulator's own plant: its model, its solve against an independent one, its loop."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import wmr_gym
+from wmr_gym.config import RobotParams
+from wmr_gym.controllers.registry import controller_spec
+from wmr_gym.model import PlantStep, dynamics_matrices
+from wmr_gym.simulator import reference_samples, sample_times, simulate
+from wmr_gym.tasks.trajectories import make_task
+
+casadi = pytest.importorskip("casadi")
+from wmr_gym.controllers.nmpc import (  # noqa: E402
+    NMPC_DEFAULT,
+    NMPCController,
+    NMPCProblem,
+    NMPCSettings,
+    plant_step_function,
+)
+
+DT, N = 0.02, 10
+
+
+def test_the_prediction_model_is_the_simulators_step():
+    a, b = dynamics_matrices(RobotParams())
+    plant = PlantStep(np.diag(a), b, DT)
+    f = plant_step_function(RobotParams(), DT)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        pose, x, u = rng.normal(size=(1, 3)), rng.normal(size=(1, 4)), rng.normal(size=(1, 4)) * 20
+        new_pose, new_x = plant(pose, x, u)
+        got = np.asarray(f(np.r_[pose[0], x[0]], u[0])).ravel()
+        np.testing.assert_allclose(got, np.r_[new_pose[0], new_x[0]], rtol=1e-13, atol=1e-15)
+    straight = np.asarray(f(np.r_[0.0, 0.0, 0.3, 0.2, 0.0, 4.0, 4.0], np.zeros(4))).ravel()  # dtheta = 0: no 0/0
+    assert np.all(np.isfinite(straight)) and straight[0] == pytest.approx(0.2 * DT * np.cos(0.3))
+
+
+def _single_shooting_first_move(s0, ref, w, bound):
+    """The same OCP by scipy's SLSQP over the inputs alone, the plant rolled out by PlantStep: an independent solve."""
+    from scipy.optimize import minimize
+
+    a, b = dynamics_matrices(RobotParams())
+    step = PlantStep(np.diag(a), b, DT)
+
+    def cost(flat):
+        u = flat.reshape(N, 4) * bound
+        pose, x, c = s0[None, :3].copy(), s0[None, 3:].copy(), 0.0
+        for k in range(N):
+            pose, x = step(pose, x, u[k][None])
+            c += w[3] * (u[k, 0] ** 2 + u[k, 1] ** 2) + w[4] * (u[k, 2] ** 2 + u[k, 3] ** 2)
+            e = pose[0] - ref[k + 1, :3]
+            c += (w[5] if k + 1 == N else 1.0) * (w[0] * (e[0] ** 2 + e[1] ** 2) + w[1] * e[2] ** 2)
+            c += w[2] * ((x[0, 0] - ref[k + 1, 3]) ** 2 + (x[0, 1] - ref[k + 1, 4]) ** 2)
+        return c
+
+    res = minimize(cost, np.zeros(4 * N), method="SLSQP", bounds=[(-1, 1)] * (4 * N),
+                   options={"maxiter": 500, "ftol": 1e-14})  # fmt: skip
+    assert res.success, res.message
+    return res.x.reshape(N, 4)[0] * bound
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("solver", ["sqp_qrqp", "ipopt"])
+def test_the_first_move_matches_an_independent_solve_on_sampled_states(solver):
+    settings = NMPCSettings(horizon=N, solver=solver, torque_limit=20.0, force_limit=30.0)
+    problem = NMPCProblem(RobotParams(), DT, settings)
+    task = make_task("circle")
+    refs = np.asarray(reference_samples(task, DT, sample_times(task.duration, DT).size))
+    w, rng = np.array(NMPC_DEFAULT), np.random.default_rng(0)
+    for _ in range(3):
+        k0 = int(rng.integers(0, 900))
+        ref = refs[k0 : k0 + N + 1].copy()
+        ref[:, 2] = np.unwrap(ref[:, 2])
+        s0 = np.r_[ref[0, :3] + rng.normal(0, 0.02, 3), ref[0, 3], ref[0, 4], 0.0, 0.0]
+        s0[5:] = [(s0[3] - 0.135 * s0[4]) / 0.05, (s0[3] + 0.135 * s0[4]) / 0.05]
+        u, _, ok, _ = problem.solve(s0, ref, w, np.concatenate([np.tile(s0, N + 1), np.zeros(4 * N)]))
+        assert ok
+        independent = _single_shooting_first_move(s0, ref, w, settings.input_bounds())
+        np.testing.assert_allclose(u, independent, rtol=0, atol=1e-4 * np.abs(independent).max())
+
+
+def test_nmpc_tracks_a_short_task_better_than_the_papers_gains_within_its_limits(short_task):
+    task = short_task
+    ctrl = NMPCController(np.array(NMPC_DEFAULT)[None], settings=NMPCSettings(horizon=N, torque_limit=20.0))
+    result = simulate(ctrl, task, backend="numpy")
+    paper = simulate(wmr_gym.controllers.HybridController.from_gains(np.asarray(wmr_gym.PAPER_GAINS)[None]), task)
+    assert result.cost[0] < paper.cost[0] and not result.diverged[0]
+    assert result.peak_torque[0] <= 20.0 + 1e-6  # a hard constraint of every solve
+    stats = ctrl.stats[0].summary()
+    assert stats["solves"] == sample_times(task.duration, DT).size and stats["failures"] == 0
+    assert 0 < stats["ms_mean"] <= stats["ms_p95"] <= stats["ms_max"]
+
+
+def test_nmpc_is_a_registered_numpy_only_controller_and_refuses_bad_settings():
+    spec = controller_spec("nmpc")
+    assert not spec.compiled and not spec.differentiable and spec.tunable
+    with pytest.raises(ValueError, match="no compiled form"):
+        wmr_gym.make_objective("circle", controller="nmpc", backend="compiled")(np.array(spec.default)[None])
+    with pytest.raises(ValueError, match="horizon must be an integer >= 1"):
+        NMPCSettings(horizon=0)
+    with pytest.raises(ValueError, match="unknown NMPC solver"):
+        NMPCSettings(solver="acados")
+    with pytest.raises(ValueError, match="torque_limit"):
+        NMPCSettings(torque_limit=-1.0)
+    with pytest.raises(ValueError, match="domain"):
+        wmr_gym.make_objective("circle", controller="nmpc")(-np.ones((1, 6)))
+
+
+def test_without_casadi_the_nmpc_names_the_extra():
+    code = (
+        "import sys; sys.modules['casadi'] = None\n"
+        "import numpy as np, wmr_gym\n"
+        "from wmr_gym.controllers.registry import controller_spec\n"
+        "assert not controller_spec('nmpc').compiled\n"
+        "try:\n"
+        "    wmr_gym.make_objective('circle', controller='nmpc')(np.array(controller_spec('nmpc').default)[None])\n"
+        "except ImportError as exc:\n"
+        "    print(exc)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "pip install -e '.[mpc]'" in out.stdout
+
+
+def test_a_failed_solve_applies_the_previous_plan_and_is_counted(short_task):
+    task = short_task
+    ctrl = NMPCController(np.array(NMPC_DEFAULT)[None], settings=NMPCSettings(horizon=N, max_iter=1, solver="ipopt"))
+    result = simulate(ctrl, task, backend="numpy")
+    stats = ctrl.stats[0].summary()
+    assert stats["failures"] > 0 and np.isfinite(result.cost[0])
