@@ -58,16 +58,15 @@ def test_bad_flags_exit_2_with_a_message_before_any_work(argv, message, capsys):
 
 def test_cells_below_a_minimum_or_above_a_cap_are_reported_not_run():
     cells, skipped = study.study_cells(study.PRESETS["quick"])
-    below = {(s.method, s.budget) for s in skipped if "below its minimum" in s.reason}
-    above = {(s.method, s.budget) for s in skipped if "above its cap of 100" in s.reason}
-    assert below == {("sac", 100), ("td3", 100)} and above == {("gradient", 300), ("difftune", 300)}
-    assert all("below its minimum budget of 265" in s.reason for s in skipped if s.method in ("sac", "td3"))
-    assert all("value and gradient" in s.reason for s in skipped if s.method in ("gradient", "difftune"))
+    assert {(s.method, s.budget) for s in skipped} == {("sac", 100), ("td3", 100)}
+    assert all("below its minimum budget of 265" in s.reason for s in skipped)
+    assert not {c.method for c in cells} & {"gradient", "difftune"}  # the quick preset leaves them out
     assert not [c for c in cells if c.method in ("sac", "td3") and c.budget == 100]
     full_cells, full_skipped = study.study_cells(study.PRESETS["full"])
     assert {s.budget for s in full_skipped if s.method == "tpe"} == {3000, 10000, 30000}
     assert {c.budget for c in full_cells if c.method == "tpe"} == {300, 1000}
     assert {c.budget for c in full_cells if c.method == "gradient"} == {300, 1000, 3000}
+    assert all("value and gradient" in s.reason for s in full_skipped if s.method in ("gradient", "difftune"))
     per_budget = {b: len({c.seed for c in full_cells if c.budget == b and c.method == "igwo"}) for b in (300, 30000)}
     assert per_budget == {300: 30, 30000: 5}
     assert len({c.key for c in full_cells}) == len(full_cells)
@@ -158,10 +157,19 @@ def test_the_quick_preset_runs_in_under_3_minutes_and_resumes(tmp_path):
                     "unseen robust scenarios", "## Cells not run"):  # fmt: skip
         assert section in text
     assert "sac, s_shape, 100: below its minimum budget of 265" in text
-    # tasks x (methods x budgets, less SAC's and TD3's below their minimum and the gradient tuners' above their cap)
-    runs = 2 * (len(METHODS) * 2 - 4)
+    # tasks x (methods x budgets, less SAC's and TD3's below their minimum), without the gradient tuners
+    runs = 2 * ((len(METHODS) - 2) * 2 - 2)
     assert len((out / "study.csv").read_text().splitlines()) == 1 + runs
     for name in ("budget_s_shape.png", "budget_robust.png", "profiles_300.png", "ecdf_s_shape_300.png"):
         assert (out / name).stat().st_size > 5_000
     again = subprocess.run([*cmd, "--resume"], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0 and f"({3 * runs} already stored)" in again.stdout
+
+
+@pytest.mark.parametrize("task", ["s_shape", "wide_s_shape"])
+def test_a_gradient_tuner_gets_exact_gradients_in_a_study_cell(task):
+    """On the paper's box and on the wide box (log scales, a force limit under Deb's rules) alike."""
+    cell = study.StudyCell("gradient", task, 0, 12, {}, test_k=2)
+    row = study.run_study_cell(cell)
+    assert row.evaluations == 12 and row.extra["gradient"] == "exact"
+    assert row.extra["sim_seconds"] > 0 and np.isfinite(row.best_cost)

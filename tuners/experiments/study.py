@@ -37,6 +37,7 @@ from tuners.experiments.study_settings import (
     CANDIDATES,
     FROZEN,
     FROZEN_PAPER,
+    GRADIENT_METHODS,
     METHODS,
     RL_METHODS,
     SEARCH,
@@ -86,14 +87,15 @@ CAP_REASONS: dict[str, str] = {
 }
 
 PRESETS: dict[str, Preset] = {
+    # a pipeline check in under 3 minutes: without the gradient tuners, whose robust cells take 12 s each
     "quick": Preset(
         "quick",
         (100, 300),
         {100: 3, 300: 3},
+        methods=tuple(m for m in METHODS if m not in GRADIENT_METHODS),
         tasks=("s_shape", "robust"),
         robust_k=4,
         test_k=8,
-        caps={"gradient": 100, "difftune": 100},
     ),
     "full": Preset(
         "full",
