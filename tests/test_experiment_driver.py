@@ -117,3 +117,16 @@ def test_compare_cells_are_the_plan_of_its_flags(tmp_path):
     cells = compare.EXPERIMENT.cells(args, plan)
     assert all(isinstance(c, CellSpec) for c in cells) and len(cells) == 4
     assert {(c.tuner, c.seed) for c in cells} == {("igwo", 0), ("igwo", 1), ("pso", 0), ("pso", 1)}
+
+
+def test_a_row_records_the_checkouts_git_revision():
+    import subprocess
+    from pathlib import Path
+
+    from tuners.harness.provenance import provenance
+
+    root = Path(__file__).resolve().parents[1]
+    head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True)
+    if head.returncode != 0:
+        pytest.skip("not a git checkout")
+    assert provenance()["git_revision"] == head.stdout.strip()

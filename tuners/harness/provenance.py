@@ -23,7 +23,7 @@ __all__ = ["provenance", "fingerprint", "PACKAGES"]
 
 #: Distributions whose versions are recorded (the project's own is "wmrtrack").
 PACKAGES = ("numpy", "scipy", "gymnasium", "stable-baselines3", "torch", "numba", "wmrtrack")
-_ROOT = Path(__file__).resolve().parents[1]
+_ROOT = Path(__file__).resolve().parents[2]  # the checkout (tuners/harness/ is two levels down)
 
 
 def _version(dist: str) -> str | None:
