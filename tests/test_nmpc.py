@@ -132,3 +132,13 @@ def test_a_failed_solve_applies_the_previous_plan_and_is_counted(short_task):
     result = simulate(ctrl, task, backend="numpy")
     stats = ctrl.stats[0].summary()
     assert stats["failures"] > 0 and np.isfinite(result.cost[0])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("task", ["s_shape", "circle", "figure8"])
+def test_nmpc_tracks_every_task_better_than_the_papers_published_gains(task):
+    """Started on the reference, no limits (the issue's check); the README's table has the ratios."""
+    ctrl = NMPCController(np.array(NMPC_DEFAULT)[None])
+    result = simulate(ctrl, make_task(task), backend="numpy")
+    paper = wmr_gym.make_objective(task)(np.asarray(wmr_gym.PAPER_GAINS)[None])[0]
+    assert result.cost[0] < paper / 100 and ctrl.stats[0].failures == 0
