@@ -142,3 +142,17 @@ def test_nmpc_tracks_every_task_better_than_the_papers_published_gains(task):
     result = simulate(ctrl, make_task(task), backend="numpy")
     paper = wmr_gym.make_objective(task)(np.asarray(wmr_gym.PAPER_GAINS)[None])[0]
     assert result.cost[0] < paper / 100 and ctrl.stats[0].failures == 0
+
+
+def test_the_env_carries_the_nmpc_solve_statistics_in_info(short_task):
+    import gymnasium as gym
+
+    env = gym.make("WMRTrack-v0", task=short_task, controller="nmpc")
+    env.reset(seed=0)
+    _, reward, _, _, info = env.step(np.zeros(6))
+    solver = info["solver"]
+    assert solver["solves"] == sample_times(short_task.duration, DT).size and solver["failures"] == 0
+    assert 0 < solver["ms_mean"] <= solver["ms_p95"] <= solver["ms_max"] and solver["iterations_mean"] >= 1
+    assert (
+        np.isfinite(reward) and "solver" not in gym.make("WMRTrack-v0", task=short_task).unwrapped.step(np.zeros(11))[4]
+    )

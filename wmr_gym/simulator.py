@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import weakref
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property, lru_cache
 
 import numpy as np
@@ -114,7 +114,9 @@ class SimResult:
     up to the divergence; diverged (n,) bool; diverge_time (n,) s (the duration
     where not diverged);
     peak_torque (n,) N m; peak_force (n,) N; peak_speed (n,) m/s; peak_turn_rate
-    (n,) rad/s; traces (or None).
+    (n,) rad/s; traces (or None); controller_stats: per run, what a controller that
+    solves online reports of its solves (the NMPC's solve times, iterations and
+    failures: :class:`wmr_gym.controllers.nmpc.SolveStats`), or None.
     """
 
     cost: np.ndarray
@@ -127,6 +129,7 @@ class SimResult:
     peak_speed: np.ndarray
     peak_turn_rate: np.ndarray
     traces: Traces | None = None
+    controller_stats: tuple[dict, ...] | None = None
 
     def __len__(self) -> int:
         return int(self.cost.shape[0])
@@ -145,6 +148,7 @@ class SimResult:
             peak_speed=self.peak_speed[idx],
             peak_turn_rate=self.peak_turn_rate[idx],
             traces=None if self.traces is None else self.traces.take(idx),
+            controller_stats=None if self.controller_stats is None else tuple(self.controller_stats[i] for i in idx),
         )
 
 
@@ -420,7 +424,11 @@ def simulate(
                 out = None  # the kernel could not be built: warned once, numpy from here on
     if out is None:
         out = numpy_loop(controller, batch, sim, record=record)
-    return batch_result(out, batch, sim)
+    result = batch_result(out, batch, sim)
+    stats = getattr(controller, "stats", None)  # a controller that solves online (the NMPC) reports its solves
+    if stats:
+        result = replace(result, controller_stats=tuple(s.summary() for s in stats))
+    return result
 
 
 _MAX_CACHED_BATCHES = 16  # per task

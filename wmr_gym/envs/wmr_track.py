@@ -44,6 +44,13 @@ def step_info(
     result: SimResult, i: int, gains: np.ndarray, clipped: np.ndarray, names: tuple[str, ...]
 ) -> dict[str, Any]:
     """The info dict of run i of a batch (``names``: the controller's parameters)."""
+    info = _step_info(result, i, gains, clipped, names)
+    if result.controller_stats is not None:  # the NMPC's solves: ms_mean, ms_p95, ms_max, iterations, failures
+        info["solver"] = dict(result.controller_stats[i])
+    return info
+
+
+def _step_info(result: SimResult, i: int, gains: np.ndarray, clipped: np.ndarray, names) -> dict[str, Any]:
     return {
         "cost": float(result.cost[i]),
         "mse": result.mse[i].copy(),

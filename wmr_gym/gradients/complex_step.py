@@ -10,8 +10,10 @@ the rewrite takes the branch of the real part: a one-sided derivative).
 The rewrite is made from the float kernels' own source (``ast``), so no law is
 written a second time by hand:
 
-* ``math.cos(x)`` and the other ``math`` calls become their numpy twins (numba's
-  ``np.cos`` takes complex scalars); ``math.atan2`` the complex-step-safe ``_cs_atan2``;
+* ``math.cos``, ``sin``, ``atan``, ``exp`` (and ``np.cos``, ``np.sin``, ``np.arctan``, ``np.exp``)
+  become first-order twins, ``f(x + iy) = f(x) + i y f'(x)``: exact for the step's y ~ 1e-30 and one real
+  evaluation of f and f' each; ``math.atan2`` the complex-step-safe ``_cs_atan2``; the other ``math``
+  calls their numpy twins (numba's ``np.tan`` and the like take complex scalars);
 * every operand of a comparison is taken by its real part (``_re``), and so are
   ``int(...)`` and the modulo's divisor, so every branch is the float kernel's;
 * ``abs``, ``max`` and ``min`` choose by the real part (``_cs_abs`` keeps the sign

@@ -176,7 +176,7 @@ def value_and_grad(problem, theta: np.ndarray, *, seeds=None, plants=None, offse
     loop = complex_loop(kin.step, dyn.step)
     loop(lift(kin.params, dkp), lift(kin.state, dks), lift(dyn.params, ddp), lift(dyn.state, dds),
          refs.astype(np.complex128), ints, reals.astype(np.complex128), scal, plant, act, noise, acc, rec)  # fmt: skip
-    steps = np.repeat(np.broadcast_to(batch.run_steps, (n * d,)), 1).astype(float)
+    steps = np.broadcast_to(batch.run_steps, (n * d,)).astype(float)
     mse = acc[:, ACC_SQ : ACC_SQ + 3] / steps[:, None]
     effort = acc[:, ACC_EFFORT] / (4 * steps)
     w = np.asarray(problem.sim.mse_weights)
