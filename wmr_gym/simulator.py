@@ -424,11 +424,13 @@ def simulate(
                 out = None  # the kernel could not be built: warned once, numpy from here on
     if out is None:
         out = numpy_loop(controller, batch, sim, record=record)
-    result = batch_result(out, batch, sim)
-    stats = getattr(controller, "stats", None)  # a controller that solves online (the NMPC) reports its solves
-    if stats:
-        result = replace(result, controller_stats=tuple(s.summary() for s in stats))
-    return result
+    return _with_controller_stats(batch_result(out, batch, sim), controller)
+
+
+def _with_controller_stats(result: SimResult, controller: Controller) -> SimResult:
+    """The result with what a controller that solves online (the NMPC) reports of its solves, per run."""
+    stats = getattr(controller, "stats", None)
+    return replace(result, controller_stats=tuple(s.summary() for s in stats)) if stats else result
 
 
 _MAX_CACHED_BATCHES = 16  # per task
