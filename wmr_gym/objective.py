@@ -191,13 +191,16 @@ class RobustObjective:
     def scenario_costs(self, gains: np.ndarray) -> np.ndarray:
         """Costs (n, K) of n gain vectors in each scenario."""
         g = self.problem.controller.check_params(gains, name="parameters")
-        n, k = g.shape[0], self.k
+        plants, offsets, seeds = self._scenario_runs(g.shape[0])
+        ctrl = self.problem.build(np.repeat(g, self.k, axis=0))
+        return self.problem.run(ctrl, seeds=seeds, plant=plants, initial_offset=offsets).cost.reshape(-1, self.k)
+
+    def _scenario_runs(self, n: int) -> tuple[list, np.ndarray, list | None]:
+        """Plants, initial offsets and noise seeds of n candidates x K scenarios (candidate-major)."""
         plants = [sc.plant for sc in self.scenarios] * n
         offsets = np.tile(np.array([sc.initial_offset for sc in self.scenarios]), (n, 1))
-        noisy = any(p.noisy for p in plants)
-        seeds = [sc.noise_seed for sc in self.scenarios] * n if noisy else None
-        ctrl = self.problem.build(np.repeat(g, k, axis=0))
-        return self.problem.run(ctrl, seeds=seeds, plant=plants, initial_offset=offsets).cost.reshape(n, k)
+        seeds = [sc.noise_seed for sc in self.scenarios] * n if any(p.noisy for p in plants) else None
+        return plants, offsets, seeds
 
     def value_and_grad(self, gains: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Robust costs (n,) and their gradients (n, k): the mean of the K scenarios' gradients, or for the CVaR
@@ -207,9 +210,7 @@ class RobustObjective:
         check_differentiable(self.problem.controller)
         g = self.problem.controller.check_params(gains, name="parameters")
         n, k = g.shape[0], self.k
-        plants = [sc.plant for sc in self.scenarios] * n
-        offsets = np.tile(np.array([sc.initial_offset for sc in self.scenarios]), (n, 1))
-        seeds = [sc.noise_seed for sc in self.scenarios] * n if any(p.noisy for p in plants) else None
+        plants, offsets, seeds = self._scenario_runs(n)
         out = value_and_grad(self.problem, np.repeat(g, k, axis=0), seeds=seeds, plants=plants, offsets=offsets)
         costs, grads = out.cost.reshape(n, k), out.grad.reshape(n, k, -1)
         if self.risk == "mean":
@@ -217,7 +218,7 @@ class RobustObjective:
         worst = int(np.ceil(self.alpha * k))
         idx = np.argsort(costs, axis=1, kind="stable")[:, -worst:]
         picked = np.take_along_axis(grads, idx[:, :, None], axis=1)
-        return np.take_along_axis(costs, idx, axis=1).mean(axis=1), picked.mean(axis=1)
+        return cvar(costs, self.alpha), picked.mean(axis=1)
 
     def __call__(self, gains: np.ndarray) -> np.ndarray:
         costs = self.scenario_costs(gains)

@@ -18,6 +18,7 @@ not edited (``docs/design.md``, "Adding a controller").
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from collections.abc import Callable
@@ -202,9 +203,11 @@ class ControllerSpec:
                 raise ValueError(f"{name} outside the bounds: {where}")
         return p
 
-    @property
+    @functools.cached_property
     def compiled(self) -> bool:
-        """Whether the controller runs in the compiled loop (its laws have compiled forms); else numpy only."""
+        """Whether the controller runs in the compiled loop (its laws have compiled forms); else numpy only.
+
+        Found once per spec by building its default controller (cached: ``value_and_grad`` asks on every call)."""
         try:
             ctrl = self.controller(np.array(self.default)[None])
         except ImportError:  # an optional dependency missing (the NMPC's CasADi)

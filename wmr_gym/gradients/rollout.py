@@ -55,6 +55,12 @@ class Gradient:
     metric_grads: dict
 
 
+def _cost_slope(acc: np.ndarray, steps: np.ndarray, sim) -> np.ndarray:
+    """d cost of each complex run from its accumulators (the cost of :func:`wmr_gym.cost.tracking_cost`)."""
+    mse = acc[:, ACC_SQ : ACC_SQ + 3] / steps[:, None]
+    return (mse @ np.asarray(sim.mse_weights) + sim.effort_weight * acc[:, ACC_EFFORT] / (4 * steps)).imag / STEP
+
+
 def _metric_slopes(acc: np.ndarray, steps: np.ndarray) -> dict[str, np.ndarray]:
     """d metric (n * d,) of every constraint metric, from the complex accumulators; a peak's is its argmax's."""
 
@@ -177,10 +183,7 @@ def value_and_grad(problem, theta: np.ndarray, *, seeds=None, plants=None, offse
     loop(lift(kin.params, dkp), lift(kin.state, dks), lift(dyn.params, ddp), lift(dyn.state, dds),
          refs.astype(np.complex128), ints, reals.astype(np.complex128), scal, plant, act, noise, acc, rec)  # fmt: skip
     steps = np.broadcast_to(batch.run_steps, (n * d,)).astype(float)
-    mse = acc[:, ACC_SQ : ACC_SQ + 3] / steps[:, None]
-    effort = acc[:, ACC_EFFORT] / (4 * steps)
-    w = np.asarray(problem.sim.mse_weights)
-    slope = (mse @ w + problem.sim.effort_weight * effort).imag / STEP
+    slope = _cost_slope(acc, steps, problem.sim)
     alive = acc[:, ACC_ALIVE].real != 0.0
     grad = np.where(alive & np.isfinite(slope), slope, 0.0).reshape(n, d)
     grad[result.diverged] = 0.0
@@ -228,10 +231,7 @@ def plant_sensitivity(problem, theta: np.ndarray, factors: tuple[str, ...] = PLA
     c = np.complex128
     loop(kin.params.astype(c), kin.state.astype(c), dyn.params.astype(c), dyn.state.astype(c), refs.astype(c),
          ints, reals.astype(c), scal, plant_c, act, noise, acc, rec)  # fmt: skip
-    steps = np.broadcast_to(batch.run_steps, (n * f,)).astype(float)
-    w = np.asarray(problem.sim.mse_weights)
-    slope = ((acc[:, ACC_SQ : ACC_SQ + 3] / steps[:, None]) @ w + problem.sim.effort_weight * acc[:, ACC_EFFORT]
-             / (4 * steps)).imag / STEP  # fmt: skip
+    slope = _cost_slope(acc, np.broadcast_to(batch.run_steps, (n * f,)).astype(float), problem.sim)
     alive = acc[:, ACC_ALIVE].real != 0.0
     return np.where(alive, slope, 0.0).reshape(n, f)
 
