@@ -19,7 +19,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from baselines import reproduce
-from tuners.experiments import bbob, compare, contextual, limits, pareto, robust
+from tuners.experiments import bbob, compare, contextual, limits, pareto, robust, transfer
 
 RUN_FLAGS = ["--jobs", "--resume", "--fresh", "--lease", "--store-journal", "--no-progress", "--out", "--help"]
 CLIS = {
@@ -35,6 +35,10 @@ CLIS = {
     "robust": (
         robust.parse_args,
         ["--quick", "--task", "--scenarios", "--k", "--test-k", "--budget", "--seeds", "--dt", "--tuner", "--out"],
+    ),
+    "transfer": (
+        transfer.parse_args,
+        ["--quick", "--controllers", "--tasks", "--tuners", "--seeds", "--budget", "--tuned-on", "--scored-on"],
     ),
     "limits": (
         limits.parse_args,

@@ -9,13 +9,13 @@ import pytest
 
 from tuners import make_tuner
 from tuners.contract.conformance import sphere
+from tuners.experiments import EXPERIMENTS  # noqa: E402
 from tuners.harness import experiment as driver
 from tuners.harness.cells import CellSpec
 from tuners.harness.experiment import Experiment, Finished
 from tuners.harness.rows import cell_key, make_row
 from tuners.harness.store import read_rows
 
-EXPERIMENTS = ("compare", "study", "limits", "pareto", "robust", "contextual", "bbob")
 RUN_FLAGS = ("--out", "--jobs", "--resume", "--fresh", "--lease", "--store-journal", "--no-progress")
 
 

@@ -6,7 +6,8 @@ from wmr_gym.config import RobotParams
 from wmr_gym.gains import DEFAULT_GAIN_BOUNDS
 from wmr_gym.jit import compiled_available
 from wmr_gym.lqr import lqr_gain, lqr_gains
-from wmr_gym.model import PlantStep, dynamics_matrices, state_derivative, wheel_speeds
+from wmr_gym.model import dynamics_matrices, state_derivative, wheel_speeds
+from wmr_gym.plants.paper import Eq22Step
 
 
 def test_dynamics_matrices_are_eq_22_with_left_wheel_first():
@@ -38,7 +39,7 @@ def test_plant_step_matches_solve_ivp_for_held_inputs():
     x = rng.normal(size=(5, 4)) * 0.3
     u = rng.normal(size=(5, 4))
     h = 0.02
-    new_pose, new_x = PlantStep(np.diag(a), b, h)(pose, x, u)
+    new_pose, new_x = Eq22Step(np.diag(a), b, h)(pose, x, u)
 
     def rhs(_t, y):
         y = y.reshape(5, 7)

@@ -9,7 +9,8 @@ import pytest
 import wmr_gym
 from wmr_gym.config import RobotParams
 from wmr_gym.controllers.registry import controller_spec
-from wmr_gym.model import PlantStep, dynamics_matrices
+from wmr_gym.model import dynamics_matrices
+from wmr_gym.plants.paper import Eq22Step
 from wmr_gym.simulator import reference_samples, sample_times, simulate
 from wmr_gym.tasks.trajectories import make_task
 
@@ -27,7 +28,7 @@ DT, N = 0.02, 10
 
 def test_the_prediction_model_is_the_simulators_step():
     a, b = dynamics_matrices(RobotParams())
-    plant = PlantStep(np.diag(a), b, DT)
+    plant = Eq22Step(np.diag(a), b, DT)
     f = plant_step_function(RobotParams(), DT)
     rng = np.random.default_rng(0)
     for _ in range(5):
@@ -44,7 +45,7 @@ def _single_shooting_first_move(s0, ref, w, bound):
     from scipy.optimize import minimize
 
     a, b = dynamics_matrices(RobotParams())
-    step = PlantStep(np.diag(a), b, DT)
+    step = Eq22Step(np.diag(a), b, DT)
 
     def cost(flat):
         u = flat.reshape(N, 4) * bound

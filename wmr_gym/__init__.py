@@ -18,6 +18,7 @@ from wmr_gym.controllers import (
 )
 from wmr_gym.gains import DEFAULT_GAIN_BOUNDS, GAIN_NAMES, PAPER_GAINS, PAPER_HYBRID_PARAMS
 from wmr_gym.objective import Objective, make_objective
+from wmr_gym.plants import PlantSpec, available_plants, plant_spec, register_plant
 from wmr_gym.problem import PROBLEM_VERSION, TuningProblem, make_problem
 from wmr_gym.simulator import SimResult, Traces, simulate
 from wmr_gym.tasks.trajectories import Task, available_tasks, make_task, register_task
@@ -42,6 +43,10 @@ __all__ = [
     "PAPER_GAINS",
     "Objective",
     "make_objective",
+    "PlantSpec",
+    "available_plants",
+    "plant_spec",
+    "register_plant",
     "TuningProblem",
     "make_problem",
     "SimResult",

@@ -69,6 +69,18 @@ class RobotParams:
         _non_negative(self, "friction")
 
 
+#: ``check(model, model_params) -> model_params``: the plant registry's check of a model's name and its
+#: parameters (:func:`wmr_gym.plants.registry.coerce_model_params`), installed by the registry when it
+#: is imported, so that this module, which the registry imports, does not import it back.
+_PLANT_CHECK = None
+
+
+def install_plant_check(check) -> None:
+    """Install the plant registry's check of ``PlantOptions.model`` and ``model_params`` (the registry calls it)."""
+    global _PLANT_CHECK
+    _PLANT_CHECK = check
+
+
 @dataclass(frozen=True)
 class PlantOptions:
     """Ways the simulated plant may differ from the controller's model; all off by default.
@@ -93,6 +105,13 @@ class PlantOptions:
         [V, omega, omega_L, omega_R] (SI units), per control sample.
     disturbance_torque : float
         Constant torque, N m, added to both wheel torques (a slope or a drag).
+    model : str
+        The plant model, a registered name (:func:`wmr_gym.available_plants`): ``"paper"``
+        (eq. 22, the default), ``"physical"`` (no-slip differential drive), ``"mujoco"``.
+        The factors above apply to any of them (to its m, I and f).
+    model_params : dataclass or dict, optional
+        The model's own parameters (e.g. :class:`wmr_gym.plants.PhysicalParams`); a dict
+        is turned into the model's dataclass. None: the model's defaults.
     """
 
     mass_factor: float = 1.0
@@ -103,8 +122,14 @@ class PlantOptions:
     pose_noise_sd: float = 0.0
     velocity_noise_sd: float = 0.0
     disturbance_torque: float = 0.0
+    model: str = "paper"
+    model_params: object = None
 
     def __post_init__(self) -> None:
+        if self.model != "paper" or self.model_params is not None:
+            if _PLANT_CHECK is None:  # pragma: no cover - importing wmr_gym installs it
+                raise RuntimeError("import wmr_gym before naming a plant model")
+            object.__setattr__(self, "model_params", _PLANT_CHECK(self.model, self.model_params))
         _positive(self, "mass_factor", "inertia_factor")
         _non_negative(self, "friction_factor", "pose_noise_sd", "velocity_noise_sd")
         for name in ("torque_limit", "force_limit"):

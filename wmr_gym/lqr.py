@@ -11,13 +11,14 @@ Newton-Kleinman refinement step (a batched Lyapunov solve), which brings it to t
 oracle's precision; ``tests/test_model_and_lqr.py`` holds it to ``control.lqr`` at
 relative 1e-9 over random Q, R within the gain bounds.
 
-Small batches (at most :data:`COMPILED_MAX_ROWS` rows: a single env step, a small
-population) are solved instead by compiled Newton-Kleinman iterations
-(:func:`riccati_rows`, numba; it needs B square and invertible, as the robot's
-is): ~20 us a row, ~40 us for a call with one row against ~110-150 us of numpy
-call overhead; the numpy batch is the faster for larger batches. The choice depends on the batch
-size only, never on the simulator backend, so both backends see the same K;
-``tests/test_model_and_lqr.py`` holds both to ``control.lqr``.
+Where numba works, every batch is solved instead by compiled Newton-Kleinman iterations
+(:func:`riccati_rows`; it needs B square and invertible, as the robot's is), row by row, so
+that a row's K does not depend on the batch it is in: bit for bit, which a closed loop
+that amplifies rounding (a saturated plant's chattering) needs for a tuner's cost and its
+re-simulation to agree. Measured (2 cores, one run): 41 us a row at N = 20 against 61 us
+for the numpy batch, 39 against 42 at N = 300, 170 against 471 for one row. The numpy batch
+(:func:`_solve_batch`) remains for numba-less installs and for a row the iterations do not
+solve; ``tests/test_model_and_lqr.py`` holds both to ``control.lqr``.
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ def skip_solve():
         _SKIP_SOLVE.reset(token)
 
 
-#: Batches up to this many rows use the compiled solve when numba works.
+#: Batches up to this many rows used the compiled solve before it took every batch (kept for old imports).
 COMPILED_MAX_ROWS = 8
 
 
@@ -76,8 +77,7 @@ def lqr_gains(
         far outside any sensible range, e.g. 1e300) come back as NaN, and the
         simulator scores such a run as diverged.
     compiled : bool or None
-        Use :func:`riccati_rows` or the numpy batch (None: compiled for batches of at
-        most :data:`COMPILED_MAX_ROWS` rows when numba works).
+        Use :func:`riccati_rows` or the numpy batch (None: compiled when numba works).
     """
     q_diag = np.atleast_2d(np.asarray(q_diag, dtype=float))
     r_diag = np.atleast_2d(np.asarray(r_diag, dtype=float))
@@ -88,13 +88,15 @@ def lqr_gains(
     if _SKIP_SOLVE.get():
         return np.zeros((q_diag.shape[0], b.shape[1], a.shape[0]))
     if compiled is None:
-        compiled = q_diag.shape[0] <= COMPILED_MAX_ROWS and compiled_available()
+        compiled = compiled_available()
     plant = _square_plant(a, b) if compiled else None
     if plant is not None:
         k = np.empty((q_diag.shape[0], b.shape[1], a.shape[0]))
         riccati_rows(*plant, np.ascontiguousarray(q_diag), np.ascontiguousarray(r_diag), k)
-        if np.isfinite(k).all():
-            return k
+        bad = ~np.isfinite(k).all(axis=(1, 2))
+        if bad.any():  # the rows the iterations did not solve, by the numpy batch, one by one
+            k[bad] = lqr_gains(a, b, q_diag[bad], r_diag[bad], compiled=False)
+        return k
     with np.errstate(all="ignore"):
         try:
             k = _solve_batch(a, b, q_diag, r_diag)

@@ -7,7 +7,8 @@ pair x3 with the left wheel; we follow the equations. The pose is
 ``q = [X, Y, theta]``.
 
 The model has no no-slip coupling between the body speeds and the wheel speeds:
-that is the paper's model, kept as the default plant.
+that is the paper's model, kept as the default plant; its exact step over a control
+period is :class:`wmr_gym.plants.paper.Eq22Step`, the other plants are in :mod:`wmr_gym.plants`.
 """
 
 from __future__ import annotations
@@ -25,7 +26,6 @@ __all__ = [
     "state_derivative",
     "wheel_speeds",
     "InverseDynamics",
-    "PlantStep",
     "inverse_dynamics_step",
     "wheel_speed_pair",
 ]
@@ -141,62 +141,3 @@ def wheel_speed_pair(v, omega, radius, track):
     """Compiled :func:`wheel_speeds` for one (V, omega): (omega_L, omega_R)."""
     half = 0.5 * track * omega
     return (v - half) / radius, (v + half) / radius
-
-
-class PlantStep:
-    """Zero-order-hold step of the plant over one control period.
-
-    With u held constant over [0, h] the dynamic state has a closed form because A
-    is diagonal (eq. 22): ``x(s) = x0 e^{a s} + (B u) phi(a, s)`` with
-    ``phi(a, s) = (e^{a s} - 1) / a`` (= s for a = 0): exact. The body speeds V and
-    omega have a = 0, so they are linear in s and the heading is exactly
-    quadratic. The position, the integral of V (cos theta, sin theta), is taken as
-    an arc of the mean speed and mean turn rate, ``mean(V) h sinc(dtheta / 2)
-    (cos, sin)(theta_mid)``: exact when V and omega are constant over the period and
-    O(h^3) per step otherwise (``tests/test_simulator.py`` holds the whole loop to
-    a solve_ivp integration at rtol 1e-10). The plant may differ per run (``b`` of
-    shape (n, 4, 4), ``a_diag`` (n, 4)) or be shared ((4, 4) and (4,)).
-    """
-
-    def __init__(self, a_diag: np.ndarray, b: np.ndarray, h: float) -> None:
-        a_diag = np.asarray(a_diag, dtype=float)
-        if np.any(a_diag[..., :2] != 0.0):
-            raise ValueError("PlantStep needs an undamped body: A[0, 0] = A[1, 1] = 0 (eq. 22)")
-        self.b = np.asarray(b, dtype=float)
-        self.h = float(h)
-        self._decay = np.exp(a_diag * h)
-        self._phi = _phi(a_diag, h)
-
-    def packed(self, n: int) -> np.ndarray:
-        """[exp(a h) (4), phi (4), B row-major (16)] per run, (n, 24), for the compiled loop."""
-        b = np.broadcast_to(self.b, (n, 4, 4)).reshape(n, 16)
-        return np.concatenate([np.broadcast_to(self._decay, (n, 4)), np.broadcast_to(self._phi, (n, 4)), b], axis=1)
-
-    def forced(self, u: np.ndarray) -> np.ndarray:
-        """B u for a batch of inputs u (n, 4), row by row in a fixed order (independent of the batch)."""
-        b = self.b if self.b.ndim == 3 else self.b[None]
-        return (b * u[:, None, :]).sum(axis=2)
-
-    def __call__(self, pose: np.ndarray, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Advance pose (n, 3) and x (n, 4) by one period under inputs u (n, 4)."""
-        bu = self.forced(u)
-        h = self.h
-        dtheta = h * x[:, 1] + (0.5 * h * h) * bu[:, 1]
-        dist = h * x[:, 0] + (0.5 * h * h) * bu[:, 0]
-        half = 0.5 * dtheta
-        mid = pose[:, 2] + half
-        # chord of the arc: dist * sin(half) / half (= dist for a straight step)
-        chord = dist * np.divide(np.sin(half), half, out=np.ones_like(half), where=half != 0.0)
-        new_pose = np.empty_like(pose)
-        new_pose[:, 0] = pose[:, 0] + chord * np.cos(mid)
-        new_pose[:, 1] = pose[:, 1] + chord * np.sin(mid)
-        new_pose[:, 2] = pose[:, 2] + dtheta
-        new_x = x * self._decay + bu * self._phi
-        return new_pose, new_x
-
-
-def _phi(a: np.ndarray, h: float) -> np.ndarray:
-    """(e^{a h} - 1) / a, equal to h where a = 0."""
-    a = np.asarray(a, dtype=float)
-    safe = np.where(a == 0.0, 1.0, a)
-    return np.where(a == 0.0, h, np.expm1(a * h) / safe)

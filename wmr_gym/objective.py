@@ -6,6 +6,8 @@ k is the tuned controller's parameter count (11 for the default hybrid, see
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from wmr_gym.constraints import Assessment, Constraints, assess_result, make_constraints
@@ -174,14 +176,17 @@ class RobustObjective:
             raise ValueError(f"unknown risk {risk!r}; valid: {list(RISKS)}")
         if not 0 < alpha <= 1:
             raise ValueError(f"alpha must be in (0, 1], got {alpha!r}")
-        if problem.plant != type(problem.plant)():
-            raise ValueError("give the plant variation as scenarios, not as plant options too")
+        base = type(problem.plant)(model=problem.plant.model, model_params=problem.plant.model_params)
+        if problem.plant != base:
+            raise ValueError("give the plant variation as scenarios, not as plant options too (a plant model is fine)")
         self.problem = problem
         self.bounds = problem.bounds.copy()
         self.distribution = scenarios
         self.risk, self.alpha, self.k = risk, float(alpha), k
         rng = np.random.default_rng(seed)
         self.scenarios: list[Scenario] = [scenarios.sample(rng) for _ in range(k)]
+        model = {"model": problem.plant.model, "model_params": problem.plant.model_params}
+        self._plants = [replace(sc.plant, **model) for sc in self.scenarios]  # the draws on the problem's plant model
 
     @property
     def space(self):
@@ -197,7 +202,7 @@ class RobustObjective:
 
     def _scenario_runs(self, n: int) -> tuple[list, np.ndarray, list | None]:
         """Plants, initial offsets and noise seeds of n candidates x K scenarios (candidate-major)."""
-        plants = [sc.plant for sc in self.scenarios] * n
+        plants = [self._plants[j] for j in range(len(self.scenarios))] * n
         offsets = np.tile(np.array([sc.initial_offset for sc in self.scenarios]), (n, 1))
         seeds = [sc.noise_seed for sc in self.scenarios] * n if any(p.noisy for p in plants) else None
         return plants, offsets, seeds

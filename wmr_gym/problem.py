@@ -34,10 +34,13 @@ def _as_config(cls, value, name):
         return cls()
     if isinstance(value, cls):
         return value
+    if cls is PlantOptions and isinstance(value, str):  # a plant model's name (wmr_gym.available_plants())
+        return PlantOptions(model=value)
     if isinstance(value, dict):
         check_config_kwargs(cls, value)
         return cls(**value)
-    raise ValueError(f"{name} must be a {cls.__name__} or a dict of its fields, got {type(value).__name__}")
+    extra = " or a plant model's name" if cls is PlantOptions else ""
+    raise ValueError(f"{name} must be a {cls.__name__}{extra} or a dict of its fields, got {type(value).__name__}")
 
 
 def _default_spec() -> ControllerSpec:
@@ -177,7 +180,8 @@ def make_problem(
     default ``"lqr_fopid"``) or a :class:`ControllerSpec`. ``robot``, ``plant``,
     ``controller_config`` and ``sim`` each take the dataclass
     (:class:`RobotParams`, :class:`PlantOptions`, :class:`ControllerConfig`,
-    :class:`SimConfig`) or a dict of its fields; a bad field raises ValueError
+    :class:`SimConfig`) or a dict of its fields (``plant`` also a plant model's name,
+    :func:`wmr_gym.available_plants`: ``plant="physical"``); a bad field raises ValueError
     listing the valid ones. ``bounds`` (k, 2) defaults to the spec's box;
     ``log_scale`` (parameter names) to the spec's log-scale parameters.
     """

@@ -9,7 +9,8 @@ on one task in a single vectorised pass over time. Per control sample it
    ``SimConfig.max_position_error`` or an input beyond ``SimConfig.max_control``);
    a diverged run is frozen and scored by :func:`wmr_gym.cost.tracking_cost`,
 4. saturates u and adds the disturbance torque (:class:`PlantOptions`),
-5. advances the plant exactly over the period (:class:`wmr_gym.model.PlantStep`).
+5. advances the plant over the period (the batch's plant model, :mod:`wmr_gym.plants`:
+   the paper's eq. 22 by default, stepped exactly, :class:`wmr_gym.plants.paper.Eq22Step`).
 
 The controller sees the nominal robot; the plant is the robot with the
 :class:`PlantOptions` mismatch factors.
@@ -39,7 +40,9 @@ from wmr_gym.jit import resolve_backend
 from wmr_gym.loops.compiled import LoopInputs, LoopOutputs, run_loop
 from wmr_gym.loops.layout import RECORD_FIELDS
 from wmr_gym.loops.numpy_loop import numpy_loop
-from wmr_gym.model import PlantStep, dynamics_matrices
+from wmr_gym.plants import PlantStep
+from wmr_gym.plants import plant_step as _plant_step
+from wmr_gym.plants.paper import plant_matrices
 from wmr_gym.tasks.trajectories import Task
 
 __all__ = [
@@ -52,6 +55,8 @@ __all__ = [
     "prepare_batch",
     "numpy_loop",
     "batch_result",
+    "plant_step",
+    "plant_matrices",
 ]
 
 
@@ -188,25 +193,9 @@ def _shared_actuation(plant: PlantOptions) -> Actuation:
     return Actuation(plant)
 
 
-@lru_cache(maxsize=256)
-def _shared_plant_step(robot: RobotParams, plant: PlantOptions, dt: float) -> PlantStep:
-    return PlantStep(*plant_matrices(robot, plant), dt)
-
-
 def plant_step(robot: RobotParams, plant: PlantOptions | Sequence[PlantOptions], dt: float) -> PlantStep:
-    """The exact ZOH plant step of one shared plant (cached: configs are frozen) or of one per run."""
-    if isinstance(plant, PlantOptions):
-        return _shared_plant_step(robot, plant, float(dt))
-    return PlantStep(*plant_matrices(robot, plant), dt)
-
-
-def plant_matrices(robot: RobotParams, plant: PlantOptions | Sequence[PlantOptions]):
-    """Diagonal of A and B of the simulated plant: (4,), (4, 4) shared, or (n, 4), (n, 4, 4)."""
-    if isinstance(plant, PlantOptions):
-        a, b = dynamics_matrices(plant.plant_params(robot))
-        return np.diag(a).copy(), b
-    mats = [dynamics_matrices(p.plant_params(robot)) for p in plant]
-    return np.stack([np.diag(a) for a, _ in mats]), np.stack([b for _, b in mats])
+    """The step of one batch's plant model (:func:`wmr_gym.plants.plant_step`)."""
+    return _plant_step(robot, plant, dt)
 
 
 _REFERENCE_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -271,8 +260,8 @@ class Batch:
     t (T,) sample times; unique_refs (n_tasks, T, 5) the reference samples of each
     distinct task and task_index (n,) the task of each run; single_task: one Task
     was given for all runs; run_steps (n,); duration (float or (n,)); pose0 (n, 3);
-    x0 (n, 4); advance, the plant step; actuate, saturation and disturbance;
-    noise (T, n, 7) or None.
+    x0 (n, 4); advance, the plant step (:class:`wmr_gym.plants.PlantStep`) and
+    plant_model its name; actuate, saturation and disturbance; noise (T, n, 7) or None.
     """
 
     n: int
@@ -288,6 +277,7 @@ class Batch:
     advance: PlantStep
     actuate: Actuation
     noise: np.ndarray | None
+    plant_model: str = "paper"
 
     @property
     def ragged(self) -> bool:
@@ -365,6 +355,7 @@ def prepare_batch(
         advance=plant_step(robot, plant, dt),
         actuate=_shared_actuation(plant) if isinstance(plant, PlantOptions) else Actuation(plant),
         noise=_noise(plants, seeds, n, t.size),
+        plant_model=plants[0].model,
     )
 
 
@@ -412,19 +403,27 @@ def simulate(
     if controller.n_runs == 0:
         return _empty_result(task, sim, record)
     batch, inputs = _prepared(controller.n_runs, task, robot, plant, sim, seeds, initial_offset)
-    out = None
-    if chosen == "compiled":
-        kernels = controller.kernels(dt=batch.dt, horizon=batch.t.size * batch.dt, x=batch.x0)
-        if kernels is None and backend == "compiled":
-            raise ValueError(f"{type(controller).__name__} has no compiled form; use backend='numpy'")
-        if kernels is not None:
-            try:
-                out = run_loop(*kernels, inputs or _loop_inputs(batch, sim), record=record)
-            except RuntimeError:
-                out = None  # the kernel could not be built: warned once, numpy from here on
+    out = _compiled_outputs(controller, batch, inputs, sim, record, backend) if chosen == "compiled" else None
     if out is None:
         out = numpy_loop(controller, batch, sim, record=record)
     return _with_controller_stats(batch_result(out, batch, sim), controller)
+
+
+def _compiled_outputs(controller, batch: Batch, inputs, sim: SimConfig, record: bool, backend) -> LoopOutputs | None:
+    """The compiled loop's outputs, or None where the controller or the plant has no compiled form (numpy runs)."""
+    kernels = controller.kernels(dt=batch.dt, horizon=batch.t.size * batch.dt, x=batch.x0)
+    if kernels is None and backend == "compiled":
+        raise ValueError(f"{type(controller).__name__} has no compiled form; use backend='numpy'")
+    if batch.advance.kernel is None:
+        if backend == "compiled":
+            raise ValueError(f"the plant {batch.plant_model!r} has no compiled form; use backend='numpy'")
+        return None
+    if kernels is None:
+        return None
+    try:
+        return run_loop(*kernels, inputs or _loop_inputs(batch, sim), record=record, advance=batch.advance.kernel)
+    except RuntimeError:
+        return None  # the kernel could not be built: warned once, numpy from here on
 
 
 def _with_controller_stats(result: SimResult, controller: Controller) -> SimResult:
@@ -475,7 +474,7 @@ def _loop_inputs(batch: Batch, sim: SimConfig) -> LoopInputs:
         t=batch.t,
         pose0=batch.pose0,
         x0=batch.x0,
-        plant=batch.advance.packed(n),
+        plant=batch.advance.packed(n) if batch.advance.kernel is not None else np.zeros((n, 0)),
         actuation=batch.actuate.packed(n),
         noise=noise,
         dt=batch.dt,

@@ -7,7 +7,7 @@ At every control sample it solves, for each run, the optimal control problem
 
 by multiple shooting: the states s_k = (X, Y, theta, V, omega, omega_L, omega_R) and inputs
 u_k = (F_L, F_R, tau_L, tau_R) are all decision variables, linked by the simulator's exact
-discretisation F (:class:`wmr_gym.model.PlantStep`: the zero-order hold of eq. 22, and the
+discretisation F (:class:`wmr_gym.plants.paper.Eq22Step`: the zero-order hold of eq. 22, and the
 pose along the arc of the mean speed). The reference over the horizon is the task's own
 samples (the loop hands them over before the first step: :meth:`NMPCController.preview`).
 The first input is applied; the next solve starts from the previous solution shifted by

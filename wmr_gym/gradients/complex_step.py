@@ -20,10 +20,11 @@ written a second time by hand:
   analytic: ``-z`` where ``Re z < 0``);
 * arrays made inside a kernel (``np.empty``, ``np.zeros``) are complex;
 * a call of another compiled kernel calls its rewritten twin, and the loop calls
-  the two laws of the controller directly (one specialised loop per pair of laws).
+  the two laws of the controller and the plant model's step directly (one specialised
+  loop per triple).
 
 :func:`complex_loop` returns the compiled loop for a (kinematic, dynamic) pair of law
-steps. The twins are written as one module per pair into a cache folder
+steps and a plant step. The twins are written as one module per pair into a cache folder
 (:func:`cache_dir`) and compiled by numba with its disk cache: the first call
 on a machine compiles (about 20 s for the paper's pair), later processes load it.
 """
@@ -265,28 +266,31 @@ def _load(text: str):
 
 
 _LOCK = threading.Lock()
-_LOOPS: dict[tuple[int, int], object] = {}
+_LOOPS: dict[tuple[int, int, int], object] = {}
 
 _DRIVER = """
 def _cs_loop(kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec):
     for i in prange(kin_p.shape[0]):
-        {run_one}(i, 0, 0, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec)
+        {run_one}(i, 0, 0, 0, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec)
 """
 
 
-def complex_loop(kin_step, dyn_step):
-    """The compiled complex loop for this pair of law steps: ``loop(kin_p, kin_s, dyn_p, dyn_s, refs, ints,
-    reals, scal, plant, act, noise, acc, rec)`` with complex ``*_p``, ``*_s``, ``refs``, ``reals`` and ``acc``."""
+def complex_loop(kin_step, dyn_step, plant_step=None):
+    """The compiled complex loop for these law steps and plant step (None: the paper's): ``loop(kin_p, kin_s,
+    dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec)`` with complex ``*_p``, ``*_s``,
+    ``refs``, ``reals`` and ``acc`` (and ``plant``, to differentiate in the plant's constants)."""
     if not HAVE_NUMBA:
         raise RuntimeError("exact gradients need numba (the compiled loop)")
-    key = (id(kin_step), id(dyn_step))
+    if plant_step is None:
+        from wmr_gym.plants.paper import eq22_step_kernel as plant_step
+    key = (id(kin_step), id(dyn_step), id(plant_step))
     with _LOCK:
         if key not in _LOOPS:
             from wmr_gym.loops import compiled
 
             twins = _Twins()
-            calls = {"kin": twins.twin(kin_step), "dyn": twins.twin(dyn_step)}
+            calls = {"kin": twins.twin(kin_step), "dyn": twins.twin(dyn_step), "adv": twins.twin(plant_step)}
             run_one = twins.twin(compiled._run_one, calls)
             module = _load(twins.module_text(_DRIVER.format(run_one=run_one)))
-            _LOOPS[key] = (module._cs_loop, kin_step, dyn_step)  # the steps keep their ids alive
+            _LOOPS[key] = (module._cs_loop, kin_step, dyn_step, plant_step)  # the steps keep their ids alive
         return _LOOPS[key][0]

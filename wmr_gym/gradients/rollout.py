@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wmr_gym.gradients.complex_step import complex_loop
+from wmr_gym.loops.compiled import loop_scalars
 from wmr_gym.loops.layout import ACC_ALIVE, ACC_EFFORT, ACC_PEAK_U, ACC_PEAK_X, ACC_SQ, ACC_WIDTH, REC_WIDTH
 from wmr_gym.lqr import skip_solve
 
@@ -148,6 +149,13 @@ def constant_tangents(problem, theta: np.ndarray, batch):
     return kin, dyn, tangents
 
 
+def _plant_kernel(batch):
+    """The compiled step of the batch's plant model; a numpy-only plant (MuJoCo) has no gradient here."""
+    if batch.advance.kernel is None:
+        raise ValueError(f"the plant {batch.plant_model!r} has no compiled step, so no exact gradient")
+    return batch.advance.kernel
+
+
 def _complex_inputs(problem, n: int, d: int, seeds, plants, offsets):
     """The loop's arrays for n x d runs: run i's seed, plant and offset repeated for its d directions."""
     from wmr_gym.simulator import _loop_inputs, _prepared
@@ -159,7 +167,8 @@ def _complex_inputs(problem, n: int, d: int, seeds, plants, offsets):
     rep_seeds = None if seeds is None else [s for s in seeds for _ in range(d)]
     rep_plants = problem.plant if plants is None else [pl for pl in plants for _ in range(d)]
     batch, inputs = _prepared(n * d, problem.task, problem.robot, rep_plants, problem.sim, rep_seeds, off)
-    return batch, (inputs or _loop_inputs(batch, problem.sim)).kernel_arrays
+    refs, ints, reals, scal, plant, act, noise = (inputs or _loop_inputs(batch, problem.sim)).kernel_arrays
+    return batch, (refs, ints, reals, loop_scalars(scal, _plant_kernel(batch)), plant, act, noise)
 
 
 def value_and_grad(problem, theta: np.ndarray, *, seeds=None, plants=None, offsets=None) -> Gradient:
@@ -179,7 +188,7 @@ def value_and_grad(problem, theta: np.ndarray, *, seeds=None, plants=None, offse
 
     acc = np.zeros((n * d, ACC_WIDTH), dtype=np.complex128)
     rec = np.zeros((n * d, 0, REC_WIDTH), dtype=np.complex128)
-    loop = complex_loop(kin.step, dyn.step)
+    loop = complex_loop(kin.step, dyn.step, _plant_kernel(batch))
     loop(lift(kin.params, dkp), lift(kin.state, dks), lift(dyn.params, ddp), lift(dyn.state, dds),
          refs.astype(np.complex128), ints, reals.astype(np.complex128), scal, plant, act, noise, acc, rec)  # fmt: skip
     steps = np.broadcast_to(batch.run_steps, (n * d,)).astype(float)
@@ -205,7 +214,8 @@ def plant_sensitivity(problem, theta: np.ndarray, factors: tuple[str, ...] = PLA
     """d cost / d factor (n, F) at the problem's plant, for fixed controller parameters ``theta`` (n, d).
 
     The controller keeps its nominal model; only the simulated plant moves (a model error). The plant's packed
-    step (exp(a h), phi, B: :class:`wmr_gym.model.PlantStep`) is differentiated in each factor by a central
+    step (for eq. 22: exp(a h), phi, B of :class:`wmr_gym.plants.paper.Eq22Step`) is differentiated in each
+    factor by a central
     difference (step 1e-6, a per-run constant), the 3,000 steps by the complex step.
     """
     from dataclasses import replace
@@ -227,7 +237,7 @@ def plant_sensitivity(problem, theta: np.ndarray, factors: tuple[str, ...] = PLA
     kin, dyn = _kernels(problem.build(np.repeat(theta, f, axis=0)), batch)
     acc = np.zeros((n * f, ACC_WIDTH), dtype=np.complex128)
     rec = np.zeros((n * f, 0, REC_WIDTH), dtype=np.complex128)
-    loop = complex_loop(kin.step, dyn.step)
+    loop = complex_loop(kin.step, dyn.step, _plant_kernel(batch))
     c = np.complex128
     loop(kin.params.astype(c), kin.state.astype(c), dyn.params.astype(c), dyn.state.astype(c), refs.astype(c),
          ints, reals.astype(c), scal, plant_c, act, noise, acc, rec)  # fmt: skip

@@ -11,9 +11,11 @@ batch is large enough to pay for the threads) and each control sample it
    :class:`wmr_gym.controllers.base.LawKernel`, so a new controller needs no edit here),
 4. checks for divergence, zeroes the input of a diverged run,
 5. saturates, adds the disturbance torque, accumulates the metrics and the trace,
-6. advances the plant exactly over the period (the ZOH step of :class:`wmr_gym.model.PlantStep`).
+6. advances the plant over the period (the plant model's compiled step, a first-class
+   function like the laws: :class:`wmr_gym.plants.PlantStep`; eq. 22's exact ZOH step by default).
 
-The kernel is compiled once for the law signature (numba ``FunctionType``) and
+The kernel is compiled once for the law signature (numba ``FunctionType``; the plant's step
+has the same signature) and
 cached on disk (``cache=True``): a second process loads it instead of compiling.
 The Python side (:func:`run_loop`) checks every shape and dtype before the call.
 """
@@ -45,13 +47,22 @@ from wmr_gym.loops.layout import (
     REC_WIDTH,
     RECORD_FIELDS,
 )
+from wmr_gym.plants.paper import eq22_step_kernel
 
 if HAVE_NUMBA:
     from numba import prange
 else:  # pragma: no cover - the numpy backend runs instead
     prange = range
 
-__all__ = ["LoopInputs", "LoopOutputs", "run_loop", "RECORD_FIELDS", "PARALLEL_MIN_RUNS", "PARALLEL_CHUNK"]
+__all__ = [
+    "LoopInputs",
+    "LoopOutputs",
+    "run_loop",
+    "loop_scalars",
+    "RECORD_FIELDS",
+    "PARALLEL_MIN_RUNS",
+    "PARALLEL_CHUNK",
+]
 
 #: Batches at least this large run on all of numba's threads (``prange``); smaller ones on one.
 PARALLEL_MIN_RUNS = 8
@@ -65,8 +76,9 @@ class LoopInputs:
 
     refs (n_tasks, T, 5) reference samples; task_index (n,) which row of refs a run
     follows; run_steps (n,) its scored samples; duration (n,) s; t (T,) sample
-    times; pose0 (n, 3), x0 (n, 4) start; plant (n, 24) [exp(a h) (4), phi (4), B
-    row-major (16)]; actuation (n, 8) [limits (4), disturbance (4)]; noise (n, T, 7)
+    times; pose0 (n, 3), x0 (n, 4) start; plant (n, P) the plant model's packed rows
+    (:meth:`wmr_gym.plants.PlantStep.packed`; the paper's: [exp(a h) (4), phi (4), B row-major
+    (16), h, h^2 / 2]); actuation (n, 8) [limits (4), disturbance (4)]; noise (n, T, 7)
     or None; dt; max_control; max_position_error.
     """
 
@@ -114,10 +126,12 @@ def _wrap(a):
 
 
 @kernel
-def _run_one(i, kin, dyn, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec):
+def _run_one(i, kin, dyn, adv, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec):
     """Run i, all its samples: ints[i] = [task, run_steps, samples to simulate],
-    reals[i] = [duration, pose0 (3), x0 (4)], scal = [dt, max_control, max_position_error^2]."""
-    dt, max_control, bound2 = scal[0], scal[1], scal[2]
+    reals[i] = [duration, pose0 (3), x0 (4)], scal = [dt, max_control, max_position_error^2, paper plant]:
+    the last is 1 when the plant is the paper's, whose step is then called directly (inlined) rather
+    than through ``adv``, the first-class plant step (measured: 4-6 % of the kernel's time at N = 300)."""
+    dt, max_control, bound2, paper_plant = scal[0], scal[1], scal[2], scal[3] != 0.0
     task, run_steps, n_loop = ints[i, 0], ints[i, 1], ints[i, 2]
     noisy = noise.shape[1] > 0
     recording = rec.shape[1] > 0
@@ -137,7 +151,6 @@ def _run_one(i, kin, dyn, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, p
         x[j] = reals[i, 4 + j]
     alive = True
     t_div = reals[i, 0]
-    half_h2 = 0.5 * dt * dt
     for k in range(n_loop):
         ref = refs[task, k]
         ex = ref[0] - pose[0]
@@ -204,34 +217,24 @@ def _run_one(i, kin, dyn, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, p
                 for kk in range(k + 1, rec.shape[1]):
                     rec[i, kk, :] = rec[i, k, :]
             break
-        # exact ZOH step of the plant (PlantStep): B u, linear speeds, arc of the mean speed
-        for r in range(4):
-            a = 0.0
-            for j in range(4):
-                a += pl[8 + 4 * r + j] * u[j]
-            bu[r] = a
-        dtheta = dt * x[1] + half_h2 * bu[1]
-        dist = dt * x[0] + half_h2 * bu[0]
-        half = 0.5 * dtheta
-        mid = pose[2] + half
-        chord = dist * (math.sin(half) / half) if half != 0.0 else dist
-        pose[0] = pose[0] + chord * math.cos(mid)
-        pose[1] = pose[1] + chord * math.sin(mid)
-        pose[2] = pose[2] + dtheta
-        for j in range(4):
-            x[j] = x[j] * pl[j] + bu[j] * pl[4 + j]
+        if paper_plant:  # the plant model's step over the period, in place
+            eq22_step_kernel(pl, u, pose, x, bu)
+        else:
+            adv(pl, u, pose, x, bu)
     out[ACC_ALIVE] = 1.0 if alive else 0.0
     out[ACC_T_DIV] = t_div
 
 
-def _loop_body(kin, dyn, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec):
+def _loop_body(kin, dyn, adv, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec):
     for i in range(kin_p.shape[0]):
-        _run_one(i, kin, dyn, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec)
+        _run_one(i, kin, dyn, adv, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec)
 
 
-def _loop_body_parallel(kin, dyn, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec):
+def _loop_body_parallel(
+    kin, dyn, adv, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec
+):
     for i in prange(kin_p.shape[0]):
-        _run_one(i, kin, dyn, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec)
+        _run_one(i, kin, dyn, adv, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec)
 
 
 _LOOPS: dict[bool, object] = {}
@@ -251,7 +254,7 @@ def _signature():
 
     f1, f2, f3 = types.float64[::1], types.float64[:, ::1], types.float64[:, :, ::1]
     law = types.FunctionType(_law_signature())
-    return types.void(law, law, f2, f2, f2, f2, f3, types.int64[:, ::1], f2, f1, f2, f2, f3, f2, f3)
+    return types.void(law, law, law, f2, f2, f2, f2, f3, types.int64[:, ::1], f2, f1, f2, f2, f3, f2, f3)
 
 
 def _loop(parallel: bool):
@@ -323,6 +326,15 @@ def _law_class():
     return CompiledLaw
 
 
+def loop_scalars(scal: np.ndarray, advance) -> np.ndarray:
+    """The kernel's scalars for the plant step ``advance`` (None: the paper's): its last entry says which."""
+    if advance is None or advance is eq22_step_kernel:
+        return scal
+    out = scal.copy()
+    out[3] = 0.0  # another plant model: its step through ``adv``
+    return out
+
+
 def _check(name: str, arr: np.ndarray, shape: tuple, dtype=np.float64) -> np.ndarray:
     a = np.ascontiguousarray(arr, dtype=dtype)
     if a.shape != shape:
@@ -351,15 +363,20 @@ def _pack(inputs: LoopInputs) -> tuple:
     reals[:, 0] = _check("duration", inputs.duration, (n,))
     reals[:, 1:4] = _check("pose0", inputs.pose0, (n, 3))
     reals[:, 4:8] = _check("x0", inputs.x0, (n, 4))
-    scal = np.array([inputs.dt, inputs.max_control, inputs.max_position_error**2], dtype=np.float64)
-    plant = _check("plant", inputs.plant, (n, 24))
+    scal = np.array([inputs.dt, inputs.max_control, inputs.max_position_error**2, 1.0], dtype=np.float64)
+    plant = np.ascontiguousarray(inputs.plant, dtype=np.float64)
+    if plant.ndim != 2 or plant.shape[0] != n:
+        raise ValueError(f"compiled loop: plant must have shape ({n}, P), got {plant.shape}")
     act = _check("actuation", inputs.actuation, (n, 8))
     noise = np.zeros((n, 0, 7)) if inputs.noise is None else _check("noise", inputs.noise, (n, n_steps, 7))
     return refs, ints, reals, scal, plant, act, noise
 
 
-def run_loop(kin: LawKernel, dyn: LawKernel, inputs: LoopInputs, *, record: bool) -> LoopOutputs:
+def run_loop(kin: LawKernel, dyn: LawKernel, inputs: LoopInputs, *, record: bool, advance=None) -> LoopOutputs:
     """Run the compiled loop for one batch; every array is checked before entering compiled code.
+
+    ``advance`` is the plant model's compiled step (default: the paper's, eq. 22), which reads
+    the rows of ``inputs.plant``.
 
     Raises :class:`RuntimeError` if the kernel cannot be built (the caller falls back to numpy).
     """
@@ -368,6 +385,7 @@ def run_loop(kin: LawKernel, dyn: LawKernel, inputs: LoopInputs, *, record: bool
     for name, law in (("kinematic", kin), ("dynamic", dyn)):
         if law.params.shape[0] != n:
             raise ValueError(f"compiled loop: the {name} law has {law.params.shape[0]} rows for {n} runs")
+    scal = loop_scalars(scal, advance)
     if record:
         ints = ints.copy()
         ints[:, 2] = n_steps  # simulate every sample (past a run's own end too) for the traces
@@ -377,10 +395,26 @@ def run_loop(kin: LawKernel, dyn: LawKernel, inputs: LoopInputs, *, record: bool
     try:
         loop = _loop(n >= PARALLEL_MIN_RUNS)
         kin_step, dyn_step = _law(kin.step), _law(dyn.step)
+        plant_step = _law(eq22_step_kernel if advance is None else advance)
     except Exception as exc:  # numba present but failing: one warning, then the numpy path
         disable_compiled(f"{type(exc).__name__}: {exc}")
         raise RuntimeError("compiled loop unavailable") from exc
-    args = (kin_step, dyn_step, kin.params, kin_s, dyn.params, dyn_s, refs, ints, reals, scal, plant, act, noise)
+    args = (
+        kin_step,
+        dyn_step,
+        plant_step,
+        kin.params,
+        kin_s,
+        dyn.params,
+        dyn_s,
+        refs,
+        ints,
+        reals,
+        scal,
+        plant,
+        act,
+        noise,
+    )
     if n >= PARALLEL_MIN_RUNS:  # dynamic scheduling, a few runs at a time: diverged runs end early
         import numba
 

@@ -50,10 +50,10 @@ def numpy_loop(controller: Controller, batch: Batch, sim: SimConfig, *, record: 
     n_steps, ragged = t.size, batch.ragged
     pose, x = batch.pose0.copy(), batch.x0.copy()
     controller.reset(dt=batch.dt, horizon=n_steps * batch.dt, pose=pose, x=x)
+    advance = batch.advance.start(pose, x)  # a plant with hidden state (a physics engine) starts its episode
     if hasattr(controller, "preview"):  # a controller that plans ahead (an MPC) gets the reference samples
         controller.preview(refs)
-    sq, effort = np.zeros((n, 3)), np.zeros(n)
-    peak_u, peak_x = np.zeros((n, 4)), np.zeros((n, 2))
+    sq, effort, peak_u, peak_x = np.zeros((n, 3)), np.zeros(n), np.zeros((n, 4)), np.zeros((n, 2))
     alive = np.ones(n, dtype=bool)
     all_alive = True
     t_div = np.broadcast_to(np.asarray(batch.duration, dtype=float), (n,)).copy()
@@ -89,7 +89,7 @@ def numpy_loop(controller: Controller, batch: Batch, sim: SimConfig, *, record: 
                 if record:
                     rec[k + 1 :] = rec[k]
                 break
-            new_pose, new_x = batch.advance(pose, x, u)
+            new_pose, new_x = advance(pose, x, u)
             if all_alive or alive.all():  # all_alive skips the check in the usual case
                 pose, x = new_pose, new_x
             else:

@@ -2,7 +2,7 @@
 
 The controller is a digital controller: it is sampled every ``dt`` and its input
 is held between samples (zero-order hold). :func:`simulate` advances the plant
-over each period by its closed form (:class:`wmr_gym.model.PlantStep`); here the
+over each period by its closed form (:class:`wmr_gym.plants.paper.Eq22Step`); here the
 plant's differential equations (eq. 6 and eq. 22, :func:`wmr_gym.model.state_derivative`)
 are integrated instead by ``scipy.integrate.solve_ivp`` (DOP853) at tight
 tolerance, sample by sample. It shares the controller, the task and the cost

@@ -1,0 +1,190 @@
+"""The plant models (wmr_gym.plants): the registry, the no-slip plant against its ODE, MuJoCo against it."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import wmr_gym
+from wmr_gym import PAPER_GAINS, make_objective, make_problem
+from wmr_gym.config import PlantOptions, RobotParams
+from wmr_gym.objective import make_robust_objective
+from wmr_gym.plants import PhysicalParams, plant_step
+from wmr_gym.plants.physical import body_matrices
+
+DT = 0.02
+
+
+def test_registered_plants_and_their_names():
+    assert wmr_gym.available_plants()[:3] == ("paper", "physical", "mujoco")
+    assert wmr_gym.plant_spec("physical").inputs == ("tau_L", "tau_R")
+    assert PlantOptions() == PlantOptions(model="paper")
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"model": "segway"}, "unknown plant 'segway'"),
+        ({"model": "physical", "model_params": {"wheel_mass": 1.0}}, "no field"),
+        ({"model": "paper", "model_params": {"x": 1}}, "no parameters of its own"),
+        ({"model": "physical", "model_params": {"wheel_inertia": -1.0}}, "wheel_inertia"),
+        ({"model": "physical", "model_params": 3}, "must be a PhysicalParams"),
+    ],
+)
+def test_bad_plant_options_are_refused_with_a_message(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        PlantOptions(**kwargs)
+
+
+def test_a_plant_name_or_dict_reaches_the_problem_and_one_batch_runs_one_model():
+    assert make_problem("circle", plant="physical").plant.model == "physical"
+    opts = make_problem("circle", plant={"model": "physical", "model_params": {"wheel_inertia": 1e-3}}).plant
+    assert opts.model_params == PhysicalParams(wheel_inertia=1e-3)
+    with pytest.raises(ValueError, match="plant model's name"):
+        make_problem("circle", plant=3)
+    with pytest.raises(ValueError, match="one batch runs one plant model"):
+        plant_step(RobotParams(), [PlantOptions(), PlantOptions(model="physical")], DT)
+
+
+def _no_slip_rhs(robot, iw, u):
+    a, g = body_matrices(robot, PhysicalParams(wheel_inertia=iw))
+    drive = np.array([u[2] + u[3], u[3] - u[2]])
+
+    def rhs(_t, y):
+        v, w = y[3], y[4]
+        return [v * np.cos(y[2]), v * np.sin(y[2]), w, a[0] * v + g[0] * drive[0], a[1] * w + g[1] * drive[1]]
+
+    return rhs
+
+
+def test_no_slip_step_matches_the_ode_it_integrates():
+    """The model from Newton's laws with the tractions eliminated, integrated by solve_ivp over one period."""
+    robot = PlantOptions(mass_factor=1.3, friction_factor=2.0).plant_params(RobotParams())
+    rng = np.random.default_rng(4)
+    pose, body = rng.normal(size=(6, 3)), rng.normal(size=(6, 2)) * 0.4
+    u = rng.normal(size=(6, 4))
+    step = plant_step(RobotParams(), PlantOptions(model="physical", mass_factor=1.3, friction_factor=2.0), DT)
+    r, b = robot.wheel_radius, robot.track_width / 2
+    x = np.column_stack([body, (body[:, 0] - b * body[:, 1]) / r, (body[:, 0] + b * body[:, 1]) / r])
+    new_pose, new_x = step(pose, x, u)
+    for i in range(6):
+        y0 = [*pose[i], *body[i]]
+        sol = solve_ivp(_no_slip_rhs(robot, 2.5e-4, u[i]), (0, DT), y0, rtol=1e-12, atol=1e-14, method="DOP853")
+        np.testing.assert_allclose(new_x[i, :2], sol.y[3:, -1], rtol=1e-10, atol=1e-13)
+        # the arc of the mean speed is O(h^3): 6e-6 m here, where V changes by up to 20 % within the period
+        np.testing.assert_allclose(new_pose[i], sol.y[:3, -1], atol=2e-5)
+    np.testing.assert_allclose(new_x[:, 2], (new_x[:, 0] - b * new_x[:, 1]) / r)  # the wheels roll
+    np.testing.assert_allclose(new_x[:, 3], (new_x[:, 0] + b * new_x[:, 1]) / r)
+
+
+def test_the_body_forces_do_not_drive_the_physical_plant():
+    """The rule of docs/design.md §20: the motors carry the wheel torques; F_L, F_R are dropped."""
+    step = plant_step(RobotParams(), PlantOptions(model="physical"), DT)
+    pose, x = np.zeros((2, 3)), np.zeros((2, 4))
+    u = np.array([[100.0, -50.0, 0.3, 0.2], [0.0, 0.0, 0.3, 0.2]])
+    p, s = step(pose, x, u)
+    np.testing.assert_array_equal(p[0], p[1])
+    np.testing.assert_array_equal(s[0], s[1])
+
+
+@pytest.mark.parametrize("plant", ["physical", {"model": "physical", "torque_limit": 0.5, "mass_factor": 1.2}])
+def test_the_compiled_physical_loop_equals_the_numpy_one(plant):
+    rng = np.random.default_rng(5)
+    fast, ref = make_problem("figure8", plant=plant), make_problem("figure8", plant=plant, backend="numpy")
+    lo, hi = np.array(fast.bounds).T
+    x = lo + (hi - lo) * rng.random((6, lo.size))
+    a, b = fast.run(fast.build(x)), ref.run(ref.build(x))
+    np.testing.assert_array_equal(a.diverged, b.diverged)
+    np.testing.assert_allclose(a.cost, b.cost, rtol=1e-9)
+
+
+@pytest.mark.parametrize("plant", [None, "physical", {"model": "physical", "torque_limit": 0.5}])
+def test_a_run_scores_the_same_bit_for_bit_in_any_batch(plant):
+    """A saturated no-slip loop amplifies rounding (1e-14 in the gains moves its cost by 10 %), so a run's
+    cost must not depend on its batch: the LQR is solved row by row whatever the batch size."""
+    problem = make_problem("s_shape", plant=plant)
+    lo, hi = np.array(problem.bounds).T
+    x = lo + (hi - lo) * np.random.default_rng(1).random((20, lo.size))
+    batch = problem.run(problem.build(x)).cost
+    single = np.array([problem.run(problem.build(x[i : i + 1])).cost[0] for i in range(20)])
+    np.testing.assert_array_equal(batch, single)
+
+
+def test_scenarios_apply_to_the_physical_plant():
+    heavy = make_problem("circle", plant={"model": "physical", "mass_factor": 2.0})
+    nominal = make_problem("circle", plant="physical")
+    x = np.array(nominal.bounds).mean(axis=1)[None]
+    assert heavy.run(heavy.build(x)).cost[0] != nominal.run(nominal.build(x)).cost[0]
+    robust = make_robust_objective("circle", k=3, plant="physical")
+    assert {s.model for s in robust._plants} == {"physical"}  # noqa: SLF001 - what the scenarios run on
+    assert np.all(np.isfinite(robust(x)))
+
+
+def test_the_env_and_the_vector_env_take_a_plant():
+    env = gym.make("WMRTrack-v0", task="circle", plant="physical")
+    env.reset(seed=0)
+    _, reward, *_, info = env.step(env.action_space.sample())
+    assert np.isfinite(reward) and info["diverged"] in (True, False)
+    env.close()
+
+
+def test_exact_gradients_run_through_the_physical_plant():
+    objective = make_objective("circle", plant="physical")
+    x = np.array(objective.bounds).mean(axis=1)[None]
+    value, grad = objective.value_and_grad(x)
+    h = 1e-6 * np.maximum(np.abs(x[0]), 1.0)
+    for j in (0, 5, 10):
+        e = np.zeros_like(x)
+        e[0, j] = h[j]
+        fd = (objective(x + e)[0] - objective(x - e)[0]) / (2 * h[j])
+        assert grad[0, j] == pytest.approx(fd, rel=1e-4, abs=1e-9)
+    assert value[0] == pytest.approx(objective(x)[0])
+
+
+mujoco = pytest.importorskip("mujoco")
+
+
+def test_mujoco_agrees_with_the_physical_plant_under_the_same_torques():
+    """The oracle of both: high friction, torques the tyres carry (under 0.1 N m), 3 s of held commands.
+    Stated tolerance: 1 mm and 1 mrad in pose, 1 % of the peak in V and omega, 2 % in the wheel speeds."""
+    n, steps = 4, 150
+    rng = np.random.default_rng(0)
+    t = np.arange(steps) * DT
+    u = np.zeros((steps, n, 4))
+    for i in range(n):
+        a, c = rng.uniform(-0.05, 0.05, 2), rng.uniform(-0.03, 0.03, 2)
+        u[:, i, 2] = 0.03 + a[0] * np.sin(2 * t) + c[0]
+        u[:, i, 3] = 0.03 + a[1] * np.cos(1.5 * t) + c[1]
+    traj = {}
+    for model in ("physical", "mujoco"):
+        stepper = plant_step(RobotParams(), PlantOptions(model=model), DT).start(np.zeros((n, 3)), np.zeros((n, 4)))
+        pose, x, rows = np.zeros((n, 3)), np.zeros((n, 4)), []
+        for k in range(steps):
+            pose, x = stepper(pose, x, u[k])
+            rows.append(np.concatenate([pose, x], axis=1))
+        traj[model] = np.array(rows)
+    phys, mj = traj["physical"], traj["mujoco"]
+    assert np.abs(phys[..., 0:2] - mj[..., 0:2]).max() < 1e-3
+    assert np.abs(phys[..., 2] - mj[..., 2]).max() < 1e-3
+    for j, share in ((3, 0.01), (4, 0.01), (5, 0.02), (6, 0.02)):
+        assert np.abs(phys[..., j] - mj[..., j]).max() < share * np.abs(phys[..., j]).max()
+    assert np.abs(phys[-1, :, 2]).max() > 0.01  # they turned
+
+
+def test_mujoco_scores_a_blown_up_run_as_diverged_without_printing(capfd):
+    problem = make_problem("s_shape", plant="mujoco", sim={"max_control": 1e12, "max_position_error": 1e9})
+    result = problem.run(problem.build(np.array(PAPER_GAINS)[None]))
+    assert result.diverged[0] and result.diverge_time[0] < 1.0
+    assert "unstable" not in capfd.readouterr().out
+
+
+def test_mujoco_is_numpy_only_and_checks_its_substeps():
+    with pytest.raises(ValueError, match="no compiled form"):
+        problem = make_problem("circle", plant="mujoco", backend="compiled")
+        problem.run(problem.build(np.array(PAPER_GAINS)[None]))
+    with pytest.raises(ValueError, match="substeps"):
+        plant_step(RobotParams(), PlantOptions(model="mujoco", model_params={"substeps": 10}), DT)
+    with pytest.raises(ValueError, match="two steps"):
+        PlantOptions(model="mujoco", model_params={"solref_timeconst": 0.001})
+    with pytest.raises(ValueError, match="no exact gradient"):
+        make_objective("circle", plant="mujoco").value_and_grad(np.array(PAPER_GAINS)[None])

@@ -1,0 +1,61 @@
+"""The plants the closed loop can run on: registered specs (``docs/design.md`` §20).
+
+* ``"paper"``: the paper's eq. 22, four independent inputs (the default);
+* ``"physical"``: the nonholonomic differential drive, two motors, wheels that roll without slip;
+* ``"mujoco"``: a MuJoCo model written here (the ``mujoco`` extra; numpy backend only).
+"""
+
+from wmr_gym.plants.base import PlantSpec, PlantStep
+from wmr_gym.plants.mujoco_robot import MujocoParams, make_mujoco_step
+from wmr_gym.plants.paper import make_paper_step
+from wmr_gym.plants.physical import PhysicalParams, make_no_slip_step
+from wmr_gym.plants.registry import (
+    DEFAULT_PLANT,
+    available_plants,
+    coerce_model_params,
+    plant_spec,
+    plant_step,
+    register_plant,
+)
+
+__all__ = [
+    "PlantSpec",
+    "PlantStep",
+    "PhysicalParams",
+    "MujocoParams",
+    "DEFAULT_PLANT",
+    "available_plants",
+    "plant_spec",
+    "plant_step",
+    "register_plant",
+    "coerce_model_params",
+]
+
+register_plant(
+    PlantSpec(
+        name="paper",
+        description="the paper's eq. 22: body forces and wheel torques as four independent inputs",
+        inputs=("F_L", "F_R", "tau_L", "tau_R"),
+        make=make_paper_step,
+    )
+)
+register_plant(
+    PlantSpec(
+        name="physical",
+        description="nonholonomic differential drive: two wheel motors, rolling without slip",
+        inputs=("tau_L", "tau_R"),
+        make=make_no_slip_step,
+        params_type=PhysicalParams,
+    )
+)
+register_plant(
+    PlantSpec(
+        name="mujoco",
+        description="a MuJoCo robot (assets/diff_drive.xml): two torque-driven hinge wheels on a floor with friction",
+        inputs=("tau_L", "tau_R"),
+        make=make_mujoco_step,
+        params_type=MujocoParams,
+        compiled=False,
+        extra="mujoco",
+    )
+)
