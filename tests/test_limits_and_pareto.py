@@ -17,7 +17,7 @@ def read_csv(path):
 @pytest.mark.slow
 def test_limits_quick_writes_the_table_and_its_report(tmp_path, capsys):
     out = tmp_path / "lim"
-    assert limits.main(["--quick", "--out", str(out), "--jobs", "1", "--no-progress"]) == 0
+    assert limits.main(["--quick", "--out", str(out), "--jobs", "1", "--no-progress", "--no-nmpc"]) == 0
     rows = read_csv(out / "limits.csv")
     # 2 controllers x 1 task x 2 limits x 3 settings
     assert len(rows) == 12 and {r["setting"] for r in rows} == set(limits.SETTINGS)
@@ -31,9 +31,22 @@ def test_limits_quick_writes_the_table_and_its_report(tmp_path, capsys):
     assert "Winner:" in text and "## s_shape, saturating" in text
     # rerun with --resume: nothing is run again, the same table comes out
     before = (out / "limits.csv").read_text()
-    assert limits.main(["--quick", "--out", str(out), "--jobs", "1", "--no-progress", "--resume"]) == 0
+    assert limits.main(["--quick", "--out", str(out), "--jobs", "1", "--no-progress", "--resume", "--no-nmpc"]) == 0
     assert "(12 already stored)" in capsys.readouterr().out
     assert (out / "limits.csv").read_text() == before
+
+
+@pytest.mark.slow
+def test_limits_sets_the_nmpc_with_hard_bounds_beside_the_tuned_controllers(tmp_path):
+    pytest.importorskip("casadi")
+    out = tmp_path / "lim"
+    argv = ["--quick", "--settings", "saturating", "--limits", "5,50", "--out", str(out), "--jobs", "1"]
+    assert limits.main([*argv, "--no-progress", "--nmpc"]) == 0
+    nmpc = [r for r in read_csv(out / "limits.csv") if r["controller"] == limits.NMPC_LABEL]
+    assert [float(r["limit"]) for r in nmpc] == [5.0, 50.0]
+    for r in nmpc:  # a hard bound of every solve and a saturating actuator: never above the limit
+        assert float(r["least_peak"]) <= float(r["limit"]) * (1 + 1e-9)
+    assert f"| {limits.NMPC_LABEL} |" in (out / "report.md").read_text()
 
 
 def test_limits_winner_is_the_lowest_median_feasible_cost():

@@ -188,3 +188,26 @@ def test_mujoco_is_numpy_only_and_checks_its_substeps():
         PlantOptions(model="mujoco", model_params={"solref_timeconst": 0.001})
     with pytest.raises(ValueError, match="no exact gradient"):
         make_objective("circle", plant="mujoco").value_and_grad(np.array(PAPER_GAINS)[None])
+
+
+def test_the_vector_env_takes_a_plant():
+    envs = gym.make_vec("WMRTrack-v0", num_envs=3, vectorization_mode="vector_entry_point", task="circle",
+                        plant="physical")  # fmt: skip
+    envs.reset(seed=0)
+    _, rewards, *_ = envs.step(envs.action_space.sample())
+    assert rewards.shape == (3,) and np.all(np.isfinite(rewards))
+    envs.close()
+
+
+def test_mujoco_tyres_slip_on_a_low_friction_floor_and_roll_on_a_high_one():
+    """0.5 N m held on both wheels: within the traction of mu = 1 (0.98 N m a wheel), beyond that of mu = 0.1."""
+    slip = {}
+    for mu in (1.0, 0.1):
+        plant = PlantOptions(model="mujoco", model_params={"floor_friction": mu})
+        stepper = plant_step(RobotParams(), plant, DT).start(np.zeros((1, 3)), np.zeros((1, 4)))
+        pose, x = np.zeros((1, 3)), np.zeros((1, 4))
+        for _ in range(25):
+            pose, x = stepper(pose, x, np.array([[0.0, 0.0, 0.5, 0.5]]))
+        rolling = x[0, 0] / RobotParams().wheel_radius  # the wheel speed that rolling without slip would give
+        slip[mu] = x[0, 2] / rolling - 1.0
+    assert abs(slip[1.0]) < 0.02 and slip[0.1] > 0.2  # measured: 0.0 and 0.46 after 0.5 s

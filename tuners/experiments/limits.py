@@ -169,6 +169,34 @@ def summarise_limits(
     return out
 
 
+NMPC_LABEL = "nmpc (default weights, hard bound)"
+
+
+def nmpc_entries(tasks, limits, metric: str = "peak_torque") -> list[LimitEntry]:
+    """The NMPC at its default weights with the limit as a hard bound of every solve (and a saturating
+    actuator at it): one episode per task and limit, no tuning (its episodes cost seconds). Needs casadi."""
+    from wmr_gym import make_problem
+    from wmr_gym.controllers.nmpc import NMPC_DEFAULT, NMPCController, NMPCSettings
+
+    field = SATURATES[metric]
+    settings_field = {"peak_torque": "torque_limit", "peak_force": "force_limit"}[metric]
+    out = []
+    for task in tasks:
+        for limit in limits:
+            problem = make_problem(task, controller="nmpc", plant={field: float(limit)})
+            settings = NMPCSettings(**{settings_field: float(limit)})
+            controller = NMPCController(np.array(NMPC_DEFAULT)[None], problem.robot, settings=settings)
+            r = problem.run(controller)
+            peak = float(getattr(r, metric)[0])
+            ok = not bool(r.diverged[0]) and peak <= limit * (1 + 1e-9)
+            cost = float(r.cost[0])
+            out.append(LimitEntry(NMPC_LABEL, task, float(limit), "saturating", runs=1, feasible=int(ok),
+                                  best_cost=cost if ok else None, median_cost=cost if ok else None,
+                                  mse=tuple(float(v) for v in r.mse[0]) if ok else None,
+                                  least_peak=peak))  # fmt: skip
+    return out
+
+
 def winners(entries: list[LimitEntry]) -> dict[tuple[str, float, str], str | None]:
     """(task, limit, setting) -> the controller with the lowest median feasible cost (None: none feasible)."""
     best: dict[tuple[str, float, str], tuple[float, str] | None] = {}
@@ -231,7 +259,8 @@ def report_markdown(entries: list[LimitEntry], config: LimitsConfig) -> str:
             heads = " | ".join(f"{x:g} {config.unit}" for x in config.limits)
             lines += [f"## {task}, {setting}", "", f"| controller | {heads} |"]
             lines.append("|---|" + "---:|" * len(config.limits))
-            for c in config.controllers:
+            extra = [NMPC_LABEL] if setting == "saturating" and any(e.controller == NMPC_LABEL for e in entries) else []
+            for c in (*config.controllers, *extra):
                 cells = [_cell_text(index.get((c, task, x, setting)), config.unit) for x in config.limits]
                 lines.append(f"| {c} | " + " | ".join(cells) + " |")
             named = [f"{x:g} {config.unit}: {win.get((task, x, setting)) or 'none feasible'}" for x in config.limits]
@@ -258,6 +287,9 @@ class Limits(Experiment):
         p.add_argument("--budget", type=int, default=1000, help="episodes per run")
         p.add_argument("--tuner", default="igwo", help="the tuner of every run")
         p.add_argument("--quick", action="store_true", help="2 controllers, 1 task, 2 limits, 1 seed, 60 episodes")
+        p.add_argument("--nmpc", action=argparse.BooleanOptionalAction, default=None,
+                       help="add the NMPC at its default weights, the limit a hard bound (default: when casadi is "
+                            "installed and the saturating setting is run; seconds an episode)")  # fmt: skip
 
     def configure(self, parser: argparse.ArgumentParser, args: argparse.Namespace) -> LimitsConfig:
         """The grid the flags ask for."""
@@ -294,12 +326,27 @@ class Limits(Experiment):
     def report(self, args: argparse.Namespace, plan: LimitsConfig, cells, finished: Finished) -> None:
         """limits.csv and report.md."""
         entries = summarise_limits(limit_cells(plan), finished.rows, plan.metric)
+        if _wants_nmpc(args, plan):
+            entries += nmpc_entries(plan.tasks, plan.limits, plan.metric)
         write_csv(entries, finished.out / "limits.csv")
         text = report_markdown(entries, plan)
         (finished.out / "report.md").write_text(text)
         print(text)
         print(f"{len(cells)} cells in {finished.wall_time:.1f} s; table in {finished.out / 'limits.csv'}",
               file=sys.stderr)  # fmt: skip
+
+
+def _wants_nmpc(args: argparse.Namespace, plan: LimitsConfig) -> bool:
+    """--nmpc, or by default when casadi is installed and the saturating setting is in the table."""
+    if args.nmpc is not None:
+        return bool(args.nmpc)
+    if "saturating" not in plan.settings:
+        return False
+    try:
+        import casadi  # noqa: F401
+    except ImportError:
+        return False
+    return True
 
 
 EXPERIMENT = Limits()

@@ -7,7 +7,8 @@
   motors (each touches the floor at one point: its collision geom is a sphere of the wheel's
   radius, a thin tyre; a cylinder would touch at both edges of its tread and scrub when turning) (hinge damping: the wheel's viscous friction f), a frictionless ball caster in front
   and behind (the weight rests on the wheels; the casters catch pitch), and a floor whose
-  friction is MujocoParams.floor_friction. The chassis' inertial is set so that the whole
+  friction is MujocoParams.floor_friction (set on the floor and on the tyres: MuJoCo takes the larger of
+  two geoms' frictions). The chassis' inertial is set so that the whole
   robot has the paper's mass m and yaw inertia I about the axle centre.
 -->
 <mujoco model="wmrtrack_diff_drive">
@@ -27,13 +28,13 @@
       <body name="wheel_left" pos="0 $half_track 0">
         <joint name="left" type="hinge" axis="0 1 0" damping="$damping"/>
         <inertial pos="0 0 0" mass="$wheel_mass" diaginertia="$wheel_iperp $wheel_inertia $wheel_iperp"/>
-        <geom name="tyre_left" type="sphere" size="$wheel_radius" condim="3" rgba="0.1 0.1 0.1 0"/>
+        <geom name="tyre_left" type="sphere" size="$wheel_radius" condim="3" friction="$mu 0.005 0.0001" rgba="0.1 0.1 0.1 0"/>
         <geom name="rim_left" type="cylinder" size="$wheel_radius 0.01" zaxis="0 1 0" contype="0" conaffinity="0" rgba="0.1 0.1 0.1 1"/>
       </body>
       <body name="wheel_right" pos="0 -$half_track 0">
         <joint name="right" type="hinge" axis="0 1 0" damping="$damping"/>
         <inertial pos="0 0 0" mass="$wheel_mass" diaginertia="$wheel_iperp $wheel_inertia $wheel_iperp"/>
-        <geom name="tyre_right" type="sphere" size="$wheel_radius" condim="3" rgba="0.1 0.1 0.1 0"/>
+        <geom name="tyre_right" type="sphere" size="$wheel_radius" condim="3" friction="$mu 0.005 0.0001" rgba="0.1 0.1 0.1 0"/>
         <geom name="rim_right" type="cylinder" size="$wheel_radius 0.01" zaxis="0 1 0" contype="0" conaffinity="0" rgba="0.1 0.1 0.1 1"/>
       </body>
     </body>
