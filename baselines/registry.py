@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from wmr_gym.controllers import ControllerSpec, controller_spec
 
-__all__ = ["PAPER_COMPARISON", "available_baselines", "make_baseline"]
+__all__ = ["PAPER_COMPARISON", "NMPC_ROWS", "NMPC_TUNER", "available_baselines", "make_baseline"]
 
 #: The reproduction's controllers, in the order of its tables.
 PAPER_COMPARISON: tuple[str, ...] = (
@@ -23,6 +23,12 @@ PAPER_COMPARISON: tuple[str, ...] = (
     "pid_lqr",
     "pid_lqr_integer",
 )
+
+
+#: The yardstick's rows beside them (the ``mpc`` extra): the NMPC at its default weights, and tuned.
+NMPC_ROWS: tuple[str, ...] = ("nmpc_default", "nmpc")
+#: The NMPC's weights are tuned by CMA-ES at a small budget of its own (its episodes cost seconds).
+NMPC_TUNER = "cma"
 
 
 def available_baselines() -> tuple[str, ...]:

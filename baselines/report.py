@@ -9,8 +9,8 @@ import numpy as np
 
 from baselines.metrics import trace_metrics, write_csv
 from baselines.paper import PAPER, SETTLE_TOL, TASKS
-from baselines.registry import make_baseline
-from wmr_gym import make_objective
+from baselines.registry import NMPC_ROWS, NMPC_TUNER, make_baseline
+from wmr_gym import controller_spec, make_objective
 
 OURS = "lqr_fopid"
 KINEMATIC_CAUSE = (
@@ -32,19 +32,33 @@ TORQUE_CAUSE = (
 )
 
 
+def _parameters(name: str, task: str, seeds, tuned):
+    """(controller, parameters (k, d), seeds) of a row of the report: a baseline, or one of the NMPC's rows."""
+    if name in NMPC_ROWS:  # the NMPC at its default weights, or tuned with seed 0 (reproduce.py)
+        spec = controller_spec("nmpc")
+        if name == "nmpc_default":
+            return "nmpc", np.array([spec.default]), [None]
+        return "nmpc", np.array([tuned[("nmpc", task, 0)].best_gains]), [0]
+    b = make_baseline(name)
+    if b.tunable:
+        return name, np.array([tuned[(name, task, s)].best_gains for s in seeds]), list(seeds)
+    return name, np.array([b.default]), [None]
+
+
+def _label(name: str) -> str:
+    """A row's label: the baseline's, or the NMPC's with which weights it runs."""
+    if name in NMPC_ROWS:
+        return "NMPC, default weights" if name == "nmpc_default" else f"NMPC, weights tuned by {NMPC_TUNER}"
+    return make_baseline(name).label
+
+
 def _evaluate(names, seeds, tuned, problem):
     """Simulate every baseline's parameters per task and seed, with traces."""
     runs = {}
     for task in TASKS:
         for name in names:
-            b = make_baseline(name)
-            obj = make_objective(task, controller=name, **problem)
-            if b.tunable:
-                params = np.array([tuned[(name, task, s)].best_gains for s in seeds])
-                used = list(seeds)
-            else:
-                params = np.array([b.default])
-                used = [None]
+            controller, params, used = _parameters(name, task, seeds, tuned)
+            obj = make_objective(task, controller=controller, **problem)
             res = obj.evaluate(params, record=True)
             per_seed = []
             for i, seed in enumerate(used):
@@ -93,6 +107,14 @@ def write_report(out: Path, names, seeds, tuned, problem, *, budget: int, tuner:
         f"(seeds {', '.join(map(str, seeds))}), control period {dt} s. Mean ± sd over seeds where tuning "
         "is involved. MSE in m^2, m^2, rad^2 (the paper labels them m and rad).\n"
     )
+    if "nmpc" in names:
+        nmpc_budget = next((r.budget for (n, _, _), r in tuned.items() if n == "nmpc"), None)
+        md.append(
+            f"`nmpc_default` is the nonlinear MPC at its default weights; `nmpc` has its six weights tuned by "
+            f"`{NMPC_TUNER}` with {nmpc_budget} episodes per task (population 6, seed 0). Its peak torque is 0 on "
+            "eq. 22: the wheel torques drive only the wheel speeds, which no cost asks for, so the MPC moves the "
+            "robot with the body forces alone.\n"
+        )
     _all_tasks(out, md, names, runs)
     verdicts = []
     if OURS in names:
@@ -123,9 +145,8 @@ def _all_tasks(out, md, names, runs):
             m, s = _stat(costs)
             torque = float(np.mean([r["peak_torque"] for r in rs]))
             rows.append([name, task, len(rs), m, s, *mse.mean(axis=0), torque])
-            label = make_baseline(name).label
             md.append(
-                f"| {label} | {task} | {len(rs)} | {_pm(costs)} | {mse[:, 0].mean():.3e} | "
+                f"| {_label(name)} | {task} | {len(rs)} | {_pm(costs)} | {mse[:, 0].mean():.3e} | "
                 f"{mse[:, 1].mean():.3e} | {mse[:, 2].mean():.3e} | {torque:.1f} |"
             )
     md.append("")
@@ -282,7 +303,7 @@ def _ablation(md, names, runs):
     for name in [OURS, "pid_lqr", "pid_lqr_integer"]:
         if name in names:
             cells = [_pm([r["result"].cost[0] for r in runs[(name, t)]]) for t in TASKS]
-            md.append(f"| {make_baseline(name).label} | " + " | ".join(cells) + " |")
+            md.append(f"| {_label(name)} | " + " | ".join(cells) + " |")
     md.append(
         "\nWith the paper's order ranges (lambda <= 0.1, mu <= 0.125) D^-lambda and D^mu are close to the "
         "identity, so the fractional controller and the lambda = mu = 0 ablation are nearly the same law; "

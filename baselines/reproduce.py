@@ -15,8 +15,13 @@ writes to ``--out`` (default ``runs/reproduce``):
   finishes (:mod:`tuners.harness.store`); an interrupted run keeps them, and ``--resume``
   skips them.
 
-``--quick`` (1 seed, 40 evaluations, 50 ms control period) checks the pipeline in
-seconds; its numbers mean nothing.
+With casadi installed (the ``mpc`` extra), two rows of the nonlinear MPC stand beside
+them: at its default weights, and with its six weights tuned by CMA-ES at
+``--nmpc-budget`` episodes (default 30, population 6, seed 0; an NMPC episode costs
+1-3 s, so it has a budget of its own). ``--no-nmpc`` leaves them out.
+
+``--quick`` (1 seed, 40 evaluations, 50 ms control period, 6 NMPC episodes) checks the
+pipeline in seconds; its numbers mean nothing.
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from baselines.paper import TASKS
-from baselines.registry import available_baselines, make_baseline
+from baselines.registry import NMPC_ROWS, NMPC_TUNER, available_baselines, make_baseline
 from baselines.report import write_report
 from tuners.contract.registry import available_tuners, make_tuner
 from tuners.harness.cells import result_row
@@ -77,6 +82,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--tuner", default="igwo", help="the tuner used for every baseline")
     p.add_argument("--dt", type=float, default=None, help="control period, s (None: 0.02; --quick: 0.05)")
     p.add_argument("--baselines", default=None, help="comma-separated subset of the baselines")
+    p.add_argument("--nmpc", action=argparse.BooleanOptionalAction, default=None,
+                   help="the NMPC's rows (default: when casadi is installed)")  # fmt: skip
+    p.add_argument("--nmpc-budget", type=int, default=None, help="CMA-ES episodes for the NMPC (None: 30; --quick: 6)")
     add_run_arguments(p, dask=False)
     return p
 
@@ -120,8 +128,27 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, list[TuneCell]]:
         if make_baseline(b).tunable
         for s in seeds
     ]
+    nmpc_budget = given(args.nmpc_budget, 6, 30)
+    if nmpc_budget < 1:
+        parser.error(f"--nmpc-budget must be >= 1, got {nmpc_budget}")
+    if _wants_nmpc(parser, args):
+        cells += [TuneCell("nmpc", task, 0, nmpc_budget, NMPC_TUNER, 6, problem) for task in TASKS]
+        names = [*names, *NMPC_ROWS]
     args.seeds, args.budget, args.population, args.problem, args.names = seeds, budget, population, problem, names
     return args, cells
+
+
+def _wants_nmpc(parser: argparse.ArgumentParser, args: argparse.Namespace) -> bool:
+    """--nmpc, --no-nmpc, or by default when casadi is installed (asking for it without casadi exits 2)."""
+    try:
+        import casadi  # noqa: F401
+
+        have = True
+    except ImportError:
+        have = False
+    if args.nmpc and not have:
+        parser.error("--nmpc needs casadi: pip install 'wmrtrack[mpc]'")
+    return have if args.nmpc is None else bool(args.nmpc)
 
 
 def main(argv=None) -> int:
@@ -134,7 +161,7 @@ def main(argv=None) -> int:
         return outcome.code
     rows = {r.key: r for r in outcome.store.rows()}
     outcome.store.close()
-    tuned = {(c.baseline, c.task, c.seed): rows[c.key] for c in cells}
+    tuned = {(c.baseline, c.task, c.seed): rows[c.key] for c in cells}  # the NMPC's seed is 0
     write_report(out, args.names, args.seeds, tuned, args.problem, budget=budget, tuner=args.tuner, quick=args.quick)
     print(f"tuned in {time.perf_counter() - t0:.1f} s; report in {out / 'report.md'}")
     return 0

@@ -78,7 +78,15 @@ def test_quick_reproduction_writes_every_table_and_figure(tmp_path):
     for heading in ("All baselines on all tasks", "S-shape", "Circle", "Table 3", "claims hold"):
         assert heading in report
     tunable = [n for n in available_baselines() if make_baseline(n).tunable]
-    assert len(read_rows(tmp_path / "tuning.sqlite")) == 3 * len(tunable)
+    try:
+        import casadi  # noqa: F401
+
+        nmpc = 3  # the NMPC tuned on each task, beside the baselines
+    except ImportError:
+        nmpc = 0
+    assert len(read_rows(tmp_path / "tuning.sqlite")) == 3 * len(tunable) + nmpc
+    if nmpc:
+        assert "| NMPC, default weights | s_shape | 1 |" in report and "| NMPC, weights tuned by cma |" in report
 
 
 def test_interrupted_reproduction_resumes_without_duplicates(tmp_path, monkeypatch):
@@ -91,7 +99,8 @@ def test_interrupted_reproduction_resumes_without_duplicates(tmp_path, monkeypat
             raise KeyboardInterrupt
         return real(cell, progress)
 
-    args = ["--quick", "--out", str(tmp_path), "--jobs", "1", "--no-progress", "--baselines", "lqr_fopid,kanayama_lqr"]
+    args = ["--quick", "--out", str(tmp_path), "--jobs", "1", "--no-progress", "--baselines", "lqr_fopid,kanayama_lqr",
+            "--no-nmpc"]  # fmt: skip
     monkeypatch.setattr(reproduce, "run_tune_cell", flaky)
     assert reproduce.main(args) == 130
     assert len(read_rows(tmp_path / "tuning.sqlite")) == 3
@@ -104,11 +113,12 @@ def test_interrupted_reproduction_resumes_without_duplicates(tmp_path, monkeypat
 
 
 def test_reproduce_rejects_unknown_names(capsys):
-    for argv in (["--baselines", "nope"], ["--tuner", "nope"]):
+    for argv in (["--baselines", "nope"], ["--tuner", "nope"], ["--nmpc-budget", "0"]):
         with pytest.raises(SystemExit) as exc:
             reproduce.main(argv)
         assert exc.value.code == 2
-    assert "available" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "available" in err and "--nmpc-budget must be >= 1" in err
 
 
 @pytest.mark.parametrize(

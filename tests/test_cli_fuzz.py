@@ -29,7 +29,7 @@ CLIS = {
     ),
     "reproduce": (
         reproduce.parse_args,
-        ["--quick", "--seeds", "--budget", "--population", "--tuner", "--dt", "--baselines"],
+        ["--quick", "--seeds", "--budget", "--population", "--tuner", "--dt", "--baselines", "--nmpc-budget"],
     ),
     "bbob": (bbob.parse_args, ["--quick", "--functions", "--dims", "--instances", "--runs", "--budget-factor"]),
     "robust": (
