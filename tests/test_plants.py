@@ -18,6 +18,7 @@ DT = 0.02
 def test_registered_plants_and_their_names():
     assert wmr_gym.available_plants()[:3] == ("paper", "physical", "mujoco")
     assert wmr_gym.plant_spec("physical").inputs == ("tau_L", "tau_R")
+    assert wmr_gym.plant_spec("physical").state == ("X", "Y", "theta", "V", "omega")
     assert PlantOptions() == PlantOptions(model="paper")
 
 

@@ -70,7 +70,7 @@ TUNING_OPTIONS: dict[str, dict[str, Any]] = {
 }
 TUNING_PLANTS: tuple[str, ...] = tuple(TUNING_OPTIONS)
 #: Every tunable controller with a compiled form (the NMPC, seconds an episode, is not tuned here).
-DEFAULT_CONTROLLERS = ("lqr_fopid", "kanayama_lqr", "integral_backstepping", "bsc_fopid", "pid_lqr")
+DEFAULT_CONTROLLERS = ("lqr_fopid", "kanayama_lqr", "integral_backstepping", "bsc_fopid", "pid_lqr", "pid_lqr_integer")
 #: The default comparison's two best tuners at 1,000 episodes (README, "Tuners at equal budget").
 DEFAULT_TUNERS = ("pso", "gwo")
 DEFAULT_TASKS = ("s_shape",)

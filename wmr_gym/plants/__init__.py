@@ -35,6 +35,7 @@ register_plant(
     PlantSpec(
         name="paper",
         description="the paper's eq. 22: body forces and wheel torques as four independent inputs",
+        state=("X", "Y", "theta", "V", "omega", "omega_L", "omega_R"),
         inputs=("F_L", "F_R", "tau_L", "tau_R"),
         make=make_paper_step,
     )
@@ -43,6 +44,7 @@ register_plant(
     PlantSpec(
         name="physical",
         description="nonholonomic differential drive: two wheel motors, rolling without slip",
+        state=("X", "Y", "theta", "V", "omega"),  # the wheel speeds follow the body
         inputs=("tau_L", "tau_R"),
         make=make_no_slip_step,
         params_type=PhysicalParams,
@@ -52,6 +54,7 @@ register_plant(
     PlantSpec(
         name="mujoco",
         description="a MuJoCo robot (assets/diff_drive.xml): two torque-driven hinge wheels on a floor with friction",
+        state=("qpos (9: chassis position, quaternion, two wheel angles)", "qvel (8)"),
         inputs=("tau_L", "tau_R"),
         make=make_mujoco_step,
         params_type=MujocoParams,

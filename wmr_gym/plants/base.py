@@ -62,7 +62,9 @@ class PlantSpec:
     """A registered plant model.
 
     name: what ``PlantOptions(model=...)``, ``make_objective(plant=...)`` and
-    ``gym.make("WMRTrack-v0", plant=...)`` take; description: one line;
+    ``gym.make("WMRTrack-v0", plant=...)`` take; description: one line; state: the
+    plant's own state (every plant reports the measured pose and
+    ``x = [V, omega, omega_L, omega_R]``; its state may be fewer, or more, numbers);
     inputs: the actuator inputs the plant takes (its motors); params_type: the
     frozen dataclass of the model's own parameters (``PlantOptions.model_params``),
     or None; make: ``make(robot, plant, dt) -> PlantStep`` for one shared
@@ -72,6 +74,7 @@ class PlantSpec:
 
     name: str
     description: str
+    state: tuple[str, ...]
     inputs: tuple[str, ...]
     make: Maker
     params_type: type | None = None
