@@ -4,7 +4,10 @@
 
 The compiled plants (the paper's eq. 22 and the physical no-slip robot) are timed in alternating
 rounds, the batched objective at N = 1, 20 and 300 on the S-shape, in ms per episode (medians over
-the rounds). The MuJoCo plant (numpy loop, one ``mujoco.rollout`` call a control period) is timed at
+the rounds), at random gains of the box with the inputs saturated (10 N, 0.5 N m) and the divergence
+checks off, so that every run lasts the whole task on both plants (a diverged run would end early).
+
+The MuJoCo plant (numpy loop, one ``mujoco.rollout`` call a control period) is timed at
 the given batch sizes and rollout threads, in s per episode, with the paper's gains and the motors
 limited to 0.5 N m (the divergence checks off, so that every run lasts the whole task). Prints a markdown table.
 """
@@ -30,9 +33,17 @@ def per_episode(fn, n: int, reps: int) -> float:
 
 def compiled_rows(rounds: int) -> list[str]:
     rng = np.random.default_rng(0)
-    objectives = {name: make_objective("s_shape", plant=name) for name in ("paper", "physical")}
+    sim = {"max_control": 1e12, "max_position_error": 1e9}
+    limits = {"torque_limit": 0.5, "force_limit": 10.0}
+    objectives = {
+        name: make_objective("s_shape", plant={"model": name, **limits}, sim=sim) for name in ("paper", "physical")
+    }
     lo, hi = objectives["paper"].bounds.T
     x = lo + rng.random((300, lo.size)) * (hi - lo)
+    for name, obj in objectives.items():
+        diverged = int(obj.evaluate(x).diverged.sum())
+        if diverged:
+            raise RuntimeError(f"{diverged} of 300 runs diverged on {name}: the timing would not be of whole episodes")
     times: dict[tuple[str, int], list[float]] = {}
     for _ in range(rounds):
         for n, reps in ((1, 200), (20, 20), (300, 3)):
