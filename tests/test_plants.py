@@ -117,7 +117,7 @@ def test_scenarios_apply_to_the_physical_plant():
     x = np.array(nominal.bounds).mean(axis=1)[None]
     assert heavy.run(heavy.build(x)).cost[0] != nominal.run(nominal.build(x)).cost[0]
     robust = make_robust_objective("circle", k=3, plant="physical")
-    assert {s.model for s in robust._plants} == {"physical"}  # noqa: SLF001 - what the scenarios run on
+    assert {s.model for s in robust.scenario_plants} == {"physical"}
     assert np.all(np.isfinite(robust(x)))
 
 

@@ -186,7 +186,8 @@ class RobustObjective:
         rng = np.random.default_rng(seed)
         self.scenarios: list[Scenario] = [scenarios.sample(rng) for _ in range(k)]
         model = {"model": problem.plant.model, "model_params": problem.plant.model_params}
-        self._plants = [replace(sc.plant, **model) for sc in self.scenarios]  # the draws on the problem's plant model
+        #: each scenario's plant on the problem's plant model (the draws' factors, the problem's model)
+        self.scenario_plants = [replace(sc.plant, **model) for sc in self.scenarios]
 
     @property
     def space(self):
@@ -202,7 +203,7 @@ class RobustObjective:
 
     def _scenario_runs(self, n: int) -> tuple[list, np.ndarray, list | None]:
         """Plants, initial offsets and noise seeds of n candidates x K scenarios (candidate-major)."""
-        plants = [self._plants[j] for j in range(len(self.scenarios))] * n
+        plants = list(self.scenario_plants) * n
         offsets = np.tile(np.array([sc.initial_offset for sc in self.scenarios]), (n, 1))
         seeds = [sc.noise_seed for sc in self.scenarios] * n if any(p.noisy for p in plants) else None
         return plants, offsets, seeds

@@ -129,8 +129,9 @@ def _wrap(a):
 def _run_one(i, kin, dyn, adv, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec):
     """Run i, all its samples: ints[i] = [task, run_steps, samples to simulate],
     reals[i] = [duration, pose0 (3), x0 (4)], scal = [dt, max_control, max_position_error^2, paper plant]:
-    the last is 1 when the plant is the paper's, whose step is then called directly (inlined) rather
-    than through ``adv``, the first-class plant step (measured: 4-6 % of the kernel's time at N = 300)."""
+    the last is 1 when the plant is the paper's, whose step is then called directly (inlined, the loop's
+    code as it was before plants were pluggable) rather than through ``adv``, the first-class plant step
+    that another plant model gives (a call through a function pointer, which numba cannot inline)."""
     dt, max_control, bound2, paper_plant = scal[0], scal[1], scal[2], scal[3] != 0.0
     task, run_steps, n_loop = ints[i, 0], ints[i, 1], ints[i, 2]
     noisy = noise.shape[1] > 0

@@ -12,7 +12,7 @@ Adding a plant is one file (its :class:`~wmr_gym.plants.base.PlantStep`, with a 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import fields, is_dataclass
+from dataclasses import fields
 
 from wmr_gym.config import PlantOptions, RobotParams, install_plant_check
 from wmr_gym.plants.base import PlantSpec, PlantStep, plants_of
@@ -62,8 +62,9 @@ def coerce_model_params(name: str, value):
         if bad:
             raise ValueError(f"{cls.__name__} has no field(s) {bad}; valid: {sorted(known)}")
         return cls(**value)
-    kind = type(value).__name__ if not is_dataclass(value) else type(value).__name__
-    raise ValueError(f"model_params of plant {name!r} must be a {cls.__name__} or a dict of its fields, got {kind}")
+    raise ValueError(
+        f"model_params of plant {name!r} must be a {cls.__name__} or a dict of its fields, got {type(value).__name__}"
+    )
 
 
 def plant_step(robot: RobotParams, plant: PlantOptions | Sequence[PlantOptions], dt: float) -> PlantStep:
