@@ -37,6 +37,17 @@ def test_bad_plant_options_are_refused_with_a_message(kwargs, message):
         PlantOptions(**kwargs)
 
 
+def test_a_plant_whose_inputs_no_controller_commands_is_refused():
+    from wmr_gym.plants.paper import make_paper_step
+
+    spec = wmr_gym.PlantSpec("voltage_drive", "motors driven by voltages", ("X",), ("v_L", "v_R"), make_paper_step)
+    with pytest.raises(ValueError, match=r"inputs \['v_L', 'v_R'\] are not among the controllers' commands"):
+        wmr_gym.register_plant(spec)
+    assert "voltage_drive" not in wmr_gym.available_plants()
+    with pytest.raises(ValueError, match="already registered"):
+        wmr_gym.register_plant(wmr_gym.PlantSpec("paper", "again", ("X",), ("tau_L",), make_paper_step))
+
+
 def test_a_plant_name_or_dict_reaches_the_problem_and_one_batch_runs_one_model():
     assert make_problem("circle", plant="physical").plant.model == "physical"
     opts = make_problem("circle", plant={"model": "physical", "model_params": {"wheel_inertia": 1e-3}}).plant

@@ -17,16 +17,38 @@ from dataclasses import fields
 from wmr_gym.config import PlantOptions, RobotParams, install_plant_check
 from wmr_gym.plants.base import PlantSpec, PlantStep, plants_of
 
-__all__ = ["register_plant", "plant_spec", "available_plants", "plant_step", "coerce_model_params", "DEFAULT_PLANT"]
+__all__ = [
+    "register_plant",
+    "plant_spec",
+    "available_plants",
+    "plant_step",
+    "coerce_model_params",
+    "DEFAULT_PLANT",
+    "COMMANDS",
+]
 
 DEFAULT_PLANT = "paper"
 _REGISTRY: dict[str, PlantSpec] = {}
 
 
+#: What every controller commands (``u``, in this order); a plant's inputs must be among them.
+COMMANDS: tuple[str, ...] = ("F_L", "F_R", "tau_L", "tau_R")
+
+
 def register_plant(spec: PlantSpec) -> PlantSpec:
-    """Register a plant model under ``spec.name`` (a second registration of a name is a ValueError)."""
+    """Register a plant model under ``spec.name`` (a second registration of a name is a ValueError).
+
+    Every controller commands :data:`COMMANDS`; a plant whose inputs are not among them could not be
+    driven by any controller here, so it is refused with the commands it may take.
+    """
     if not isinstance(spec, PlantSpec):
         raise TypeError(f"register_plant takes a PlantSpec, got {type(spec).__name__}")
+    unmapped = [i for i in spec.inputs if i not in COMMANDS]
+    if unmapped or not spec.inputs:
+        raise ValueError(
+            f"plant {spec.name!r}: inputs {unmapped or 'none'} are not among the controllers' commands "
+            f"{list(COMMANDS)}; map them in the plant's step"
+        )
     if spec.name in _REGISTRY and _REGISTRY[spec.name] is not spec:
         raise ValueError(f"a plant named {spec.name!r} is already registered")
     _REGISTRY[spec.name] = spec
