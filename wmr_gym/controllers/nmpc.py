@@ -101,7 +101,7 @@ class SolveStats:
 
 
 def plant_step_function(robot: RobotParams, dt: float):
-    """F(s (7), u (4)) -> s' as a CasADi function: the simulator's exact step (PlantStep) in symbols."""
+    """F(s (7), u (4)) -> s' as a CasADi function: the simulator's exact step of eq. 22 (Eq22Step) in symbols."""
     ca = require_casadi()
     a, b = dynamics_matrices(robot)
     a_diag = np.diag(a)
