@@ -108,6 +108,8 @@ def test_exports_round_trip(tmp_path):
     assert [r.key for r in back] == [r.key for r in store.rows()] and back[1].best_cost == float("inf")
     header, *lines = (tmp_path / "leaderboard.csv").read_text().splitlines()
     assert header.startswith("tuner,task,seed,budget,best_cost") and len(lines) == 2
+    (nested,) = export(store.rows(), ["jsonl"], tmp_path / "not" / "there")  # a folder made on the way
+    assert LeaderboardStore(nested).rows()[0].key == store.rows()[0].key
 
 
 def test_bad_store_settings_are_refused():

@@ -139,6 +139,7 @@ def export(rows: list[LeaderboardRow], formats: list[str], out: str | Path) -> l
     bad = [f for f in formats if f not in EXPORT_FORMATS]
     if bad:
         raise ValueError(f"unknown export format(s) {bad}; valid: {list(EXPORT_FORMATS)}")
+    Path(out).mkdir(parents=True, exist_ok=True)
     written = []
     if "ioh" in formats:
         target = Path(out) / "ioh"
