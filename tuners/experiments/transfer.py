@@ -10,7 +10,9 @@ scored, outside the budget, on every scoring plant (``--scored-on``):
   slip); ``mujoco_payload``: 50 % more mass and yaw inertia (a payload spread like the body).
 
 A cell is one tuning and its scores (stored in the row's ``extra["transfer"]``), so the grid
-resumes like every grid of the project. It writes to ``--out`` (default ``runs/transfer``):
+resumes like every grid of the project. The scoring plants are not part of a cell's identity: a
+grid resumed with another ``--scored-on`` keeps its stored scores, and a plant they lack is left
+out of the table (``--fresh`` scores again). It writes to ``--out`` (default ``runs/transfer``):
 ``transfer.sqlite``, ``transfer.csv`` (one line per controller, task, tuning and scoring plant),
 ``report.md`` (per task: median cost / diverged runs / median peak torque) and ``paths_<task>.png``
 (the best run of the first controller on eq. 22 and on MuJoCo, for gains tuned on each plant).
