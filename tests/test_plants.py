@@ -223,3 +223,23 @@ def test_mujoco_tyres_slip_on_a_low_friction_floor_and_roll_on_a_high_one():
         rolling = x[0, 0] / RobotParams().wheel_radius  # the wheel speed that rolling without slip would give
         slip[mu] = x[0, 2] / rolling - 1.0
     assert abs(slip[1.0]) < 0.02 and slip[0.1] > 0.2  # measured: 0.0 and 0.46 after 0.5 s
+
+
+@pytest.mark.slow
+def test_without_mujoco_the_plant_names_the_extra():
+    """A real interpreter in which ``import mujoco`` fails (sys.modules entry None, as for a missing package)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; sys.modules['mujoco'] = None\n"
+        "import numpy as np, wmr_gym\n"
+        "p = wmr_gym.make_problem('circle', plant='mujoco')\n"
+        "try:\n"
+        "    p.run(p.build(np.array(wmr_gym.PAPER_GAINS)[None]))\n"
+        "except ImportError as exc:\n"
+        "    print('ImportError:', exc)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert "ImportError:" in out.stdout and "wmrtrack[mujoco]" in out.stdout
