@@ -1,5 +1,7 @@
 """The plant models (wmr_gym.plants): the registry, the no-slip plant against its ODE, MuJoCo against it."""
 
+import importlib.util
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -153,9 +155,10 @@ def test_exact_gradients_run_through_the_physical_plant():
     assert value[0] == pytest.approx(objective(x)[0])
 
 
-mujoco = pytest.importorskip("mujoco")
+needs_mujoco = pytest.mark.skipif(importlib.util.find_spec("mujoco") is None, reason="the mujoco extra")
 
 
+@needs_mujoco
 def test_mujoco_agrees_with_the_physical_plant_under_the_same_torques():
     """The oracle of both: high friction, torques the tyres carry (under 0.1 N m), 3 s of held commands.
     Stated tolerance: 1 mm and 1 mrad in pose, 1 % of the peak in V and omega, 2 % in the wheel speeds."""
@@ -183,6 +186,7 @@ def test_mujoco_agrees_with_the_physical_plant_under_the_same_torques():
     assert np.abs(phys[-1, :, 2]).max() > 0.01  # they turned
 
 
+@needs_mujoco
 def test_mujoco_scores_a_blown_up_run_as_diverged_without_printing(capfd):
     problem = make_problem("s_shape", plant="mujoco", sim={"max_control": 1e12, "max_position_error": 1e9})
     result = problem.run(problem.build(np.array(PAPER_GAINS)[None]))
@@ -190,6 +194,7 @@ def test_mujoco_scores_a_blown_up_run_as_diverged_without_printing(capfd):
     assert "unstable" not in capfd.readouterr().out
 
 
+@needs_mujoco
 def test_mujoco_is_numpy_only_and_checks_its_substeps():
     with pytest.raises(ValueError, match="no compiled form"):
         problem = make_problem("circle", plant="mujoco", backend="compiled")
@@ -211,6 +216,7 @@ def test_the_vector_env_takes_a_plant():
     envs.close()
 
 
+@needs_mujoco
 def test_mujoco_tyres_slip_on_a_low_friction_floor_and_roll_on_a_high_one():
     """0.5 N m held on both wheels: within the traction of mu = 1 (0.98 N m a wheel), beyond that of mu = 0.1."""
     slip = {}
