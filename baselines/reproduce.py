@@ -17,8 +17,9 @@ writes to ``--out`` (default ``runs/reproduce``):
 
 With casadi installed (the ``mpc`` extra), two rows of the nonlinear MPC stand beside
 them: at its default weights, and with its six weights tuned by CMA-ES at
-``--nmpc-budget`` episodes (default 30, population 6, seed 0; an NMPC episode costs
-1-3 s, so it has a budget of its own). ``--no-nmpc`` leaves them out.
+``--nmpc-budget`` episodes (default 30, population 6, seed 0, started at the default
+weights, on their log scales; an NMPC episode costs 1-3 s, so it has a budget of its own).
+``--no-nmpc`` leaves them out.
 
 ``--quick`` (1 seed, 40 evaluations, 50 ms control period, 6 NMPC episodes) checks the
 pipeline in seconds; its numbers mean nothing.
@@ -31,14 +32,17 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from baselines.paper import TASKS
 from baselines.registry import NMPC_ROWS, NMPC_TUNER, available_baselines, make_baseline
 from baselines.report import write_report
 from tuners.contract.registry import available_tuners, make_tuner
-from tuners.harness.cells import result_row
+from tuners.harness.cells import in_physical, result_row
 from tuners.harness.cli import HelpFormatter, add_run_arguments, check_run_arguments, parse_seeds, run_grid
 from tuners.harness.rows import LeaderboardRow, cell_key
-from wmr_gym import make_objective
+from wmr_gym import controller_spec, make_objective
+from wmr_gym.search_space import search_view
 
 STORE_NAME = "tuning.sqlite"
 
@@ -52,6 +56,7 @@ class TuneCell:
     tuner: str
     population: int
     problem: dict
+    x0: tuple[float, ...] | None = None  # a warm start (the NMPC's default weights), part of the identity
 
     @property
     def key(self) -> str:
@@ -59,14 +64,19 @@ class TuneCell:
 
     @property
     def options(self) -> dict:
-        return {"baseline": self.baseline, "population": self.population, "problem": self.problem}
+        out = {"baseline": self.baseline, "population": self.population, "problem": self.problem}
+        if self.x0 is not None:
+            out["x0"] = list(self.x0)
+        return out
 
 
 def run_tune_cell(cell: TuneCell, progress=None) -> LeaderboardRow:
-    """Tune one baseline on one task with one seed (the runner of tuners.experiments.compare)."""
+    """Tune one baseline on one task with one seed, in its search space (log-scaled weights on their unit box)."""
     objective = make_objective(cell.task, controller=cell.baseline, **cell.problem)
+    view = search_view(objective)
     tuner = make_tuner(cell.tuner, seed=cell.seed, population=cell.population)
-    res = tuner.minimize(objective, objective.bounds, cell.budget, progress=progress)
+    x0 = None if cell.x0 is None else view.to_search(np.array(cell.x0, dtype=float))
+    res = in_physical(tuner.minimize(view.target, view.bounds, cell.budget, x0=x0, progress=progress), view)
     return result_row(res, objective, tuner=cell.tuner, task=cell.task, seed=cell.seed, options=cell.options)
 
 
@@ -132,7 +142,8 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, list[TuneCell]]:
     if nmpc_budget < 1:
         parser.error(f"--nmpc-budget must be >= 1, got {nmpc_budget}")
     if _wants_nmpc(parser, args):
-        cells += [TuneCell("nmpc", task, 0, nmpc_budget, NMPC_TUNER, 6, problem) for task in TASKS]
+        default = tuple(float(v) for v in controller_spec("nmpc").default)  # CMA-ES starts at the defaults
+        cells += [TuneCell("nmpc", task, 0, nmpc_budget, NMPC_TUNER, 6, problem, default) for task in TASKS]
         names = [*names, *NMPC_ROWS]
     args.seeds, args.budget, args.population, args.problem, args.names = seeds, budget, population, problem, names
     return args, cells
