@@ -14,7 +14,7 @@ import numpy as np
 from wmr_gym.config import PlantOptions, RobotParams
 from wmr_gym.jit import kernel
 from wmr_gym.model import dynamics_matrices
-from wmr_gym.plants.base import PlantStep, arc_pose_step
+from wmr_gym.plants.base import PlantStep, arc_pose_step, integral_factors
 
 __all__ = ["Eq22Step", "eq22_step_kernel", "plant_matrices", "make_paper_step"]
 
@@ -40,8 +40,7 @@ class Eq22Step(PlantStep):
             raise ValueError("Eq22Step needs an undamped body: A[0, 0] = A[1, 1] = 0 (eq. 22)")
         self.b = np.asarray(b, dtype=float)
         self.h = float(h)
-        self._decay = np.exp(a_diag * h)
-        self._phi = _phi(a_diag, h)
+        self._decay, self._phi, _ = integral_factors(a_diag, self.h)
 
     @property
     def kernel(self):
@@ -94,13 +93,6 @@ def eq22_step_kernel(pl, u, pose, x, bu):
     arc_pose_step(pose, dist, dtheta)
     for j in range(4):
         x[j] = x[j] * pl[j] + bu[j] * pl[4 + j]
-
-
-def _phi(a: np.ndarray, h: float) -> np.ndarray:
-    """(e^{a h} - 1) / a, equal to h where a = 0."""
-    a = np.asarray(a, dtype=float)
-    safe = np.where(a == 0.0, 1.0, a)
-    return np.where(a == 0.0, h, np.expm1(a * h) / safe)
 
 
 def plant_matrices(robot: RobotParams, plant: PlantOptions | Sequence[PlantOptions]):
