@@ -134,12 +134,17 @@ def test_scenarios_apply_to_the_physical_plant():
     assert np.all(np.isfinite(robust(x)))
 
 
-def test_the_env_and_the_vector_env_take_a_plant():
+def test_the_env_runs_the_plant_it_is_given():
+    """The env's episode on the physical plant scores what the physical objective scores, not eq. 22's cost."""
     env = gym.make("WMRTrack-v0", task="circle", plant="physical")
     env.reset(seed=0)
+    env.action_space.seed(0)
     _, reward, *_, info = env.step(env.action_space.sample())
-    assert np.isfinite(reward) and info["diverged"] in (True, False)
     env.close()
+    gains = info["gains"][None]
+    assert info["cost"] == pytest.approx(make_objective("circle", plant="physical")(gains)[0], rel=1e-12)
+    assert info["cost"] != pytest.approx(make_objective("circle")(gains)[0], rel=1e-6)
+    assert reward == pytest.approx(-info["cost"])
 
 
 def test_exact_gradients_run_through_the_physical_plant():

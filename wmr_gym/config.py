@@ -69,6 +69,9 @@ class RobotParams:
         _non_negative(self, "friction")
 
 
+#: The plant model a :class:`PlantOptions` names unless told otherwise: the paper's eq. 22.
+DEFAULT_PLANT = "paper"
+
 #: ``check(model, model_params) -> model_params``: the plant registry's check of a model's name and its
 #: parameters (:func:`wmr_gym.plants.registry.coerce_model_params`), installed by the registry when it
 #: is imported, so that this module, which the registry imports, does not import it back.
@@ -122,11 +125,11 @@ class PlantOptions:
     pose_noise_sd: float = 0.0
     velocity_noise_sd: float = 0.0
     disturbance_torque: float = 0.0
-    model: str = "paper"
+    model: str = DEFAULT_PLANT
     model_params: object = None
 
     def __post_init__(self) -> None:
-        if self.model != "paper" or self.model_params is not None:
+        if self.model != DEFAULT_PLANT or self.model_params is not None:
             if _PLANT_CHECK is None:  # pragma: no cover - importing wmr_gym installs it
                 raise RuntimeError("import wmr_gym before naming a plant model")
             object.__setattr__(self, "model_params", _PLANT_CHECK(self.model, self.model_params))

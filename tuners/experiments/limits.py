@@ -178,13 +178,12 @@ def nmpc_entries(tasks, limits, metric: str = "peak_torque") -> list[LimitEntry]
     from wmr_gym import make_problem
     from wmr_gym.controllers.nmpc import NMPC_DEFAULT, NMPCController, NMPCSettings
 
-    field = SATURATES[metric]
-    settings_field = {"peak_torque": "torque_limit", "peak_force": "force_limit"}[metric]
+    field = SATURATES[metric]  # the PlantOptions field, which NMPCSettings names the same
     out = []
     for task in tasks:
         for limit in limits:
             problem = make_problem(task, controller="nmpc", plant={field: float(limit)})
-            settings = NMPCSettings(**{settings_field: float(limit)})
+            settings = NMPCSettings(**{field: float(limit)})
             controller = NMPCController(np.array(NMPC_DEFAULT)[None], problem.robot, settings=settings)
             r = problem.run(controller)
             peak = float(getattr(r, metric)[0])

@@ -92,34 +92,25 @@ class TransferConfig:
     scored_on: tuple[str, ...] = tuple(SCORING_PLANTS)
 
 
+def _of_spec(name: str) -> property:
+    """A read-only attribute of the cell's :class:`CellSpec` (what the runner and the store ask a cell)."""
+    return property(lambda cell: getattr(cell.spec, name), doc=f"The spec's ``{name}``.")
+
+
 @dataclass(frozen=True)
 class TransferCell:
-    """One tuning of the grid and the plants its best gains are scored on."""
+    """One tuning of the grid and the plants its best gains are scored on; its identity is its spec's."""
 
     controller: str
     tuned_on: str
     scored_on: tuple[str, ...]
     spec: CellSpec
 
-    @property
-    def key(self) -> str:
-        return self.spec.key
-
-    @property
-    def tuner(self) -> str:
-        return self.spec.tuner
-
-    @property
-    def task(self) -> str:
-        return self.spec.task
-
-    @property
-    def seed(self) -> int:
-        return self.spec.seed
-
-    @property
-    def budget(self) -> int:
-        return self.spec.budget
+    key = _of_spec("key")
+    tuner = _of_spec("tuner")
+    task = _of_spec("task")
+    seed = _of_spec("seed")
+    budget = _of_spec("budget")
 
 
 def transfer_cells(config: TransferConfig) -> list[TransferCell]:

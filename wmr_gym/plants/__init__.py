@@ -33,7 +33,7 @@ __all__ = [
 
 register_plant(
     PlantSpec(
-        name="paper",
+        name=DEFAULT_PLANT,
         description="the paper's eq. 22: body forces and wheel torques as four independent inputs",
         state=("X", "Y", "theta", "V", "omega", "omega_L", "omega_R"),
         inputs=("F_L", "F_R", "tau_L", "tau_R"),

@@ -32,7 +32,7 @@ import numpy as np
 from wmr_gym.config import PlantOptions, RobotParams
 from wmr_gym.jit import kernel
 
-__all__ = ["PlantSpec", "PlantStep", "arc_pose_step", "integral_factors", "plants_of"]
+__all__ = ["PlantSpec", "PlantStep", "arc_pose", "arc_pose_step", "integral_factors", "plants_of"]
 
 
 class PlantStep(ABC):
@@ -81,10 +81,6 @@ class PlantSpec:
     compiled: bool = True
     extra: str | None = None
 
-    def default_params(self):
-        """The model's own parameters at their defaults (None for a model without any)."""
-        return None if self.params_type is None else self.params_type()
-
 
 def plants_of(plant: PlantOptions | Sequence[PlantOptions]) -> list[PlantOptions]:
     """The per-run options as a list (one shared option: a list of one)."""
@@ -106,6 +102,20 @@ def integral_factors(a: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, n
     series = h * h * (0.5 + ah / 6.0 + ah * ah / 24.0 + ah**3 / 120.0 + ah**4 / 720.0)
     psi = np.where(np.abs(ah) < 1e-3, series, (np.expm1(ah) - ah) / (safe * safe))
     return np.exp(ah), phi, psi
+
+
+def arc_pose(pose: np.ndarray, dist: np.ndarray, dtheta: np.ndarray) -> np.ndarray:
+    """The poses (n, 3) after travelling ``dist`` (n,) with heading change ``dtheta`` (n,): :func:`arc_pose_step`
+    for a batch, in numpy."""
+    half = 0.5 * dtheta
+    mid = pose[:, 2] + half
+    # chord of the arc: dist * sin(half) / half (= dist for a straight step)
+    chord = dist * np.divide(np.sin(half), half, out=np.ones_like(half), where=half != 0.0)
+    new_pose = np.empty_like(pose)
+    new_pose[:, 0] = pose[:, 0] + chord * np.cos(mid)
+    new_pose[:, 1] = pose[:, 1] + chord * np.sin(mid)
+    new_pose[:, 2] = pose[:, 2] + dtheta
+    return new_pose
 
 
 @kernel(inline="always")

@@ -180,7 +180,6 @@ class _Episode(PlantStep):
         nthread = owner.params.nthread or os.cpu_count() or 1
         self.datas = [mj.MjData(models[0]) for _ in range(max(1, min(nthread, n)))]
         spec = mj.mjtState.mjSTATE_FULLPHYSICS
-        self.spec = spec
         self.substeps = owner.params.substeps
         nq, nv = models[0].nq, models[0].nv
         self._qpos = slice(1, 1 + nq)  # FULLPHYSICS: [time, qpos, qvel, act, ...]

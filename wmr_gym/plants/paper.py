@@ -14,7 +14,7 @@ import numpy as np
 from wmr_gym.config import PlantOptions, RobotParams
 from wmr_gym.jit import kernel
 from wmr_gym.model import dynamics_matrices
-from wmr_gym.plants.base import PlantStep, arc_pose_step, integral_factors
+from wmr_gym.plants.base import PlantStep, arc_pose, arc_pose_step, integral_factors
 
 __all__ = ["Eq22Step", "eq22_step_kernel", "plant_matrices", "make_paper_step"]
 
@@ -63,16 +63,7 @@ class Eq22Step(PlantStep):
         h = self.h
         dtheta = h * x[:, 1] + (0.5 * h * h) * bu[:, 1]
         dist = h * x[:, 0] + (0.5 * h * h) * bu[:, 0]
-        half = 0.5 * dtheta
-        mid = pose[:, 2] + half
-        # chord of the arc: dist * sin(half) / half (= dist for a straight step)
-        chord = dist * np.divide(np.sin(half), half, out=np.ones_like(half), where=half != 0.0)
-        new_pose = np.empty_like(pose)
-        new_pose[:, 0] = pose[:, 0] + chord * np.cos(mid)
-        new_pose[:, 1] = pose[:, 1] + chord * np.sin(mid)
-        new_pose[:, 2] = pose[:, 2] + dtheta
-        new_x = x * self._decay + bu * self._phi
-        return new_pose, new_x
+        return arc_pose(pose, dist, dtheta), x * self._decay + bu * self._phi
 
 
 @kernel(inline="always")

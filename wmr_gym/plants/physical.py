@@ -37,7 +37,7 @@ import numpy as np
 
 from wmr_gym.config import PlantOptions, RobotParams
 from wmr_gym.jit import kernel
-from wmr_gym.plants.base import PlantStep, arc_pose_step, integral_factors, plants_of
+from wmr_gym.plants.base import PlantStep, arc_pose, arc_pose_step, integral_factors, plants_of
 
 __all__ = ["PhysicalParams", "NoSlipStep", "body_matrices", "no_slip_step_kernel", "make_no_slip_step"]
 
@@ -98,13 +98,7 @@ class NoSlipStep(PlantStep):
         c = g * np.stack([u[:, 2] + u[:, 3], u[:, 3] - u[:, 2]], axis=1)
         body = x[:, :2]
         travel = body * phi + c * psi  # [distance, heading change]
-        dist, dtheta = travel[:, 0], travel[:, 1]
-        half = 0.5 * dtheta
-        mid = pose[:, 2] + half
-        chord = dist * np.divide(np.sin(half), half, out=np.ones_like(half), where=half != 0.0)
-        new_pose = np.stack(
-            [pose[:, 0] + chord * np.cos(mid), pose[:, 1] + chord * np.sin(mid), pose[:, 2] + dtheta], 1
-        )
+        new_pose = arc_pose(pose, travel[:, 0], travel[:, 1])
         v, w = (body * decay + c * phi).T
         new_x = np.stack([v, w, (v - b * w) / r, (v + b * w) / r], axis=1)
         return new_pose, new_x

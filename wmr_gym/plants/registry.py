@@ -14,7 +14,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import fields
 
-from wmr_gym.config import PlantOptions, RobotParams, install_plant_check
+from wmr_gym.config import DEFAULT_PLANT, PlantOptions, RobotParams, install_plant_check
 from wmr_gym.plants.base import PlantSpec, PlantStep, plants_of
 
 __all__ = [
@@ -27,7 +27,6 @@ __all__ = [
     "COMMANDS",
 ]
 
-DEFAULT_PLANT = "paper"
 _REGISTRY: dict[str, PlantSpec] = {}
 
 
