@@ -101,3 +101,30 @@ def test_the_committed_cells_of_the_study_read_back_whole():
     assert len({r.key for r in got.rows}) == len(got.rows) > 0
     for path in files:
         assert {r.task for r in read_cells_file(path).rows} == {path.name.removesuffix(".jsonl.gz")}
+
+
+def test_a_committed_file_keeps_every_number_but_the_evaluation_seconds_to_four_digits(tmp_path):
+    """The seconds of each evaluation (half of a file's size at full precision) are kept to four significant
+    digits; costs, histories and gains read back bit for bit, and the file is smaller than at full precision."""
+    import math
+
+    import numpy as np
+
+    from tuners.harness.committed_cells import SECONDS_DIGITS
+    from tuners.harness.rows import LeaderboardRow
+
+    rng = np.random.default_rng(0)
+    seconds = np.cumsum(rng.random(3000) * 1e-3).tolist()
+    row = LeaderboardRow(
+        tuner="igwo", task="s_shape", seed=3, budget=3000, best_cost=1.234567890123e-4, evaluations=3000,
+        wall_time=1.0, best_x=rng.random(11).tolist(), history=[[float(i + 1), 1.0 / (i + 1)] for i in range(3000)],
+        extra={"history_seconds": seconds},
+    )  # fmt: skip
+    written, _ = write_cells([row], tmp_path)
+    back = read_cells_file(tmp_path / "s_shape.jsonl.gz").rows[0]
+    assert back.best_cost == row.best_cost and back.best_x == row.best_x and back.history == row.history
+    got = back.extra["history_seconds"]
+    assert len(got) == len(seconds) and got != seconds
+    assert all(math.isclose(a, b, rel_tol=0.5 * 10 ** (1 - SECONDS_DIGITS)) for a, b in zip(got, seconds, strict=True))
+    full = gzip.compress((row.to_json() + "\n").encode(), mtime=0)
+    assert (tmp_path / "s_shape.jsonl.gz").stat().st_size < 0.8 * len(full)

@@ -39,6 +39,26 @@ def test_the_gradient_matches_the_oracle_on_50_interior_points(task, controller)
     assert np.median(errs) <= 1e-6 and errs.max() <= 1e-3, (np.median(errs), errs.max())
 
 
+@pytest.mark.parametrize("controller", DIFFERENTIABLE)
+def test_the_value_and_its_metrics_are_the_plain_rollouts_bit_for_bit(controller):
+    """The value comes from the twins' real parts; it must be the plain loop's, on every plant and option
+    that changes the loop's path: noise, actuator limits, a start offset, the physical plant, a divergence."""
+    cases = [
+        ("s_shape", {}),
+        ("figure8", {"plant": {"pose_noise_sd": 0.01, "velocity_noise_sd": 0.02, "disturbance_torque": 0.3}}),
+        ("circle", {"plant": {"torque_limit": 2.0, "force_limit": 5.0}, "initial_offset": [0.1, -0.1, 0.2]}),
+        ("s_shape", {"plant": {"model": "physical"}}),
+    ]
+    for task, options in cases:
+        obj = wmr_gym.make_objective(task, controller=controller, sim={"dt": 0.02}, **options)
+        x = interior(obj, 4, seed=5)
+        x[3] = obj.bounds[:, 1]  # a corner of the box: saturated, or diverged
+        info = obj.grad_info(x)
+        plain = obj.evaluate(x)
+        for field in ("cost", "mse", "effort", "diverged", "diverge_time", "peak_torque", "peak_force", "peak_speed"):
+            np.testing.assert_array_equal(getattr(info.result, field), getattr(plain, field), err_msg=f"{task} {field}")
+
+
 def test_the_robust_objective_gives_the_gradient_of_its_mean_and_of_its_cvar():
     x = interior(wmr_gym.make_objective("circle"), 1, seed=2)
     for risk in ("mean", "cvar"):

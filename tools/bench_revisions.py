@@ -4,7 +4,8 @@
 
 Each round runs the same timing snippet in a fresh interpreter of each tree (its own
 ``wmr_gym``, its numba cache warmed first): ``env.step`` at N = 1 and the batched
-objective at N = 1, 20 and 300, in ms per episode; the medians over the rounds are
+objective at N = 1, 20 and 300, and one value and gradient (all partials) at N = 1 and 20, in ms
+per episode; the medians over the rounds are
 printed side by side. Make a tree of an older revision with ``git worktree add``.
 """
 
@@ -37,6 +38,9 @@ X = obj.bounds[:, 0] + rng.random((300, 11)) * (obj.bounds[:, 1] - obj.bounds[:,
 out = {"env.step N=1": per_episode(lambda: env.step(a), 1, 400)}
 for n, reps in ((1, 400), (20, 40), (300, 4)):
     out[f"objective N={n}"] = per_episode(lambda: obj(X[:n]), n, reps)
+if hasattr(obj, "value_and_grad"):  # a value and all 11 partials, per run
+    for n, reps in ((1, 40), (20, 4)):
+        out[f"value+grad N={n}"] = per_episode(lambda: obj.value_and_grad(X[:n]), n, reps)
 print(json.dumps(out))
 """
 

@@ -44,7 +44,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.special import gamma
 
-from wmr_gym.jit import kernel
+from wmr_gym.jit import fixed, kernel
 
 __all__ = [
     "soe_nodes",
@@ -200,11 +200,11 @@ def channel_state_len(p, po):
 @kernel(inline="always")
 def _history_tail(p, po, k, e0):
     """Caputo's correction for e(0) != 0: e(0) sum_j w_der,j exp(-rho_j t_k)."""
-    t = k * p[po + 5]
+    t = k * fixed(p[po + 5])
     tail0 = 0.0
     for m in range(int(p[po + 6])):
         c = po + _BLOCK_HEAD + 7 * m
-        tail0 += p[c + 2] * np.exp(-p[c + 3] * t)
+        tail0 += p[c + 2] * np.exp(-fixed(p[c + 3]) * t)
     return tail0 * e0
 
 
@@ -232,9 +232,9 @@ def fractional_step(p, po, s, so, e):
         u = s[modes + m]
         integral += u * p[c]
         derivative += u * p[c + 1]
-        u = u * p[c + 4]
-        u += p[c + 5] * prev
-        u += p[c + 6] * e
+        u = u * fixed(p[c + 4])
+        u += fixed(p[c + 5]) * prev
+        u += fixed(p[c + 6]) * e
         s[modes + m] = u
     integral += p[po + 1] * (e + p[po] * prev)
     derivative += p[po + 3] * prev + p[po + 2] * (e - prev)
@@ -264,7 +264,7 @@ def fractional_step2(p, po, s, so, e_a, e_b):
     ma, mb = so + _STATE_HEAD, sb + _STATE_HEAD
     for m in range(int(p[po + 6])):
         c = po + _BLOCK_HEAD + 7 * m
-        w_i, w_d, dec, m1, m01 = p[c], p[c + 1], p[c + 4], p[c + 5], p[c + 6]
+        w_i, w_d, dec, m1, m01 = p[c], p[c + 1], fixed(p[c + 4]), fixed(p[c + 5]), fixed(p[c + 6])
         u = s[ma + m]
         v = s[mb + m]
         int_a += u * w_i

@@ -29,6 +29,7 @@ __all__ = [
     "BACKENDS",
     "HAVE_NUMBA",
     "kernel",
+    "fixed",
     "resolve_backend",
     "disable_compiled",
     "compiled_available",
@@ -70,6 +71,16 @@ def kernel(fn: Callable | None = None, **options):
         return _numba.njit(**{**KERNEL_OPTIONS, **options})(f)
 
     return wrap if fn is None else wrap(fn)
+
+
+@kernel(inline="always")
+def fixed(x):
+    """A law's packed constant that no tuned parameter moves (the fractional memory's mode constants, the
+    robot model inside a law): the identity in the compiled kernels. The complex twins of the kernels
+    (:mod:`wmr_gym.gradients.complex_step`) read its real part, so that a product with it costs two real
+    multiplications, not a complex product. Marking a constant that does depend on the parameters would
+    drop its derivative: the gradient oracle test (central differences) catches that."""
+    return x
 
 
 def disable_compiled(reason: str) -> None:

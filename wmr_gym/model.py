@@ -18,7 +18,7 @@ from functools import lru_cache
 import numpy as np
 
 from wmr_gym.config import RobotParams
-from wmr_gym.jit import kernel
+from wmr_gym.jit import fixed, kernel
 
 __all__ = [
     "dynamics_matrices",
@@ -132,7 +132,7 @@ def inverse_dynamics_step(p, po, xdot, x, out):
     for j in range(4):
         acc = 0.0
         for i in range(4):
-            acc += (xdot[i] - p[po + i] * x[i]) * p[po + 4 + 4 * i + j]
+            acc += (xdot[i] - fixed(p[po + i]) * x[i]) * fixed(p[po + 4 + 4 * i + j])
         out[j] = acc
 
 

@@ -112,6 +112,14 @@ class TuningProblem:
         """Simulate (n, k) physical parameter vectors; ``seeds`` (n,) for a noisy plant."""
         return self.run(self.build(params), seeds=seeds, record=record)
 
+    def start_offset(self, initial_offset=None) -> np.ndarray | None:
+        """The offset added to the task's start pose: the problem's plus ``initial_offset`` ((3,) or (n, 3));
+        None when it is zero."""
+        offset = np.zeros(3) if self.initial_offset is None else np.asarray(self.initial_offset, dtype=float)
+        if initial_offset is not None:
+            offset = offset + np.asarray(initial_offset, dtype=float)
+        return offset if np.any(offset) else None
+
     def run(
         self,
         controller: Controller,
@@ -128,9 +136,7 @@ class TuningProblem:
         (n, 3), added to the problem's own offset) override the problem's for
         scenarios and contexts.
         """
-        offset = np.zeros(3) if self.initial_offset is None else np.asarray(self.initial_offset, dtype=float)
-        if initial_offset is not None:
-            offset = offset + np.asarray(initial_offset, dtype=float)
+        offset = self.start_offset(initial_offset)
         t0 = time.perf_counter()
         result = simulate(
             controller,
@@ -139,7 +145,7 @@ class TuningProblem:
             plant=self.plant if plant is None else plant,
             sim=self.sim,
             seeds=seeds,
-            initial_offset=offset if np.any(offset) else None,
+            initial_offset=offset,
             record=record,
             backend=self.backend,
         )

@@ -1,8 +1,9 @@
 """Equal-budget comparison of tuners across seeds and tasks: ``python -m tuners.compare``.
 
-With no flags it runs the default experiment (IGWO, GWO, PSO, PPO and the
-reference optimisers CMA-ES, DE and random search on the S-shape, 30 seeds, 1,000
-episodes each, on all cores) in under two minutes and prints the leaderboard.
+With no flags it runs the default experiment (IGWO, GWO, PSO, PPO, the reference
+optimisers CMA-ES, DE, NGOpt and random search, and the gradient tuners L-BFGS-B and
+DiffTune, on the S-shape, 30 seeds, 1,000 episodes each, on all cores) in about four
+and a half minutes on 2 cores and prints the leaderboard.
 Results go to ``--out`` (default ``runs/compare``):
 
 * ``leaderboard.sqlite``: one row per finished cell, stored as cells finish
@@ -44,7 +45,7 @@ from tuners.reporting.anytime import anytime_markdown, plot_anytime
 from tuners.reporting.scores import aggregate_markdown, plot_profiles
 from tuners.reporting.summary import plot_convergence, to_csv, to_markdown, to_text
 
-DEFAULT_TUNERS = ("igwo", "gwo", "pso", "ppo", "cma", "de", "ngopt", "random")
+DEFAULT_TUNERS = ("igwo", "gwo", "pso", "ppo", "cma", "de", "ngopt", "random", "gradient", "difftune")
 DEFAULT_TASKS = ("s_shape",)
 DEFAULT_SEEDS = "0-29"
 DEFAULT_BUDGET = 1000

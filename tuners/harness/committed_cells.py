@@ -13,7 +13,9 @@ row), names a method the caller does not know, or is not a cell of the caller's
 grid (another preset, an older grid) is reported with its file and line number
 and left out; the good rows are kept. Writing merges: the rows already in a file
 stay, new ones are added, and a file with a bad line is not rewritten at all
-(the caller is told), so a committed file is never overwritten with less.
+(the caller is told), so a committed file is never overwritten with less. The one
+thing a committed file holds to less precision is the wall-clock time of each
+evaluation (:func:`committed_form`, four significant digits): measured seconds.
 """
 
 from __future__ import annotations
@@ -24,12 +26,12 @@ import os
 import tempfile
 from collections import defaultdict
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from tuners.harness.rows import LeaderboardRow
 
-__all__ = ["CellsRead", "read_cells", "read_cells_file", "write_cells", "SUFFIX"]
+__all__ = ["CellsRead", "read_cells", "read_cells_file", "write_cells", "committed_form", "SUFFIX", "SECONDS_DIGITS"]
 
 SUFFIX = ".jsonl.gz"
 
@@ -114,8 +116,25 @@ def read_cells(
     return out
 
 
+#: Significant digits kept of the per-evaluation wall-clock times (``extra.history_seconds``) in a committed
+#: file: they are half its compressed size at full precision, and seconds measured on a shared machine carry no
+#: more than two or three digits (the time-to-target medians change by < 1e-4 relative).
+SECONDS_DIGITS = 4
+
+
+def committed_form(row: LeaderboardRow) -> LeaderboardRow:
+    """The row as a committed file holds it: everything as it is, the evaluation times to
+    :data:`SECONDS_DIGITS` significant digits."""
+    seconds = row.extra.get("history_seconds")
+    if not seconds:
+        return row
+    rounded = [float(f"{v:.{SECONDS_DIGITS}g}") for v in seconds]
+    return replace(row, extra={**row.extra, "history_seconds": rounded})
+
+
 def _write_atomic(path: Path, rows: list[LeaderboardRow]) -> None:
-    data = "".join(r.to_json() + "\n" for r in sorted(rows, key=lambda r: r.key)).encode()
+    ordered = sorted(rows, key=lambda r: r.key)
+    data = "".join(committed_form(r).to_json() + "\n" for r in ordered).encode()
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     try:
         with os.fdopen(fd, "wb") as raw, gzip.GzipFile(filename="", fileobj=raw, mode="wb", mtime=0) as gz:

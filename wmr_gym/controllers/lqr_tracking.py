@@ -6,7 +6,7 @@ import numpy as np
 
 from wmr_gym.config import ControllerConfig, RobotParams
 from wmr_gym.controllers.base import DynamicLaw, LawKernel
-from wmr_gym.jit import kernel
+from wmr_gym.jit import fixed, kernel
 from wmr_gym.lqr import lqr_gain_tangents, lqr_gains
 from wmr_gym.model import InverseDynamics, inverse_dynamics_step, wheel_speed_pair, wheel_speeds
 
@@ -94,10 +94,10 @@ def lqr_dynamics_step(p, s, command, x, out):
     """Compiled :meth:`LQRDynamics.__call__` for one run (rows of :meth:`LQRDynamics.kernel`)."""
     w, x_ref, xdot_ref = s[0:4], s[4:8], s[8:12]
     x_ref[0], x_ref[1] = command[0], command[1]
-    x_ref[2], x_ref[3] = wheel_speed_pair(command[0], command[1], p[0], p[1])
+    x_ref[2], x_ref[3] = wheel_speed_pair(command[0], command[1], fixed(p[0]), fixed(p[1]))
     for i in range(4):
-        step = p[2] * (x_ref[i] - w[i])
-        xdot_ref[i] = step * p[3] if p[4] != 0.0 else 0.0
+        step = fixed(p[2]) * (x_ref[i] - w[i])
+        xdot_ref[i] = step * fixed(p[3]) if p[4] != 0.0 else 0.0
         w[i] += step
     inverse_dynamics_step(p, 21, xdot_ref, x_ref, out)
     for i in range(4):

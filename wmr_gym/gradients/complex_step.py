@@ -21,7 +21,12 @@ written a second time by hand:
 * arrays made inside a kernel (``np.empty``, ``np.zeros``) are complex;
 * a call of another compiled kernel calls its rewritten twin, and the loop calls
   the two laws of the controller and the plant model's step directly (one specialised
-  loop per triple).
+  loop per triple), every twin inlined into the run;
+* products and quotients are first-order (``_cs_mul``, ``_cs_div``: the dropped terms are
+  O(h^2)), chosen by the operands' types, so a real operand costs two real operations;
+  a packed constant the law reads through :func:`wmr_gym.jit.fixed` (no parameter moves
+  it) is read by its real part, and a law's rows that no direction moves are passed as
+  a real array (:func:`wmr_gym.gradients.rollout.twin_rollouts`).
 
 :func:`complex_loop` returns the compiled loop for a (kinematic, dynamic) pair of law
 steps and a plant step. The twins are written as one module per pair into a cache folder
@@ -43,7 +48,7 @@ import textwrap
 import threading
 from pathlib import Path
 
-from wmr_gym.jit import HAVE_NUMBA
+from wmr_gym.jit import HAVE_NUMBA, fixed
 
 __all__ = ["complex_loop", "complexify_source"]
 
@@ -64,6 +69,7 @@ _MATH = {
 _NP = {"cos": "_cs_cos", "sin": "_cs_sin", "arctan": "_cs_atan", "exp": "_cs_exp"}
 _ALLOC = {"empty", "zeros", "ones"}
 _TWIN = "_cs_"
+INLINE = "inline='always', "
 
 
 def _re(z):
@@ -117,6 +123,55 @@ def _cs_atan2(y, x):
     return math.atan2(yr, xr) + 1j * slope
 
 
+#: First-order products and quotients, chosen by the operands' types when the twins compile (numba's
+#: ``overload``): for two complex operands ``(a + i b)(c + i d) = ac + i (ad + bc)`` and
+#: ``(a + i b) / (c + i d) = a/c + i (b - (a/c) d) / c``, exact to first order in the step (the dropped
+#: terms are O(h^2) ~ 1e-60, below any rounding) and with real parts computed as the float kernel computes
+#: them; a real operand costs two real operations, not a promotion to complex; reals and integers
+#: (indices) multiply as they are.
+_OPS = """
+from numba.core import types as _types
+from numba.extending import overload as _overload
+
+
+def _cs_mul(a, b):
+    return a * b
+
+
+def _cs_div(a, b):
+    return a / b
+
+
+@_overload(_cs_mul, inline="always")
+def _ov_cs_mul(a, b):
+    ca, cb = isinstance(a, _types.Complex), isinstance(b, _types.Complex)
+    if ca and cb:
+        return lambda a, b: complex(a.real * b.real, a.real * b.imag + a.imag * b.real)
+    if ca:
+        return lambda a, b: complex(a.real * b, a.imag * b)
+    if cb:
+        return lambda a, b: complex(a * b.real, a * b.imag)
+    return lambda a, b: a * b
+
+
+@_overload(_cs_div, inline="always")
+def _ov_cs_div(a, b):
+    ca, cb = isinstance(a, _types.Complex), isinstance(b, _types.Complex)
+    if cb:
+        if ca:
+            def both(a, b):
+                r = a.real / b.real
+                return complex(r, (a.imag - r * b.imag) / b.real)
+            return both
+        def over(a, b):
+            r = a / b.real
+            return complex(r, -(r * b.imag) / b.real)
+        return over
+    if ca:
+        return lambda a, b: complex(a.real / b, a.imag / b)
+    return lambda a, b: a / b
+"""
+
 _HELPERS = {
     f.__name__: f
     for f in (_re, _cs_abs, _cs_max, _cs_min, _cs_mod, _cs_floor, _cs_atan2, _cs_cos, _cs_sin, _cs_atan, _cs_exp)
@@ -150,7 +205,19 @@ class _Rewrite(ast.NodeTransformer):
         self.generic_visit(node)
         if isinstance(node.op, ast.Mod):
             return _call("_cs_mod", node.left, node.right)
+        if isinstance(node.op, ast.Mult):
+            return _call("_cs_mul", node.left, node.right)
+        if isinstance(node.op, ast.Div):
+            return _call("_cs_div", node.left, node.right)
         return node
+
+    def visit_AugAssign(self, node: ast.AugAssign) -> ast.AST:
+        self.generic_visit(node)
+        name = {ast.Mult: "_cs_mul", ast.Div: "_cs_div"}.get(type(node.op))
+        if name is None:
+            return node
+        load = ast.parse(ast.unparse(node.target), mode="eval").body
+        return ast.Assign(targets=[node.target], value=_call(name, load, node.value))
 
     def visit_Call(self, node: ast.Call) -> ast.AST:
         self.generic_visit(node)
@@ -164,7 +231,9 @@ class _Rewrite(ast.NodeTransformer):
                 node.keywords = [ast.keyword(arg="dtype", value=ast.parse("np.complex128", mode="eval").body)]
             return node
         if isinstance(f, ast.Name):
-            if f.id == "int":
+            if f.id == "fixed":  # a constant no parameter moves (wmr_gym.jit.fixed): its real part
+                node.func = ast.Name(id="_re", ctx=ast.Load())
+            elif f.id == "int":
                 node.args = [_call("_re", a) for a in node.args]
             elif f.id in ("abs", "max", "min"):
                 node.func = ast.Name(id=f"_cs_{f.id}", ctx=ast.Load())
@@ -186,7 +255,7 @@ def _called_kernels(fn) -> dict[str, object]:
     for node in ast.walk(ast.parse(textwrap.dedent(inspect.getsource(py)))):
         if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
             target = py.__globals__.get(node.func.id)
-            if target is not None and hasattr(target, "py_func"):
+            if target is not None and hasattr(target, "py_func") and target is not fixed:
                 out[node.func.id] = target
     return out
 
@@ -228,10 +297,15 @@ class _Twins:
 
     def module_text(self, driver: str) -> str:
         head = ["import math", "", "import numpy as np", "from numba import njit, prange", ""]
-        head += [f"{k} = {v!r}" for k, v in sorted(self.constants.items())]
+        head += [f"{k} = {v!r}" for k, v in sorted(self.constants.items())] + [_OPS]
         helpers = [f"@njit(inline='always', error_model='numpy', cache=True)\n{inspect.getsource(f)}" for f in
                    _HELPERS.values()]  # fmt: skip
-        kernels = [f"@njit(error_model='numpy', cache=True)\n{src}\n" for src in self.sources]
+        # Every twin but the last (the run, which the driver calls) is inlined into its caller: the float loop
+        # calls the laws through function pointers, the twin loop (one per triple) can inline them, and
+        # inlining the laws and their helpers cuts a quarter of the twin loop's time.
+        last = len(self.sources) - 1
+        kernels = [f"@njit({'' if k == last else INLINE}error_model='numpy', cache=True)\n{src}\n"
+                   for k, src in enumerate(self.sources)]  # fmt: skip
         loop = f"@njit(error_model='numpy', cache=True, parallel=True){driver}"
         return "\n".join(head) + "\n\n" + "\n\n".join(helpers + kernels) + "\n\n" + loop
 

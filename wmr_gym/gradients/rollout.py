@@ -31,11 +31,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from wmr_gym.gradients.complex_step import complex_loop
-from wmr_gym.loops.compiled import loop_scalars
-from wmr_gym.loops.layout import ACC_ALIVE, ACC_EFFORT, ACC_PEAK_U, ACC_PEAK_X, ACC_SQ, ACC_WIDTH, REC_WIDTH
+from wmr_gym.jit import resolve_backend
+from wmr_gym.loops.compiled import loop_scalars, outputs_from_accumulators
+from wmr_gym.loops.layout import (
+    ACC_ALIVE,
+    ACC_EFFORT,
+    ACC_PEAK_U,
+    ACC_PEAK_X,
+    ACC_SQ,
+    ACC_WIDTH,
+    REC_WIDTH,
+)
 from wmr_gym.lqr import skip_solve
 
-__all__ = ["Gradient", "value_and_grad", "STEP", "FD_STEP"]
+__all__ = ["Gradient", "value_and_grad", "twin_rollouts", "STEP", "FD_STEP"]
 
 #: The complex step h: far below any rounding of the real part.
 STEP = 1e-30
@@ -81,17 +90,32 @@ def _metric_slopes(acc: np.ndarray, steps: np.ndarray) -> dict[str, np.ndarray]:
 @dataclass(frozen=True)
 class Stencil:
     """Where the build is evaluated for the constants' derivatives: ``points`` (m, d), and for each of the
-    m points the direction it serves (``direction``, flat index i * d + j) and its ``weight`` (1 / step)."""
+    m points the direction it serves (``direction``, flat index i * d + j, ascending, at least two points
+    each) and its ``weight`` (1 / step)."""
 
     points: np.ndarray
     direction: np.ndarray
     weight: np.ndarray
 
     def apply(self, values: np.ndarray, n_directions: int) -> np.ndarray:
-        """The derivative (n * d, p) of per-point values (m, p)."""
+        """The derivative (n * d, p) of per-point values (m, p); exactly 0 in a column no point moves."""
         out = np.zeros((n_directions, values.shape[1]))
-        np.add.at(out, self.direction, self.weight[:, None] * values)
+        moving = np.flatnonzero(np.any(values != values[:1], axis=0))
+        if moving.size:
+            starts = np.flatnonzero(np.r_[True, self.direction[1:] != self.direction[:-1]])
+            out[:, moving] = np.add.reduceat(self.weight[:, None] * values[:, moving], starts, axis=0)
         return out
+
+
+#: The stencils (offset in steps, weight times the step): central; three points forward; three backward.
+_RULES = np.array(
+    [
+        [[-1.0, -0.5], [1.0, 0.5], [0.0, 0.0]],
+        [[1.0, -2.5], [2.0, 4.0], [3.0, -1.5]],
+        [[-1.0, 2.5], [-2.0, -4.0], [-3.0, 1.5]],
+    ]
+)
+_RULE_POINTS = np.array([2, 3, 3])
 
 
 def _stencil(spec, theta: np.ndarray) -> Stencil:
@@ -102,22 +126,15 @@ def _stencil(spec, theta: np.ndarray) -> Stencil:
     hi = np.array([iv.hi for iv in spec.intervals])
     central = (theta - 2 * step > lo) & (theta + 2 * step < hi)
     forward = theta + 3 * step <= hi
-    points, direction, weight = [], [], []
-    for i in range(n):
-        for j in range(d):
-            if central[i, j]:
-                rule = ((-1.0, -0.5), (1.0, 0.5))
-            elif forward[i, j]:
-                rule = ((1.0, -2.5), (2.0, 4.0), (3.0, -1.5))
-            else:
-                rule = ((-1.0, 2.5), (-2.0, -4.0), (-3.0, 1.5))
-            for offset, w in rule:
-                x = theta[i].copy()
-                x[j] += offset * step[i, j]
-                points.append(x)
-                direction.append(i * d + j)
-                weight.append(w / step[i, j])
-    return Stencil(np.array(points), np.array(direction), np.array(weight))
+    rule = np.where(central, 0, np.where(forward, 1, 2)).ravel()
+    counts = _RULE_POINTS[rule]
+    direction = np.repeat(np.arange(n * d), counts)
+    position = np.arange(direction.size) - np.repeat(np.cumsum(counts) - counts, counts)
+    offset, w = _RULES[rule[direction], position].T
+    flat_step = step.ravel()[direction]
+    points = theta[direction // d].copy()
+    points[np.arange(direction.size), direction % d] += offset * flat_step
+    return Stencil(points, direction, w / flat_step)
 
 
 def _kernels(controller, batch):
@@ -126,10 +143,11 @@ def _kernels(controller, batch):
     return controller.kernels(dt=batch.dt, horizon=batch.t.size * batch.dt, x=x)
 
 
-def constant_tangents(problem, theta: np.ndarray, batch):
-    """(kin, dyn) LawKernels at theta and the tangents of their rows (n, d, P) and states (n, d, S)."""
+def constant_tangents(problem, theta: np.ndarray, batch, nominal=None):
+    """(kin, dyn) LawKernels at theta and the tangents of their rows (n, d, P) and states (n, d, S);
+    ``nominal``: the controller built at theta, if the caller has it."""
     n, d = theta.shape
-    nominal = problem.build(theta)
+    nominal = problem.build(theta) if nominal is None else nominal
     kin, dyn = _kernels(nominal, batch)
     stencil = _stencil(problem.controller, theta)
     exact_k = hasattr(getattr(nominal, "dynamic", None), "gain_tangents")
@@ -160,15 +178,64 @@ def _complex_inputs(problem, n: int, d: int, seeds, plants, offsets):
     """The loop's arrays for n x d runs: run i's seed, plant and offset repeated for its d directions."""
     from wmr_gym.simulator import _loop_inputs, _prepared
 
-    off = np.zeros(3) if problem.initial_offset is None else np.asarray(problem.initial_offset, dtype=float)
-    if offsets is not None:
-        off = off + np.asarray(offsets, dtype=float)
-    off = None if not np.any(off) else (np.repeat(np.atleast_2d(off), d, axis=0) if np.ndim(off) == 2 else off)
+    off = problem.start_offset(offsets)
+    off = off if off is None or np.ndim(off) == 1 else np.repeat(off, d, axis=0)
     rep_seeds = None if seeds is None else [s for s in seeds for _ in range(d)]
     rep_plants = problem.plant if plants is None else [pl for pl in plants for _ in range(d)]
     batch, inputs = _prepared(n * d, problem.task, problem.robot, rep_plants, problem.sim, rep_seeds, off)
     refs, ints, reals, scal, plant, act, noise = (inputs or _loop_inputs(batch, problem.sim)).kernel_arrays
     return batch, (refs, ints, reals, loop_scalars(scal, _plant_kernel(batch)), plant, act, noise)
+
+
+def _real_where_constant(arr: np.ndarray) -> np.ndarray:
+    """``arr`` as the twins should read it: real if no imaginary part is set (a product with it is then two
+    real multiplications, not a complex product: about half the cost in the fractional memory's sums)."""
+    return np.ascontiguousarray(arr.real) if not np.any(arr.imag) else arr
+
+
+def twin_rollouts(loop, laws, runs, scal: np.ndarray) -> np.ndarray:
+    """The complex accumulators (m, ACC_WIDTH) of m complex runs, grouped by which law's rows move.
+
+    ``laws`` = (kin_p, kin_s, dyn_p, dyn_s), complex (m, .) rows; ``runs`` = (refs, ints, reals, plant, act,
+    noise) as the loop takes them (``refs`` shared, the others one row a run). A direction that moves only
+    the kinematic law's constants (a FOPID gain or order) leaves the dynamic law's rows real, and the other
+    way round (the LQR weights): each group runs with the rows that do not move passed as real arrays, one
+    loop call a group (numba compiles one specialisation per pattern). The states are always complex (the
+    errors carry every direction).
+    """
+    kin_p, kin_s, dyn_p, dyn_s = laws
+    refs, ints, reals, plant, act, noise = runs
+    m = kin_p.shape[0]
+    pattern = np.any(kin_p.imag != 0, axis=1) * 2 + np.any(dyn_p.imag != 0, axis=1) + np.any(plant.imag, axis=1) * 4
+    acc = np.zeros((m, ACC_WIDTH), dtype=np.complex128)
+    for code in np.unique(pattern):
+        rows = np.flatnonzero(pattern == code)
+        sub = np.zeros((rows.size, ACC_WIDTH), dtype=np.complex128)
+        rec = np.zeros((rows.size, 0, REC_WIDTH), dtype=np.complex128)
+        real = _real_where_constant
+        loop(real(kin_p[rows]), kin_s[rows], real(dyn_p[rows]), dyn_s[rows], refs, ints[rows], reals[rows], scal,
+             real(plant[rows]), act[rows], noise[rows], sub, rec)  # fmt: skip
+        acc[rows] = sub
+    return acc
+
+
+def _twin_result(problem, acc: np.ndarray, seeds, plants, offsets):
+    """The plain rollouts' SimResult from the real parts of the twins' accumulators (one row a run).
+
+    The twins compute every real part as the float kernel does (first-order products and quotients, real
+    parts of the transcendental twins by the same calls, every branch on the real part), so these are the
+    plain loop's accumulators bit for bit (a test holds every differentiable controller to it), and the
+    value costs no rollout of its own.
+    """
+    from wmr_gym.simulator import _prepared, batch_result
+
+    plant = problem.plant if plants is None else plants
+    off = problem.start_offset(offsets)
+    batch, _ = _prepared(acc.shape[0], problem.task, problem.robot, plant, problem.sim, seeds, off)
+    out = outputs_from_accumulators(np.ascontiguousarray(acc.real))
+    if problem.clock is not None:
+        problem.clock.episodes += acc.shape[0]
+    return batch_result(out, batch, problem.sim)
 
 
 def value_and_grad(problem, theta: np.ndarray, *, seeds=None, plants=None, offsets=None) -> Gradient:
@@ -178,19 +245,22 @@ def value_and_grad(problem, theta: np.ndarray, *, seeds=None, plants=None, offse
     run its own noise, plant and initial offset (the robust objective's scenarios).
     """
     n, d = theta.shape
-    result = problem.run(problem.build(theta), seeds=seeds, plant=plants, initial_offset=offsets)
+    controller = problem.build(theta)
+    twin_value = resolve_backend(problem.backend) == "compiled"
+    if not twin_value:  # the numpy loop's value differs from the compiled one's in the last bits: run it
+        result = problem.run(controller, seeds=seeds, plant=plants, initial_offset=offsets)
     t0 = time.perf_counter()
     batch, (refs, ints, reals, scal, plant, act, noise) = _complex_inputs(problem, n, d, seeds, plants, offsets)
-    kin, dyn, (dkp, dks, ddp, dds) = constant_tangents(problem, theta, batch)
+    kin, dyn, (dkp, dks, ddp, dds) = constant_tangents(problem, theta, batch, controller)
 
     def lift(base: np.ndarray, tangent: np.ndarray) -> np.ndarray:
         return np.ascontiguousarray((base[:, None, :] + 1j * STEP * tangent).reshape(n * d, -1))
 
-    acc = np.zeros((n * d, ACC_WIDTH), dtype=np.complex128)
-    rec = np.zeros((n * d, 0, REC_WIDTH), dtype=np.complex128)
     loop = complex_loop(kin.step, dyn.step, _plant_kernel(batch))
-    loop(lift(kin.params, dkp), lift(kin.state, dks), lift(dyn.params, ddp), lift(dyn.state, dds),
-         refs.astype(np.complex128), ints, reals.astype(np.complex128), scal, plant, act, noise, acc, rec)  # fmt: skip
+    laws = (lift(kin.params, dkp), lift(kin.state, dks), lift(dyn.params, ddp), lift(dyn.state, dds))
+    acc = twin_rollouts(loop, laws, (refs, ints, reals, plant, act, noise), scal)
+    if twin_value:
+        result = _twin_result(problem, acc[::d], seeds, plants, offsets)
     steps = np.broadcast_to(batch.run_steps, (n * d,)).astype(float)
     slope = _cost_slope(acc, steps, problem.sim)
     alive = acc[:, ACC_ALIVE].real != 0.0
@@ -235,12 +305,10 @@ def plant_sensitivity(problem, theta: np.ndarray, factors: tuple[str, ...] = PLA
         tangents.append((up - down) / (2 * h))
     plant_c = plant.astype(np.complex128) + 1j * STEP * np.tile(np.array(tangents), (n, 1))
     kin, dyn = _kernels(problem.build(np.repeat(theta, f, axis=0)), batch)
-    acc = np.zeros((n * f, ACC_WIDTH), dtype=np.complex128)
-    rec = np.zeros((n * f, 0, REC_WIDTH), dtype=np.complex128)
     loop = complex_loop(kin.step, dyn.step, _plant_kernel(batch))
     c = np.complex128
-    loop(kin.params.astype(c), kin.state.astype(c), dyn.params.astype(c), dyn.state.astype(c), refs.astype(c),
-         ints, reals.astype(c), scal, plant_c, act, noise, acc, rec)  # fmt: skip
+    laws = (kin.params.astype(c), kin.state.astype(c), dyn.params.astype(c), dyn.state.astype(c))
+    acc = twin_rollouts(loop, laws, (refs, ints, reals, plant_c, act, noise), scal)
     slope = _cost_slope(acc, np.broadcast_to(batch.run_steps, (n * f,)).astype(float), problem.sim)
     alive = acc[:, ACC_ALIVE].real != 0.0
     return np.where(alive, slope, 0.0).reshape(n, f)

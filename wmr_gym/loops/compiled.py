@@ -59,6 +59,7 @@ __all__ = [
     "LoopOutputs",
     "run_loop",
     "loop_scalars",
+    "outputs_from_accumulators",
     "RECORD_FIELDS",
     "PARALLEL_MIN_RUNS",
     "PARALLEL_CHUNK",
@@ -423,6 +424,11 @@ def run_loop(kin: LawKernel, dyn: LawKernel, inputs: LoopInputs, *, record: bool
             loop(*args, acc, rec)
     else:
         loop(*args, acc, rec)
+    return outputs_from_accumulators(acc, rec if record else None)
+
+
+def outputs_from_accumulators(acc: np.ndarray, rec: np.ndarray | None = None) -> LoopOutputs:
+    """The :class:`LoopOutputs` of the loop's accumulator rows (n, ACC_WIDTH) (:mod:`wmr_gym.loops.layout`)."""
     return LoopOutputs(
         sq=acc[:, ACC_SQ : ACC_SQ + 3],
         effort=acc[:, ACC_EFFORT],
@@ -430,5 +436,5 @@ def run_loop(kin: LawKernel, dyn: LawKernel, inputs: LoopInputs, *, record: bool
         peak_x=acc[:, ACC_PEAK_X : ACC_PEAK_X + 2],
         alive=acc[:, ACC_ALIVE] != 0.0,
         t_div=acc[:, ACC_T_DIV].copy(),
-        rec=rec if record else None,
+        rec=rec,
     )
