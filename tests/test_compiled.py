@@ -346,3 +346,30 @@ def test_a_cold_numba_cache_is_told_from_a_warm_one(tmp_path, monkeypatch):
     (tmp_path / "sub").mkdir()
     (tmp_path / "sub" / f"{Path(KERNEL_MODULE).stem}._loop_body-1.py311.nbi").write_bytes(b"")
     assert not cache_is_cold()
+
+
+def test_the_paper_pair_called_directly_gives_the_pointer_path_bit_for_bit():
+    """The loop calls the paper's two laws directly (a flag in its scalars); the same laws compiled as other
+    functions go through the first-class pointers: the accumulators must agree to the bit, noise included."""
+    from dataclasses import replace
+
+    from wmr_gym.loops.compiled import run_loop
+    from wmr_gym.problem import make_problem
+    from wmr_gym.simulator import loop_inputs, prepare_batch
+
+    problem = make_problem("figure8", plant={"pose_noise_sd": 0.01, "torque_limit": 3.0})
+    lo, hi = problem.bounds[:, 0], problem.bounds[:, 1]
+    gains = lo + np.random.default_rng(4).random((12, lo.size)) * (hi - lo)
+    batch = prepare_batch(12, problem.task, robot=problem.robot, plant=problem.plant, sim=problem.sim, seeds=range(12))
+    inputs = loop_inputs(batch, problem.sim)
+    kin, dyn = problem.build(gains).kernels(dt=batch.dt, horizon=batch.t.size * batch.dt, x=batch.x0)
+    twin_kin = replace(kin, step=kernel(kin.step.py_func))  # the same source, another compiled function
+    twin_dyn = replace(dyn, step=kernel(dyn.step.py_func))
+    for n in (1, 12):
+        per_run = ("task_index", "run_steps", "duration", "pose0", "x0", "plant", "actuation", "noise")
+        sub = replace(inputs, **{f: getattr(inputs, f)[:n] for f in per_run})
+        rows = [replace(k, params=k.params[:n], state=k.state[:n]) for k in (kin, dyn, twin_kin, twin_dyn)]
+        direct = run_loop(rows[0], rows[1], sub, record=True)
+        pointer = run_loop(rows[2], rows[3], sub, record=True)
+        for field in ("sq", "effort", "peak_u", "peak_x", "alive", "t_div", "rec"):
+            np.testing.assert_array_equal(getattr(direct, field), getattr(pointer, field), err_msg=f"{field} n={n}")

@@ -55,6 +55,7 @@ __all__ = [
     "prepare_batch",
     "numpy_loop",
     "batch_result",
+    "loop_inputs",
     "plant_step",
     "plant_matrices",
 ]
@@ -421,7 +422,7 @@ def _compiled_outputs(controller, batch: Batch, inputs, sim: SimConfig, record: 
     if kernels is None:
         return None
     try:
-        return run_loop(*kernels, inputs or _loop_inputs(batch, sim), record=record, advance=batch.advance.kernel)
+        return run_loop(*kernels, inputs or loop_inputs(batch, sim), record=record, advance=batch.advance.kernel)
     except RuntimeError:
         return None  # the kernel could not be built: warned once, numpy from here on
 
@@ -455,7 +456,7 @@ def _prepared(n, task, robot, plant, sim, seeds, initial_offset) -> tuple[Batch,
         batch = prepare_batch(n, task, robot=robot, plant=plant, sim=sim, initial_offset=initial_offset)
         for arr in (batch.pose0, batch.x0, batch.task_index, batch.run_steps):
             arr.setflags(write=False)
-        hit = (batch, _loop_inputs(batch, sim))
+        hit = (batch, loop_inputs(batch, sim))
         if sum(1 for k in cache if isinstance(k, tuple) and k[0] == "batch") >= _MAX_CACHED_BATCHES:
             for k in [k for k in cache if isinstance(k, tuple) and k[0] == "batch"]:
                 del cache[k]
@@ -463,7 +464,8 @@ def _prepared(n, task, robot, plant, sim, seeds, initial_offset) -> tuple[Batch,
     return hit
 
 
-def _loop_inputs(batch: Batch, sim: SimConfig) -> LoopInputs:
+def loop_inputs(batch: Batch, sim: SimConfig) -> LoopInputs:
+    """The compiled loop's inputs (:class:`~wmr_gym.loops.compiled.LoopInputs`) of a prepared batch."""
     n = batch.n
     noise = None if batch.noise is None else np.ascontiguousarray(np.swapaxes(batch.noise, 0, 1))
     return LoopInputs(

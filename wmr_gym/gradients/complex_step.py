@@ -281,7 +281,8 @@ class _Twins:
         """The name of ``fn``'s twin in the module (``calls``: the called laws' twins, by parameter name)."""
         if id(fn) in self.names and not calls:
             return self.names[id(fn)]
-        twins = {name: self.twin(child) for name, child in _called_kernels(fn).items()}
+        skip = calls or {}
+        twins = {name: self.twin(child) for name, child in _called_kernels(fn).items() if name not in skip}
         name = f"{_TWIN}{_py(fn).__name__}_{len(self.sources)}"
         if not calls:
             self.names[id(fn)] = name
@@ -364,6 +365,7 @@ def complex_loop(kin_step, dyn_step, plant_step=None):
 
             twins = _Twins()
             calls = {"kin": twins.twin(kin_step), "dyn": twins.twin(dyn_step), "adv": twins.twin(plant_step)}
+            calls.update({name: calls[arg] for name, arg in compiled.DIRECT_CALLS.items()})  # one triple a loop
             run_one = twins.twin(compiled._run_one, calls)
             module = _load(twins.module_text(_DRIVER.format(run_one=run_one)))
             _LOOPS[key] = (module._cs_loop, kin_step, dyn_step, plant_step)  # the steps keep their ids alive

@@ -176,14 +176,14 @@ def _plant_kernel(batch):
 
 def _complex_inputs(problem, n: int, d: int, seeds, plants, offsets):
     """The loop's arrays for n x d runs: run i's seed, plant and offset repeated for its d directions."""
-    from wmr_gym.simulator import _loop_inputs, _prepared
+    from wmr_gym.simulator import _prepared, loop_inputs
 
     off = problem.start_offset(offsets)
     off = off if off is None or np.ndim(off) == 1 else np.repeat(off, d, axis=0)
     rep_seeds = None if seeds is None else [s for s in seeds for _ in range(d)]
     rep_plants = problem.plant if plants is None else [pl for pl in plants for _ in range(d)]
     batch, inputs = _prepared(n * d, problem.task, problem.robot, rep_plants, problem.sim, rep_seeds, off)
-    refs, ints, reals, scal, plant, act, noise = (inputs or _loop_inputs(batch, problem.sim)).kernel_arrays
+    refs, ints, reals, scal, plant, act, noise = (inputs or loop_inputs(batch, problem.sim)).kernel_arrays
     return batch, (refs, ints, reals, loop_scalars(scal, _plant_kernel(batch)), plant, act, noise)
 
 

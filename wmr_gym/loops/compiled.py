@@ -30,6 +30,8 @@ from functools import cached_property
 import numpy as np
 
 from wmr_gym.controllers.base import LawKernel
+from wmr_gym.controllers.fopid import fopid_kinematics_step
+from wmr_gym.controllers.lqr_tracking import lqr_dynamics_step
 from wmr_gym.jit import HAVE_NUMBA, KERNEL_OPTIONS, disable_compiled, kernel
 from wmr_gym.loops.layout import (
     ACC_ALIVE,
@@ -63,6 +65,7 @@ __all__ = [
     "RECORD_FIELDS",
     "PARALLEL_MIN_RUNS",
     "PARALLEL_CHUNK",
+    "DIRECT_CALLS",
 ]
 
 #: Batches at least this large run on all of numba's threads (``prange``); smaller ones on one.
@@ -129,11 +132,13 @@ def _wrap(a):
 @kernel
 def _run_one(i, kin, dyn, adv, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec):
     """Run i, all its samples: ints[i] = [task, run_steps, samples to simulate],
-    reals[i] = [duration, pose0 (3), x0 (4)], scal = [dt, max_control, max_position_error^2, paper plant]:
-    the last is 1 when the plant is the paper's, whose step is then called directly (inlined, the loop's
-    code as it was before plants were pluggable) rather than through ``adv``, the first-class plant step
-    that another plant model gives (a call through a function pointer, which numba cannot inline)."""
-    dt, max_control, bound2, paper_plant = scal[0], scal[1], scal[2], scal[3] != 0.0
+    reals[i] = [duration, pose0 (3), x0 (4)], scal = [dt, max_control, max_position_error^2, paper plant,
+    paper laws]: the fourth is 1 when the plant is the paper's, whose step is then called directly (inlined,
+    the loop's code as it was before plants were pluggable) rather than through ``adv``, the first-class
+    plant step that another plant model gives (a call through a function pointer, which numba cannot
+    inline); the fifth is 1 when the laws are the paper's pair (FOPID kinematics, LQR dynamics), called
+    directly too (8-11 % of an episode, the same arithmetic)."""
+    dt, max_control, bound2, paper_plant, paper_laws = scal[0], scal[1], scal[2], scal[3] != 0.0, scal[4] != 0.0
     task, run_steps, n_loop = ints[i, 0], ints[i, 1], ints[i, 2]
     noisy = noise.shape[1] > 0
     recording = rec.shape[1] > 0
@@ -177,8 +182,12 @@ def _run_one(i, kin, dyn, adv, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, sc
         err[0] = c * cx + s * cy
         err[1] = c * cy - s * cx
         err[2] = cth
-        kin(pk, sk, err, ref, cmd)
-        dyn(pd, sd, cmd, mx, u)
+        if paper_laws:  # the paper's pair, called directly (inlined) like the paper's plant step
+            fopid_kinematics_step(pk, sk, err, ref, cmd)
+            lqr_dynamics_step(pd, sd, cmd, mx, u)
+        else:
+            kin(pk, sk, err, ref, cmd)
+            dyn(pd, sd, cmd, mx, u)
         scored = k < run_steps
         if alive and scored:
             bad = not (ex * ex + ey * ey <= bound2)
@@ -225,6 +234,12 @@ def _run_one(i, kin, dyn, adv, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, sc
             adv(pl, u, pose, x, bu)
     out[ACC_ALIVE] = 1.0 if alive else 0.0
     out[ACC_T_DIV] = t_div
+
+
+#: The kernels :func:`_run_one` calls directly in place of a first-class argument (when ``scal`` says the
+#: plant or the law pair is the paper's), by that argument's name: the complex twins call the triple's own
+#: twins there (:mod:`wmr_gym.gradients.complex_step`).
+DIRECT_CALLS = {"fopid_kinematics_step": "kin", "lqr_dynamics_step": "dyn", "eq22_step_kernel": "adv"}
 
 
 def _loop_body(kin, dyn, adv, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec):
@@ -328,12 +343,16 @@ def _law_class():
     return CompiledLaw
 
 
-def loop_scalars(scal: np.ndarray, advance) -> np.ndarray:
-    """The kernel's scalars for the plant step ``advance`` (None: the paper's): its last entry says which."""
-    if advance is None or advance is eq22_step_kernel:
+def loop_scalars(scal: np.ndarray, advance, kin_step=None, dyn_step=None) -> np.ndarray:
+    """The kernel's scalars for the plant step ``advance`` (None: the paper's) and the law steps: the last two
+    entries say whether the plant and the law pair are the paper's (then called directly, not through a pointer)."""
+    paper_plant = advance is None or advance is eq22_step_kernel
+    paper_laws = kin_step is fopid_kinematics_step and dyn_step is lqr_dynamics_step
+    if paper_plant and not paper_laws:
         return scal
     out = scal.copy()
-    out[3] = 0.0  # another plant model: its step through ``adv``
+    out[3] = 1.0 if paper_plant else 0.0  # another plant model: its step through ``adv``
+    out[4] = 1.0 if paper_laws else 0.0
     return out
 
 
@@ -365,7 +384,7 @@ def _pack(inputs: LoopInputs) -> tuple:
     reals[:, 0] = _check("duration", inputs.duration, (n,))
     reals[:, 1:4] = _check("pose0", inputs.pose0, (n, 3))
     reals[:, 4:8] = _check("x0", inputs.x0, (n, 4))
-    scal = np.array([inputs.dt, inputs.max_control, inputs.max_position_error**2, 1.0], dtype=np.float64)
+    scal = np.array([inputs.dt, inputs.max_control, inputs.max_position_error**2, 1.0, 0.0], dtype=np.float64)
     plant = np.ascontiguousarray(inputs.plant, dtype=np.float64)
     if plant.ndim != 2 or plant.shape[0] != n:
         raise ValueError(f"compiled loop: plant must have shape ({n}, P), got {plant.shape}")
@@ -387,7 +406,7 @@ def run_loop(kin: LawKernel, dyn: LawKernel, inputs: LoopInputs, *, record: bool
     for name, law in (("kinematic", kin), ("dynamic", dyn)):
         if law.params.shape[0] != n:
             raise ValueError(f"compiled loop: the {name} law has {law.params.shape[0]} rows for {n} runs")
-    scal = loop_scalars(scal, advance)
+    scal = loop_scalars(scal, advance, kin.step, dyn.step)
     if record:
         ints = ints.copy()
         ints[:, 2] = n_steps  # simulate every sample (past a run's own end too) for the traces
