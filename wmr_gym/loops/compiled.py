@@ -414,9 +414,11 @@ def run_loop(kin: LawKernel, dyn: LawKernel, inputs: LoopInputs, *, record: bool
     rec = np.zeros((n, n_steps if record else 0, REC_WIDTH))
     kin_s, dyn_s = kin.state.copy(), dyn.state.copy()
     try:
-        loop = _loop(n >= PARALLEL_MIN_RUNS)
+        # the laws first, for their first-class signature, so that this is what the disk cache keeps of them:
+        # compiled first as the loop's direct callees (the paper's pair), a second process would miss it
         kin_step, dyn_step = _law(kin.step), _law(dyn.step)
         plant_step = _law(eq22_step_kernel if advance is None else advance)
+        loop = _loop(n >= PARALLEL_MIN_RUNS)
     except Exception as exc:  # numba present but failing: one warning, then the numpy path
         disable_compiled(f"{type(exc).__name__}: {exc}")
         raise RuntimeError("compiled loop unavailable") from exc
