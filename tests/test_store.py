@@ -145,3 +145,26 @@ def test_a_row_of_another_domain_has_no_robot_fields():
     r = make_row(found, tuner="igwo", task="f1_d2", seed=0, options={})
     assert "mse" not in r.to_json() and "best_gains" not in r.to_json() and r.metrics == {}
     assert LeaderboardRow.from_dict(__import__("json").loads(r.to_json())) == r
+
+
+def test_a_truncated_copy_of_a_store_whose_rows_are_still_in_its_wal_is_refused_not_read_as_empty(tmp_path):
+    """The CI failure of 2026-12-18: a store's main file copied while its rows were still in the -wal (not yet
+    checkpointed), then cut in half, opened as an empty store, and a resume ran every cell again. The header's
+    page count gives the truncation away."""
+    import shutil
+
+    from tuners.harness.store import StoreUnreadable
+
+    path = tmp_path / "s.sqlite"
+    store = ResultStore(path)  # WAL: the rows stay in s.sqlite-wal while the connection is open
+    for seed in range(300):
+        store.put(row(seed=seed))
+    copy = tmp_path / "copy.sqlite"
+    shutil.copy(path, copy)
+    store.close()
+    data = copy.read_bytes()
+    copy.write_bytes(data[: len(data) // 2])
+    with pytest.raises(StoreUnreadable, match="truncated: its header counts"):
+        ResultStore(copy)
+    assert copy.read_bytes() == data[: len(data) // 2]  # left as it was
+    assert len(ResultStore(path)) == 300  # the store itself is whole

@@ -140,6 +140,32 @@ class _Guard:
         return False
 
 
+def _check_whole(path: Path) -> None:
+    """StoreUnreadable if ``path`` is a SQLite file shorter than its header says (truncated).
+
+    SQLite reads a truncated file without complaint as long as the pages it needs are there (a copy cut at a
+    page boundary can look like an empty store), so the header's page count (bytes 28-31, valid when bytes
+    92-95 equal the change counter at 24-27) times its page size (bytes 16-17, 1 meaning 65,536) is checked
+    against the file's size. A WAL keeps new pages in the -wal file, never fewer in the main file.
+    """
+    try:
+        size = path.stat().st_size
+        with open(path, "rb") as fh:
+            head = fh.read(100)
+    except OSError:
+        return
+    if len(head) < 100 or not head.startswith(b"SQLite format 3\x00"):
+        return  # not SQLite at all: sqlite3 itself says so
+    page = int.from_bytes(head[16:18], "big")
+    page = 65536 if page == 1 else page
+    pages = int.from_bytes(head[28:32], "big")
+    if head[92:96] == head[24:28] and pages and page * pages > size:
+        raise StoreUnreadable(
+            f"{path} is not a readable results store (truncated: its header counts {pages} pages of {page} bytes, "
+            f"the file has {size:,} bytes); it was left as it is (move it away, or use --fresh to start over)"
+        )
+
+
 def _owner() -> str:
     return f"{platform.node()}:{os.getpid()}:{uuid.uuid4().hex[:8]}"
 
@@ -179,6 +205,8 @@ class ResultStore:
         self.owner = owner or _owner()
         self.path.parent.mkdir(parents=True, exist_ok=True)
         created = not self.path.exists()
+        if not created:
+            _check_whole(self.path)
         self._db = sqlite3.connect(self.path, timeout=self.config.busy_timeout, isolation_level=None)
         try:
             with _Guard(self.path):
