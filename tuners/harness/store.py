@@ -146,8 +146,12 @@ def _check_whole(path: Path) -> None:
     SQLite reads a truncated file without complaint as long as the pages it needs are there (a copy cut at a
     page boundary can look like an empty store), so the header's page count (bytes 28-31, valid when bytes
     92-95 equal the change counter at 24-27) times its page size (bytes 16-17, 1 meaning 65,536) is checked
-    against the file's size. A WAL keeps new pages in the -wal file, never fewer in the main file.
+    against the file's size. Only without a -wal file beside it: a checkpoint that a full disk stopped can
+    leave the header counting pages that are still in the WAL, from which SQLite reads them.
     """
+    wal = path.with_name(path.name + "-wal")
+    if wal.exists() and wal.stat().st_size > 0:
+        return
     try:
         size = path.stat().st_size
         with open(path, "rb") as fh:
