@@ -182,7 +182,7 @@ def _run_one(i, kin, dyn, adv, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, sc
         err[0] = c * cx + s * cy
         err[1] = c * cy - s * cx
         err[2] = cth
-        if paper_laws:  # the paper's pair, called directly (inlined) like the paper's plant step
+        if paper_laws:  # the paper's pair, called directly (not through a pointer), like the paper's plant step
             fopid_kinematics_step(pk, sk, err, ref, cmd)
             lqr_dynamics_step(pd, sd, cmd, mx, u)
         else:
