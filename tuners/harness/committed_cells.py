@@ -117,8 +117,8 @@ def read_cells(
 
 
 #: Significant digits kept of the per-evaluation wall-clock times (``extra.history_seconds``) in a committed
-#: file: they are half its compressed size at full precision, and seconds measured on a shared machine carry no
-#: more than two or three digits (the time-to-target medians change by < 1e-4 relative).
+#: file: about 60 % of its compressed size at full precision, and seconds measured on a shared machine carry no
+#: more than two or three digits (each value moves by at most 5e-5 relative).
 SECONDS_DIGITS = 4
 
 

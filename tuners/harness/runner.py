@@ -167,6 +167,10 @@ class _Executor:
             self.capacity = 1
         else:
             self.capacity = resolve_jobs(config.jobs)
+            # loky retires a worker whose memory grew by 300 MB since it started (its leak check, run between
+            # two tasks, so no cell in flight is lost) and starts another, with a UserWarning that reads like a
+            # fault; a worker that imports torch and loads compiled kernels grows that much, so it is expected
+            warnings.filterwarnings("ignore", message="A worker stopped while some jobs", category=UserWarning)
 
     def _start_dask(self) -> None:
         try:
@@ -193,10 +197,6 @@ class _Executor:
             return self.inline.submit(fn, cell)
         from joblib.externals.loky import get_reusable_executor
 
-        # loky retires a worker whose memory grew by 300 MB since it started (its leak check, run between
-        # two tasks, so no cell in flight is lost) and starts another, with a UserWarning that reads like a
-        # fault; a worker that imports torch and loads compiled kernels grows that much, so it is expected
-        warnings.filterwarnings("ignore", message="A worker stopped while some jobs were given", category=UserWarning)
         # a pool broken by a dead worker is replaced here, at the next submission
         # idle workers live 10 min (loky's default, 10 s, retires a worker between two long cells of another)
         self.pool = get_reusable_executor(max_workers=self.capacity, env=WORKER_ENV, timeout=600)

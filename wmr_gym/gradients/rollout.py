@@ -1,9 +1,10 @@
 """Value and gradient of a batch of closed-loop runs: the complex-step rollout (docs/design.md §18).
 
-For n parameter vectors of dimension d, one call runs n plain rollouts (the value,
-exactly what the objective returns) and n x d complex rollouts in one batch of the
-compiled complex loop (:func:`wmr_gym.gradients.complex_step.complex_loop`), run i in
-direction j starting from the per-run constants ``c(theta_i) + i h dc/dtheta_j``:
+For n parameter vectors of dimension d, one call runs n x d complex rollouts of the
+compiled complex loop (:func:`wmr_gym.gradients.complex_step.complex_loop`; grouped by
+:func:`twin_rollouts`), run i in direction j starting from the per-run constants
+``c(theta_i) + i h dc/dtheta_j``; the value, exactly what the objective returns, is the
+real part of each run's first direction (with the numpy backend, a plain rollout):
 
 * the constants the laws read (their packed rows: gains, the fractional operators'
   quadrature weights, the LQR gain K) are differentiated outside the loop. K
