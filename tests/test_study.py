@@ -4,6 +4,7 @@ import re
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -112,6 +113,15 @@ def test_time_to_targets_reads_the_histories_and_their_seconds():
     assert ttt[("t", "ppo")][0.2][0] == 0
 
 
+def test_compute_per_problem_sums_wall_times_and_lists_unstored_problems():
+    rows = [row("igwo", "a", 100, 1.0, seed) for seed in range(3)] + [row("ppo", "a", 100, 1.0)]
+    rows[-1] = replace(rows[-1], wall_time=5.0)
+    got = study_tables.compute_per_problem(rows, {"a": 10, "b": 4})
+    assert (got["a"].cells, got["a"].planned, got["a"].core_seconds) == (4, 10, 8.0)
+    assert got["a"].shares == (("ppo", 5.0 / 8.0), ("igwo", 3.0 / 8.0))
+    assert (got["b"].cells, got["b"].planned, got["b"].core_seconds, got["b"].shares) == (0, 4, 0.0, ())
+
+
 def test_the_clock_counts_every_simulated_episode():
     from dataclasses import replace
 
@@ -154,7 +164,7 @@ def test_the_quick_preset_runs_in_under_3_minutes_and_resumes(tmp_path):
     assert wall < 180
     text = (out / "report.md").read_text()
     for section in ("## Headline", "## Crossovers", "## Episodes and seconds", "## Compute per evaluation",
-                    "unseen robust scenarios", "## Cells not run"):  # fmt: skip
+                    "## Compute per problem", "unseen robust scenarios", "## Cells not run"):  # fmt: skip
         assert section in text
     assert "sac, s_shape, 100: below its minimum budget of 265" in text
     # tasks x (methods x budgets, less SAC's and TD3's below their minimum), without the gradient tuners

@@ -23,6 +23,8 @@ __all__ = [
     "igwo_against_gwo",
     "revisions",
     "compute_per_evaluation",
+    "ProblemCompute",
+    "compute_per_problem",
     "by_cell",
     "CellStats",
     "cell_stats",
@@ -135,6 +137,33 @@ def compute_per_evaluation(rows) -> dict[tuple[str, str], tuple[float, float, in
         a[2] += r.evaluations
         a[3] += r.extra.get("sim_episodes", 0)
     return {k: (1e3 * t / n, 1e3 * s / n, int(n), int(e)) for k, (t, s, n, e) in acc.items() if n}
+
+
+@dataclass(frozen=True)
+class ProblemCompute:
+    """What a problem's stored cells cost: ``cells`` of ``planned``, their summed wall time (one core each),
+    and each method's share of it (largest first)."""
+
+    cells: int
+    planned: int
+    core_seconds: float
+    shares: tuple[tuple[str, float], ...]
+
+
+def compute_per_problem(rows, planned: Mapping[str, int]) -> dict[str, ProblemCompute]:
+    """{problem: ProblemCompute} for every problem of ``planned`` (its cells in the grid), stored or not."""
+    seconds: dict[str, dict[str, float]] = {t: defaultdict(float) for t in planned}
+    counts: dict[str, int] = defaultdict(int)
+    for r in rows:
+        if r.task in seconds:
+            seconds[r.task][r.tuner] += r.wall_time
+            counts[r.task] += 1
+    out = {}
+    for task, by_method in seconds.items():
+        total = sum(by_method.values())
+        shares = sorted(((m, s / total) for m, s in by_method.items()), key=lambda kv: -kv[1]) if total else []
+        out[task] = ProblemCompute(counts[task], planned[task], total, tuple(shares))
+    return out
 
 
 def family_headlines(rows, ctx: StudyContext) -> dict[str, dict]:

@@ -28,6 +28,7 @@ from tuners.analysis.study import (
     StudyContext,
     cell_stats,
     compute_per_evaluation,
+    compute_per_problem,
     crossovers,
     family_headlines,
     igwo_against_gwo,
@@ -123,6 +124,30 @@ def _compute_lines(rows, ctx: StudyContext) -> list[str]:
         compute_per_evaluation(rows).items(), key=lambda kv: (kv[0][0], ctx.order([kv[0][1]]))
     ):
         lines.append(f"| {task} | {m} | {t:.3f} | {s:.3f} | {n:,} | {e:,} |")
+    return lines
+
+
+def _compute_sections(rows, ctx: StudyContext, planned) -> list[str]:
+    """The compute per evaluation; then, with ``planned``, per problem."""
+    lines = ["## Compute per evaluation (ms): the tuner's own and the simulator's", ""]
+    lines += ["An evaluation of the robust task simulates its scenarios (episodes) in one batch.", ""]
+    return lines + _compute_lines(rows, ctx) + (_problem_compute_lines(rows, planned) if planned else [])
+
+
+def _problem_compute_lines(rows, planned) -> list[str]:
+    """Per problem: cells stored of the grid's, their summed wall time, and the methods that took most of it."""
+    lines = [
+        "",
+        "## Compute per problem",
+        "",
+        "The cells' own wall times summed (one core each; a grid on n cores takes about 1/n of it).",
+        "",
+        "| problem | cells stored | of the grid | core-hours | most of it (share) |",
+        "|---|---:|---:|---:|---|",
+    ]
+    for task, c in compute_per_problem(rows, planned).items():
+        top = ", ".join(f"{m} {share:.0%}" for m, share in c.shares[:4]) or "-"
+        lines.append(f"| {task} | {c.cells:,} | {c.planned:,} | {c.core_seconds / 3600:.2f} | {top} |")
     return lines
 
 
@@ -247,26 +272,28 @@ def _feasibility_lines(stats: dict, ctx: StudyContext) -> list[str]:
 
 
 def write_study_report(
-    rows, preset, skipped, out: Path, ctx: StudyContext, *, wall_time: float, frozen: bool, named=None, cards=()
+    rows,
+    preset,
+    skipped,
+    out: Path,
+    ctx: StudyContext,
+    *,
+    wall_time: float,
+    frozen: bool,
+    named=None,
+    cards=(),
+    planned=None,
 ) -> str:
-    """Write report.md, study.csv and the figures of the study's rows to ``out``; return the markdown."""
+    """Write report.md, study.csv and the figures of the study's rows to ``out``; return the markdown.
+
+    ``planned``: {problem: its cells in the grid}, for the compute per problem (left out when None).
+    """
     out.mkdir(parents=True, exist_ok=True)
     stats = cell_stats(rows)
     heads = family_headlines(rows, ctx)
     head = heads["overall"]
-    seeds = ", ".join(f"{preset.seeds_at(b)} at {b:,}" for b in preset.budgets)
     lines = [
-        f"# RL against metaheuristics: the {preset.name} preset",
-        "",
-        f"Methods {', '.join(preset.methods)}; tasks {', '.join(preset.tasks)} (robust: the S-shape's mean over "
-        f"{preset.robust_k} scenarios); budgets {', '.join(f'{b:,}' for b in preset.budgets)} episodes; seeds: "
-        f"{seeds}. {len(rows)} cells stored; this invocation took {wall_time:.0f} s wall; the cells' own wall times "
-        f"add up to {sum(r.wall_time for r in rows):.0f} s (one core each).",
-        "",
-        *(f"- {m} is not in the study: {why}." for m, why in ctx.settings["unavailable"].items()),
-        f"Code revisions of these rows: {_revision_text(rows)} (each row's full provenance is in its cells file).",
-        *_missing_lines(rows, preset),
-        "",
+        *_intro_lines(rows, preset, ctx, wall_time),
         *_problem_lines(preset.tasks, cards, ctx),
         "## Settings",
         "",
@@ -292,9 +319,7 @@ def write_study_report(
     lines += _feasibility_lines(stats, ctx)
     lines += ["", "## Final cost per task: IQM [95 % bootstrap CI]", "", *_final_cost_lines(stats, ctx)]
     lines += ["## Episodes and seconds to the targets (median over the runs that reached them)", ""]
-    lines += [*_target_lines(rows, ctx), "", "## Compute per evaluation (ms): the tuner's own and the simulator's", ""]
-    lines += ["An evaluation of the robust task simulates its scenarios (episodes) in one batch.", ""]
-    lines += _compute_lines(rows, ctx)
+    lines += [*_target_lines(rows, ctx), "", *_compute_sections(rows, ctx, planned)]
     lines += ["", f"## The tuned gains on {preset.test_k} unseen robust scenarios (each method's largest budget)", ""]
     lines += [*_generalisation_lines(stats, ctx), ""]
     lines += _left_out_lines(preset, named or preset)
@@ -304,6 +329,25 @@ def write_study_report(
     (out / "report.md").write_text(text)
     _write_tables_and_figures(rows, stats, head, out, ctx)
     return text
+
+
+def _intro_lines(rows, preset, ctx: StudyContext, wall_time: float) -> list[str]:
+    """The title; the grid; the cells stored and their time; the code revisions; the problems not yet run."""
+    seeds = ", ".join(f"{preset.seeds_at(b)} at {b:,}" for b in preset.budgets)
+    return [
+        f"# RL against metaheuristics: the {preset.name} preset",
+        "",
+        f"Methods {', '.join(preset.methods)}; tasks {', '.join(preset.tasks)} (robust: the S-shape's mean over "
+        f"{preset.robust_k} scenarios); budgets {', '.join(f'{b:,}' for b in preset.budgets)} episodes; seeds: "
+        f"{seeds}. {len(rows):,} cells stored; this invocation took {wall_time:.0f} s wall; the cells' own wall times "
+        f"add up to {sum(r.wall_time for r in rows):.0f} s (one core each).",
+        "",
+        *(f"- {m} is not in the study: {why}." for m, why in ctx.settings["unavailable"].items()),
+        f"Code revisions of these rows: {_revision_text(rows)} (each row's full provenance is in its cells file; "
+        "unknown: a row that recorded none).",
+        *_missing_lines(rows, preset),
+        "",
+    ]
 
 
 def _missing_lines(rows, preset) -> list[str]:
