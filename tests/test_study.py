@@ -122,6 +122,18 @@ def test_compute_per_problem_sums_wall_times_and_lists_unstored_problems():
     assert (got["b"].cells, got["b"].planned, got["b"].core_seconds, got["b"].shares) == (0, 4, 0.0, ())
 
 
+def test_cell_stats_count_the_runs_whose_final_gains_diverge():
+    rows = []
+    for seed, diverged in enumerate((True, False, False, False)):
+        r = row("de", "a", 100, 33.0 if diverged else 1.0, seed)
+        extra = {**r.extra, "unseen_mean": 2.0, "nominal_cost": r.best_cost}
+        rows.append(replace(r, metrics={"diverged": diverged, "mse": [0.0] * 3}, extra=extra))
+    rows.append(replace(rows[1], tuner="pso"))
+    stats = study_tables.cell_stats(rows)
+    assert stats[("a", "de", 100)].diverged_share == 0.25
+    assert stats[("a", "pso", 100)].diverged_share == 0.0
+
+
 def test_the_clock_counts_every_simulated_episode():
     from dataclasses import replace
 

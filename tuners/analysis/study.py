@@ -212,6 +212,7 @@ class CellStats:
     unseen_mean: float
     unseen_ratio: float  # median of unseen mean / nominal cost
     feasible_share: float | None  # None for a problem without limits
+    diverged_share: float  # of the runs whose final gains diverge on the nominal task
 
 
 def cell_stats(rows) -> dict[tuple[str, str, int], CellStats]:
@@ -239,5 +240,6 @@ def cell_stats(rows) -> dict[tuple[str, str, int], CellStats]:
             unseen_mean=med("unseen_mean"),
             unseen_ratio=float(np.median([r.extra["unseen_mean"] / r.extra["nominal_cost"] for r in rs])),
             feasible_share=float(np.mean([r.extra["constraints"]["feasible"] for r in rs])) if limited else None,
+            diverged_share=float(np.mean([bool(r.metrics.get("diverged", False)) for r in rs])),
         )
     return out

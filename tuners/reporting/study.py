@@ -194,10 +194,10 @@ def write_csv(stats: dict, path: Path) -> None:
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["task", "method", "budget", "runs", "iqm", "iqm_low", "iqm_high", "median", "tuner_seconds",
-                    "sim_seconds", "unseen_mean_median"])  # fmt: skip
+                    "sim_seconds", "unseen_mean_median", "diverged_share"])  # fmt: skip
         for (task, m, b), c in sorted(stats.items()):
             w.writerow([task, m, b, c.runs, c.iqm, c.iqm_low, c.iqm_high, c.median, c.tuner_seconds, c.sim_seconds,
-                        c.unseen_mean])  # fmt: skip
+                        c.unseen_mean, c.diverged_share])  # fmt: skip
 
 
 def plot_budgets(stats: dict, task: str, path: Path, ctx: StudyContext) -> Path:
@@ -271,6 +271,20 @@ def _feasibility_lines(stats: dict, ctx: StudyContext) -> list[str]:
     return lines + _method_budget_lines(stats, limited, ctx, lambda c: f"{c.feasible_share:.0%}")
 
 
+def _divergence_lines(stats: dict, ctx: StudyContext) -> list[str]:
+    """Share of final gains that diverge on the nominal task, per problem where any does."""
+    tasks = sorted({t for (t, _, _), c in stats.items() if c.diverged_share > 0})
+    if not tasks:
+        return []
+    lines = ["## Final gains that diverge on the nominal task (share of runs)", ""]
+    lines += [
+        "A diverged run costs the divergence penalty (docs/design.md §6), the same at every point that diverges at "
+        "the same sample: a plateau on which a population with no point off it gets no signal.",
+        "",
+    ]
+    return lines + _method_budget_lines(stats, tasks, ctx, lambda c: f"{c.diverged_share:.0%}")
+
+
 def write_study_report(
     rows,
     preset,
@@ -316,7 +330,7 @@ def write_study_report(
         *_igwo_lines(rows),
         "",
     ]
-    lines += _feasibility_lines(stats, ctx)
+    lines += _feasibility_lines(stats, ctx) + _divergence_lines(stats, ctx)
     lines += ["", "## Final cost per task: IQM [95 % bootstrap CI]", "", *_final_cost_lines(stats, ctx)]
     lines += ["## Episodes and seconds to the targets (median over the runs that reached them)", ""]
     lines += [*_target_lines(rows, ctx), "", *_compute_sections(rows, ctx, planned)]
