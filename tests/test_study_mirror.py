@@ -1,6 +1,7 @@
 """The mirror test (tuners.experiments.study_mirror): the reflection, and the grey wolves' pull towards x = 0."""
 
 import numpy as np
+import pytest
 
 from tuners.analysis.statistics import mann_whitney
 from tuners.experiments.study_mirror import Mirrored, final_costs, sphere, target
@@ -25,7 +26,14 @@ def test_the_mirror_image_of_a_differentiable_problem_has_the_reflected_gradient
     assert not hasattr(Mirrored(sphere, np.tile([0.0, 1.0], (3, 1))), "value_and_grad")
 
 
-def test_igwo_finds_an_optimum_near_the_origin_more_easily_than_its_mirror_image():
-    original, mirror = final_costs("igwo", "sphere", 500, 10)
+@pytest.mark.parametrize("method, budget", [("gwo", 1000), ("igwo", 500)])
+def test_grey_wolves_find_an_optimum_near_the_origin_more_easily_than_its_mirror_image(method, budget):
+    original, mirror = final_costs(method, "sphere", budget, 10)
     assert np.median(mirror) - np.median(original) > 0.5  # decades of squared distance
     assert mann_whitney(original, mirror) < 0.01
+
+
+def test_differential_evolution_does_not_care_where_the_origin_is():
+    original, mirror = final_costs("de", "sphere", 1000, 10)
+    assert abs(np.median(mirror) - np.median(original)) < 0.2
+    assert mann_whitney(original, mirror) > 0.2
