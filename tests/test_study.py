@@ -134,6 +134,26 @@ def test_cell_stats_count_the_runs_whose_final_gains_diverge():
     assert stats[("a", "pso", 100)].diverged_share == 0.0
 
 
+def test_the_report_names_the_budgets_that_hold_part_of_their_cells(tmp_path):
+    from tuners.reporting.study import write_study_report
+
+    rows = []
+    for method in ("igwo", "random"):
+        for budget, seeds in ((100, 3), (300, 1)):
+            for seed in range(seeds):
+                r = row(method, "s_shape", budget, 1.0 + seed + (method == "random"), seed)
+                extra = {**r.extra, "unseen_mean": 2.0, "nominal_cost": r.best_cost, "tuner_seconds": 0.1,
+                         "sim_seconds": 0.5, "sim_episodes": budget}  # fmt: skip
+                rows.append(replace(r, extra=extra, metrics={"diverged": False, "mse": [0.0] * 3}))
+    planned = {(task, b): 6 for task in ("s_shape", "robust") for b in (100, 300)}
+    preset = study.PRESETS["quick"]
+    text = write_study_report(rows, preset, [], tmp_path, study.report_context(), wall_time=1.0, frozen=True,
+                              planned=planned)  # fmt: skip
+    assert "Budgets with only part of their cells stored so far: 100 (6 of 12 cells); 300 (2 of 12 cells)." in text
+    assert "| s_shape | 8 | 12 | 0.00 | igwo 50%, random 50% |" in text
+    assert "| robust | 0 | 12 | 0.00 | - |" in text
+
+
 def test_the_clock_counts_every_simulated_episode():
     from dataclasses import replace
 

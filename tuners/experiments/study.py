@@ -498,10 +498,10 @@ class Study(Experiment):
             if args.cells is not None:
                 export_cells(rows, args, named)
             mine = [rows[c.key] for c in every if c.key in rows]
-            planned = Counter(c.task for c in every)
+            planned = Counter((c.task, c.budget) for c in every)
             text = write_study_report(mine, plan, skipped, out, report_context(), wall_time=finished.wall_time,
                                       frozen=not args.defaults, named=named, cards=load_cards(out),
-                                      planned={t: planned[t] for t in plan.tasks})  # fmt: skip
+                                      planned=planned)  # fmt: skip
         print(text)
         print(f"{len(every)} cells in {finished.wall_time:.1f} s; report in {out / 'report.md'}", file=sys.stderr)
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import csv
 import math
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -145,7 +146,10 @@ def _problem_compute_lines(rows, planned) -> list[str]:
         "| problem | cells stored | of the grid | core-hours | most of it (share) |",
         "|---|---:|---:|---:|---|",
     ]
-    for task, c in compute_per_problem(rows, planned).items():
+    per_problem: Counter = Counter()
+    for (task, _), n in planned.items():
+        per_problem[task] += n
+    for task, c in compute_per_problem(rows, per_problem).items():
         top = ", ".join(f"{m} {share:.0%}" for m, share in c.shares[:4]) or "-"
         lines.append(f"| {task} | {c.cells:,} | {c.planned:,} | {c.core_seconds / 3600:.2f} | {top} |")
     return lines
@@ -239,12 +243,28 @@ def _left_out_lines(preset, named) -> list[str]:
     ]
 
 
-def _family_lines(heads: dict, rows, ctx: StudyContext) -> list[str]:
+def _partial_lines(rows, family: str, planned, ctx: StudyContext) -> list[str]:
+    """The budgets of a family's table that hold only part of their planned cells (a grid landing in pieces)."""
+    if not planned:
+        return []
+    mine = {t for t, _ in planned if family == "overall" or ctx.family_of(t) == family}
+    stored = Counter((r.task, r.budget) for r in rows if r.task in mine)
+    parts = []
+    for b in sorted({b for _, b in planned}):
+        want = sum(n for (t, bb), n in planned.items() if bb == b and t in mine)
+        have = sum(n for (t, bb), n in stored.items() if bb == b)
+        if 0 < have < want:
+            parts.append(f"{b:,} ({have:,} of {want:,} cells)")
+    return [f"Budgets with only part of their cells stored so far: {'; '.join(parts)}.", ""] if parts else []
+
+
+def _family_lines(heads: dict, rows, ctx: StudyContext, planned=None) -> list[str]:
     """Each family's headline with its crossovers (the overall crossovers have their own section)."""
     lines = []
     for family, head in heads.items():
         problems = sorted({r.task for r in rows if family == "overall" or ctx.family_of(r.task) == family})
         lines += [f"### {family}: {', '.join(problems)}", "", *_headline_lines(head, ctx), ""]
+        lines += _partial_lines(rows, family, planned, ctx)
         if family != "overall" and any(m in ctx.rl_methods for per in head.values() for m in per):
             lines += [f"Crossovers within {family}:", "", *_crossover_lines(head, ctx), ""]
     return lines
@@ -300,7 +320,8 @@ def write_study_report(
 ) -> str:
     """Write report.md, study.csv and the figures of the study's rows to ``out``; return the markdown.
 
-    ``planned``: {problem: its cells in the grid}, for the compute per problem (left out when None).
+    ``planned``: {(problem, budget): its cells in the grid}, for the compute per problem and the budgets a
+    headline holds only part of (left out when None).
     """
     out.mkdir(parents=True, exist_ok=True)
     stats = cell_stats(rows)
@@ -318,7 +339,7 @@ def write_study_report(
         "Per (problem, budget), on the log of the final cost (the fitness under limits): 0 = the best any run "
         "found, 1 = random search's median; lower is better. A problem family's table pools its problems.",
         "",
-        *_family_lines(heads, rows, ctx),
+        *_family_lines(heads, rows, ctx, planned),
         "## Crossovers",
         "",
         "Over all the problems of this report.",
