@@ -101,6 +101,19 @@ def test_noisy_plant_needs_seeds_and_is_deterministic_per_seed(short_task, globa
     assert np.all(a.cost != c.cost)
 
 
+def test_an_integer_seed_draws_the_noise_its_generator_would_draw_every_time(short_task):
+    plant = PlantOptions(pose_noise_sd=1e-3, velocity_noise_sd=1e-3)
+    g = random_gains(3)
+    by_int = [simulate(HybridController.from_gains(g), short_task, plant=plant, seeds=[7, 7, 8]) for _ in range(2)]
+    fresh = [np.random.default_rng(s) for s in (7, 7, 8)]
+    by_generator = simulate(HybridController.from_gains(g), short_task, plant=plant, seeds=fresh)
+    for res in by_int:
+        np.testing.assert_array_equal(res.cost, by_generator.cost)
+    shared = np.random.default_rng(7)  # one generator twice: two different draws, as before
+    twice = simulate(HybridController.from_gains(g[:2]), short_task, plant=plant, seeds=[shared, shared])
+    assert twice.cost[0] == by_int[0].cost[0] and twice.cost[1] != by_int[0].cost[1]
+
+
 def test_plant_options_change_the_plant(short_task):
     g = np.tile(random_gains(1), (1, 1))
     nominal = simulate(HybridController.from_gains(g), short_task)

@@ -3,9 +3,10 @@
     python tools/bench_revisions.py OLD_TREE NEW_TREE [--rounds 5]
 
 Each round runs the same timing snippet in a fresh interpreter of each tree (its own
-``wmr_gym``, its numba cache warmed first): ``env.step`` at N = 1 and the batched
-objective at N = 1, 20 and 300, and one value and gradient (all partials) at N = 1 and 20, in ms
-per episode; the medians over the rounds are
+``wmr_gym``, its numba cache warmed first): ``env.step`` at N = 1, the batched
+objective at N = 1, 20 and 300, the robust objective (8 scenarios a point) at N = 1 and 10,
+and one value and gradient (all partials) at N = 1 and 20, in ms per episode; the medians over
+the rounds are
 printed side by side. Make a tree of an older revision with ``git worktree add``.
 """
 
@@ -21,6 +22,7 @@ from pathlib import Path
 SNIPPET = r"""
 import json, time
 import numpy as np, gymnasium as gym, wmr_gym
+from wmr_gym.objective import make_robust_objective
 
 def per_episode(fn, n, reps):
     fn()
@@ -38,6 +40,9 @@ X = obj.bounds[:, 0] + rng.random((300, 11)) * (obj.bounds[:, 1] - obj.bounds[:,
 out = {"env.step N=1": per_episode(lambda: env.step(a), 1, 400)}
 for n, reps in ((1, 400), (20, 40), (300, 4)):
     out[f"objective N={n}"] = per_episode(lambda: obj(X[:n]), n, reps)
+robust = make_robust_objective("s_shape", k=8)  # the study's robust problem: 8 noisy scenarios a point
+for n, reps in ((1, 40), (10, 8)):
+    out[f"robust N={n}"] = per_episode(lambda: robust(X[:n]), 8 * n, reps)
 if hasattr(obj, "value_and_grad"):  # a value and all 11 partials, per run
     for n, reps in ((1, 40), (20, 4)):
         out[f"value+grad N={n}"] = per_episode(lambda: obj.value_and_grad(X[:n]), n, reps)

@@ -284,10 +284,13 @@ def fractional_step2(p, po, s, so, e_a, e_b):
     int_b += c_int * (e_b + lam * prev_b)
     der_a += sum_der * prev_a + c_der * (e_a - prev_a)
     der_b += sum_der * prev_b + c_der * (e_b - prev_b)
-    if s[so + 1] != 0.0:
-        der_a -= _history_tail(p, po, k, s[so + 1])
-    if s[sb + 1] != 0.0:
-        der_b -= _history_tail(p, po, k, s[sb + 1])
+    e0_a, e0_b = s[so + 1], s[sb + 1]
+    if e0_a != 0.0 or e0_b != 0.0:  # one sum of J exponentials serves both channels (their orders are shared)
+        tail = _history_tail(p, po, k, 1.0)
+        if e0_a != 0.0:
+            der_a -= tail * e0_a
+        if e0_b != 0.0:
+            der_b -= tail * e0_b
     s[so + 2], s[sb + 2] = e_a, e_b
     s[so], s[sb] = k + 1.0, k + 1.0
     return int_a, der_a, int_b, der_b

@@ -238,6 +238,16 @@ def sample_times(duration: float, dt: float) -> np.ndarray:
     return np.arange(n) * dt
 
 
+@lru_cache(maxsize=128)
+def _standard_normal(seed: int, n_steps: int) -> np.ndarray:
+    """The sensor noise's unit draws of an integer seed, (n_steps, 7), read-only: a pure function of its
+    arguments, kept because a robust objective (and a noisy nominal one) draws the same seeds at every
+    evaluation (at most 128 x n_steps x 7 floats, 9 MB for the S-shape)."""
+    z = np.random.default_rng(seed).standard_normal((n_steps, 7))
+    z.setflags(write=False)
+    return z
+
+
 def _noise(plants: list[PlantOptions], seeds, n_runs: int, n_steps: int) -> np.ndarray | None:
     pose_sd = np.array([p.pose_noise_sd for p in plants])
     vel_sd = np.array([p.velocity_noise_sd for p in plants])
@@ -247,8 +257,11 @@ def _noise(plants: list[PlantOptions], seeds, n_runs: int, n_steps: int) -> np.n
         raise ValueError("a noisy plant needs explicit seeds (one per run)")
     if len(seeds) != n_runs:
         raise ValueError(f"need {n_runs} seeds, got {len(seeds)}")
-    gens = [s if isinstance(s, np.random.Generator) else np.random.default_rng(int(s)) for s in seeds]
-    z = np.stack([g.standard_normal((n_steps, 7)) for g in gens], axis=1)
+    draws = [
+        s.standard_normal((n_steps, 7)) if isinstance(s, np.random.Generator) else _standard_normal(int(s), n_steps)
+        for s in seeds
+    ]
+    z = np.stack(draws, axis=1)  # a fresh array: the cached draws are only read
     z[..., :3] *= pose_sd[None, :, None]
     z[..., 3:] *= vel_sd[None, :, None]
     return z
