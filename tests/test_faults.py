@@ -416,3 +416,15 @@ def test_a_full_disk_keeps_the_rows_before_it_and_resume_finishes_with_space(tmp
     assert codes["second"] == "0", Path(f"{log}.second.err").read_text()
     assert final == 200
     print(f"\nFAULT | a full disk (tmpfs) | exit 3, {kept} rows kept | resume with space: exit 0, 200 rows |")
+
+
+def test_a_grid_and_an_import_writing_one_store_at_once_leave_it_whole(tmp_path):
+    """The crash of 2026-12-18: a second process wrote a running grid's WAL store (SQLite 3.40.1) and the file
+    was corrupt. Two real processes, a writer with its lease heartbeat and an importer, hammer one store in the
+    default journal; SQLite's integrity_check must pass and both must have written."""
+    from tuners.harness.store_stress import stress
+
+    got = stress(tmp_path, seconds=60, rows=3000)  # WAL on SQLite 3.40.1: corrupt in 2 of 3 runs of 30 s
+    assert got.integrity == "ok", got
+    assert got.whole and got.writes["writer"] > 0 and got.writes["importer"] > 0, got
+    print(f"\nFAULT | two writers on one store, {got.journal} (SQLite {got.sqlite_version}) | {got.writes} | whole |")

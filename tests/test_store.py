@@ -156,7 +156,7 @@ def test_a_truncated_copy_of_a_store_whose_rows_are_still_in_its_wal_is_refused_
     from tuners.harness.store import StoreUnreadable
 
     path = tmp_path / "s.sqlite"
-    store = ResultStore(path)  # WAL: the rows stay in s.sqlite-wal while the connection is open
+    store = ResultStore(path, StoreConfig(journal_mode="wal"))  # the rows stay in s.sqlite-wal while it is open
     for seed in range(300):
         store.put(row(seed=seed))
     copy = tmp_path / "copy.sqlite"
@@ -168,3 +168,79 @@ def test_a_truncated_copy_of_a_store_whose_rows_are_still_in_its_wal_is_refused_
         ResultStore(copy)
     assert copy.read_bytes() == data[: len(data) // 2]  # left as it was
     assert len(ResultStore(path)) == 300  # the store itself is whole
+
+
+def test_extend_stores_the_new_rows_once_in_their_order_and_skips_the_stored(tmp_path):
+    store = ResultStore(tmp_path / "s.sqlite")
+    assert store.put(row(seed=1))
+    added = store.extend([row(seed=3), row(seed=1, cost=9.0), row(seed=2), row(seed=3, cost=7.0)])
+    assert added == 2  # seed 1 was stored; the second seed 3 repeats the first
+    assert [(r.seed, r.best_cost) for r in store.rows()] == [(1, 1.0), (3, 1.0), (2, 1.0)]
+    assert store.extend([]) == 0 and store.extend([row(seed=2)]) == 0 and len(store) == 3
+
+
+def test_wal_is_safe_knows_the_releases_that_fixed_the_wal_reset_bug():
+    from tuners.harness.store import wal_is_safe
+
+    unsafe = ["3.7.0", "3.40.1", "3.44.5", "3.45.0", "3.46.1", "3.50.6", "3.51.0", "3.51.2"]
+    safe = ["3.44.6", "3.44.7", "3.50.7", "3.51.3", "3.52.0", "3.55.0", "4.0.0"]
+    assert not any(wal_is_safe(v) for v in unsafe) and all(wal_is_safe(v) for v in safe)
+
+
+def journal_of(path) -> str:
+    """The journal mode of the file at ``path``, read on a connection closed at once."""
+    import sqlite3
+
+    db = sqlite3.connect(path)
+    try:
+        return db.execute("pragma journal_mode").fetchone()[0]
+    finally:
+        db.close()
+
+
+def test_a_new_store_is_in_the_journal_auto_resolves_to_and_a_forced_one_is_kept(tmp_path):
+    from tuners.harness.store import wal_is_safe
+
+    expected = "wal" if wal_is_safe() else "delete"
+    assert StoreConfig().journal() == expected
+    for mode, name in ((None, "auto"), ("wal", "wal"), ("delete", "delete")):
+        path = tmp_path / f"{name}.sqlite"
+        store = ResultStore(path, StoreConfig(journal_mode=mode) if mode else None)
+        store.put(row())
+        store.close()
+        got = journal_of(path)
+        assert got == (mode or expected), (name, got)
+        assert len(ResultStore(path)) == 1
+
+
+HOLD_WAL = """
+import sqlite3, sys, time
+db = sqlite3.connect(sys.argv[1], isolation_level=None)
+db.execute("pragma journal_mode=wal")
+db.execute("select count(*) from cells").fetchone()
+print("open", flush=True)
+sys.stdin.read()
+"""
+
+
+def test_a_wal_store_open_in_another_process_stays_wal_and_says_so(tmp_path, capsys):
+    """Leaving WAL needs the file to itself: the store warns, keeps the file's mode, and works."""
+    path = tmp_path / "s.sqlite"
+    first = ResultStore(path, StoreConfig(journal_mode="wal"))
+    first.put(row())
+    first.close()
+    holder = subprocess.Popen(
+        [sys.executable, "-c", HOLD_WAL, str(path)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert holder.stdout.readline().strip() == "open"
+        store = ResultStore(path, StoreConfig(journal_mode="delete"))
+        assert store.put(row(seed=1)) and len(store) == 2
+        assert "is in WAL mode and open in another process" in capsys.readouterr().err
+        assert journal_of(path) == "wal"
+        store.close()
+    finally:
+        holder.communicate("", timeout=30)
+    alone = ResultStore(path, StoreConfig(journal_mode="delete"))  # now it has the file to itself
+    alone.close()
+    assert journal_of(path) == "delete"

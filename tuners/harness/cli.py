@@ -140,7 +140,8 @@ def add_run_arguments(p: argparse.ArgumentParser, *, dask: bool = True) -> None:
         "--store-journal",
         choices=JOURNAL_MODES,
         default=StoreConfig.journal_mode,
-        help="SQLite journal: wal (processes on one host) or delete (a filesystem shared between hosts)",
+        help="SQLite journal: auto (wal where the linked SQLite has the WAL-reset fix, 3.51.3 on, else delete), "
+        "wal (processes on one host) or delete (a filesystem shared between hosts)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
 

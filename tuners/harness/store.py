@@ -36,6 +36,7 @@ import json
 import os
 import platform
 import sqlite3
+import sys
 import time
 import uuid
 from collections.abc import Iterable
@@ -58,7 +59,20 @@ __all__ = [
 ]
 
 STORE_SCHEMA = 1
-JOURNAL_MODES = ("wal", "delete")
+JOURNAL_MODES = ("auto", "wal", "delete")
+
+
+def wal_is_safe(version: str = sqlite3.sqlite_version) -> bool:
+    """Whether SQLite ``version`` (the linked library's by default) is free of the WAL-reset bug.
+
+    https://sqlite.org/wal.html#walresetbug: from 3.7.0 until 3.51.3 (and the backports 3.50.7 and
+    3.44.6), a WAL database that two connections write at once can be corrupted. A grid (its rows and
+    its lease heartbeat) and an import of committed cells on one store did it here in 5 of 6 runs of
+    30-120 s on SQLite 3.40.1 (:mod:`tuners.harness.store_stress`; docs/design.md, "The store under damage").
+    """
+    v = tuple(int(part) for part in version.split(".")[:3])
+    return v >= (3, 51, 3) or (3, 50, 7) <= v < (3, 51) or (3, 44, 6) <= v < (3, 45)
+
 
 _TABLES = """
 create table if not exists meta (k text primary key, v text not null);
@@ -75,10 +89,14 @@ create table if not exists claims (key text primary key, owner text not null, ex
 
 @dataclass(frozen=True)
 class StoreConfig:
-    """How a store is opened: lease length (s), SQLite journal mode, lock wait (s)."""
+    """How a store is opened: lease length (s), SQLite journal mode, lock wait (s).
+
+    ``journal_mode`` "auto" is WAL where the linked SQLite is free of the WAL-reset bug
+    (:func:`wal_is_safe`) and the rollback journal ("delete") elsewhere; "wal" or "delete" forces one.
+    """
 
     lease_seconds: float = 60.0
-    journal_mode: str = "wal"
+    journal_mode: str = "auto"
     busy_timeout: float = 60.0
 
     def __post_init__(self) -> None:
@@ -88,6 +106,12 @@ class StoreConfig:
             raise ValueError(f"journal_mode must be one of {JOURNAL_MODES}, got {self.journal_mode!r}")
         if not (self.busy_timeout > 0):
             raise ValueError(f"busy_timeout must be > 0, got {self.busy_timeout}")
+
+    def journal(self) -> str:
+        """The journal mode a store is opened in: "auto" resolved against the linked SQLite."""
+        if self.journal_mode == "auto":
+            return "wal" if wal_is_safe() else "delete"
+        return self.journal_mode
 
 
 class StoreNotEmpty(RuntimeError):
@@ -189,6 +213,23 @@ def _owner_gone(owner: str) -> bool:
     return False
 
 
+_INSERT = "insert into cells values (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)"
+
+
+def _values(row: LeaderboardRow) -> tuple:
+    """The ``cells`` table's columns of ``row`` (the order of ``_TABLES``)."""
+    head = (row.key, row.tuner, row.task, int(row.seed), int(row.budget), float(row.best_cost))
+    return (
+        *head,
+        int(row.evaluations),
+        float(row.wall_time),
+        int(bool(row.diverged)),
+        row.host,
+        row.finished_at,
+        row.to_json(),
+    )
+
+
 def _rollback(db: sqlite3.Connection) -> None:
     try:
         db.execute("rollback")
@@ -221,7 +262,7 @@ class ResultStore:
 
     def _open(self, created: bool) -> None:
         """Check the schema first (a newer or foreign file is never written to), then make the tables."""
-        self._db.execute(f"pragma journal_mode={self.config.journal_mode}")
+        self._set_journal(self.config.journal())
         self._db.execute("pragma synchronous=full")
         tables = {t for (t,) in self._db.execute("select name from sqlite_master where type = 'table'")}
         if "meta" in tables:
@@ -239,6 +280,19 @@ class ResultStore:
                 self._db.execute(statement)
             self._db.execute("insert or ignore into meta values ('schema', ?)", (str(STORE_SCHEMA),))
         self.imported = self._import_legacy() if created else (0, 0)
+
+    def _set_journal(self, mode: str) -> None:
+        """Put the file in ``mode``; a WAL file that another connection holds open stays WAL (said once)."""
+        try:
+            self._db.execute(f"pragma journal_mode={mode}")
+        except sqlite3.OperationalError as exc:  # leaving WAL needs the file to itself
+            if "locked" not in str(exc):
+                raise
+            print(
+                f"warning: {self.path} is in WAL mode and open in another process; it stays WAL until every "
+                f"connection closes (SQLite {sqlite3.sqlite_version} has the WAL-reset bug: docs/design.md)",
+                file=sys.stderr,
+            )
 
     # --- plumbing ---------------------------------------------------------------------------------------------
 
@@ -283,13 +337,9 @@ class ResultStore:
 
     def put(self, row: LeaderboardRow) -> bool:
         """Store a finished cell in one transaction and drop its claim; False if the cell is already stored."""
-        values = (row.key, row.tuner, row.task, int(row.seed), int(row.budget), float(row.best_cost))
-        values += (int(row.evaluations), float(row.wall_time), int(bool(row.diverged)), row.host, row.finished_at)
         try:
             with _Guard(self.path), self._write():
-                self._db.execute(
-                    "insert into cells values (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", (*values, row.to_json())
-                )
+                self._db.execute(_INSERT, _values(row))
                 self._db.execute("delete from claims where key = ?", (row.key,))
         except sqlite3.IntegrityError:
             self.release([row.key])
@@ -309,7 +359,21 @@ class ResultStore:
         return int(self._db.execute("select count(*) from cells").fetchone()[0])
 
     def extend(self, rows: Iterable[LeaderboardRow]) -> int:
-        return sum(self.put(r) for r in rows)
+        """Store the rows whose cells are not stored yet, in one transaction; how many were new.
+
+        An import of committed cells into a store is mostly rows it holds already: one transaction
+        instead of two per row keeps a grid that writes the same store from queueing behind thousands.
+        """
+        rows = list(rows)
+        with _Guard(self.path), self._write():
+            stored = self.keys()
+            new: dict[str, LeaderboardRow] = {}
+            for r in rows:
+                if r.key not in stored:
+                    new.setdefault(r.key, r)  # the first of a repeated key, in the given order
+            self._db.executemany(_INSERT, [_values(r) for r in new.values()])
+            self._db.executemany("delete from claims where key = ?", [(k,) for k in new])
+        return len(new)
 
     # --- leases -----------------------------------------------------------------------------------------------
 
