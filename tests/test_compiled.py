@@ -334,18 +334,62 @@ def test_an_empty_batch_gives_empty_results(backend):
 
 
 def test_a_cold_numba_cache_is_told_from_a_warm_one(tmp_path, monkeypatch):
-    """The compile notice looks where numba caches the loop kernel (it moved once: the check must follow it)."""
+    """The compile notice looks where numba caches the loop kernel (it moved twice: the check must follow it)."""
     from pathlib import Path
 
     import wmr_gym.loops.compiled as loop
-    from wmr_gym.jit import KERNEL_MODULE, cache_is_cold
+    from wmr_gym.jit import KERNEL_MODULE, cache_is_cold, kernel_cache_dir, sources_fingerprint
 
     assert Path(loop.__file__).resolve() == (Path(wmr_gym.jit.__file__).resolve().parent / KERNEL_MODULE)
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    assert kernel_cache_dir() == tmp_path / f"wmrtrack-{sources_fingerprint()}"
     assert cache_is_cold()
-    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub").mkdir()  # an index of another version of the sources is not this one's
     (tmp_path / "sub" / f"{Path(KERNEL_MODULE).stem}._loop_body-1.py311.nbi").write_bytes(b"")
+    assert cache_is_cold()
+    (kernel_cache_dir() / "loops_x").mkdir(parents=True)
+    (kernel_cache_dir() / "loops_x" / f"{Path(KERNEL_MODULE).stem}._loop_body-1.py311.nbi").write_bytes(b"")
     assert not cache_is_cold()
+
+
+COST_OF_ONE_POINT = """
+import numpy as np
+import wmr_gym
+print(wmr_gym.__file__)
+print(repr(float(wmr_gym.make_objective("s_shape")(np.full((1, 11), 0.5))[0])))
+"""
+
+
+@pytest.mark.slow
+def test_a_changed_helper_in_another_file_compiles_afresh_instead_of_loading_stale_code(tmp_path):
+    """numba checks a cached kernel against its own file only: the FOPID law's kernel (controllers/fopid.py)
+    inlines the fractional memory's step (fractional.py), so editing that step left the law's cache "valid"
+    and its old machine code ran. A copy of the package, its cache warm, then the step edited."""
+    import shutil
+    from pathlib import Path
+
+    src = tmp_path / "src"
+    shutil.copytree(Path(wmr_gym.__file__).parent, src / "wmr_gym", ignore=shutil.ignore_patterns("__pycache__"))
+    env = {**os.environ, "PYTHONPATH": str(src), "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+
+    def cost() -> float:
+        done = subprocess.run(
+            [sys.executable, "-c", COST_OF_ONE_POINT], env=env, cwd=tmp_path, capture_output=True, text=True
+        )
+        assert done.returncode == 0, done.stderr
+        where, value = done.stdout.split()
+        assert Path(where).resolve().is_relative_to(src.resolve())  # the copy ran, not the installed package
+        return float(value)
+
+    first = cost()
+    assert cost() == first  # loaded from the cache: the same bits
+    step = src / "wmr_gym" / "fractional.py"
+    text = step.read_text()
+    assert text.count("    return int_a, der_a, int_b, der_b\n") == 1
+    step.write_text(
+        text.replace("    return int_a, der_a, int_b, der_b\n", "    return 2.0 * int_a, der_a, 2.0 * int_b, der_b\n")
+    )
+    assert cost() != first  # the edited step ran
 
 
 def test_the_paper_pair_called_directly_gives_the_pointer_path_bit_for_bit():
@@ -373,3 +417,25 @@ def test_the_paper_pair_called_directly_gives_the_pointer_path_bit_for_bit():
         pointer = run_loop(rows[2], rows[3], sub, record=True)
         for field in ("sq", "effort", "peak_u", "peak_x", "alive", "t_div", "rec"):
             np.testing.assert_array_equal(getattr(direct, field), getattr(pointer, field), err_msg=f"{field} n={n}")
+
+
+@pytest.mark.slow
+def test_the_first_compare_with_an_empty_cache_says_it_compiles_and_the_second_does_not(tmp_path):
+    """Issue 18's friction: a fresh install sat at 0 % for about 20 s while numba compiled, saying nothing."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    grid = ["--tuners", "random", "--tasks", "circle", "--budget", "20", "--seeds", "0", "--no-progress"]
+
+    def run(out: str) -> str:
+        done = subprocess.run(
+            [sys.executable, "-m", "tuners.compare", *grid, "--out", str(tmp_path / out), "--export", ""],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
+        assert done.returncode == 0, done.stderr
+        return done.stderr
+
+    first, second = run("a"), run("b")
+    assert first.count("compiling the simulator's kernels") == 1 and "compiled in" in first
+    assert "compiling" not in second

@@ -62,3 +62,18 @@ def test_a_malformed_scheduler_address_is_refused_with_a_message(address):
 
     with pytest.raises(SchedulerUnreachable, match="is not an address of the form tcp://host:port"):
         check_dask_scheduler(address)
+
+
+def test_a_finished_run_leaves_no_connection_behind_so_the_store_can_be_discarded_at_once(tmp_path):
+    """Its lease heartbeat is joined before run_cells returns: a heartbeat that opened its connection after the
+    run (a short one) met a store that --fresh had just deleted ("disk I/O error", the rollback journal)."""
+    import threading
+
+    from tuners.harness.store import open_store
+
+    for attempt in range(20):
+        store, _ = open_store(tmp_path / "s.sqlite", resume=False, fresh=True)
+        report = run_cells([Cell(100 + attempt)], store, runner=toy_row, config=RunConfig(progress=False))
+        assert report.ran == 1
+        assert not [t for t in threading.enumerate() if t.name == "wmrtrack-lease-heartbeat"]
+        store.close()

@@ -16,14 +16,18 @@ once and the numpy path runs: ``import wmr_gym`` never fails for want of numba.
 
 :func:`kernel` is the decorator for the jitted pieces (a law's step function and
 its helpers): ``numba.njit(cache=True)`` with compilation deferred to first use,
-or the plain Python function when numba is absent.
+or the plain Python function when numba is absent. Every kernel is cached in a
+directory named by the hash of the package's sources (:func:`kernel_cache_dir`),
+so that a change to a helper in another file never loads stale machine code.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 import warnings
 from collections.abc import Callable
+from pathlib import Path
 
 __all__ = [
     "BACKENDS",
@@ -35,6 +39,9 @@ __all__ = [
     "compiled_available",
     "cache_is_cold",
     "announce_compile",
+    "compile_function",
+    "kernel_cache_dir",
+    "sources_fingerprint",
 ]
 
 BACKENDS = ("compiled", "numpy")
@@ -59,8 +66,54 @@ _warned = False
 KERNEL_OPTIONS = {"cache": True, "error_model": "numpy"}
 
 
+_FINGERPRINT: str | None = None
+
+
+def sources_fingerprint() -> str:
+    """SHA-1 (16 hex digits) of this package's Python sources, their paths and bytes (computed once)."""
+    global _FINGERPRINT
+    if _FINGERPRINT is None:
+        root = Path(__file__).resolve().parent
+        digest = hashlib.sha1()
+        for path in sorted(root.rglob("*.py")):
+            digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+        _FINGERPRINT = digest.hexdigest()[:16]
+    return _FINGERPRINT
+
+
+def kernel_cache_dir() -> Path:
+    """Where numba caches this package's kernels: a directory named by :func:`sources_fingerprint`.
+
+    numba checks a cached kernel against its own file's time stamp only ("cache invalidation fails to
+    recognize changes in functions defined in a different file", numba's docs): a law's kernel that
+    inlines a helper of another file (the fractional memory's step, say) would load its old machine code
+    after that helper changed. One directory per version of the sources compiles a changed package
+    afresh. Under ``$NUMBA_CACHE_DIR`` if set, else ``$WMRTRACK_CACHE/numba`` (default
+    ``~/.cache/wmrtrack/numba``).
+    """
+    custom = os.environ.get("NUMBA_CACHE_DIR")
+    root = Path(custom) if custom else Path(os.environ.get("WMRTRACK_CACHE", Path.home() / ".cache" / "wmrtrack"))
+    return (root if custom else root / "numba") / f"wmrtrack-{sources_fingerprint()}"
+
+
+def compile_function(f: Callable, *signature, **options):
+    """``numba.njit(*signature, **KERNEL_OPTIONS, **options)(f)``, its disk cache in :func:`kernel_cache_dir`.
+
+    numba picks a function's cache directory when it is decorated, from ``numba.config.CACHE_DIR``; that
+    setting is this package's only for the decoration and is restored at once (other code's caches stay
+    where numba puts them).
+    """
+    config = _numba.core.config
+    saved = config.CACHE_DIR
+    config.CACHE_DIR = str(kernel_cache_dir())
+    try:
+        return _numba.njit(*signature, **{**KERNEL_OPTIONS, **options})(f)
+    finally:
+        config.CACHE_DIR = saved
+
+
 def kernel(fn: Callable | None = None, **options):
-    """Mark a function as compiled code: ``numba.njit(**KERNEL_OPTIONS, **options)``, compiled on first use.
+    """Mark a function as compiled code (:func:`compile_function`), compiled on first use.
 
     Without numba the function is returned as it is (the numpy backend never calls it).
     """
@@ -68,7 +121,7 @@ def kernel(fn: Callable | None = None, **options):
     def wrap(f: Callable):
         if _numba is None:
             return f
-        return _numba.njit(**{**KERNEL_OPTIONS, **options})(f)
+        return compile_function(f, **options)
 
     return wrap if fn is None else wrap(fn)
 
@@ -136,12 +189,8 @@ def cache_is_cold() -> bool:
     """Whether numba's on-disk cache of this package's kernels is empty (the next run compiles them)."""
     if _numba is None or _disabled_reason is not None:
         return False
-    from pathlib import Path
-
-    source = Path(__file__).resolve().parent / KERNEL_MODULE  # numba writes its index files beside it
-    custom = os.environ.get("NUMBA_CACHE_DIR")
-    where = Path(custom) if custom else source.parent / "__pycache__"
-    return not any(where.glob(f"**/{source.stem}.*.nbi"))
+    where = kernel_cache_dir()
+    return not any(where.glob(f"**/{Path(KERNEL_MODULE).stem}.*.nbi"))
 
 
 def announce_compile(stream=None) -> bool:
@@ -151,7 +200,7 @@ def announce_compile(stream=None) -> bool:
     if not cache_is_cold():
         return False
     print(
-        f"compiling the simulator's kernels (once per install, about {FIRST_COMPILE_SECONDS} s on 2 cores; "
+        f"compiling the simulator's kernels (once per version of the code, about {FIRST_COMPILE_SECONDS} s on 2 cores; "
         "later runs load them from the cache) ...",
         file=stream or sys.stderr,
         flush=True,

@@ -24,6 +24,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import os
 import socket
+import sqlite3
 import struct
 import sys
 import threading
@@ -231,7 +232,14 @@ class _Heartbeat(threading.Thread):
         self.store, self.held, self.lock, self.stop = store, set(), threading.Lock(), threading.Event()
 
     def run(self) -> None:
-        db = self.store.connection_copy()
+        try:
+            db = self.store.connection_copy()
+        except (
+            StoreError,
+            sqlite3.Error,
+        ) as exc:  # the leases lapse; the parent meets the same error on its next write
+            _say(f"lease heartbeat could not open the store: {exc}")
+            return
         try:
             while not self.stop.wait(self.store.config.lease_seconds / 3):
                 with self.lock:
@@ -290,6 +298,7 @@ def run_cells(
         heartbeat.stop.set()
         bar.close()
         executor.shutdown(interrupted)
+        heartbeat.join(store.config.busy_timeout + 5)  # its connection closed before the caller moves on
     stored = store.keys()
     report.by_others = sum(c.key in stored for c in todo) - report.ran
     report.wall_time = time.perf_counter() - t0

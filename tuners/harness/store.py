@@ -427,7 +427,8 @@ def open_store(
 ) -> tuple[ResultStore, set[str]]:
     """Open the store of a run: (store, keys of the finished cells).
 
-    ``fresh`` discards an existing store (and a JSON-lines one of the same stem);
+    ``fresh`` discards an existing store, its -wal, -shm or -journal (a rollback journal left beside a new
+    file of the same name would be played back into it), and a JSON-lines one of the same stem;
     ``resume`` continues it; with neither, a store that already holds rows raises
     :class:`StoreNotEmpty` (two experiments never mix in one file by accident; a
     second process joins a running experiment with ``resume``).
@@ -436,7 +437,7 @@ def open_store(
         raise ValueError("resume and fresh exclude each other")
     path = Path(path)
     if fresh:
-        for stale in (path, path.with_name(path.name + "-wal"), path.with_name(path.name + "-shm")):
+        for stale in (path, *(path.with_name(path.name + side) for side in ("-wal", "-shm", "-journal"))):
             stale.unlink(missing_ok=True)
         path.with_suffix(".jsonl").unlink(missing_ok=True)
     store = ResultStore(path, config)

@@ -32,7 +32,7 @@ import numpy as np
 from wmr_gym.controllers.base import LawKernel
 from wmr_gym.controllers.fopid import fopid_kinematics_step
 from wmr_gym.controllers.lqr_tracking import lqr_dynamics_step
-from wmr_gym.jit import HAVE_NUMBA, KERNEL_OPTIONS, disable_compiled, kernel
+from wmr_gym.jit import HAVE_NUMBA, compile_function, disable_compiled, kernel
 from wmr_gym.loops.layout import (
     ACC_ALIVE,
     ACC_EFFORT,
@@ -281,10 +281,8 @@ def _loop(parallel: bool):
         return fn
     with _LOCK:
         if parallel not in _LOOPS:
-            import numba
-
             body = _loop_body_parallel if parallel else _loop_body
-            _LOOPS[parallel] = numba.njit(_signature(), **KERNEL_OPTIONS, parallel=parallel)(body)
+            _LOOPS[parallel] = compile_function(body, _signature(), parallel=parallel)
     return _LOOPS[parallel]
 
 
