@@ -236,7 +236,7 @@ def test_a_wal_store_open_in_another_process_stays_wal_and_says_so(tmp_path, cap
         assert holder.stdout.readline().strip() == "open"
         store = ResultStore(path, StoreConfig(journal_mode="delete"))
         assert store.put(row(seed=1)) and len(store) == 2
-        assert "is in WAL mode and open in another process" in capsys.readouterr().err
+        assert "stays in wal mode, not delete: another process holds it open" in capsys.readouterr().err
         assert journal_of(path) == "wal"
         store.close()
     finally:

@@ -282,15 +282,20 @@ class ResultStore:
         self.imported = self._import_legacy() if created else (0, 0)
 
     def _set_journal(self, mode: str) -> None:
-        """Put the file in ``mode``; a WAL file that another connection holds open stays WAL (said once)."""
+        """Put the file in ``mode``; a file that another process holds open keeps its mode, and says so."""
         try:
             self._db.execute(f"pragma journal_mode={mode}")
-        except sqlite3.OperationalError as exc:  # leaving WAL needs the file to itself
+        except sqlite3.OperationalError as exc:  # changing the journal needs the file to itself
             if "locked" not in str(exc):
                 raise
+            kept = self._db.execute("pragma journal_mode").fetchone()[0]
+            why = (
+                f" (SQLite {sqlite3.sqlite_version} has the WAL-reset bug: docs/design.md)"
+                if kept == "wal" and not wal_is_safe()
+                else ""
+            )
             print(
-                f"warning: {self.path} is in WAL mode and open in another process; it stays WAL until every "
-                f"connection closes (SQLite {sqlite3.sqlite_version} has the WAL-reset bug: docs/design.md)",
+                f"warning: {self.path} stays in {kept} mode, not {mode}: another process holds it open{why}",
                 file=sys.stderr,
             )
 
