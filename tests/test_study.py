@@ -122,6 +122,19 @@ def test_compute_per_problem_sums_wall_times_and_lists_unstored_problems():
     assert (got["b"].cells, got["b"].planned, got["b"].core_seconds, got["b"].shares) == (0, 4, 0.0, ())
 
 
+def test_compute_left_prices_a_missing_cell_at_its_method_largest_budget_else_its_problem():
+    rows = [replace(row("tpe", "a", 100, 1.0, seed), wall_time=w) for seed, w in enumerate((1.0, 2.0, 3.0))]
+    rows += [replace(row("tpe", "a", 1000, 1.0), wall_time=40.0)]  # 40 ms an evaluation at its largest budget
+    rows += [replace(row("de", "a", 100, 1.0), wall_time=0.5)]
+    missing = [("a", "tpe", 3000), ("a", "tpe", 3000), ("a", "ppo", 1000), ("b", "de", 100)]
+    got = study_tables.compute_left(rows, missing)
+    # tpe at 3,000 from its 1,000-episode cell: 2 x 120 s; ppo from the problem's median (10 ms) x 1,000
+    per_eval = np.median([w / e for w, e in ((1.0, 100), (2.0, 100), (3.0, 100), (40.0, 1000), (0.5, 100))])
+    assert got["a"][0] == 3 and got["a"][1] == pytest.approx(2 * 120.0 + 1000 * per_eval)
+    assert got["b"][0] == 1 and np.isnan(got["b"][1])  # nothing stored on b: nothing to estimate from
+    assert study_tables.compute_left(rows, []) == {}
+
+
 def test_cell_stats_count_the_runs_whose_final_gains_diverge():
     rows = []
     for seed, diverged in enumerate((True, False, False, False)):
@@ -147,11 +160,14 @@ def test_the_report_names_the_budgets_that_hold_part_of_their_cells(tmp_path):
                 rows.append(replace(r, extra=extra, metrics={"diverged": False, "mse": [0.0] * 3}))
     planned = {(task, b): 6 for task in ("s_shape", "robust") for b in (100, 300)}
     preset = study.PRESETS["quick"]
+    missing = [("s_shape", "igwo", 300), ("s_shape", "igwo", 300), ("robust", "igwo", 100)]
     text = write_study_report(rows, preset, [], tmp_path, study.report_context(), wall_time=1.0, frozen=True,
-                              planned=planned)  # fmt: skip
+                              planned=planned, missing=missing)  # fmt: skip
     assert "Budgets with only part of their cells stored so far: 100 (6 of 12 cells); 300 (2 of 12 cells)." in text
-    assert "| s_shape | 8 | 12 | 0.00 | igwo 50%, random 50% |" in text
-    assert "| robust | 0 | 12 | 0.00 | - |" in text
+    # 1 s a cell of 300 evaluations: two more of them take 2 s
+    assert "| s_shape | 8 | 12 | 0.00 | igwo 50%, random 50% | 2 | 0.00 |" in text
+    assert "| robust | 0 | 12 | 0.00 | - | 1 | ? |" in text
+    assert "Left in all: 2 cells, about 0.0 core-hours, and 1 cell with nothing to estimate from." in text
 
 
 def test_the_clock_counts_every_simulated_episode():

@@ -25,6 +25,7 @@ __all__ = [
     "compute_per_evaluation",
     "ProblemCompute",
     "compute_per_problem",
+    "compute_left",
     "by_cell",
     "CellStats",
     "cell_stats",
@@ -164,6 +165,33 @@ def compute_per_problem(rows, planned: Mapping[str, int]) -> dict[str, ProblemCo
         shares = sorted(((m, s / total) for m, s in by_method.items()), key=lambda kv: -kv[1]) if total else []
         out[task] = ProblemCompute(counts[task], planned[task], total, tuple(shares))
     return out
+
+
+def compute_left(rows, missing) -> dict[str, tuple[int, float]]:
+    """{problem: (cells left, estimated core-seconds)} for the grid cells not stored, ``missing``: an iterable of
+    (problem, method, budget).
+
+    A missing cell costs its budget times the median seconds per evaluation of the stored cells of its problem
+    and method at their largest stored budget (a method's cost per evaluation grows with its budget: TPE's does);
+    with none of them stored, the median over every stored cell of its problem; with none, nan. One core each.
+    """
+    per_eval: dict[tuple[str, str, int], list[float]] = defaultdict(list)
+    per_problem: dict[str, list[float]] = defaultdict(list)
+    for r in rows:
+        if r.evaluations > 0:
+            per_eval[(r.task, r.tuner, r.budget)].append(r.wall_time / r.evaluations)
+            per_problem[r.task].append(r.wall_time / r.evaluations)
+    largest: dict[tuple[str, str], int] = {}
+    for task, method, budget in per_eval:
+        largest[(task, method)] = max(budget, largest.get((task, method), budget))
+    out: dict[str, list] = {}
+    for task, method, budget in missing:
+        top = largest.get((task, method))
+        seconds = per_eval[(task, method, top)] if top is not None else per_problem.get(task, [])
+        left = out.setdefault(task, [0, 0.0])
+        left[0] += 1
+        left[1] += budget * float(np.median(seconds)) if seconds else math.nan
+    return {task: (n, s) for task, (n, s) in out.items()}
 
 
 def family_headlines(rows, ctx: StudyContext) -> dict[str, dict]:

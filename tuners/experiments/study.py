@@ -499,9 +499,10 @@ class Study(Experiment):
                 export_cells(rows, args, named)
             mine = [rows[c.key] for c in every if c.key in rows]
             planned = Counter((c.task, c.budget) for c in every)
+            missing = [(c.task, c.method, c.budget) for c in every if c.key not in rows]
             text = write_study_report(mine, plan, skipped, out, report_context(), wall_time=finished.wall_time,
                                       frozen=not args.defaults, named=named, cards=load_cards(out),
-                                      planned=planned)  # fmt: skip
+                                      planned=planned, missing=missing)  # fmt: skip
         print(text)
         print(f"{len(every)} cells in {finished.wall_time:.1f} s; report in {out / 'report.md'}", file=sys.stderr)
 

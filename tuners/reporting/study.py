@@ -28,6 +28,7 @@ from tuners.analysis.study import (
     CellStats,
     StudyContext,
     cell_stats,
+    compute_left,
     compute_per_evaluation,
     compute_per_problem,
     crossovers,
@@ -128,31 +129,51 @@ def _compute_lines(rows, ctx: StudyContext) -> list[str]:
     return lines
 
 
-def _compute_sections(rows, ctx: StudyContext, planned) -> list[str]:
-    """The compute per evaluation; then, with ``planned``, per problem."""
+def _compute_sections(rows, ctx: StudyContext, planned, missing=()) -> list[str]:
+    """The compute per evaluation; then, with ``planned``, per problem (and what the ``missing`` cells need)."""
     lines = ["## Compute per evaluation (ms): the tuner's own and the simulator's", ""]
     lines += ["An evaluation of the robust task simulates its scenarios (episodes) in one batch.", ""]
-    return lines + _compute_lines(rows, ctx) + (_problem_compute_lines(rows, planned) if planned else [])
+    per_problem = _problem_compute_lines(rows, planned, missing) if planned else []
+    return lines + _compute_lines(rows, ctx) + per_problem
 
 
-def _problem_compute_lines(rows, planned) -> list[str]:
-    """Per problem: cells stored of the grid's, their summed wall time, and the methods that took most of it."""
+def _problem_compute_lines(rows, planned, missing=()) -> list[str]:
+    """Per problem: cells stored of the grid's, their summed wall time, the methods that took most of it, and
+    an estimate of the core-hours its missing cells need."""
     lines = [
         "",
         "## Compute per problem",
         "",
-        "The cells' own wall times summed (one core each; a grid on n cores takes about 1/n of it).",
+        "The cells' own wall times summed (one core each; a grid on n cores takes about 1/n of it). Left: the "
+        "grid's cells not stored yet, at the median seconds per evaluation of the stored cells of the same "
+        "problem and method (at their largest stored budget; '?': nothing to estimate from).",
         "",
-        "| problem | cells stored | of the grid | core-hours | most of it (share) |",
-        "|---|---:|---:|---:|---|",
+        "| problem | cells stored | of the grid | core-hours | most of it (share) | left: cells | core-hours (est.) |",
+        "|---|---:|---:|---:|---|---:|---:|",
     ]
     per_problem: Counter = Counter()
     for (task, _), n in planned.items():
         per_problem[task] += n
+    left = compute_left(rows, missing)
     for task, c in compute_per_problem(rows, per_problem).items():
         top = ", ".join(f"{m} {share:.0%}" for m, share in c.shares[:4]) or "-"
-        lines.append(f"| {task} | {c.cells:,} | {c.planned:,} | {c.core_seconds / 3600:.2f} | {top} |")
+        n, seconds = left.get(task, (0, 0.0))
+        lines.append(
+            f"| {task} | {c.cells:,} | {c.planned:,} | {c.core_seconds / 3600:.2f} | {top} | {n:,} | "
+            f"{_hours(seconds)} |"
+        )
+    if left:
+        known = [(n, s) for n, s in left.values() if not math.isnan(s)]
+        cells, seconds = sum(n for n, _ in known), sum(s for _, s in known)
+        unknown = sum(n for n, _ in left.values()) - cells
+        text = f"Left in all: {cells:,} cells, about {seconds / 3600:.1f} core-hours"
+        rest = f", and {unknown:,} cell{'s' * (unknown != 1)} with nothing to estimate from" if unknown else ""
+        lines += ["", f"{text}{rest}."]
     return lines
+
+
+def _hours(seconds: float) -> str:
+    return "?" if math.isnan(seconds) else f"{seconds / 3600:.2f}"
 
 
 def _generalisation_lines(stats: dict, ctx: StudyContext) -> list[str]:
@@ -317,11 +338,13 @@ def write_study_report(
     named=None,
     cards=(),
     planned=None,
+    missing=(),
 ) -> str:
     """Write report.md, study.csv and the figures of the study's rows to ``out``; return the markdown.
 
     ``planned``: {(problem, budget): its cells in the grid}, for the compute per problem and the budgets a
-    headline holds only part of (left out when None).
+    headline holds only part of (left out when None); ``missing``: the grid's cells not stored, as
+    (problem, method, budget), for the compute they still need.
     """
     out.mkdir(parents=True, exist_ok=True)
     stats = cell_stats(rows)
@@ -354,7 +377,7 @@ def write_study_report(
     lines += _feasibility_lines(stats, ctx) + _divergence_lines(stats, ctx)
     lines += ["", "## Final cost per task: IQM [95 % bootstrap CI]", "", *_final_cost_lines(stats, ctx)]
     lines += ["## Episodes and seconds to the targets (median over the runs that reached them)", ""]
-    lines += [*_target_lines(rows, ctx), "", *_compute_sections(rows, ctx, planned)]
+    lines += [*_target_lines(rows, ctx), "", *_compute_sections(rows, ctx, planned, missing)]
     lines += ["", f"## The tuned gains on {preset.test_k} unseen robust scenarios (each method's largest budget)", ""]
     lines += [*_generalisation_lines(stats, ctx), ""]
     lines += _left_out_lines(preset, named or preset)
