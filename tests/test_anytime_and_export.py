@@ -145,3 +145,20 @@ def test_bbob_rejects_bad_arguments(capsys):
         with pytest.raises(SystemExit) as exc:
             bbob.main(argv)
         assert exc.value.code == 2
+
+
+def test_a_figure_with_no_labelled_series_saves_without_a_legend(tmp_path):
+    import warnings
+
+    from tuners.reporting.plotting import new_axes, save
+
+    fig, ax = new_axes()
+    ax.plot([1, 2, 3], [3.0, 2.0, 1.0])  # one unlabelled series, as a partial grid's figure can hold
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # matplotlib warns "No artists with labels found to put in legend"
+        path = save(fig, ax, tmp_path / "one.png", xlabel="x", ylabel="y", title="t")
+    assert path.stat().st_size > 0 and ax.get_legend() is None
+    fig, ax = new_axes()
+    ax.plot([1, 2], [1.0, 2.0], label="igwo")
+    save(fig, ax, tmp_path / "two.png", xlabel="x", ylabel="y", title="t")
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["igwo"]

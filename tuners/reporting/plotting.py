@@ -18,12 +18,14 @@ def new_axes(figsize=(7, 4.5), dpi: int = 110):
 
 
 def save(fig, ax, path: str | Path, *, xlabel: str, ylabel: str, title: str) -> Path:
-    """Label, grid, legend, tight layout; write the PNG (creating its folder); return its path."""
+    """Label, grid, legend (when a series has a label), tight layout; write the PNG (creating its folder);
+    return its path."""
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[1]:  # a figure of one unlabelled series (a partial grid) has no legend
+        ax.legend(fontsize=8)
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
