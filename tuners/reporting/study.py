@@ -380,13 +380,18 @@ def write_study_report(
     lines += [*_target_lines(rows, ctx), "", *_compute_sections(rows, ctx, planned, missing)]
     lines += ["", f"## The tuned gains on {preset.test_k} unseen robust scenarios (each method's largest budget)", ""]
     lines += [*_generalisation_lines(stats, ctx), ""]
-    lines += _left_out_lines(preset, named or preset)
-    if skipped:
-        lines += ["## Cells not run", ""] + [f"- {s.method}, {s.task}, {s.budget:,}: {s.reason}" for s in skipped]
+    lines += _left_out_lines(preset, named or preset) + _skipped_lines(skipped)
     text = "\n".join(lines) + "\n"
     (out / "report.md").write_text(text)
     _write_tables_and_figures(rows, stats, head, out, ctx)
     return text
+
+
+def _skipped_lines(skipped) -> list[str]:
+    """The grid's cells that are not run (below a method's minimum budget, above its cap), and why."""
+    if not skipped:
+        return []
+    return ["## Cells not run", ""] + [f"- {s.method}, {s.task}, {s.budget:,}: {s.reason}" for s in skipped]
 
 
 def _intro_lines(rows, preset, ctx: StudyContext, wall_time: float) -> list[str]:
