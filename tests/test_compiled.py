@@ -419,6 +419,37 @@ def test_the_paper_pair_called_directly_gives_the_pointer_path_bit_for_bit():
             np.testing.assert_array_equal(getattr(direct, field), getattr(pointer, field), err_msg=f"{field} n={n}")
 
 
+def test_the_caputo_tail_rows_give_the_loop_the_computed_tail_bit_for_bit():
+    """The FOPID law reads the factors of Caputo's e(0) correction from the tail rows the loop appends to its
+    reference samples (one table a batch) instead of computing J exponentials per run and sample. With
+    e(0) != 0 (an initial offset and sensor noise), on one thread and on several, traces included, the loop
+    gives the same bits as without the rows, and as with the rows of another memory (which it must not read)."""
+    from dataclasses import replace
+
+    from wmr_gym.loops.compiled import run_loop
+    from wmr_gym.problem import make_problem
+    from wmr_gym.simulator import loop_inputs, prepare_batch
+
+    problem = make_problem("s_shape", plant={"pose_noise_sd": 0.002})
+    lo, hi = problem.bounds[:, 0], problem.bounds[:, 1]
+    gains = lo + np.random.default_rng(5).random((12, lo.size)) * (hi - lo)
+    batch = prepare_batch(12, problem.task, robot=problem.robot, plant=problem.plant, sim=problem.sim,
+                          seeds=range(12), initial_offset=np.array([0.02, -0.01, 0.04]))  # fmt: skip
+    inputs = loop_inputs(batch, problem.sim)
+    horizon = batch.t.size * batch.dt
+    kin, dyn = problem.build(gains).kernels(dt=batch.dt, horizon=horizon, x=batch.x0)
+    assert kin.tail_memory == (batch.dt, horizon)
+    for n in (3, 12):
+        per_run = ("task_index", "run_steps", "duration", "pose0", "x0", "plant", "actuation", "noise")
+        sub = replace(inputs, **{f: getattr(inputs, f)[:n] for f in per_run})
+        rows = [replace(k, params=k.params[:n], state=k.state[:n]) for k in (kin, dyn)]
+        tailed = run_loop(rows[0], rows[1], sub, record=True)
+        for memory in (None, (batch.dt, 1000.0)):
+            other = run_loop(replace(rows[0], tail_memory=memory), rows[1], sub, record=True)
+            for field in ("sq", "effort", "peak_u", "peak_x", "alive", "t_div", "rec"):
+                np.testing.assert_array_equal(getattr(tailed, field), getattr(other, field), err_msg=f"{field} n={n}")
+
+
 @pytest.mark.slow
 def test_the_first_compare_with_an_empty_cache_says_it_compiles_and_the_second_does_not(tmp_path):
     """Issue 18's friction: a fresh install sat at 0 % for about 20 s while numba compiled, saying nothing."""

@@ -2,7 +2,18 @@ import numpy as np
 import pytest
 from scipy.special import gamma
 
-from wmr_gym.fractional import FractionalMemory, soe_nodes, soe_weights
+from wmr_gym.fractional import (
+    TAIL_HEAD,
+    FractionalMemory,
+    channel_state_size,
+    fractional_step2,
+    mode_constants,
+    n_modes,
+    pack_channel,
+    soe_nodes,
+    soe_weights,
+    tail_table,
+)
 
 ORDERS = np.array([0.0, 0.02, 0.1, 0.5, 0.9, 1.0])
 
@@ -96,3 +107,48 @@ def test_soe_kernel_is_accurate_on_its_range():
 def test_orders_outside_zero_one_are_rejected(bad):
     with pytest.raises(ValueError, match=r"\[0, 1\]"):
         FractionalMemory(np.array([bad]), np.array([0.5]), 1, 0.01, 1.0)
+
+
+def test_tail_rows_hold_the_caputo_factors_of_their_sample():
+    """Row k of a tail table is [t_k, rho_0, J, exp(-rho_j t_k)]: the factors of Caputo's e(0) correction."""
+    h, horizon, n = 0.01, 30.0, 400
+    table = tail_table(h, horizon, n)
+    rho = mode_constants(h, 128.0)[0]  # the memory is built for at least 128 s
+    assert table.shape == (n, TAIL_HEAD + rho.size) and not table.flags.writeable
+    t = np.arange(n) * h
+    np.testing.assert_array_equal(table[:, 0], t)
+    assert np.all(table[:, 1] == rho[0]) and np.all(table[:, 2] == rho.size)
+    np.testing.assert_array_max_ulp(table[:, TAIL_HEAD:], np.exp(-rho[None, :] * t[:, None]), maxulp=1)
+    assert tail_table(h, horizon, n) is table  # one table for every batch of that memory
+
+
+def _two_channel_steps(h, horizon, rows, ao, n_steps=60):
+    """(D^-lambda, D^mu) of both channels over n_steps samples of e(t) = 1 + t (e(0) != 0), the k-th sample
+    given ``rows[k]`` as its aux row (None: an empty row)."""
+    block = pack_channel(np.array([0.4]), np.array([0.6]), h, horizon)[0]
+    state = np.zeros(2 * channel_state_size(n_modes(h, horizon)))
+    out = []
+    for k in range(n_steps):
+        aux = np.zeros(1) if rows is None else np.ascontiguousarray(rows[k])
+        e = 1.0 + k * h
+        out.append(fractional_step2(block, 0, state, 0, e, -2.0 * e, aux, ao))
+    return np.array(out)
+
+
+def test_the_step_reads_the_caputo_factors_only_from_a_tail_row_that_fits():
+    """With e(0) != 0 the step reads the J factors from its sample's tail row (the same bits as computing
+    them); a row of another sample or of another memory is not read (computed instead)."""
+    h, horizon = 0.01, 30.0
+    computed = _two_channel_steps(h, horizon, None, -1)
+    table = tail_table(h, horizon, 61)
+    np.testing.assert_array_equal(_two_channel_steps(h, horizon, table, 0), computed)
+    poisoned = table.copy()
+    poisoned[:, TAIL_HEAD:] *= 2.0
+    read = _two_channel_steps(h, horizon, poisoned, 0)
+    assert np.all(read[1:, 1] != computed[1:, 1]) and np.all(read[1:, 3] != computed[1:, 3])  # the rows were read
+    np.testing.assert_array_equal(read[:, [0, 2]], computed[:, [0, 2]])  # the integrals take no tail
+    for other in (table[1:], tail_table(h, 1000.0, 61), tail_table(2 * h, horizon, 61)):  # sample, horizon, period
+        np.testing.assert_array_equal(_two_channel_steps(h, horizon, other, 0), computed)
+    shifted = np.zeros((61, 2 + table.shape[1]))
+    shifted[:, 2:] = table
+    np.testing.assert_array_equal(_two_channel_steps(h, horizon, shifted, 2), computed)  # read at its offset

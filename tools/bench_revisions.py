@@ -5,9 +5,9 @@
 Each round runs the same timing snippet in a fresh interpreter of each tree (its own
 ``wmr_gym``, its numba cache warmed first): ``env.step`` at N = 1, the batched
 objective at N = 1, 20 and 300, the robust objective (8 scenarios a point) at N = 1 and 10,
-and one value and gradient (all partials) at N = 1 and 20, in ms per episode; the medians over
-the rounds are
-printed side by side. Make a tree of an older revision with ``git worktree add``.
+and one value and gradient (all partials) at N = 1 and 20 (and at N = 1 on the robust objective),
+in ms per episode; the medians over the rounds are printed side by side. Make a tree of an older
+revision with ``git worktree add``.
 """
 
 from __future__ import annotations
@@ -46,6 +46,8 @@ for n, reps in ((1, 40), (10, 8)):
 if hasattr(obj, "value_and_grad"):  # a value and all 11 partials, per run
     for n, reps in ((1, 40), (20, 4)):
         out[f"value+grad N={n}"] = per_episode(lambda: obj.value_and_grad(X[:n]), n, reps)
+if hasattr(robust, "value_and_grad"):  # the same over the 8 scenarios (e(0) != 0: Caputo's correction)
+    out["robust value+grad N=1"] = per_episode(lambda: robust.value_and_grad(X[:1]), 8, 8)
 print(json.dumps(out))
 """
 
@@ -69,10 +71,10 @@ def main(argv=None) -> int:
             for key, v in run(tree).items():
                 samples[label].setdefault(key, []).append(v)
     print(f"ms per episode, median of {args.rounds} alternating rounds (1 numba thread)")
-    print(f"{'':<18} {'old':>9} {'new':>9} {'new/old':>8}")
+    print(f"{'':<22} {'old':>9} {'new':>9} {'new/old':>8}")
     for key in samples["old"]:
         o, n = statistics.median(samples["old"][key]), statistics.median(samples["new"][key])
-        print(f"{key:<18} {o:9.4f} {n:9.4f} {n / o:8.2f}")
+        print(f"{key:<22} {o:9.4f} {n:9.4f} {n / o:8.2f}")
     return 0
 
 

@@ -58,6 +58,8 @@ __all__ = [
     "fractional_step",
     "fractional_step2",
     "channel_state_len",
+    "tail_table",
+    "TAIL_HEAD",
     "FractionalMemory",
 ]
 
@@ -197,6 +199,16 @@ def channel_state_len(p, po):
     return _STATE_HEAD + int(p[po + 6])
 
 
+#: Head of a tail row (:func:`tail_table`): t_k, rho_0, J; the J factors exp(-rho_j t_k) follow.
+TAIL_HEAD = 3
+
+
+@kernel(inline="always")
+def _tail_factor(rho, t):
+    """exp(-rho t): one mode's share of Caputo's e(0) correction at time t (one expression for both paths)."""
+    return np.exp(-rho * t)
+
+
 @kernel(inline="always")
 def _history_tail(p, po, k, e0):
     """Caputo's correction for e(0) != 0: e(0) sum_j w_der,j exp(-rho_j t_k)."""
@@ -204,8 +216,57 @@ def _history_tail(p, po, k, e0):
     tail0 = 0.0
     for m in range(int(p[po + 6])):
         c = po + _BLOCK_HEAD + 7 * m
-        tail0 += p[c + 2] * np.exp(-fixed(p[c + 3]) * t)
+        tail0 += p[c + 2] * _tail_factor(fixed(p[c + 3]), t)
     return tail0 * e0
+
+
+@kernel(inline="always")
+def _row_fits(p, po, k, aux, ao):
+    """Whether ``aux[ao:]`` is the tail row of this channel's sample k: same t_k, first node and J."""
+    if ao < 0 or aux.shape[0] < ao + TAIL_HEAD + int(p[po + 6]):
+        return False
+    return aux[ao] == k * fixed(p[po + 5]) and aux[ao + 1] == p[po + _BLOCK_HEAD + 3] and aux[ao + 2] == p[po + 6]
+
+
+@kernel(inline="always")
+def _history_tail_row(p, po, k, aux, ao):
+    """:func:`_history_tail` (for e(0) = 1) with the factors read from a tail row that fits, else computed.
+
+    The row's factors are :func:`_tail_factor` of the same rho_j and t_k, so the sum is the same, bit for bit:
+    the J exponentials a sample costs are computed once per batch instead of once per run and sample."""
+    if not _row_fits(p, po, k, aux, ao):
+        return _history_tail(p, po, k, 1.0)
+    tail0 = 0.0
+    for m in range(int(p[po + 6])):
+        tail0 += p[po + _BLOCK_HEAD + 7 * m + 2] * fixed(aux[ao + TAIL_HEAD + m])
+    return tail0 * 1.0
+
+
+@kernel
+def _fill_tail_table(rho, h, out):
+    for k in range(out.shape[0]):
+        t = float(k) * h
+        out[k, 0] = t
+        out[k, 1] = rho[0]
+        out[k, 2] = rho.size
+        for m in range(rho.size):
+            out[k, TAIL_HEAD + m] = _tail_factor(rho[m], t)
+
+
+@lru_cache(maxsize=16)
+def tail_table(h: float, horizon: float, n_steps: int) -> np.ndarray:
+    """The tail rows of a memory of period h and ``horizon`` for samples k < n_steps: (n_steps, 3 + J), read-only.
+
+    Row k is [t_k, rho_0, J, exp(-rho_j t_k) for j < J], the factors of Caputo's e(0) correction, which
+    depend on the sample only, not on the run: a loop hands row k to the law after its reference sample
+    (:attr:`wmr_gym.controllers.base.LawKernel.tail_memory`) and :func:`fractional_step2` reads them
+    there, where t_k, rho_0 and J match its own, instead of computing J exponentials per run and sample.
+    """
+    rho = mode_constants(float(h), memory_horizon(h, horizon))[0]
+    out = np.empty((int(n_steps), TAIL_HEAD + rho.size))
+    _fill_tail_table(rho, float(h), out)
+    out.setflags(write=False)
+    return out
 
 
 @kernel(inline="always")
@@ -247,10 +308,11 @@ def fractional_step(p, po, s, so, e):
 
 
 @kernel(inline="always")
-def fractional_step2(p, po, s, so, e_a, e_b):
+def fractional_step2(p, po, s, so, e_a, e_b, aux, ao):
     """:func:`fractional_step` for two channels with the same orders (one block, two memories).
 
-    The second channel's state follows the first's; one pass over the modes serves both.
+    The second channel's state follows the first's; one pass over the modes serves both. ``aux[ao:]``
+    may hold this sample's tail row (:func:`tail_table`; ``ao`` < 0: none), read where it fits.
     """
     k = s[so]
     sb = so + channel_state_len(p, po)
@@ -286,7 +348,7 @@ def fractional_step2(p, po, s, so, e_a, e_b):
     der_b += sum_der * prev_b + c_der * (e_b - prev_b)
     e0_a, e0_b = s[so + 1], s[sb + 1]
     if e0_a != 0.0 or e0_b != 0.0:  # one sum of J exponentials serves both channels (their orders are shared)
-        tail = _history_tail(p, po, k, 1.0)
+        tail = _history_tail_row(p, po, k, aux, ao)
         if e0_a != 0.0:
             der_a -= tail * e0_a
         if e0_b != 0.0:

@@ -38,11 +38,17 @@ class LawKernel:
     ``params`` (n, P) holds what the law reads (gains, LQR gains, quadrature
     weights), ``state`` (n, S) its memory at the first sample; the kernel updates
     a copy of ``state`` in place. Both are float64; P and S may be 0.
+
+    ``tail_memory`` (h, horizon), for a kinematic law with a fractional memory of period h built for
+    ``horizon``: the loop then appends that memory's tail row of each sample
+    (:func:`wmr_gym.fractional.tail_table`) to ``aux`` after the reference sample, and the law reads its
+    Caputo factors there instead of computing them for every run (the results are the same, bit for bit).
     """
 
     step: Callable
     params: np.ndarray
     state: np.ndarray
+    tail_memory: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         for name in ("params", "state"):

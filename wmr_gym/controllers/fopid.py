@@ -15,6 +15,7 @@ from wmr_gym.fractional import (
     pack_channel,
 )
 from wmr_gym.jit import kernel
+from wmr_gym.loops.layout import REF_WIDTH
 
 __all__ = ["fopid", "FOPIDKinematics", "fopid_kinematics_step"]
 
@@ -56,7 +57,7 @@ class FOPIDKinematics(KinematicLaw):
         head = np.column_stack([self.kp[:, 0], self.ki[:, 0], self.kd[:, 0], np.full(n, self.lookahead)])
         params = np.concatenate([head, pack_channel(self.lam, self.mu, dt, horizon)], axis=1)
         state = np.zeros((n, 2 * channel_state_size(n_modes(dt, horizon))))
-        return LawKernel(fopid_kinematics_step, params, state)
+        return LawKernel(fopid_kinematics_step, params, state, tail_memory=(float(dt), float(horizon)))
 
     def __call__(self, err: np.ndarray, ref: np.ndarray) -> np.ndarray:
         e = np.empty((err.shape[0], 2))
@@ -75,6 +76,7 @@ def fopid_kinematics_step(p, s, err, ref, out):
     kp, ki, kd, lookahead = p[0], p[1], p[2], p[3]
     e_v = err[0]
     e_w = err[2] + math.atan(err[1] / lookahead)
-    i_v, d_v, i_w, d_w = fractional_step2(p, 4, s, 0, e_v, e_w)  # both loops share the orders
+    # both loops share the orders; the loop's tail row, if any, follows the reference sample
+    i_v, d_v, i_w, d_w = fractional_step2(p, 4, s, 0, e_v, e_w, ref, REF_WIDTH)
     out[0] = kp * e_v + ki * i_v + kd * d_v + ref[3] * math.cos(err[2])
     out[1] = kp * e_w + ki * i_w + kd * d_w + ref[4]

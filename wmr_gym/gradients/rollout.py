@@ -33,7 +33,7 @@ import numpy as np
 
 from wmr_gym.gradients.complex_step import complex_loop
 from wmr_gym.jit import resolve_backend
-from wmr_gym.loops.compiled import loop_scalars, outputs_from_accumulators
+from wmr_gym.loops.compiled import loop_scalars, outputs_from_accumulators, with_tail_rows
 from wmr_gym.loops.layout import (
     ACC_ALIVE,
     ACC_EFFORT,
@@ -259,6 +259,7 @@ def value_and_grad(problem, theta: np.ndarray, *, seeds=None, plants=None, offse
 
     loop = complex_loop(kin.step, dyn.step, _plant_kernel(batch))
     laws = (lift(kin.params, dkp), lift(kin.state, dks), lift(dyn.params, ddp), lift(dyn.state, dds))
+    refs = with_tail_rows(refs, kin.tail_memory)
     acc = twin_rollouts(loop, laws, (refs, ints, reals, plant, act, noise), scal)
     if twin_value:
         result = _twin_result(problem, acc[::d], seeds, plants, offsets)
@@ -309,6 +310,7 @@ def plant_sensitivity(problem, theta: np.ndarray, factors: tuple[str, ...] = PLA
     loop = complex_loop(kin.step, dyn.step, _plant_kernel(batch))
     c = np.complex128
     laws = (kin.params.astype(c), kin.state.astype(c), dyn.params.astype(c), dyn.state.astype(c))
+    refs = with_tail_rows(refs, kin.tail_memory)
     acc = twin_rollouts(loop, laws, (refs, ints, reals, plant_c, act, noise), scal)
     slope = _cost_slope(acc, np.broadcast_to(batch.run_steps, (n * f,)).astype(float), problem.sim)
     alive = acc[:, ACC_ALIVE].real != 0.0

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import threading
+import weakref
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -32,6 +33,7 @@ import numpy as np
 from wmr_gym.controllers.base import LawKernel
 from wmr_gym.controllers.fopid import fopid_kinematics_step
 from wmr_gym.controllers.lqr_tracking import lqr_dynamics_step
+from wmr_gym.fractional import tail_table
 from wmr_gym.jit import HAVE_NUMBA, compile_function, disable_compiled, kernel
 from wmr_gym.loops.layout import (
     ACC_ALIVE,
@@ -48,6 +50,7 @@ from wmr_gym.loops.layout import (
     REC_STATE,
     REC_WIDTH,
     RECORD_FIELDS,
+    REF_WIDTH,
 )
 from wmr_gym.plants.paper import eq22_step_kernel
 
@@ -66,6 +69,7 @@ __all__ = [
     "PARALLEL_MIN_RUNS",
     "PARALLEL_CHUNK",
     "DIRECT_CALLS",
+    "with_tail_rows",
 ]
 
 #: Batches at least this large run on all of numba's threads (``prange``); smaller ones on one.
@@ -365,7 +369,7 @@ def _pack(inputs: LoopInputs) -> tuple:
     """The kernel's arrays (refs, ints, reals, scal, plant, act, noise), every shape and dtype checked."""
     n = inputs.pose0.shape[0]
     n_tasks, n_steps = inputs.refs.shape[0], inputs.t.shape[0]
-    refs = _check("refs", inputs.refs, (n_tasks, n_steps, 5))
+    refs = _check("refs", inputs.refs, (n_tasks, n_steps, REF_WIDTH))
     if not refs.flags.writeable:  # cached samples are read-only; the kernel's type is a plain array
         refs = refs.copy()
     task_index = np.asarray(inputs.task_index)
@@ -391,6 +395,27 @@ def _pack(inputs: LoopInputs) -> tuple:
     return refs, ints, reals, scal, plant, act, noise
 
 
+_TAILED: dict = {}
+
+
+def with_tail_rows(refs: np.ndarray, memory: tuple[float, float] | None) -> np.ndarray:
+    """``refs`` (n_tasks, T, W) with the tail rows of ``memory`` (h, horizon) appended to every task's samples
+    (:func:`wmr_gym.fractional.tail_table`), or ``refs`` itself for None; kept while ``refs`` lives (a cached
+    batch's references are widened once)."""
+    if memory is None:
+        return refs
+    key = (id(refs), memory)
+    hit = _TAILED.get(key)
+    if hit is not None and hit[0]() is refs:
+        return hit[1]
+    table = tail_table(memory[0], memory[1], refs.shape[1])
+    out = np.empty(refs.shape[:2] + (refs.shape[2] + table.shape[1],))
+    out[:, :, : refs.shape[2]] = refs
+    out[:, :, refs.shape[2] :] = table
+    _TAILED[key] = (weakref.ref(refs, lambda _, key=key: _TAILED.pop(key, None)), out)
+    return out
+
+
 def run_loop(kin: LawKernel, dyn: LawKernel, inputs: LoopInputs, *, record: bool, advance=None) -> LoopOutputs:
     """Run the compiled loop for one batch; every array is checked before entering compiled code.
 
@@ -400,6 +425,7 @@ def run_loop(kin: LawKernel, dyn: LawKernel, inputs: LoopInputs, *, record: bool
     Raises :class:`RuntimeError` if the kernel cannot be built (the caller falls back to numpy).
     """
     refs, ints, reals, scal, plant, act, noise = inputs.kernel_arrays
+    refs = with_tail_rows(refs, kin.tail_memory)
     n, n_steps = ints.shape[0], refs.shape[1]
     for name, law in (("kinematic", kin), ("dynamic", dyn)):
         if law.params.shape[0] != n:

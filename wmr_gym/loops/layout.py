@@ -21,7 +21,12 @@ __all__ = [
     "REC_STATE",
     "REC_COMMAND",
     "REC_INPUTS",
+    "REF_WIDTH",
 ]
+
+#: A reference sample [X_d, Y_d, theta_d, v_d, omega_d]: the first columns of a kinematic law's ``aux`` row
+#: (a fractional memory's tail row may follow: :attr:`wmr_gym.controllers.base.LawKernel.tail_memory`).
+REF_WIDTH = 5
 
 #: The accumulator row of a run: squared errors (x, y, theta), effort, peak |u| (4), peak |v|, |omega|,
 #: alive (1.0 or 0.0), divergence time.
