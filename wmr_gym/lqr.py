@@ -58,6 +58,14 @@ def lqr_gain(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.n
     return np.asarray(k, dtype=float)
 
 
+def _distinct_rows(q_diag: np.ndarray, r_diag: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The distinct (Q, R) weight rows (compared by their bytes) and the index of each row among them."""
+    both = np.ascontiguousarray(np.concatenate([q_diag, r_diag], axis=1))
+    key = both.view(np.dtype((np.void, both.dtype.itemsize * both.shape[1]))).ravel()
+    _, first, index = np.unique(key, return_index=True, return_inverse=True)
+    return q_diag[first], r_diag[first], index.ravel()
+
+
 def lqr_gains(
     a: np.ndarray, b: np.ndarray, q_diag: np.ndarray, r_diag: np.ndarray, *, compiled: bool | None = None
 ) -> np.ndarray:
@@ -87,6 +95,10 @@ def lqr_gains(
         raise ValueError("R weights must be finite and > 0")
     if _SKIP_SOLVE.get():
         return np.zeros((q_diag.shape[0], b.shape[1], a.shape[0]))
+    if q_diag.shape[0] > 1:  # a robust batch repeats each candidate's weights for its K scenarios: solve each once
+        q_one, r_one, index = _distinct_rows(q_diag, r_diag)
+        if q_one.shape[0] < q_diag.shape[0]:
+            return lqr_gains(a, b, q_one, r_one, compiled=compiled)[index]
     if compiled is None:
         compiled = compiled_available()
     plant = _square_plant(a, b) if compiled else None

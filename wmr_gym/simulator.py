@@ -248,23 +248,37 @@ def _standard_normal(seed: int, n_steps: int) -> np.ndarray:
     return z
 
 
+def _scale(z: np.ndarray, pose_sd: float, velocity_sd: float) -> np.ndarray:
+    """Unit draws (T, 7) scaled in place to the sensor noise: pose columns by pose_sd, state ones by velocity_sd."""
+    z[:, :3] *= pose_sd
+    z[:, 3:] *= velocity_sd
+    return z
+
+
+@lru_cache(maxsize=256)
+def _scaled_normal(seed: int, n_steps: int, pose_sd: float, velocity_sd: float) -> np.ndarray:
+    """The sensor noise (n_steps, 7) of an integer seed and a plant's noise levels, read-only: a robust batch
+    repeats its K scenarios' seeds for every candidate, and every evaluation meets the same ones."""
+    z = _scale(_standard_normal(seed, n_steps).copy(), pose_sd, velocity_sd)
+    z.setflags(write=False)
+    return z
+
+
 def _noise(plants: list[PlantOptions], seeds, n_runs: int, n_steps: int) -> np.ndarray | None:
-    pose_sd = np.array([p.pose_noise_sd for p in plants])
-    vel_sd = np.array([p.velocity_noise_sd for p in plants])
-    if not (np.any(pose_sd > 0) or np.any(vel_sd > 0)):
+    if not any(p.noisy for p in plants):
         return None
     if seeds is None:
         raise ValueError("a noisy plant needs explicit seeds (one per run)")
     if len(seeds) != n_runs:
         raise ValueError(f"need {n_runs} seeds, got {len(seeds)}")
     draws = [
-        s.standard_normal((n_steps, 7)) if isinstance(s, np.random.Generator) else _standard_normal(int(s), n_steps)
-        for s in seeds
+        _scale(s.standard_normal((n_steps, 7)), p.pose_noise_sd, p.velocity_noise_sd)
+        if isinstance(s, np.random.Generator)
+        else _scaled_normal(int(s), n_steps, float(p.pose_noise_sd), float(p.velocity_noise_sd))
+        for s, p in zip(seeds, plants, strict=True)
     ]
-    z = np.stack(draws, axis=1)  # a fresh array: the cached draws are only read
-    z[..., :3] *= pose_sd[None, :, None]
-    z[..., 3:] *= vel_sd[None, :, None]
-    return z
+    # (T, n, 7): a view of the run-major array (n, T, 7) the compiled loop reads, not a copy of it
+    return np.swapaxes(np.stack(draws), 0, 1)
 
 
 @dataclass(frozen=True)

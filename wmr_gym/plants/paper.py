@@ -91,8 +91,18 @@ def plant_matrices(robot: RobotParams, plant: PlantOptions | Sequence[PlantOptio
     if isinstance(plant, PlantOptions):
         a, b = dynamics_matrices(plant.plant_params(robot))
         return np.diag(a).copy(), b
-    mats = [dynamics_matrices(p.plant_params(robot)) for p in plant]
-    return np.stack([np.diag(a) for a, _ in mats]), np.stack([b for _, b in mats])
+    mats = [_diagonal_and_b(robot, p) for p in plant]  # a robust batch repeats its K scenarios' plants
+    return np.stack([a for a, _ in mats]), np.stack([b for _, b in mats])
+
+
+@lru_cache(maxsize=256)
+def _diagonal_and_b(robot: RobotParams, plant: PlantOptions) -> tuple[np.ndarray, np.ndarray]:
+    """One plant's diagonal of A and its B, read-only (configs are frozen, so one solve serves every run)."""
+    a, b = dynamics_matrices(plant.plant_params(robot))
+    out = np.diag(a).copy(), b.copy()
+    for arr in out:
+        arr.setflags(write=False)
+    return out
 
 
 @lru_cache(maxsize=256)
