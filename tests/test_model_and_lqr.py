@@ -84,3 +84,17 @@ def test_lqr_marks_unsolvable_rows_as_nan_without_sinking_the_batch(compiled):
     q, r = np.array([[1, 1, 1, 1], [1e300, 1, 1, 1]]), np.array([[1, 1, 1, 1], [1, 1, 1, 1e-300]])
     k = lqr_gains(a, b, q, r, compiled=compiled)
     assert np.all(np.isfinite(k[0])) and np.all(np.isnan(k[1]))
+
+
+@pytest.mark.parametrize("compiled", [False, True] if compiled_available() else [False])
+def test_repeated_weight_rows_get_the_gains_of_their_row_solved_alone(compiled):
+    """A robust batch repeats each candidate's (Q, R) for its K scenarios: each distinct row is solved once
+    and its gains are those of the row solved alone, bit for bit, wherever it recurs."""
+    a, b = dynamics_matrices(RobotParams())
+    rng = np.random.default_rng(3)
+    q = 10.0 ** rng.uniform(-2, 2, (5, 4))
+    r = 10.0 ** rng.uniform(-2, 2, (5, 4))
+    order = rng.permutation(np.repeat(np.arange(5), 4))
+    k = lqr_gains(a, b, q[order], r[order], compiled=compiled)
+    for i, row in enumerate(order):
+        np.testing.assert_array_equal(k[i], lqr_gains(a, b, q[row : row + 1], r[row : row + 1], compiled=compiled)[0])
