@@ -111,3 +111,11 @@ def test_any_argv_ends_in_a_result_or_exit_0_or_2(cli):
             check()
         finally:
             os.chdir(here)
+
+
+def test_a_huge_bbob_run_count_is_refused_at_once():
+    """Found by the fuzz test in CI: --runs 99999999999 listed its cells up front and filled 24 GB of memory."""
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), pytest.raises(SystemExit) as exc:
+        bbob.parse_args(["--runs", "99999999999"])
+    assert exc.value.code == 2 and "at most 1000" in err.getvalue()

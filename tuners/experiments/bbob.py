@@ -158,6 +158,10 @@ def run_bbob_cell(cell: BBOBCell, progress=None) -> LeaderboardRow:
     return make_row(found, tuner=cell.algorithm, task=f"f{cell.fid}_d{cell.dim}", seed=cell.seed, options=cell.options)
 
 
+#: The most runs (and instances) a grid may ask for: its cells are listed before any runs.
+MAX_RUNS = 1000
+
+
 def _cells(args, parser) -> list[BBOBCell]:
     try:
         import ioh  # noqa: F401
@@ -177,6 +181,8 @@ def _cells(args, parser) -> list[BBOBCell]:
         parser.error(f"BBOB function ids are 1-24, got {fids}")
     if min(dims) < 2 or max(dims) > 100 or min(instances) < 1 or runs < 2 or factor < 2 * POPULATION // min(dims):
         parser.error("need dims in [2, 100], instances >= 1, --runs >= 2 and a budget of at least two populations")
+    if runs > MAX_RUNS or len(instances) > MAX_RUNS:  # the cells are listed up front: a huge count would fill memory
+        parser.error(f"need --runs and the number of --instances at most {MAX_RUNS}, got {runs} and {len(instances)}")
     algorithms = OURS + tuple(PEERS)
     return [
         BBOBCell(a, f, d, i, r, factor * d)
