@@ -9,7 +9,7 @@ import wmr_gym
 from tuners.analysis.summary import best_so_far, summarise
 from tuners.experiments import compare
 from tuners.harness.cells import CellSpec, run_cell
-from tuners.harness.rows import LeaderboardRow, LeaderboardStore
+from tuners.harness.rows import CPU_SECONDS, LeaderboardRow, LeaderboardStore
 from tuners.harness.store import read_rows
 from tuners.reporting.summary import to_csv, to_markdown, to_text
 
@@ -212,6 +212,16 @@ def test_parallel_jobs_give_the_same_rows_as_in_process(tmp_path):
     for k in ra:
         assert ra[k].best_cost == rb[k].best_cost and ra[k].history == rb[k].history
         assert ra[k].best_gains == rb[k].best_gains and ra[k].mse == rb[k].mse
+
+
+def test_a_row_carries_its_cpu_seconds_and_an_older_row_is_priced_at_its_wall_time(tmp_path):
+    r = run_cell(CellSpec("random", "circle", 0, 12, {"population": 6}, {"sim": {"dt": 0.1}}))
+    assert r.core_seconds == r.extra[CPU_SECONDS] and r.core_seconds > 0
+    store = LeaderboardStore(tmp_path / "rows.jsonl")
+    store.append(r)
+    assert store.rows()[0].core_seconds == r.core_seconds
+    older = LeaderboardRow.from_dict({**json.loads(r.to_json()), "extra": {}})  # a row from before cpu_seconds
+    assert older.core_seconds == older.wall_time == r.wall_time
 
 
 def test_a_cell_reports_the_mse_of_its_best_gains():

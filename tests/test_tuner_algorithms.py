@@ -1,5 +1,7 @@
 """Algorithm-specific checks beyond the shared conformance suite."""
 
+import time
+
 import numpy as np
 import pytest
 
@@ -53,6 +55,26 @@ def test_tuner_result_reports_name_options_and_speed():
     res = make_tuner("cma", seed=4, population=8).minimize(sphere, np.tile([-1.0, 1.0], (3, 1)), 40)
     assert res.name == "cma" and res.options == {"seed": 4, "population": 8, "sigma0": 0.3}
     assert res.wall_time > 0 and res.evaluations_per_second > 0 and res.budget == 40
+
+
+def _sleeping(x):
+    time.sleep(0.1)
+    return sphere(x)
+
+
+def _spinning(x):
+    start = time.process_time()
+    while time.process_time() - start < 0.1:
+        pass
+    return sphere(x)
+
+
+def test_tuner_result_tells_cpu_seconds_from_wall_seconds():
+    bounds = np.tile([-1.0, 1.0], (2, 1))
+    slept = make_tuner("random", seed=0).minimize(_sleeping, bounds, 3)  # one batch of 3: 0.1 s asleep
+    spun = make_tuner("random", seed=0).minimize(_spinning, bounds, 3)  # 0.1 s on a core
+    assert slept.wall_time >= 0.1 and 0 <= slept.cpu_time < 0.05
+    assert spun.cpu_time >= 0.1
 
 
 def test_history_has_evaluation_resolution():

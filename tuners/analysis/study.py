@@ -142,8 +142,9 @@ def compute_per_evaluation(rows) -> dict[tuple[str, str], tuple[float, float, in
 
 @dataclass(frozen=True)
 class ProblemCompute:
-    """What a problem's stored cells cost: ``cells`` of ``planned``, their summed wall time (one core each),
-    and each method's share of it (largest first)."""
+    """What a problem's stored cells cost: ``cells`` of ``planned``, their summed core-seconds
+    (:attr:`~tuners.harness.rows.LeaderboardRow.core_seconds`: CPU seconds, or wall seconds for rows that
+    predate them), and each method's share of it (largest first)."""
 
     cells: int
     planned: int
@@ -157,7 +158,7 @@ def compute_per_problem(rows, planned: Mapping[str, int]) -> dict[str, ProblemCo
     counts: dict[str, int] = defaultdict(int)
     for r in rows:
         if r.task in seconds:
-            seconds[r.task][r.tuner] += r.wall_time
+            seconds[r.task][r.tuner] += r.core_seconds
             counts[r.task] += 1
     out = {}
     for task, by_method in seconds.items():
@@ -179,8 +180,8 @@ def compute_left(rows, missing) -> dict[str, tuple[int, float]]:
     per_problem: dict[str, list[float]] = defaultdict(list)
     for r in rows:
         if r.evaluations > 0:
-            per_eval[(r.task, r.tuner, r.budget)].append(r.wall_time / r.evaluations)
-            per_problem[r.task].append(r.wall_time / r.evaluations)
+            per_eval[(r.task, r.tuner, r.budget)].append(r.core_seconds / r.evaluations)
+            per_problem[r.task].append(r.core_seconds / r.evaluations)
     largest: dict[tuple[str, str], int] = {}
     for task, method, budget in per_eval:
         largest[(task, method)] = max(budget, largest.get((task, method), budget))

@@ -68,6 +68,9 @@ class TunerResult:
         Columns: evaluations used, best cost so far; one row per evaluated batch.
     wall_time : float
         Seconds spent in :meth:`Tuner.minimize`.
+    cpu_time : float
+        CPU seconds of the process over the same span, all its threads (the core-seconds the run used: below
+        ``wall_time`` on a contended machine, above it where the simulator runs threads); nan if not measured.
     name : str
     options : dict
         The tuner's options (seed included).
@@ -88,6 +91,7 @@ class TunerResult:
     budget: int
     extra: dict[str, Any] = field(default_factory=dict)
     history_seconds: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    cpu_time: float = float("nan")
 
     @property
     def evaluations_per_second(self) -> float:
@@ -194,6 +198,7 @@ class Tuner(ABC):
             budget=counter.budget,
             extra={**session.extra, **({"x0_rows": len(session.f.x0)} if session.f.x0 is not None else {})},
             history_seconds=np.array(counter.history_seconds, dtype=float),
+            cpu_time=session.cpu,
         )
 
     def close(self) -> None:

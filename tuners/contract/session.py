@@ -51,8 +51,8 @@ class Session:
         self.extra: dict[str, Any] = {}
         self.log_x: list[np.ndarray] = []
         self.log_cost: list[np.ndarray] = []
-        self.t0 = time.perf_counter()
-        self.wall = 0.0
+        self.t0, self.c0 = time.perf_counter(), time.process_time()
+        self.wall = self.cpu = 0.0
         self._thread = threading.Thread(target=self._run, name=f"tuner-{tuner.name}", daemon=True)
         self._thread.start()
         self._next()
@@ -86,7 +86,7 @@ class Session:
             self.pending = value
             return
         self.pending, self.finished = None, True
-        self.wall = time.perf_counter() - self.t0
+        self.wall, self.cpu = time.perf_counter() - self.t0, time.process_time() - self.c0
         if kind == "error":
             raise value
         self.extra = value

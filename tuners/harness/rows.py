@@ -11,6 +11,7 @@ a torn line (from a crash mid-write) is skipped on reading and counted by
 from __future__ import annotations
 
 import json
+import math
 import os
 import platform
 import time
@@ -21,9 +22,20 @@ from typing import Any
 
 from tuners.contract.serial import jsonable
 
-__all__ = ["fingerprint", "LeaderboardRow", "LeaderboardStore", "cell_key", "jsonable", "make_row", "SCHEMA"]
+__all__ = [
+    "CPU_SECONDS",
+    "fingerprint",
+    "LeaderboardRow",
+    "LeaderboardStore",
+    "cell_key",
+    "jsonable",
+    "make_row",
+    "SCHEMA",
+]
 
 SCHEMA = 2  # 2: the robot's fields (mse, best_gains, diverged) moved into metrics and best_x
+#: The key of ``extra`` that holds a row's CPU seconds (:attr:`LeaderboardRow.core_seconds`).
+CPU_SECONDS = "cpu_seconds"
 
 
 def cell_key(
@@ -83,6 +95,14 @@ class LeaderboardRow:
         return cell_key(self.tuner, self.task, self.seed, self.budget, self.options, self.problem_version)
 
     @property
+    def core_seconds(self) -> float:
+        """The core-seconds the tuning used: its process's CPU seconds (``extra["cpu_seconds"]``, recorded by
+        :func:`make_row` since rows carry them), else its wall time (older rows). Wall seconds overstate a run
+        on a contended machine (three processes on two cores take about 1.5x as long each)."""
+        cpu = self.extra.get(CPU_SECONDS)
+        return float(cpu) if cpu is not None else self.wall_time
+
+    @property
     def mse(self) -> list[float]:
         """The robot's MSE triple of the best point ([0, 0, 0] for a row of another domain)."""
         return list(self.metrics.get("mse", [0.0, 0.0, 0.0]))
@@ -127,7 +147,10 @@ def make_row(
 ) -> LeaderboardRow:
     """The one constructor of a row: from a tuning result (``best_x``, ``best_cost``, ``evaluations``,
     ``wall_time``, ``budget``, ``history`` as a :class:`~tuners.contract.base.TunerResult` has them),
-    the cell's identity, the domain's ``metrics`` and the ``extra`` outcomes."""
+    the cell's identity, the domain's ``metrics`` and the ``extra`` outcomes (to which the result's CPU
+    seconds are added, when it measured them)."""
+    cpu = float(getattr(result, "cpu_time", math.nan))
+    extra = {**(extra or {}), **({CPU_SECONDS: cpu} if math.isfinite(cpu) else {})}
     history = result.history.tolist() if hasattr(result.history, "tolist") else list(result.history)
     return LeaderboardRow(
         tuner=tuner,
@@ -141,7 +164,7 @@ def make_row(
         history=[[float(a), float(b)] for a, b in history],
         options=options,
         metrics=jsonable(metrics or {}),
-        extra=extra or {},
+        extra=extra,
         provenance=provenance or {},
     )
 

@@ -144,9 +144,11 @@ def _problem_compute_lines(rows, planned, missing=()) -> list[str]:
         "",
         "## Compute per problem",
         "",
-        "The cells' own wall times summed (one core each; a grid on n cores takes about 1/n of it). Left: the "
-        "grid's cells not stored yet, at the median seconds per evaluation of the stored cells of the same "
-        "problem and method (at their largest stored budget; '?': nothing to estimate from).",
+        "The cells' own core-seconds summed: the CPU seconds of each cell's tuning where its row recorded them, "
+        "else its wall seconds (rows from before rows carried CPU seconds; on a contended machine those are "
+        "high). A grid on n cores takes about 1/n of it. Left: the grid's cells not stored yet, at the median "
+        "core-seconds per evaluation of the stored cells of the same problem and method (at their largest "
+        "stored budget; '?': nothing to estimate from).",
         "",
         "| problem | cells stored | of the grid | core-hours | most of it (share) | left: cells | core-hours (est.) |",
         "|---|---:|---:|---:|---|---:|---:|",
