@@ -168,6 +168,18 @@ def test_the_report_names_the_budgets_that_hold_part_of_their_cells(tmp_path):
     assert "| s_shape | 8 | 12 | 0.00 | igwo 50%, random 50% | 2 | 0.00 |" in text
     assert "| robust | 0 | 12 | 0.00 | - | 1 | ? |" in text
     assert "Left in all: 2 cells, about 0.0 core-hours, and 1 cell with nothing to estimate from." in text
+    assert "Random search is not stored" not in text  # it ran at every budget of s_shape
+    text = write_study_report([r for r in rows if (r.tuner, r.budget) != ("random", 300)], preset, [], tmp_path,
+                              study.report_context(), wall_time=1.0, frozen=True)  # fmt: skip
+    assert "Random search is not stored on every problem at 300 episodes: there 1 is the worst" in text
+
+
+def test_a_budget_without_random_search_on_every_problem_is_named():
+    rows = [row("random", task, 100, 2.0) for task in ("a", "b")] + [row("de", "a", 300, 1.0)]
+    rows += [row("random", "a", 300, 2.0), row("de", "b", 300, 1.0), row("de", "c", 1000, 1.0)]
+    assert study_tables.unreferenced_budgets(rows) == [300, 1000]  # b lacks it at 300, c at 1,000
+    rows += [row("random", "b", 300, float("inf")), row("random", "c", 1000, 3.0)]  # a non-finite one counts not
+    assert study_tables.unreferenced_budgets(rows) == [300]
 
 
 def test_the_clock_counts_every_simulated_episode():

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from tuners.analysis.anytime import EASY_REFERENCE
 from tuners.analysis.scores import normalised_scores, stratified_iqm
 from tuners.analysis.statistics import iqm
 from tuners.harness.rows import LeaderboardRow
@@ -20,6 +21,7 @@ __all__ = [
     "crossovers",
     "time_to_targets",
     "family_headlines",
+    "unreferenced_budgets",
     "igwo_against_gwo",
     "revisions",
     "compute_per_evaluation",
@@ -202,6 +204,18 @@ def family_headlines(rows, ctx: StudyContext) -> dict[str, dict]:
         out[family] = headline([r for r in rows if ctx.family_of(r.task) == family])
     out["overall"] = headline(rows)
     return out
+
+
+def unreferenced_budgets(rows) -> list[int]:
+    """The budgets at which some problem of ``rows`` has no run of the reference (random search): there the
+    headline's 1 is the worst method's median, not random search's (:func:`normalised_scores`)."""
+    tasks: dict[int, set[str]] = defaultdict(set)
+    referenced: dict[int, set[str]] = defaultdict(set)
+    for r in rows:
+        tasks[r.budget].add(r.task)
+        if r.tuner == EASY_REFERENCE and math.isfinite(r.best_cost):
+            referenced[r.budget].add(r.task)
+    return sorted(b for b, ts in tasks.items() if ts - referenced[b])
 
 
 def igwo_against_gwo(rows) -> dict[str, list[tuple[int, float, float]]]:

@@ -36,6 +36,7 @@ from tuners.analysis.study import (
     igwo_against_gwo,
     revisions,
     time_to_targets,
+    unreferenced_budgets,
 )
 from tuners.reporting.anytime import plot_anytime
 from tuners.reporting.plotting import new_axes, save
@@ -281,6 +282,18 @@ def _partial_lines(rows, family: str, planned, ctx: StudyContext) -> list[str]:
     return [f"Budgets with only part of their cells stored so far: {'; '.join(parts)}.", ""] if parts else []
 
 
+def _unreferenced_lines(rows) -> list[str]:
+    budgets = unreferenced_budgets(rows)
+    if not budgets:
+        return []
+    listed = ", ".join(f"{b:,}" for b in budgets)
+    return [
+        f"Random search is not stored on every problem at {listed} episodes: there 1 is the worst stored "
+        "method's median, not random search's, so those columns are on a scale of their own.",
+        "",
+    ]
+
+
 def _family_lines(heads: dict, rows, ctx: StudyContext, planned=None) -> list[str]:
     """Each family's headline with its crossovers (the overall crossovers have their own section)."""
     lines = []
@@ -288,6 +301,7 @@ def _family_lines(heads: dict, rows, ctx: StudyContext, planned=None) -> list[st
         problems = sorted({r.task for r in rows if family == "overall" or ctx.family_of(r.task) == family})
         lines += [f"### {family}: {', '.join(problems)}", "", *_headline_lines(head, ctx), ""]
         lines += _partial_lines(rows, family, planned, ctx)
+        lines += _unreferenced_lines([r for r in rows if r.task in problems])
         if family != "overall" and any(m in ctx.rl_methods for per in head.values() for m in per):
             lines += [f"Crossovers within {family}:", "", *_crossover_lines(head, ctx), ""]
     return lines
