@@ -14,7 +14,7 @@ from tuners.analysis import study as study_tables
 from tuners.contract.registry import make_tuner
 from tuners.experiments import study
 from tuners.experiments.study_settings import CANDIDATES, METHODS, UNAVAILABLE
-from tuners.harness.rows import LeaderboardRow
+from tuners.harness.rows import CPU_SECONDS, LeaderboardRow
 from wmr_gym import make_objective, make_problem
 from wmr_gym.objective import Objective
 from wmr_gym.problem import SimClock
@@ -115,7 +115,7 @@ def test_time_to_targets_reads_the_histories_and_their_seconds():
 
 def test_compute_per_problem_sums_cpu_seconds_else_wall_times_and_lists_unstored_problems():
     rows = [row("igwo", "a", 100, 1.0, seed) for seed in range(3)] + [row("ppo", "a", 100, 1.0)]
-    rows[-1] = replace(rows[-1], wall_time=9.0, extra={**rows[-1].extra, "cpu_seconds": 5.0})  # contended: cpu < wall
+    rows[-1] = replace(rows[-1], wall_time=9.0, extra={**rows[-1].extra, CPU_SECONDS: 5.0})  # contended: cpu < wall
     got = study_tables.compute_per_problem(rows, {"a": 10, "b": 4})
     assert (got["a"].cells, got["a"].planned, got["a"].core_seconds) == (4, 10, 8.0)
     assert got["a"].shares == (("ppo", 5.0 / 8.0), ("igwo", 3.0 / 8.0))
