@@ -119,6 +119,36 @@ def test_compare_cells_are_the_plan_of_its_flags(tmp_path):
     assert {(c.tuner, c.seed) for c in cells} == {("igwo", 0), ("igwo", 1), ("pso", 0), ("pso", 1)}
 
 
+def test_a_checkout_is_dirty_for_changed_code_not_for_changed_results(tmp_path):
+    import shutil
+    import subprocess
+
+    from tuners.harness.provenance import RESULTS, checkout_state
+
+    if shutil.which("git") is None:
+        pytest.skip("no git")
+    assert checkout_state(tmp_path) == (None, None)  # not a checkout
+
+    def git(*args):
+        return subprocess.run(["git", "-C", str(tmp_path), "-c", "user.name=t", "-c", "user.email=t@t", *args],
+                              capture_output=True, text=True, check=True).stdout.strip()  # fmt: skip
+
+    cells = tmp_path / RESULTS / "study" / "cells" / "s_shape.jsonl"
+    cells.parent.mkdir(parents=True)
+    cells.write_text("{}\n")
+    (tmp_path / "code.py").write_text("x = 1\n")
+    git("init", "-q")
+    git("add", ".")
+    git("commit", "-q", "-m", "first")
+    head = git("rev-parse", "HEAD")
+    assert checkout_state(tmp_path) == (head, False)
+    cells.write_text("{}\n{}\n")  # a grid writes its cells as it goes: still the committed code
+    (tmp_path / "new.py").write_text("untracked\n")  # untracked files do not count either
+    assert checkout_state(tmp_path) == (head, False)
+    (tmp_path / "code.py").write_text("x = 2\n")
+    assert checkout_state(tmp_path) == (head, True)
+
+
 def test_a_row_records_the_checkouts_git_revision():
     import subprocess
     from pathlib import Path

@@ -174,6 +174,20 @@ def test_the_report_names_the_budgets_that_hold_part_of_their_cells(tmp_path):
     assert "Random search is not stored on every problem at 300 episodes: there 1 is the worst" in text
 
 
+def test_the_reports_first_lines_sum_core_hours_not_wall_hours(tmp_path):
+    from tuners.reporting.study import write_study_report
+
+    rows = []
+    for seed in range(4):  # a contended grid: 3,600 s of wall, 1,800 s of CPU a cell; one older row, wall only
+        r = row("igwo" if seed else "random", "s_shape", 100, 1.0 + seed, seed)
+        extra = {**r.extra, "unseen_mean": 2.0, "nominal_cost": r.best_cost, "tuner_seconds": 0.1,
+                 "sim_seconds": 0.5, "sim_episodes": 100, **({CPU_SECONDS: 1800.0} if seed < 3 else {})}  # fmt: skip
+        rows.append(replace(r, wall_time=3600.0, extra=extra, metrics={"diverged": False, "mse": [0.0] * 3}))
+    text = write_study_report(rows, study.PRESETS["quick"], [], tmp_path, study.report_context(), wall_time=1.0,
+                              frozen=True)  # fmt: skip
+    assert "the cells' own tuning took 2.5 core-hours (see Compute per problem)" in text.splitlines()[2]
+
+
 def test_a_budget_without_random_search_on_every_problem_is_named():
     rows = [row("random", task, 100, 2.0) for task in ("a", "b")] + [row("de", "a", 300, 1.0)]
     rows += [row("random", "a", 300, 2.0), row("de", "b", 300, 1.0), row("de", "c", 1000, 1.0)]

@@ -3,8 +3,13 @@
 :func:`provenance` gives the versions of Python and of the packages a result
 depends on (numpy, scipy, gymnasium, stable-baselines3, torch, numba, the project),
 the simulator backend that ran, the git revision of the project's checkout (and
-whether it had uncommitted changes) when there is one, and the machine. It is
-computed once a process. :func:`fingerprint` is what must match for two rows to
+whether its code had uncommitted changes) when there is one, and the machine. It is
+computed once a process.
+
+"Dirty" means code: changes under :data:`RESULTS` (the results the project
+writes, such as the study's committed cells, which a grid running in a worktree
+rewrites as it goes) do not count, so that a row from a clean worktree is not
+marked as if its code had been edited. :func:`fingerprint` is what must match for two rows to
 come from the same code: the summary warns when a table mixes fingerprints.
 """
 
@@ -19,10 +24,12 @@ from pathlib import Path
 
 from tuners.harness.rows import fingerprint
 
-__all__ = ["provenance", "fingerprint", "PACKAGES"]
+__all__ = ["provenance", "fingerprint", "checkout_state", "PACKAGES", "RESULTS"]
 
 #: Distributions whose versions are recorded (the project's own is "wmrtrack").
 PACKAGES = ("numpy", "scipy", "gymnasium", "stable-baselines3", "torch", "numba", "wmrtrack")
+#: The folder of a checkout that holds results, not code: its changes do not make the checkout dirty.
+RESULTS = "docs/results"
 _ROOT = Path(__file__).resolve().parents[2]  # the checkout (tuners/harness/ is two levels down)
 
 
@@ -33,14 +40,24 @@ def _version(dist: str) -> str | None:
         return None
 
 
-def _git(*args: str) -> str | None:
-    if not (_ROOT / ".git").exists():
+def _git(root: Path, *args: str) -> str | None:
+    if not (root / ".git").exists():
         return None
     try:
-        out = subprocess.run(["git", "-C", str(_ROOT), *args], capture_output=True, text=True, timeout=10)
+        out = subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True, timeout=10)
     except (OSError, subprocess.TimeoutExpired):
         return None
     return out.stdout.strip() if out.returncode == 0 else None
+
+
+def checkout_state(root: Path) -> tuple[str | None, bool | None]:
+    """(HEAD's revision, whether tracked files outside :data:`RESULTS` have uncommitted changes) of the git
+    checkout at ``root``; (None, None) when it is not one (an installed wheel, say) or git is missing."""
+    revision = _git(root, "rev-parse", "HEAD")
+    if revision is None:
+        return None, None
+    status = _git(root, "status", "--porcelain", "--untracked-files=no", "--", ".", f":(exclude){RESULTS}")
+    return revision, (bool(status) if status is not None else None)
 
 
 @lru_cache(maxsize=1)
@@ -48,14 +65,13 @@ def provenance() -> dict:
     """The code and machine of this process (a JSON-ready dict; cached)."""
     from wmr_gym.jit import resolve_backend
 
-    revision = _git("rev-parse", "HEAD")
-    status = _git("status", "--porcelain", "--untracked-files=no") if revision else None
+    revision, dirty = checkout_state(_ROOT)
     return {
         "python": platform.python_version(),
         "packages": {name: _version(name) for name in PACKAGES},
         "backend": resolve_backend(None),
         "git_revision": revision,
-        "git_dirty": bool(status) if status is not None else None,
+        "git_dirty": dirty,
         "machine": {
             "node": platform.node(),
             "platform": platform.platform(),

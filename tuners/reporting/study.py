@@ -418,12 +418,14 @@ def _intro_lines(rows, preset, ctx: StudyContext, wall_time: float) -> list[str]
         "",
         f"Methods {', '.join(preset.methods)}; tasks {', '.join(preset.tasks)} (robust: the S-shape's mean over "
         f"{preset.robust_k} scenarios); budgets {', '.join(f'{b:,}' for b in preset.budgets)} episodes; seeds: "
-        f"{seeds}. {len(rows):,} cells stored; this invocation took {wall_time:.0f} s wall; the cells' own wall times "
-        f"add up to {sum(r.wall_time for r in rows):.0f} s (one core each).",
+        f"{seeds}. {len(rows):,} cells stored; this invocation took {wall_time:.0f} s wall; the cells' own tuning "
+        f"took {sum(r.core_seconds for r in rows) / 3600:,.1f} core-hours (see Compute per problem).",
         "",
         *(f"- {m} is not in the study: {why}." for m, why in ctx.settings["unavailable"].items()),
         f"Code revisions of these rows: {_revision_text(rows)} (each row's full provenance is in its cells file; "
-        "unknown: a row that recorded none).",
+        "unknown: a row that recorded none; +dirty: the checkout's code had uncommitted changes, where rows written "
+        "before 2026-12-19 counted the results files a grid rewrites as it runs too, so on them +dirty may mean "
+        "no more than that).",
         *_missing_lines(rows, preset),
         "",
     ]
