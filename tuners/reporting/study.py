@@ -423,8 +423,8 @@ def _intro_lines(rows, preset, ctx: StudyContext, wall_time: float) -> list[str]
         "",
         *(f"- {m} is not in the study: {why}." for m, why in ctx.settings["unavailable"].items()),
         f"Code revisions of these rows: {_revision_text(rows)} (each row's full provenance is in its cells file; "
-        "unknown: a row that recorded none; +dirty: the checkout's code had uncommitted changes, where rows written "
-        "before 2026-12-19 counted the results files a grid rewrites as it runs too, so on them +dirty may mean "
+        "unknown: a row that recorded none; +dirty: the checkout's code had uncommitted changes, but revisions "
+        "before 6178ad7 counted the results files a grid rewrites as it runs too, so on their rows +dirty may mean "
         "no more than that).",
         *_missing_lines(rows, preset),
         "",
