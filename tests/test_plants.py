@@ -103,13 +103,15 @@ def test_the_body_forces_do_not_drive_the_physical_plant():
 
 @pytest.mark.parametrize("plant", ["physical", {"model": "physical", "torque_limit": 0.5, "mass_factor": 1.2}])
 def test_the_compiled_physical_loop_equals_the_numpy_one(plant):
+    """Bit for bit: under the torque limit 1e-16 anywhere grows to percent in the cost, so the numpy
+    loop's transcendental functions are libm's, as the compiled loop's are (wmr_gym.libm)."""
     rng = np.random.default_rng(5)
     fast, ref = make_problem("figure8", plant=plant), make_problem("figure8", plant=plant, backend="numpy")
     lo, hi = np.array(fast.bounds).T
     x = lo + (hi - lo) * rng.random((6, lo.size))
     a, b = fast.run(fast.build(x)), ref.run(ref.build(x))
     np.testing.assert_array_equal(a.diverged, b.diverged)
-    np.testing.assert_allclose(a.cost, b.cost, rtol=1e-9)
+    np.testing.assert_array_equal(a.cost, b.cost)
 
 
 @pytest.mark.parametrize("plant", [None, "physical", {"model": "physical", "torque_limit": 0.5}])

@@ -44,6 +44,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.special import gamma
 
+from wmr_gym import libm
 from wmr_gym.jit import fixed, kernel
 
 __all__ = [
@@ -59,6 +60,7 @@ __all__ = [
     "fractional_step2",
     "channel_state_len",
     "tail_table",
+    "tail_factors",
     "TAIL_HEAD",
     "FractionalMemory",
 ]
@@ -207,6 +209,15 @@ TAIL_HEAD = 3
 def _tail_factor(rho, t):
     """exp(-rho t): one mode's share of Caputo's e(0) correction at time t (one expression for both paths)."""
     return np.exp(-rho * t)
+
+
+def tail_factors(rho: np.ndarray, t: float) -> np.ndarray:
+    """exp(-rho_j t) for every mode j, as :func:`_tail_factor` computes them in the compiled path.
+
+    The numpy path's Caputo correction: libm's exp (:mod:`wmr_gym.libm`), not numpy's, so that the
+    two paths agree bit for bit on machines where the two exps differ in the last bit.
+    """
+    return libm.exp(-np.asarray(rho, dtype=float) * t)
 
 
 @kernel(inline="always")
@@ -433,7 +444,7 @@ class FractionalMemory:
         derivative = (modes * self._w_hist_der).sum(axis=0)
         derivative += self._sum_der * prev + self._c_der * (flat - prev)
         if np.any(self._e0):
-            tail0 = (self._w_der.T * np.exp(-self._rho * (self._k * self.h))[:, None]).sum(axis=0)  # (n,)
+            tail0 = (self._w_der.T * tail_factors(self._rho, self._k * self.h)[:, None]).sum(axis=0)  # (n,)
             derivative -= np.tile(tail0, self.n_channels) * self._e0
         modes *= self._decay
         modes += self._m1 * prev

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from wmr_gym import libm
 from wmr_gym.controllers.base import KinematicLaw, LawKernel
 from wmr_gym.fractional import (
     FractionalMemory,
@@ -62,7 +63,7 @@ class FOPIDKinematics(KinematicLaw):
     def __call__(self, err: np.ndarray, ref: np.ndarray) -> np.ndarray:
         e = np.empty((err.shape[0], 2))
         e[:, 0] = err[:, 0]
-        e[:, 1] = err[:, 2] + np.arctan(err[:, 1] / self.lookahead)
+        e[:, 1] = err[:, 2] + libm.atan(err[:, 1] / self.lookahead)
         e_int, e_der = self._memory(e)
         c = fopid(e, e_int, e_der, self.kp, self.ki, self.kd)
         c[:, 0] += ref[..., 3] * np.cos(err[:, 2])
