@@ -2,9 +2,10 @@
 
 The compiled loop's kernels call ``math.atan``, ``np.exp`` of a float and the like, which numba
 lowers to the C library (libm). numpy's vectorised ufuncs are its own code on machines with
-AVX-512: there ``np.exp``, ``np.arctan``, ``np.expm1`` and ``np.tanh`` differ from libm in the
-last bit for about one argument in twenty to one in two hundred (measured 2026-12-19 on numpy
-2.4.6, 100,000 arguments each; ``np.sin``, ``np.cos`` and ``np.arctan2`` agreed on every one). A
+AVX-512: there ``np.exp`` differs from libm in the last bit for about one argument in 22,
+``np.arctan`` for one in 160 to 800, ``np.expm1`` for up to one in 11 and ``np.tanh`` for one in
+2 to 4 (measured 2026-12-19 on numpy 2.4.6, 100,000 arguments of each magnitude from 1e-3 to 10;
+``np.sin``, ``np.cos`` and ``np.arctan2`` agreed on every one). A
 closed loop whose torques saturate amplifies a last-bit difference to percent in the cost, so the
 numpy loop computes the transcendental functions of its per-step data here, with the same libm,
 and the two paths agree bit for bit on any machine (``docs/design.md`` §8). The cost is a Python
