@@ -6,7 +6,8 @@ import json
 import pytest
 
 from tuners.experiments import study
-from tuners.harness.committed_cells import read_cells, read_cells_file, write_cells
+from tuners.harness.committed_cells import newest_versions, read_cells, read_cells_file, write_cells
+from tuners.harness.rows import LeaderboardRow, tuner_version_of
 
 FLAGS = ["--preset", "quick", "--methods", "igwo,random", "--tasks", "s_shape", "--budgets", "100"]
 
@@ -99,6 +100,7 @@ def test_the_committed_cells_of_the_study_read_back_whole():
     got = read_cells(folder, study.METHODS, valid)
     assert not got.problems, got.problems[:5]
     assert len({r.key for r in got.rows}) == len(got.rows) > 0
+    assert all(r.tuner_version < tuner_version_of(r.tuner) for r in got.stale)  # stale: an older method, no other
     for path in files:
         assert {r.task for r in read_cells_file(path).rows} == {path.name.removesuffix(".jsonl.gz")}
 
@@ -128,3 +130,55 @@ def test_a_committed_file_keeps_every_number_but_the_evaluation_seconds_to_four_
     assert all(math.isclose(a, b, rel_tol=0.5 * 10 ** (1 - SECONDS_DIGITS)) for a, b in zip(got, seconds, strict=True))
     full = gzip.compress((row.to_json() + "\n").encode(), mtime=0)
     assert (tmp_path / "s_shape.jsonl.gz").stat().st_size < 0.8 * len(full)
+
+
+def test_a_method_version_makes_old_rows_stale_and_their_re_runs_replace_them(tmp_path, capsys):
+    """Rows of an older method version are not cells of today's grid: named stale, run again, and replaced in
+    the committed file by their re-runs (random search, re-registered at version 2 for the test)."""
+    from tuners import register_tuner
+    from tuners.algorithms.reference import RandomSearch
+
+    assert tuner_version_of("gradient") >= 2 and tuner_version_of("random") == 1
+    cells = tmp_path / "cells"
+    flags = ["--preset", "quick", "--methods", "random", "--tasks", "s_shape", "--budgets", "100", "--seeds", "0"]
+
+    def run(name):
+        args, preset = study.parse_args([*flags, "--out", str(tmp_path / name), "--cells", str(cells), "--jobs", "1",
+                                         "--no-progress"])  # fmt: skip
+        assert study.run(args, preset) == 0
+
+    run("a")
+    (old,) = read_cells(cells).rows
+    assert old.tuner_version == 1 and old.key.endswith("|v1")
+
+    class RandomV2(RandomSearch):
+        version = 2
+
+    register_tuner("random", RandomV2, overwrite=True)
+    try:
+        valid = {c.key for c in study.study_cells(study.PRESETS["quick"])[0]}
+        got = read_cells(cells, study.METHODS, valid)
+        assert got.stale == [old] and not got.problems and not got.rows
+        capsys.readouterr()
+        run("b")
+        assert "1 committed cells are stale, run by an older method version (random v1: 1)" in capsys.readouterr().out
+        (new,) = read_cells(cells).rows
+        assert new.tuner_version == 2 and new.key.endswith("|m2") and new.cell == old.cell
+        assert newest_versions([old, new]) == [new]
+    finally:
+        register_tuner("random", RandomSearch, overwrite=True)
+
+
+def test_rows_written_before_versions_read_as_version_1():
+    row = LeaderboardRow.from_dict(
+        {"tuner": "gradient", "task": "s_shape", "seed": 0, "budget": 10, "best_cost": 1.0, "evaluations": 10,
+         "wall_time": 0.1, "best_x": [0.0], "history": [[10, 1.0]], "schema": 2}  # fmt: skip
+    )
+    assert row.tuner_version == 1 and not row.key.endswith("|m1")
+    assert replace_version(row, 2).key.endswith("|m2")
+
+
+def replace_version(row, v):
+    from dataclasses import replace
+
+    return replace(row, tuner_version=v)

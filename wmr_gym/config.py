@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+import numpy as np
+
 __all__ = ["RobotParams", "PlantOptions", "ControllerConfig", "SimConfig", "check_config_kwargs"]
 
 
@@ -205,6 +207,15 @@ class SimConfig:
         A run whose position error exceeds this, m, is declared diverged.
     max_control : float
         A run whose |u| entries exceed this (N or N m) is declared diverged.
+    runaway : bool
+        Whether the runaway rule holds (on by default; problems defined before it, the study's,
+        turn it off: docs/design.md §6).
+    runaway_ratio, runaway_speed, runaway_turn_rate : float
+        The runaway rule (:meth:`runaway_bounds`): a run whose body speed |V| exceeds
+        ``runaway_ratio`` times its reference's peak speed plus ``runaway_speed`` (m/s), or whose
+        turn rate |omega| exceeds ``runaway_ratio`` times the reference's peak turn rate plus
+        ``runaway_turn_rate`` (rad/s), has left any physical range and is declared diverged,
+        though its position error and inputs are within bounds (a robot spinning on the spot).
     """
 
     dt: float = 0.02
@@ -212,10 +223,17 @@ class SimConfig:
     effort_weight: float = 0.0
     max_position_error: float = 2.0
     max_control: float = 1.0e4
+    runaway: bool = True
+    runaway_ratio: float = 10.0
+    runaway_speed: float = 1.0
+    runaway_turn_rate: float = 2.0 * math.pi
 
     def __post_init__(self) -> None:
-        _positive(self, "dt", "max_position_error", "max_control")
+        _positive(
+            self, "dt", "max_position_error", "max_control", "runaway_ratio", "runaway_speed", "runaway_turn_rate"
+        )
         _require(self.dt <= 0.5, f"SimConfig.dt must be <= 0.5 s, got {self.dt!r}")
+        _require(isinstance(self.runaway, bool), f"SimConfig.runaway must be True or False, got {self.runaway!r}")
         _non_negative(self, "effort_weight")
         w = tuple(self.mse_weights)
         _require(
@@ -223,6 +241,17 @@ class SimConfig:
             f"SimConfig.mse_weights must be 3 finite numbers >= 0, got {self.mse_weights!r}",
         )
         object.__setattr__(self, "mse_weights", tuple(float(x) for x in w))
+
+    def runaway_bounds(self, refs) -> np.ndarray:
+        """The runaway rule's bounds, (m, 2) on |V| (m/s) and |omega| (rad/s), of m references sampled as
+        ``refs`` (m, T, 5) [X_d, Y_d, theta_d, v_d, omega_d]: ``runaway_ratio`` times each reference's peak speed
+        and turn rate plus a margin. The margins keep a healthy start-up transient (a turn onto the path from
+        rest) inside them; ten times what the reference asks is no tracking any more."""
+        refs = np.asarray(refs, dtype=float)
+        if not self.runaway:
+            return np.full((refs.shape[0], 2), np.inf)
+        peaks = np.abs(refs[:, :, 3:5]).max(axis=1) if refs.shape[1] else np.zeros((refs.shape[0], 2))
+        return self.runaway_ratio * peaks + np.array([self.runaway_speed, self.runaway_turn_rate])
 
     @property
     def worst_tracking_cost(self) -> float:

@@ -26,7 +26,10 @@ __all__ = ["PROBLEM_VERSION", "SimClock", "TuningProblem", "make_problem"]
 
 #: The version of what an episode computes (model, laws, cost). A change that moves any cost bumps it, so a
 #: results store never mixes rows of two versions under one cell key (``tuners.harness.rows.cell_key``).
-PROBLEM_VERSION = 1
+#: 1: the paper's model, laws and cost as the study ran them; 2: the runaway rule
+#: (:meth:`wmr_gym.config.SimConfig.runaway_bounds`), a run past ten times the reference's speed or turn rate
+#: diverges. A problem that turns the rule off (``SimConfig(runaway=False)``, the study's) computes version 1.
+PROBLEM_VERSION = 2
 
 
 def _as_config(cls, value, name):

@@ -6,7 +6,8 @@ on one task in a single vectorised pass over time. Per control sample it
 1. measures the pose and dynamic state (plus sensor noise, if any),
 2. asks the controller for u = [F_L, F_R, tau_L, tau_R],
 3. checks each run for divergence (non-finite values, a position error beyond
-   ``SimConfig.max_position_error`` or an input beyond ``SimConfig.max_control``);
+   ``SimConfig.max_position_error``, an input beyond ``SimConfig.max_control``, or a body
+   speed or turn rate past the runaway rule's bounds, :meth:`SimConfig.runaway_bounds`);
    a diverged run is frozen and scored by :func:`wmr_gym.cost.tracking_cost`,
 4. saturates u and adds the disturbance torque (:class:`PlantOptions`),
 5. advances the plant over the period (the batch's plant model, :mod:`wmr_gym.plants`:
@@ -509,7 +510,9 @@ def loop_inputs(batch: Batch, sim: SimConfig) -> LoopInputs:
         dt=batch.dt,
         max_control=sim.max_control,
         max_position_error=sim.max_position_error,
+        runaway=sim.runaway_bounds(batch.unique_refs)[batch.task_index],
     )
+
 
 
 def _empty_result(task, sim: SimConfig, record: bool) -> SimResult:

@@ -45,6 +45,10 @@ class NonFiniteGradient(Exception):
 class GradientTuner(Tuner):
     """What both gradient tuners share: the unit box, the exact gradient or its fallback, restarts."""
 
+    #: 2: the value read off the complex twins' real parts, first-order twins (the exact gradients as of
+    #: docs/design.md §18's "12.9x a plain rollout"); rows of version 1 are stale.
+    version: ClassVar[int] = 2
+
     def _start_point(self, f: BudgetedObjective, bounds: np.ndarray, restart: int) -> np.ndarray:
         """The first start is the warm start's first row (if any); every other start a uniform draw."""
         lo, width = bounds[:, 0], bounds[:, 1] - bounds[:, 0]

@@ -110,6 +110,11 @@ class Tuner(ABC):
     name: str = "tuner"
     #: The options a tuner takes and their defaults; ``make_tuner`` rejects others.
     defaults: ClassVar[dict[str, Any]] = {}
+    #: The method's version: bump it when a change to the algorithm, or to what it calls (the exact gradients of
+    #: the gradient tuners), moves its results. A stored row records the version that produced it and a cell's
+    #: key names a version above 1, so the rows of an older version are stale and a resumed grid runs them again
+    #: (:func:`tuners.harness.rows.cell_key`).
+    version: ClassVar[int] = 1
 
     def __init__(self, seed: int = 0, **options: Any) -> None:
         if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool):
@@ -187,6 +192,14 @@ class Tuner(ABC):
         counter = session.counter
         if counter.best_x is None:
             raise RuntimeError(f"tuner {self.name!r} evaluated nothing")
+        if not np.isfinite(counter.best_cost):
+            warnings.warn(
+                f"tuner {self.name!r}: none of its {counter.used} evaluations gave a finite cost (the objective "
+                f"returned NaN or inf at every point); best_cost is {counter.best_cost} and best_x is no finding "
+                "(a point it tried, no better than any other)",
+                RuntimeWarning,
+                stacklevel=2,
+            )
         return TunerResult(
             best_x=counter.best_x,
             best_cost=counter.best_cost,

@@ -17,6 +17,7 @@ that registers it with ``--plugin module``).
 
 from __future__ import annotations
 
+import difflib
 import importlib
 import importlib.util
 import sys
@@ -25,7 +26,15 @@ from pathlib import Path
 
 from tuners.contract.base import Tuner
 
-__all__ = ["register_tuner", "make_tuner", "available_tuners", "tuner_class", "load_plugin"]
+__all__ = [
+    "register_tuner",
+    "make_tuner",
+    "available_tuners",
+    "tuner_class",
+    "tuner_version",
+    "resolve_tuner",
+    "load_plugin",
+]
 
 _REGISTRY: dict[str, Callable[..., Tuner]] = {}
 
@@ -44,11 +53,33 @@ def available_tuners() -> tuple[str, ...]:
     return tuple(sorted(_REGISTRY))
 
 
+def resolve_tuner(name: str, extra: tuple[str, ...] = ()) -> str:
+    """The registered name (or one of ``extra``, such as a comparison's variant labels) that ``name`` means:
+    itself, or the one that equals it but for case. ValueError otherwise, with the closest names
+    ("did you mean") and every valid one."""
+    valid = (*available_tuners(), *extra)
+    if name in valid:
+        return name
+    folded = [v for v in valid if isinstance(name, str) and v.lower() == name.lower()]
+    if len(folded) == 1:
+        return folded[0]
+    close = difflib.get_close_matches(str(name).lower(), [v.lower() for v in valid], n=3, cutoff=0.6)
+    hint = (
+        f"; did you mean {' or '.join(repr(next(v for v in valid if v.lower() == c)) for c in close)}?" if close else ""
+    )
+    raise ValueError(f"unknown tuner {name!r}{hint} (available: {', '.join(valid)})")
+
+
 def tuner_class(name: str) -> Callable[..., Tuner]:
-    """The factory registered under ``name``; ValueError listing the valid names if none."""
-    if name not in _REGISTRY:
-        raise ValueError(f"unknown tuner {name!r}; available tuners: {list(available_tuners())}")
-    return _REGISTRY[name]
+    """The factory registered under ``name`` (case-insensitive: :func:`resolve_tuner`); ValueError if none."""
+    return _REGISTRY[resolve_tuner(name)]
+
+
+def tuner_version(name: str) -> int:
+    """The method version (:attr:`Tuner.version`) of the tuner registered under ``name``; 1 for a name that is not
+    registered (a reference algorithm of a benchmark) or a factory that does not say."""
+    factory = _REGISTRY.get(name)
+    return int(getattr(factory, "version", 1)) if factory is not None else 1
 
 
 def make_tuner(name: str, seed: int = 0, **options) -> Tuner:

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from tuners.analysis.summary import summarise
-from tuners.contract.registry import available_tuners, load_plugin, make_tuner, tuner_class
+from tuners.contract.registry import available_tuners, load_plugin, make_tuner, resolve_tuner, tuner_class
 from tuners.harness import experiment as driver
 from tuners.harness.cells import CellSpec, run_cell
 from tuners.harness.cli import names, parse_seeds, unique
@@ -201,8 +201,10 @@ def _variants(parser: argparse.ArgumentParser, given: list[str]) -> dict[str, tu
             label, algorithm, options = parse_variant(text)
         except ValueError as exc:
             parser.error(f"--variant {text!r}: {exc}")
-        if algorithm not in available_tuners():
-            parser.error(f"--variant {text!r}: unknown tuner {algorithm!r}; available: {', '.join(available_tuners())}")
+        try:
+            algorithm = resolve_tuner(algorithm)
+        except ValueError as exc:
+            parser.error(f"--variant {text!r}: {exc}")
         if label in available_tuners():
             parser.error(f"--variant {text!r}: the label {label!r} is a registered tuner; name the variant otherwise")
         if label in variants:
@@ -220,9 +222,12 @@ def _grid_flags(parser: argparse.ArgumentParser, args: argparse.Namespace, varia
     from wmr_gym import available_tasks
 
     tuners, tasks = unique(names(args.tuners), "--tuners"), unique(names(args.tasks), "--tasks")
-    bad = [t for t in tuners if t not in available_tuners() and t not in variants]
-    if bad or not tuners:
-        parser.error(f"unknown tuner(s) {bad}; available: {', '.join(available_tuners())} (and --variant labels)")
+    if not tuners:
+        parser.error(f"--tuners: none given; available: {', '.join(available_tuners())} (and --variant labels)")
+    try:
+        tuners = unique([resolve_tuner(t, tuple(variants)) for t in tuners], "--tuners")
+    except ValueError as exc:
+        parser.error(f"--tuners: {exc}")
     bad = [t for t in tasks if t not in available_tasks()]
     if bad or not tasks:
         parser.error(f"unknown task(s) {bad}; available: {', '.join(available_tasks())}")

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tuners.contract.registry import available_tuners
+from tuners.contract.registry import resolve_tuner
 from tuners.harness import experiment as driver
 from tuners.harness.cells import CellSpec, run_cell
 from tuners.harness.cli import names, parse_limits, parse_seeds, unique
@@ -308,8 +308,10 @@ class Limits(Experiment):
             if bad or not items:
                 parser.error(f"{flag}: unknown {bad or 'none given'}; valid: {', '.join(valid)}")
             chosen[flag] = tuple(items)
-        if args.tuner not in available_tuners():
-            parser.error(f"unknown tuner {args.tuner!r}; available: {', '.join(available_tuners())}")
+        try:
+            args.tuner = resolve_tuner(args.tuner)
+        except ValueError as exc:
+            parser.error(str(exc))
         if args.budget < 1:
             parser.error(f"--budget must be >= 1, got {args.budget}")
         config = LimitsConfig(chosen["--controllers"], chosen["--tasks"], limits, chosen["--settings"], seeds,

@@ -33,7 +33,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from tuners.contract.registry import available_tuners
+from tuners.contract.registry import resolve_tuner
 from tuners.harness import experiment as driver
 from tuners.harness.cells import CellSpec, run_cell
 from tuners.harness.cli import names, parse_limits, parse_seeds, unique
@@ -373,8 +373,10 @@ class Pareto(Experiment):
             parser.error(f"--tasks: unknown {bad or 'none given'}; valid: {', '.join(available_tasks())}")
         if args.controller not in available_controllers():
             parser.error(f"unknown controller {args.controller!r}; valid: {', '.join(available_controllers())}")
-        if args.tuner not in available_tuners():
-            parser.error(f"unknown tuner {args.tuner!r}; available: {', '.join(available_tuners())}")
+        try:
+            args.tuner = resolve_tuner(args.tuner)
+        except ValueError as exc:
+            parser.error(str(exc))
         try:
             seeds = tuple(parse_seeds(args.seeds))
             sweep = parse_limits(args.sweep)

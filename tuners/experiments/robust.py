@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tuners.contract.registry import available_tuners, make_tuner
+from tuners.contract.registry import make_tuner, resolve_tuner
 from tuners.harness import experiment as driver
 from tuners.harness.cli import parse_seeds
 from tuners.harness.experiment import Experiment, Finished
@@ -160,8 +160,10 @@ class Robust(Experiment):
             p.error(f"unknown task {args.task!r}; available: {', '.join(available_tasks())}")
         if args.scenarios not in SCENARIO_PRESETS:
             p.error(f"unknown scenario preset {args.scenarios!r}; presets: {', '.join(SCENARIO_PRESETS)}")
-        if args.tuner not in available_tuners():
-            p.error(f"unknown tuner {args.tuner!r}; available: {', '.join(available_tuners())}")
+        try:
+            args.tuner = resolve_tuner(args.tuner)
+        except ValueError as exc:
+            p.error(str(exc))
 
     def cells(self, args: argparse.Namespace, plan) -> list[RobustCell]:
         return [

@@ -48,7 +48,7 @@ from tuners.experiments.study_settings import (
 )
 from tuners.harness import experiment as driver
 from tuners.harness.cells import PEAK_FIELDS, check_resimulation, in_physical, robot_metrics
-from tuners.harness.cli import names, unique
+from tuners.harness.cli import names, parse_seeds, unique
 from tuners.harness.experiment import Experiment, Finished
 from tuners.harness.provenance import provenance
 from tuners.harness.rows import LeaderboardRow, cell_key, jsonable, make_row
@@ -72,9 +72,14 @@ class Preset:
     robust_k: int = 8
     test_k: int = 32
     only: dict[int, tuple[str, ...]] = field(default_factory=dict)  # a budget run on these problems only
+    chosen_seeds: tuple[int, ...] | None = None  # --seeds: only these of each budget's seeds (None: all)
 
     def seeds_at(self, budget: int) -> int:
         return self.seeds[budget]
+
+    def seed_list(self, budget: int) -> list[int]:
+        """The seeds run at ``budget``: 0 .. seeds_at - 1, narrowed by :attr:`chosen_seeds`."""
+        return [s for s in range(self.seeds_at(budget)) if self.chosen_seeds is None or s in self.chosen_seeds]
 
     def runs_at(self, task: str, budget: int) -> bool:
         return task in self.only.get(budget, (task,))
@@ -144,7 +149,8 @@ class StudyCell:
 
     @property
     def key(self) -> str:
-        return cell_key(self.method, self.task, self.seed, self.budget, self.recorded_options)
+        return cell_key(self.method, self.task, self.seed, self.budget, self.recorded_options,
+                        self.problem.problem_version)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -175,19 +181,21 @@ def study_cells(preset: Preset, *, frozen: bool = True) -> tuple[list[StudyCell]
                 else:
                     cells += [
                         StudyCell(method, task, s, budget, options, preset.robust_k, preset.test_k)
-                        for s in range(preset.seeds_at(budget))
+                        for s in preset.seed_list(budget)
                     ]
     return cells, skipped
 
 
-def study_objective(cell: StudyCell, clock=None):
-    """The tuning objective of a cell (its problem's), its simulations timed on ``clock``."""
+def study_objective(cell: StudyCell, clock=None, sim: dict[str, Any] | None = None):
+    """The tuning objective of a cell (its problem's), its simulations timed on ``clock``; ``sim`` overrides
+    SimConfig fields of the problem's (to replay a cell under another rule)."""
     from wmr_gym import make_problem
     from wmr_gym.objective import Objective, RobustObjective
     from wmr_gym.tasks.scenarios import make_scenarios
 
     prob = cell.problem
     options = prob.options()
+    options["sim"] = {**options.get("sim", {}), **(sim or {})}
     if cell.task_kwargs:
         options["task_kwargs"] = cell.task_kwargs
     problem = replace(make_problem(prob.task, **options), clock=clock)
@@ -243,6 +251,7 @@ def run_study_cell(cell: StudyCell, progress=None) -> LeaderboardRow:
         metrics=robot_metrics(judged.result, 0),
         extra=extra,
         provenance=provenance(),
+        problem_version=prob.problem_version,
     )
 
 
@@ -392,6 +401,11 @@ def import_cells(args: argparse.Namespace, named: Preset, out: Path) -> int | No
         got = read_cells(args.cells, METHODS, valid)
         for message in got.problems:
             print(f"warning: {message}", file=sys.stderr)
+        if got.stale:
+            which = Counter(f"{r.tuner} v{r.tuner_version}" for r in got.stale)
+            print(f"{len(got.stale)} committed cells are stale, run by an older method version "
+                  f"({', '.join(f'{k}: {n}' for k, n in sorted(which.items()))}): they run again, and their re-runs "
+                  "replace them in --cells")  # fmt: skip
         added = store.extend(got.rows)
         print(f"imported {added} committed cells of {args.cells} ({len(got.rows) - added} already stored)")
     finally:
@@ -431,6 +445,11 @@ class Study(Experiment):
         p.add_argument("--methods", default=None, help="a subset of the preset's methods (comma-separated)")
         p.add_argument("--tasks", default=None, help=f"a subset of the preset's tasks, of {', '.join(TASKS)}")
         p.add_argument("--budgets", default=None, help="a subset of the preset's budgets (comma-separated)")
+        p.add_argument(
+            "--seeds",
+            default=None,
+            help="a subset of the preset's seeds, e.g. 0-4 or 3,7 (a budget runs those of its seeds it has)",
+        )
         p.add_argument("--defaults", action="store_true", help="every method with its defaults, not the frozen ones")
         p.add_argument("--search", action="store_true", help="run the settings search instead (prints the winners)")
         p.add_argument(
@@ -459,6 +478,15 @@ class Study(Experiment):
             tasks=_subset(parser, "--tasks", args.tasks, preset.tasks),
             budgets=_subset(parser, "--budgets", args.budgets, preset.budgets, int),
         )
+        if args.seeds is not None:
+            try:
+                chosen = tuple(parse_seeds(args.seeds))
+            except ValueError as exc:
+                parser.error(f"--seeds {args.seeds!r}: {exc}")
+            most = max(preset.seeds_at(b) for b in preset.budgets)
+            if max(chosen) >= most:
+                parser.error(f"--seeds {args.seeds!r}: the preset's budgets have seeds 0-{most - 1} at most")
+            preset = replace(preset, chosen_seeds=chosen)
         if args.card_starts < 2:
             parser.error(f"--card-starts must be >= 2, got {args.card_starts}")
         if args.cells is not None and Path(args.cells).exists() and not Path(args.cells).is_dir():

@@ -19,6 +19,12 @@
 
 A problem's name is its cell's ``task``; a non-paper problem's definition is part
 of its cells' recorded options, so a changed definition never reuses old cells.
+
+Every problem here is of problem version 1 (:data:`wmr_gym.PROBLEM_VERSION`): defined
+before the runaway rule (:meth:`wmr_gym.config.SimConfig.runaway_bounds`), which
+changes the cost of 14 % of random points in the wide box and 1 % in BSC-FOPID's
+(and none of 4,000 in the paper's box), so they run with it off and their committed
+cells stand. A problem that turns it on records so in its definition.
 """
 
 from __future__ import annotations
@@ -64,6 +70,14 @@ class StudyProblem:
     constraints: dict[str, float] | None = None
     robust: bool = False
     task_kwargs: dict[str, Any] = field(default_factory=dict)
+    runaway: bool = False  # the runaway rule (module docstring): off, as at problem version 1
+
+    @property
+    def problem_version(self) -> int:
+        """The problem version its cells are keyed by: 1 without the runaway rule, the current one with it."""
+        from wmr_gym import PROBLEM_VERSION
+
+        return PROBLEM_VERSION if self.runaway else 1
 
     @property
     def definition(self) -> dict[str, Any]:
@@ -77,11 +91,13 @@ class StudyProblem:
             out["log_scale"] = list(self.log_scale)
         if self.constraints:
             out["constraints"] = dict(self.constraints)
+        if self.runaway:
+            out["runaway"] = True
         return out
 
     def options(self) -> dict[str, Any]:
         """``wmr_gym.make_objective`` options of the nominal problem (no constraints)."""
-        out: dict[str, Any] = {"controller": self.controller}
+        out: dict[str, Any] = {"controller": self.controller, "sim": {"runaway": self.runaway}}
         if self.bounds is not None:
             out["bounds"] = [list(b) for b in self.bounds]
         if self.log_scale:

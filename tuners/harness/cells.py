@@ -15,7 +15,7 @@ import numpy as np
 from tuners.contract.base import TunerResult
 from tuners.contract.registry import load_plugin, make_tuner
 from tuners.harness.provenance import provenance
-from tuners.harness.rows import LeaderboardRow, cell_key, make_row
+from tuners.harness.rows import LeaderboardRow, cell_key, make_row, tuner_version_of
 from wmr_gym.constraints import CONSTRAINT_METRICS
 
 __all__ = ["CellSpec", "PEAK_FIELDS", "check_resimulation", "in_physical", "robot_metrics", "run_cell", "result_row"]
@@ -43,7 +43,8 @@ class CellSpec:
 
     @property
     def key(self) -> str:
-        return cell_key(self.tuner, self.task, self.seed, self.budget, self.recorded_options)
+        return cell_key(self.tuner, self.task, self.seed, self.budget, self.recorded_options,
+                        tuner_version=tuner_version_of(self.algorithm or self.tuner))  # fmt: skip
 
     @property
     def recorded_options(self) -> dict[str, Any]:
@@ -75,7 +76,8 @@ def run_cell(spec: CellSpec, progress=None) -> LeaderboardRow:
         result = tuner.minimize(view.target, view.bounds, spec.budget, x0=x0, progress=progress)
     result = in_physical(result, view)
     return result_row(
-        result, objective, tuner=spec.tuner, task=spec.task, seed=spec.seed, options=spec.recorded_options
+        result, objective, tuner=spec.tuner, task=spec.task, seed=spec.seed, options=spec.recorded_options,
+        algorithm=spec.algorithm,
     )
 
 
@@ -123,7 +125,14 @@ def check_resimulation(seen: float, saw: float) -> None:
 
 
 def result_row(
-    result: TunerResult, objective, *, tuner: str, task: str, seed: int, options: dict[str, Any]
+    result: TunerResult,
+    objective,
+    *,
+    tuner: str,
+    task: str,
+    seed: int,
+    options: dict[str, Any],
+    algorithm: str | None = None,
 ) -> LeaderboardRow:
     """The leaderboard row of a tuning result; re-simulates the best point for its MSE triple.
 
@@ -155,6 +164,7 @@ def result_row(
         metrics=robot_metrics(check, 0),
         extra=extra,
         provenance=provenance(),
+        algorithm=algorithm,
     )
 
 

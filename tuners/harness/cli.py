@@ -96,8 +96,12 @@ def unique(items: list[str], flag: str) -> list[str]:
     return out
 
 
-def out_problem(out: Path) -> str | None:
-    """Why results could not be written under ``out`` (None if they can), found by a real write."""
+def out_problem(out: str | Path) -> str | None:
+    """Why results could not be written under ``out`` (None if they can), found by a real write. An empty
+    string is refused: ``Path("")`` is the current folder, which nobody means by leaving the flag empty."""
+    if not str(out).strip():
+        return "is empty: give a folder (e.g. runs/compare), or '.' for the current one"
+    out = Path(out)
     if out.exists() and not out.is_dir():
         return "exists and is not a folder"
     parent = out
@@ -163,9 +167,9 @@ def check_run_arguments(parser: argparse.ArgumentParser, args: argparse.Namespac
         parser.error("--resume and --fresh exclude each other")
     if not (args.lease > 0) or args.lease == float("inf"):
         parser.error(f"--lease must be a positive number of seconds, got {args.lease}")
-    problem = out_problem(Path(args.out))
+    problem = out_problem(args.out)
     if problem:
-        parser.error(f"--out {args.out}: {problem}")
+        parser.error(f"--out {args.out!r}: {problem}" if not str(args.out).strip() else f"--out {args.out}: {problem}")
     scheduler = getattr(args, "scheduler", None)
     if scheduler is not None:
         try:

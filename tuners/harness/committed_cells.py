@@ -14,6 +14,9 @@ grid (another preset, an older grid) is reported with its file and line number
 and left out; the good rows are kept. Writing merges: the rows already in a file
 stay, new ones are added, and a file with a bad line is not rewritten at all
 (the caller is told), so a committed file is never overwritten with less. The one
+row a merge drops is a stale one: a row of an older method version
+(:attr:`tuners.contract.base.Tuner.version`) whose cell a row of the newer version
+now holds (:func:`newest_versions`). The one
 thing a committed file holds to less precision is the wall-clock time of each
 evaluation (:func:`committed_form`, four significant digits): measured seconds.
 """
@@ -29,9 +32,18 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from tuners.harness.rows import LeaderboardRow
+from tuners.harness.rows import LeaderboardRow, tuner_version_of
 
-__all__ = ["CellsRead", "read_cells", "read_cells_file", "write_cells", "committed_form", "SUFFIX", "SECONDS_DIGITS"]
+__all__ = [
+    "CellsRead",
+    "read_cells",
+    "read_cells_file",
+    "write_cells",
+    "newest_versions",
+    "committed_form",
+    "SUFFIX",
+    "SECONDS_DIGITS",
+]
 
 SUFFIX = ".jsonl.gz"
 
@@ -43,6 +55,9 @@ class CellsRead:
     rows: list[LeaderboardRow] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
     bad_files: set[Path] = field(default_factory=set)
+    #: rows of a cell of the grid run by an older method version (stale: the grid runs them again, and the merge
+    #: of their re-runs replaces them); not problems
+    stale: list[LeaderboardRow] = field(default_factory=list)
 
 
 def _open_lines(path: Path) -> list[str]:
@@ -87,6 +102,9 @@ def read_cells_file(
             out.bad_files.add(path)
             continue
         if valid_keys is not None and row.key not in valid_keys:
+            if replace(row, tuner_version=tuner_version_of(row.tuner)).key in valid_keys:
+                out.stale.append(row)
+                continue
             out.problems.append(
                 f"{where}: {row.tuner} on {row.task}, seed {row.seed}, {row.budget:,} episodes is not a cell of "
                 "this grid (another preset, other settings or an older problem version)"
@@ -113,6 +131,7 @@ def read_cells(
         out.rows += [r for r in got.rows if not (r.key in seen or seen.add(r.key))]
         out.problems += got.problems
         out.bad_files |= got.bad_files
+        out.stale += got.stale
     return out
 
 
@@ -164,10 +183,22 @@ def write_cells(
             continue
         merged = {r.key: r for r in old.rows}
         for r in new:
-            merged.setdefault(r.key, r)  # a committed row is never replaced
-        if len(merged) == len(old.rows) and path.exists():
-            written[path.name] = len(merged)
+            merged.setdefault(r.key, r)  # a committed row is never replaced by a row of the same key
+        kept = newest_versions(merged.values())
+        if {r.key for r in kept} == {r.key for r in old.rows} and path.exists():
+            written[path.name] = len(kept)
             continue
-        _write_atomic(path, list(merged.values()))
-        written[path.name] = len(merged)
+        _write_atomic(path, kept)
+        written[path.name] = len(kept)
     return written, left
+
+
+def newest_versions(rows: Iterable[LeaderboardRow]) -> list[LeaderboardRow]:
+    """The rows less those a row of a newer method version of the same cell supersedes
+    (:attr:`~tuners.harness.rows.LeaderboardRow.cell`): a stale row is replaced once its re-run is stored, not
+    before, so nothing is lost in between (and git keeps every version)."""
+    rows = list(rows)
+    newest: dict[str, int] = {}
+    for r in rows:
+        newest[r.cell] = max(newest.get(r.cell, r.tuner_version), r.tuner_version)
+    return [r for r in rows if r.tuner_version == newest[r.cell]]

@@ -3,7 +3,9 @@
 :func:`provenance` gives the versions of Python and of the packages a result
 depends on (numpy, scipy, gymnasium, stable-baselines3, torch, numba, the project),
 the simulator backend that ran, the git revision of the project's checkout (and
-whether its code had uncommitted changes) when there is one, and the machine. It is
+whether its code had uncommitted changes) when there is one, and the machine: its
+CPU model and the CPU flags that change floating-point results in their last bits
+(:func:`cpu_identity`). It is
 computed once a process.
 
 "Dirty" means code: changes under :data:`RESULTS` (the results the project
@@ -24,7 +26,7 @@ from pathlib import Path
 
 from tuners.harness.rows import fingerprint
 
-__all__ = ["provenance", "fingerprint", "checkout_state", "PACKAGES", "RESULTS"]
+__all__ = ["provenance", "fingerprint", "checkout_state", "cpu_identity", "PACKAGES", "RESULTS", "NUMERIC_FLAGS"]
 
 #: Distributions whose versions are recorded (the project's own is "wmrtrack").
 PACKAGES = ("numpy", "scipy", "gymnasium", "stable-baselines3", "torch", "numba", "wmrtrack")
@@ -60,6 +62,36 @@ def checkout_state(root: Path) -> tuple[str | None, bool | None]:
     return revision, (bool(status) if status is not None else None)
 
 
+#: The CPU flags that change what floating-point code computes in its last bits (vector widths and fused
+#: multiply-add select other kernels in numpy's ufuncs and glibc's libm): recorded by name in a row.
+NUMERIC_FLAGS = ("sse2", "sse4_1", "sse4_2", "avx", "avx2", "fma", "avx512f", "avx512dq", "avx512vl", "asimd", "sve")
+
+
+def cpu_identity(cpuinfo: str | os.PathLike = "/proc/cpuinfo") -> dict:
+    """The CPU's model, the :data:`NUMERIC_FLAGS` it has, and a digest of all its flags (Linux's ``cpuinfo``;
+    the model alone, from :mod:`platform`, elsewhere). Two rows whose last bits differ may come from two
+    machines: this tells them apart."""
+    import hashlib
+
+    model, flags = platform.processor() or None, []
+    try:
+        text = Path(cpuinfo).read_text(errors="replace")
+    except OSError:
+        text = ""
+    for line in text.splitlines():
+        key, _, value = line.partition(":")
+        key = key.strip().lower()
+        if key in ("model name", "cpu model", "hardware") and value.strip() and model in (None, "", "x86_64"):
+            model = value.strip()
+        elif key in ("flags", "features") and not flags:
+            flags = sorted(value.split())
+    out: dict = {"cpu_model": model}
+    if flags:
+        out["cpu_flags"] = [f for f in NUMERIC_FLAGS if f in flags]
+        out["cpu_flags_sha"] = hashlib.sha256(" ".join(flags).encode()).hexdigest()[:16]
+    return out
+
+
 @lru_cache(maxsize=1)
 def provenance() -> dict:
     """The code and machine of this process (a JSON-ready dict; cached)."""
@@ -77,5 +109,6 @@ def provenance() -> dict:
             "platform": platform.platform(),
             "processor": platform.machine(),
             "cpus": os.cpu_count(),
+            **cpu_identity(),
         },
     }

@@ -39,15 +39,33 @@ CPU_SECONDS = "cpu_seconds"
 
 
 def cell_key(
-    tuner: str, task: str, seed: int, budget: int, options: dict | None = None, problem_version: int | None = None
+    tuner: str,
+    task: str,
+    seed: int,
+    budget: int,
+    options: dict | None = None,
+    problem_version: int | None = None,
+    tuner_version: int | None = None,
 ) -> str:
     """Identity of a cell: tuner label, task, seed, budget, options (tuner options, population, the problem's
-    settings such as ``dt``) and the problem's version (:data:`wmr_gym.PROBLEM_VERSION`, the current one by
-    default). A resumed run skips the cells whose key is stored; the store refuses a second row for a key."""
+    settings such as ``dt``), the problem's version (:data:`wmr_gym.PROBLEM_VERSION`, the current one by
+    default) and the method's version (:attr:`tuners.contract.base.Tuner.version`, the registered tuner's by
+    default; named in the key only above 1, so that the keys of rows stored before methods had versions stand).
+    A resumed run skips the cells whose key is stored; the store refuses a second row for a key; a row of an
+    older method version has another key, so it is stale: not a cell of the grid, and run again."""
     from wmr_gym import PROBLEM_VERSION
 
     opts = json.dumps(jsonable(options or {}), sort_keys=True)
-    return f"{tuner}|{task}|{seed}|{budget}|{opts}|v{PROBLEM_VERSION if problem_version is None else problem_version}"
+    version = PROBLEM_VERSION if problem_version is None else problem_version
+    method = tuner_version_of(tuner) if tuner_version is None else int(tuner_version)
+    return f"{tuner}|{task}|{seed}|{budget}|{opts}|v{version}" + (f"|m{method}" if method != 1 else "")
+
+
+def tuner_version_of(name: str) -> int:
+    """The current method version of the tuner registered under ``name`` (1 if none is)."""
+    from tuners.contract.registry import tuner_version
+
+    return tuner_version(name)
 
 
 def _problem_version() -> int:
@@ -86,13 +104,21 @@ class LeaderboardRow:
     extra: dict[str, Any] = field(default_factory=dict)
     provenance: dict[str, Any] = field(default_factory=dict)  # see tuners.harness.provenance; empty in old stores
     problem_version: int = field(default_factory=lambda: _problem_version())  # 1 in stores that predate it
+    tuner_version: int = 1  # the method's version (Tuner.version) that produced it; 1 in stores that predate it
     host: str = field(default_factory=platform.node)
     finished_at: float = field(default_factory=time.time)
     schema: int = SCHEMA
 
     @property
     def key(self) -> str:
-        return cell_key(self.tuner, self.task, self.seed, self.budget, self.options, self.problem_version)
+        return cell_key(
+            self.tuner, self.task, self.seed, self.budget, self.options, self.problem_version, self.tuner_version
+        )
+
+    @property
+    def cell(self) -> str:
+        """The cell this row is a result of, whatever the method version that ran it (:attr:`key` at version 1)."""
+        return cell_key(self.tuner, self.task, self.seed, self.budget, self.options, self.problem_version, 1)
 
     @property
     def core_seconds(self) -> float:
@@ -144,11 +170,15 @@ def make_row(
     metrics: dict[str, Any] | None = None,
     extra: dict[str, Any] | None = None,
     provenance: dict[str, Any] | None = None,
+    algorithm: str | None = None,
+    problem_version: int | None = None,
 ) -> LeaderboardRow:
     """The one constructor of a row: from a tuning result (``best_x``, ``best_cost``, ``evaluations``,
     ``wall_time``, ``budget``, ``history`` as a :class:`~tuners.contract.base.TunerResult` has them),
     the cell's identity, the domain's ``metrics`` and the ``extra`` outcomes (to which the result's CPU
-    seconds are added, when it measured them)."""
+    seconds are added, when it measured them). The row records the method version of ``algorithm``, the
+    registered tuner (``tuner`` when it is not a variant's label), and ``problem_version`` (the current
+    :data:`wmr_gym.PROBLEM_VERSION` unless the problem says it computes an older one)."""
     cpu = float(getattr(result, "cpu_time", math.nan))
     extra = {**(extra or {}), **({CPU_SECONDS: cpu} if math.isfinite(cpu) else {})}
     history = result.history.tolist() if hasattr(result.history, "tolist") else list(result.history)
@@ -166,6 +196,8 @@ def make_row(
         metrics=jsonable(metrics or {}),
         extra=extra,
         provenance=provenance or {},
+        tuner_version=tuner_version_of(algorithm or tuner),
+        problem_version=_problem_version() if problem_version is None else int(problem_version),
     )
 
 

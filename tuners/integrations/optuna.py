@@ -9,15 +9,18 @@ or, as Optuna's own relative samplers are used, with the space inferred from the
     study = optuna.create_study(sampler=IGWOSampler(seed=0))
 
 Then the first trial is sampled at random (Optuna's RandomSampler); once it has
-completed, the tuner starts over the float parameters it suggested (without log
-or step; any others stay with the random sampler), with a schedule of
-:data:`DEFAULT_BUDGET` trials unless ``budget`` is given.
+completed, the tuner starts over the float parameters it suggested, with a schedule
+of :data:`DEFAULT_BUDGET` trials unless ``budget`` is given. A parameter with
+``log=True`` is searched on its log scale (the tuner moves log x within
+[log low, log high]). A parameter the tuner cannot search (a ``step``, an integer, a
+category) is refused by name when the space is given, and left to the random
+sampler with a warning when it is inferred.
 
 The tuner asks a batch (a pack, a swarm); each new trial takes the next row of
 it, and when every trial of the batch has completed, the batch is told and the
 pack advances. A failed or pruned trial counts as the worst cost; a maximising
-study is negated. The tuner needs the search space (float distributions, no log
-scale or step) and the number of trials it plans its schedule for (``budget``:
+study is negated. The tuner needs the search space (float distributions without a
+step) and the number of trials it plans its schedule for (``budget``:
 IGWO's convergence factor runs over it) up front. Once its budget is spent, or
 while every row of the pending batch is out with trials that have not completed
 (``study.optimize(n_jobs > 1)``), trials are sampled by Optuna's RandomSampler
@@ -27,6 +30,7 @@ and take no part in the pack.
 from __future__ import annotations
 
 import threading
+import warnings
 from typing import Any
 
 import numpy as np
@@ -51,7 +55,14 @@ DEFAULT_BUDGET = 1000
 
 
 def _tunable(space: dict[str, BaseDistribution]) -> dict[str, BaseDistribution]:
-    return {n: d for n, d in space.items() if isinstance(d, FloatDistribution) and not d.log and not d.step}
+    """The parameters a tuner searches: float distributions without a step (on their log scale if ``log``)."""
+    return {n: d for n, d in space.items() if isinstance(d, FloatDistribution) and not d.step}
+
+
+def _why_not(d: BaseDistribution) -> str:
+    if isinstance(d, FloatDistribution):
+        return f"a step of {d.step}"
+    return f"a {type(d).__name__}"
 
 
 class TunerSampler(BaseSampler):
@@ -70,11 +81,14 @@ class TunerSampler(BaseSampler):
         self._budget = DEFAULT_BUDGET if budget is None else budget
         self._space: dict[str, BaseDistribution] | None = None
         if search_space is not None:
-            bad = [n for n in search_space if n not in _tunable(search_space)]
+            bad = {n: _why_not(d) for n, d in search_space.items() if n not in _tunable(search_space)}
             if bad or not search_space:
-                raise ValueError(f"the search space must be float distributions without log or step; not so: {bad}")
+                what = ", ".join(f"{n} ({why})" for n, why in bad.items()) or "it is empty"
+                raise ValueError(f"{tuner} searches float distributions without a step (log=True is fine); not so: "
+                                 f"{what}")  # fmt: skip
             self._begin(dict(search_space))
         self._fallback = RandomSampler(seed=seed)
+        self._warned = False
         self._lock = threading.Lock()
         self._batch: np.ndarray | None = None
         self._handed = 0
@@ -84,13 +98,29 @@ class TunerSampler(BaseSampler):
     def _begin(self, space: dict[str, BaseDistribution]) -> None:
         self._names = list(space)
         self._space = space
+        self._log = np.array([space[n].log for n in self._names], dtype=bool)
         bounds = np.array([[space[n].low, space[n].high] for n in self._names], dtype=float)
+        bounds[self._log] = np.log(bounds[self._log])  # the tuner moves log x of a log parameter
         self._tuner.start(bounds, self._budget)
+
+    def _physical(self, row: np.ndarray) -> dict[str, float]:
+        """A row of the tuner's batch as the trial's parameters (exp of the log ones, inside their range)."""
+        out = {}
+        for name, v, log in zip(self._names, row, self._log, strict=True):
+            d = self._space[name]
+            out[name] = float(np.clip(np.exp(v), d.low, d.high)) if log else float(v)
+        return out
 
     def infer_relative_search_space(self, study, trial) -> dict[str, BaseDistribution]:
         if self._space is None:  # as Optuna's relative samplers do: the space of the completed trials
             completed = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
-            space = _tunable(intersection_search_space(completed)) if completed else {}
+            inferred = intersection_search_space(completed) if completed else {}
+            space = _tunable(inferred)
+            left = {n: _why_not(d) for n, d in inferred.items() if n not in space}
+            if left and not self._warned:
+                self._warned = True
+                warnings.warn(f"{type(self).__name__}: {', '.join(f'{n} ({w})' for n, w in left.items())} not "
+                              "searched by the tuner: sampled at random", stacklevel=2)  # fmt: skip
             if not space:
                 return {}
             with self._lock:
@@ -111,7 +141,7 @@ class TunerSampler(BaseSampler):
             row = self._handed
             self._handed += 1
             self._rows[trial.number] = row
-            return {n: float(v) for n, v in zip(self._names, self._batch[row], strict=True)}
+            return self._physical(self._batch[row])
 
     def sample_independent(self, study, trial, param_name: str, param_distribution: BaseDistribution) -> Any:
         return self._fallback.sample_independent(study, trial, param_name, param_distribution)
@@ -161,10 +191,13 @@ class PSOSampler(TunerSampler):
 
 
 def search_space_of(objective) -> dict[str, FloatDistribution]:
-    """The box of a ``wmr_gym`` objective as Optuna distributions, named by its parameters."""
+    """The box of a ``wmr_gym`` objective as Optuna distributions, named by its parameters (``log=True`` where
+    its search space is on a log scale)."""
+    space = getattr(objective, "space", None)
+    log = space.log if space is not None else np.zeros(len(objective.param_names), dtype=bool)
     return {
-        n: FloatDistribution(float(lo), float(hi))
-        for n, (lo, hi) in zip(objective.param_names, objective.bounds, strict=True)
+        n: FloatDistribution(float(lo), float(hi), log=bool(lg))
+        for n, (lo, hi), lg in zip(objective.param_names, objective.bounds, log, strict=True)
     }
 
 

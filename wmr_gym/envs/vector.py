@@ -12,8 +12,26 @@ from wmr_gym.envs.wmr_track import WMRTrackEnv, check_action
 __all__ = ["WMRTrackVectorEnv"]
 
 
-class WMRTrackVectorEnv(VectorEnv):
+#: How stable-baselines3 takes this vector env (SB3 knows its own ``VecEnv``s, not Gymnasium's vector envs).
+SB3_HINT = (
+    "a Gymnasium vector env; for stable-baselines3 wrap it in "
+    "tuners.algorithms.one_step_env.SB3VecEnvAdapter (with tuners.algorithms.rewards.ShapedReward(env, 'log'))"
+)
+
+
+class _NamesTheAdapter(type):
+    """The class's repr says how SB3 takes it: SB3 refuses an env it does not know by printing ``type(env)``,
+    so its message then names the adapter (``wmr_gym`` itself imports nothing of SB3 or ``tuners``)."""
+
+    def __repr__(cls) -> str:
+        return f"<class '{cls.__module__}.{cls.__qualname__}' ({SB3_HINT})>"
+
+
+class WMRTrackVectorEnv(VectorEnv, metaclass=_NamesTheAdapter):
     """N copies of :class:`WMRTrackEnv` simulated in one batched pass per step.
+
+    Stable-baselines3 takes it through ``tuners.algorithms.one_step_env.SB3VecEnvAdapter`` (SB3 does not
+    take Gymnasium's vector envs; handed one, its error message names the adapter).
 
     Every step is a whole episode for every sub-env, so the vector env resets them
     in the same step (``AutoresetMode.SAME_STEP``): the returned observation is

@@ -89,7 +89,9 @@ def _cs_min(a, b):
 
 
 def _cs_mod(y, m):
-    return y - m * math.floor(y.real / m.real)
+    # the real part is the float kernel's own ``y % m`` (floored, as Python's and numba's), bit for bit: the
+    # twin's value is the float loop's even where an angle is wrapped far past 2 pi (a spinning robot)
+    return complex(y.real % m.real, y.imag - math.floor(y.real / m.real) * m.imag)
 
 
 def _cs_floor(z):

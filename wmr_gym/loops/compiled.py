@@ -87,7 +87,8 @@ class LoopInputs:
     times; pose0 (n, 3), x0 (n, 4) start; plant (n, P) the plant model's packed rows
     (:meth:`wmr_gym.plants.PlantStep.packed`; the paper's: [exp(a h) (4), phi (4), B row-major
     (16), h, h^2 / 2]); actuation (n, 8) [limits (4), disturbance (4)]; noise (n, T, 7)
-    or None; dt; max_control; max_position_error.
+    or None; dt; max_control; max_position_error; runaway (n, 2) the runaway rule's bounds on |V| and
+    |omega| (:meth:`wmr_gym.config.SimConfig.runaway_bounds`).
     """
 
     refs: np.ndarray
@@ -103,6 +104,7 @@ class LoopInputs:
     dt: float
     max_control: float
     max_position_error: float
+    runaway: np.ndarray
 
     @cached_property
     def kernel_arrays(self) -> tuple:
@@ -136,7 +138,8 @@ def _wrap(a):
 @kernel
 def _run_one(i, kin, dyn, adv, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec):
     """Run i, all its samples: ints[i] = [task, run_steps, samples to simulate],
-    reals[i] = [duration, pose0 (3), x0 (4)], scal = [dt, max_control, max_position_error^2, paper plant,
+    reals[i] = [duration, pose0 (3), x0 (4), the runaway rule's bounds on |V| and |omega| (2)],
+    scal = [dt, max_control, max_position_error^2, paper plant,
     paper laws]: the fourth is 1 when the plant is the paper's, whose step is then called directly (inlined,
     the loop's code as it was before plants were pluggable) rather than through ``adv``, the first-class
     plant step that another plant model gives (a call through a function pointer, which numba cannot
@@ -195,6 +198,8 @@ def _run_one(i, kin, dyn, adv, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, sc
         scored = k < run_steps
         if alive and scored:
             bad = not (ex * ex + ey * ey <= bound2)
+            if not (abs(x[0]) <= reals[i, 8] and abs(x[1]) <= reals[i, 9]):  # the runaway rule
+                bad = True
             for j in range(4):
                 if not (abs(u[j]) <= max_control):
                     bad = True
@@ -382,10 +387,11 @@ def _pack(inputs: LoopInputs) -> tuple:
     ints[:, 0] = task_index
     ints[:, 1] = run_steps
     ints[:, 2] = run_steps
-    reals = np.empty((n, 8))
+    reals = np.empty((n, 10))
     reals[:, 0] = _check("duration", inputs.duration, (n,))
     reals[:, 1:4] = _check("pose0", inputs.pose0, (n, 3))
     reals[:, 4:8] = _check("x0", inputs.x0, (n, 4))
+    reals[:, 8:10] = _check("runaway", inputs.runaway, (n, 2))
     scal = np.array([inputs.dt, inputs.max_control, inputs.max_position_error**2, 1.0, 0.0], dtype=np.float64)
     plant = np.ascontiguousarray(inputs.plant, dtype=np.float64)
     if plant.ndim != 2 or plant.shape[0] != n:

@@ -58,6 +58,7 @@ def numpy_loop(controller: Controller, batch: Batch, sim: SimConfig, *, record: 
     all_alive = True
     t_div = np.broadcast_to(np.asarray(batch.duration, dtype=float), (n,)).copy()
     bound2 = sim.max_position_error**2
+    runaway = sim.runaway_bounds(batch.unique_refs)[batch.task_index]  # (n, 2): the runaway rule on |V|, |omega|
     rec = np.zeros((n_steps, n, sum(w for _, w in RECORD_FIELDS))) if record else None
 
     with np.errstate(all="ignore"):
@@ -71,6 +72,7 @@ def numpy_loop(controller: Controller, batch: Batch, sim: SimConfig, *, record: 
             # NaN and inf fail the comparisons, so these also catch non-finite values
             bad = ~(np.abs(u).max(axis=1) <= sim.max_control)
             bad |= ~(err[:, 0] ** 2 + err[:, 1] ** 2 <= bound2)
+            bad |= ~(np.abs(x[:, :2]) <= runaway).all(axis=1)
             if bad.any():
                 bad &= alive if not ragged else alive & (k < run_steps)
                 alive &= ~bad
