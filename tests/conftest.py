@@ -23,3 +23,17 @@ def global_rng_guard():
     assert state[0] == after[0] and np.array_equal(state[1], after[1]) and state[2:] == after[2:], (
         "the global numpy RNG was used"
     )
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    """A skipped backend-equivalence run is named in the summary, with its count, not left to the skip list."""
+    skipped = [
+        r for r in terminalreporter.stats.get("skipped", []) if "backend equivalence not checked" in str(r.longrepr)
+    ]
+    if skipped:
+        terminalreporter.write_sep(
+            "!",
+            f"{len(skipped)} backend-equivalence tests did not run: the compiled backend "
+            "is unavailable, so the kernel was not checked against the numpy loop",
+            red=True,
+        )

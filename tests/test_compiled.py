@@ -36,7 +36,10 @@ RTOL = 1e-9
 METRICS = ("cost", "mse", "effort", "peak_torque", "peak_force", "peak_speed", "peak_turn_rate", "diverge_time")
 TRACES = ("pose", "errors", "state", "command", "inputs")
 
-pytestmark = pytest.mark.skipif(resolve_backend(None) != "compiled", reason="compiled backend unavailable")
+#: The reason every test here is skipped without numba; tests/conftest.py says so in the run's summary. The
+#: tests name both backends explicitly, so $WMRTRACK_BACKEND=numpy (the default backend) does not skip them.
+NO_KERNEL = "backend equivalence not checked: the compiled backend is unavailable (numba missing or failing)"
+pytestmark = pytest.mark.skipif(resolve_backend("compiled") != "compiled", reason=NO_KERNEL)
 
 
 def random_params(name: str, n: int, seed: int) -> np.ndarray:

@@ -37,10 +37,49 @@ def test_a_100_trial_study_runs_the_pack_as_the_tuner_would(sampler_class, name)
 def test_the_sampler_refuses_what_it_cannot_search():
     from optuna.distributions import FloatDistribution, IntDistribution
 
-    with pytest.raises(ValueError, match="float distributions"):
+    with pytest.raises(ValueError, match=r"igwo searches float distributions .*not so: k \(a IntDistribution\)"):
         IGWOSampler({"k": IntDistribution(0, 3)}, budget=10)
-    with pytest.raises(ValueError, match="float distributions"):
-        IGWOSampler({"k": FloatDistribution(1e-3, 1.0, log=True)}, budget=10)
+    with pytest.raises(ValueError, match=r"not so: s \(a step of 0.1\)"):
+        PSOSampler({"x": FloatDistribution(0.0, 1.0), "s": FloatDistribution(0.0, 1.0, step=0.1)}, budget=10)
+    with pytest.raises(ValueError, match="it is empty"):
+        GWOSampler({}, budget=10)
+
+
+def test_a_log_parameter_is_searched_on_its_log_scale():
+    """The sampler's trials are the tuner's run on (log a, b), trial by trial: the pack moves log a."""
+    from optuna.distributions import FloatDistribution
+
+    space = {"a": FloatDistribution(1e-3, 1e3, log=True), "b": FloatDistribution(0.0, 1.0)}
+
+    def f(a, b):
+        return (np.log10(a) - 1.0) ** 2 + (b - 0.3) ** 2
+
+    sampler = IGWOSampler(space, budget=60, seed=1, population=10)
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study(sampler=sampler)
+    study.optimize(lambda t: f(t.suggest_float("a", 1e-3, 1e3, log=True), t.suggest_float("b", 0.0, 1.0)), 60)
+    bounds = np.array([[np.log(1e-3), np.log(1e3)], [0.0, 1.0]])
+    direct = make_tuner("igwo", seed=1, population=10).minimize(lambda x: f(np.exp(x[:, 0]), x[:, 1]), bounds, 60)
+    assert np.log(study.best_params["a"]) == pytest.approx(direct.best_x[0], rel=1e-12)
+    assert study.best_value == pytest.approx(direct.best_cost, rel=1e-12)
+    a = np.array([t.params["a"] for t in study.trials])
+    assert (a < 1e-1).sum() >= 5 and (a > 10.0).sum() >= 5  # spread over the decades, not piled near 1e3
+
+
+def test_an_inferred_space_warns_of_what_is_left_to_random_sampling():
+    from optuna.distributions import IntDistribution  # noqa: F401
+
+    sampler = GWOSampler(seed=0, budget=20, population=5)
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study(sampler=sampler)
+    with pytest.warns(UserWarning, match=r"GWOSampler: n \(a IntDistribution\) not searched by the tuner"):
+        study.optimize(lambda t: t.suggest_float("x", 0.0, 1.0) + t.suggest_int("n", 0, 3), 6)
+
+
+def test_the_search_space_of_a_log_scaled_objective_is_log():
+    objective = wmr_gym.make_objective("s_shape", log_scale=["q1", "q2"])
+    space = search_space_of(objective)
+    assert space["q1"].log and space["q2"].log and not space["kp"].log
 
 
 @pytest.mark.slow

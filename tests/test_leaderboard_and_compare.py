@@ -324,7 +324,7 @@ def test_unknown_tuner_options_list_the_valid_ones():
         make_tuner("igwo", populaton=10)
     with pytest.raises(ValueError, match="population"):
         make_tuner("pso", population=0)
-    with pytest.raises(ValueError, match="available tuners"):
+    with pytest.raises(ValueError, match=r"unknown tuner 'bat' \(available: .*igwo"):
         make_tuner("bat")
 
 
@@ -382,6 +382,8 @@ def test_out_and_plugin_problems_exit_2_before_any_work(tmp_path, capsys):
         (["--plugin", str(bad)], "RuntimeError: boom"),
         (["--plugin", str(syntax)], "SyntaxError"),
         (["--plugin", str(leaves)], "SystemExit: 0"),
+        (["--out", ""], "--out '': is empty: give a folder (e.g. runs/compare), or '.' for the current one"),
+        (["--out", "  "], "is empty"),
     ):
         with pytest.raises(SystemExit) as exc:
             compare.main([*argv, "--tuners", "random", "--seeds", "0", "--budget", "4"])
@@ -465,3 +467,33 @@ def test_the_contextual_experiment_runs_on_the_store_and_resumes(tmp_path, capsy
     assert "8 cells (8 already stored)" in capsys.readouterr().out
     assert (tmp_path / "results.csv").read_text() == first
     assert {r.key: r.to_json() for r in read_rows(tmp_path / contextual.STORE_NAME)} == stored
+
+
+def test_tuner_names_are_case_insensitive_and_a_misspelling_gets_a_did_you_mean(tmp_path, capsys):
+    from tuners import make_tuner
+    from tuners.contract.registry import resolve_tuner
+
+    assert resolve_tuner("IGWO") == "igwo" and resolve_tuner("Random") == "random"
+    assert make_tuner("PSO", seed=0).name == "pso"
+    with pytest.raises(ValueError, match=r"unknown tuner 'igow'; did you mean 'igwo'\? \(available: "):
+        make_tuner("igow")
+    with pytest.raises(SystemExit) as exc:
+        compare.main(["--tuners", "Randon", "--seeds", "0", "--budget", "4", "--out", str(tmp_path)])
+    assert exc.value.code == 2
+    assert "--tuners: unknown tuner 'Randon'; did you mean 'random'?" in capsys.readouterr().err
+    _, plan = compare.parse_args(["--tuners", "RANDOM,Sobol", "--seeds", "0", "--budget", "4", "--out", str(tmp_path)])
+    assert sorted({c.tuner for c in plan}) == ["random", "sobol"]
+
+
+def test_a_tuner_that_never_sees_a_finite_cost_warns():
+    from tuners import make_tuner
+
+    bounds = np.array([[0.0, 1.0], [0.0, 1.0]])
+    with pytest.warns(RuntimeWarning, match="none of its 40 evaluations gave a finite cost"):
+        result = make_tuner("pso", seed=0).minimize(lambda x: np.full(len(x), np.nan), bounds, 40)
+    assert result.best_cost == np.inf
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a finite cost anywhere: no warning
+        make_tuner("pso", seed=0).minimize(lambda x: np.where(x[:, 0] > 0.5, 1.0, np.nan), bounds, 40)

@@ -215,12 +215,24 @@ def test_mujoco_is_numpy_only_and_checks_its_substeps():
 
 
 def test_the_vector_env_takes_a_plant():
-    envs = gym.make_vec("WMRTrack-v0", num_envs=3, vectorization_mode="vector_entry_point", task="circle",
-                        plant="physical")  # fmt: skip
-    envs.reset(seed=0)
-    _, rewards, *_ = envs.step(envs.action_space.sample())
-    assert rewards.shape == (3,) and np.all(np.isfinite(rewards))
-    envs.close()
+    """The vector env's rewards are the physical plant's, run by run (a single env on that plant, the same
+    actions), and not the paper plant's: an ignored ``plant=`` fails here."""
+    actions = np.random.default_rng(0).uniform(-0.3, 0.3, (3, 11)).astype(np.float32)
+
+    def vector_rewards(plant):
+        envs = gym.make_vec("WMRTrack-v0", num_envs=3, vectorization_mode="vector_entry_point", task="circle",
+                            plant=plant)  # fmt: skip
+        envs.reset(seed=0)
+        rewards = envs.step(actions)[1]
+        envs.close()
+        return rewards
+
+    single = gym.make("WMRTrack-v0", task="circle", plant="physical")
+    single.reset(seed=0)
+    expected = np.array([single.step(a)[1] for a in actions])
+    physical = vector_rewards("physical")
+    np.testing.assert_allclose(physical, expected, rtol=1e-12)
+    assert not np.allclose(physical, vector_rewards("paper"), rtol=1e-6)
 
 
 @needs_mujoco

@@ -30,30 +30,35 @@ def test_a_second_row_for_a_cell_is_refused_by_the_database(tmp_path):
     assert read_rows(tmp_path / "s.sqlite")[0].key == row().key
 
 
+#: A lease no test outlives, and one that has run out by the time the next statement runs: the tests below depend on
+#: no timing but "a sleep lasts at least as long as asked" (a loaded machine only makes the margins wider).
+LONG, BRIEF = StoreConfig(lease_seconds=3600.0), StoreConfig(lease_seconds=0.001)
+
+
 def test_claims_exclude_other_owners_until_their_lease_expires(tmp_path):
-    config = StoreConfig(lease_seconds=0.5)
-    a = ResultStore(tmp_path / "s.sqlite", config)
-    b = ResultStore(tmp_path / "s.sqlite", config)
+    a = ResultStore(tmp_path / "s.sqlite", LONG)
+    b = ResultStore(tmp_path / "s.sqlite", LONG)
     keys = [row(seed=s).key for s in range(4)]
     assert a.claim(keys, limit=3) == keys[:3]
     assert b.claim(keys) == keys[3:]  # a's live claims are skipped
     assert b.claimed_elsewhere(keys) == set(keys[:3])
     a.put(row(seed=0))
-    time.sleep(0.6)  # a's remaining leases expire; a stored cell is never claimed again
-    assert b.claim(keys) == keys[1:]
+    ResultStore(tmp_path / "s.sqlite", BRIEF, owner=a.owner).renew(keys)  # a's leases now end in a millisecond
+    time.sleep(0.01)
+    assert b.claim(keys) == keys[1:]  # a's remaining leases expired; a stored cell is never claimed again
     b.release(keys[1:3])
     assert a.claim(keys) == keys[1:3]
 
 
 def test_a_renewed_lease_holds(tmp_path):
-    config = StoreConfig(lease_seconds=0.4)
-    a, b = ResultStore(tmp_path / "s.sqlite", config), ResultStore(tmp_path / "s.sqlite", config)
-    key = row().key
-    a.claim([key])
-    for _ in range(3):
-        time.sleep(0.2)
-        a.renew([key])
-    assert b.claim([key]) == []
+    a_brief = ResultStore(tmp_path / "s.sqlite", BRIEF)
+    a = ResultStore(tmp_path / "s.sqlite", LONG, owner=a_brief.owner)
+    b = ResultStore(tmp_path / "s.sqlite", LONG)
+    renewed, lapsed = row(seed=0).key, row(seed=1).key
+    assert a_brief.claim([renewed, lapsed]) == [renewed, lapsed]  # leases of a millisecond
+    a.renew([renewed])  # renewed for an hour; the other lapses
+    time.sleep(0.01)
+    assert b.claim([renewed, lapsed]) == [lapsed]
 
 
 def test_the_claim_of_an_exited_process_of_this_host_is_taken_over_at_once(tmp_path):

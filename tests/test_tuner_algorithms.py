@@ -73,7 +73,7 @@ def test_tuner_result_tells_cpu_seconds_from_wall_seconds():
     bounds = np.tile([-1.0, 1.0], (2, 1))
     slept = make_tuner("random", seed=0).minimize(_sleeping, bounds, 3)  # one batch of 3: 0.1 s asleep
     spun = make_tuner("random", seed=0).minimize(_spinning, bounds, 3)  # 0.1 s on a core
-    assert slept.wall_time >= 0.1 and 0 <= slept.cpu_time < 0.05
+    assert slept.wall_time >= 0.1 and 0 <= slept.cpu_time < slept.wall_time / 2  # asleep: wall, not CPU
     assert spun.cpu_time >= 0.1
 
 

@@ -1,9 +1,12 @@
 """Interchangeable tuners of batched objectives, one leaderboard, and the compare harness.
 
 >>> from tuners import make_tuner, available_tuners
->>> available_tuners()
-('cma', 'de', 'gwo', 'igwo', 'ppo', 'pso', 'random', 'sobol')
+>>> available_tuners()  # metaheuristics, reference optimisers, RL agents, TPE, NGOpt, gradient tuners
+('cma', 'de', 'difftune', 'gradient', 'gwo', 'igwo', 'ngopt', 'optuna_cmaes', 'ppo', 'pso', 'random', 'sac',
+ 'sobol', 'td3', 'tpe')
 >>> result = make_tuner("igwo", seed=0).minimize(objective, bounds, budget=600)
+
+Names are case-insensitive (``make_tuner("IGWO")``); a misspelt one is refused with the closest names.
 
 Every tuner maps ``objective(X (n, d)) -> (n,)`` costs over ``bounds (d, 2)`` within
 ``budget`` evaluations; see :class:`tuners.contract.base.Tuner`.

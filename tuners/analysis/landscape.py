@@ -7,14 +7,18 @@ an upper bound), about the square root of the double precision times the
 cost's relative noise floor. A card reports
 
 * the distinct end costs, clustered (two ends within ``cluster_rtol`` relative
-  of each other are one; with the starts that reached each);
+  of each other are one, :data:`CLUSTER_RTOL` = 0.1 % by default; with the starts that
+  reached each);
 * the share of starts that end within 1 % of the best end;
 * rollouts per descent (median and max);
 * the share of descents that end at a diverged run;
 * how many parameters of the best end sit on a bound (within ``1e-6`` of it in
   unit coordinates);
 
-and a label: "one basin, optimum on the bounds" when at least 90 % of the
+The best end is the best these starts reached, not the problem's optimum: descents from
+other starts can end lower (on the wide figure-8, one reaches 46 % below its card's best).
+
+And a label: "one basin, optimum on the bounds" when at least 90 % of the
 non-diverged starts end within 1 % of the best and at least half its parameters
 sit on a bound; "one basin" or "multimodal (N distinct ends)" otherwise.
 
@@ -33,9 +37,11 @@ import numpy as np
 from scipy.optimize import minimize
 from scipy.stats import qmc
 
-__all__ = ["LandscapeCard", "landscape_card", "descend", "cluster_costs", "WITHIN", "FD_STEP"]
+__all__ = ["LandscapeCard", "landscape_card", "descend", "cluster_costs", "WITHIN", "FD_STEP", "CLUSTER_RTOL"]
 
 WITHIN = 0.01  # "within 1 % of the best"
+#: Two end costs within this relative distance of each other are one "distinct end" of a card.
+CLUSTER_RTOL = 1e-3
 FD_STEP = 1e-7
 BOUND_TOL = 1e-6
 
@@ -105,7 +111,7 @@ def cluster_costs(costs: np.ndarray, rtol: float) -> tuple[tuple[float, int], ..
 
 
 def landscape_card(
-    name: str, evaluate: Evaluate, dim: int, *, starts: int = 32, seed: int = 0, cluster_rtol: float = 1e-3
+    name: str, evaluate: Evaluate, dim: int, *, starts: int = 32, seed: int = 0, cluster_rtol: float = CLUSTER_RTOL
 ) -> LandscapeCard:
     """The card of a problem whose evaluation on the unit box is ``evaluate`` (module docstring)."""
     import time

@@ -1,7 +1,7 @@
 """The one experiment driver: an experiment says its flags, its cells, its cell runner and its report.
 
-Every experiment (``tuners.experiments.compare``, ``study``, ``limits``, ``pareto``,
-``robust``, ``contextual``, ``bbob``) is an :class:`Experiment` and runs through
+Every experiment of :mod:`tuners.experiments` (``compare``, ``study``, ``limits``, ``pareto``,
+``robust``, ``contextual``, ``bbob``, ``transfer``) is an :class:`Experiment` and runs through
 :func:`run_experiment`, which does the rest the same way for all of them:
 
 1. the parser: the experiment's own flags, ``--out``, and the run flags

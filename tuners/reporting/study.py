@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tuners.analysis.landscape import CLUSTER_RTOL
 from tuners.analysis.study import (
     TARGET_GAPS,
     CellStats,
@@ -480,7 +481,9 @@ def card_lines(cards, describe=None) -> list[str]:
             f"| {c.rollouts_median:.0f}, {c.rollouts_max} | {c.diverged_share:.0%} | {c.on_bounds} of {c.dim} "
             f"| {c.label} |"
         )
-    lines.append("")
+    lines += ["", f"Distinct ends: the end costs clustered at {CLUSTER_RTOL:.1%} relative (two ends that close count "
+              "once). The best end cost is the best these starts reached, not the problem's optimum: a descent from "
+              "another start can end lower.", ""]  # fmt: skip
     for c in cards:
         head = f"- {c.problem}" + (f" ({describe(c.problem)})" if describe else "")
         shown = ", ".join(f"{cost:.3e} x{n}" for cost, n in c.clusters[:8])

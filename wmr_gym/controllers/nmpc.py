@@ -2,7 +2,10 @@
 
 At every control sample it solves, for each run, the optimal control problem
 
-    min  sum_{k=1..N} |p_k - p_ref,k|^2_Q + |v_k - v_ref,k|^2_Qv + sum_{k=0..N-1} |u_k|^2_R + w_N |p_N - p_ref,N|^2_Q
+    min  sum_{k=1..N-1} |p_k - p_ref,k|^2_Q + w_N |p_N - p_ref,N|^2_Q + sum_{k=1..N} |v_k - v_ref,k|^2_Qv
+         + sum_{k=0..N-1} |u_k|^2_R
+
+(the last node's pose error weighted w_N in place of 1, ``w_terminal``)
     s.t. s_{k+1} = F(s_k, u_k) (k < N),  s_0 = the measured state,  |u_k| <= the run's limits
 
 by multiple shooting: the states s_k = (X, Y, theta, V, omega, omega_L, omega_R) and inputs
