@@ -100,7 +100,7 @@ def test_the_committed_cells_of_the_study_read_back_whole():
     got = read_cells(folder, study.METHODS, valid)
     assert not got.problems, got.problems[:5]
     assert len({r.key for r in got.rows}) == len(got.rows) > 0
-    assert all(r.tuner_version < tuner_version_of(r.tuner) for r in got.stale)  # stale: an older method, no other
+    assert not got.stale, f"{len(got.stale)} stale rows (an older method version): re-run them with --resume"
     for path in files:
         assert {r.task for r in read_cells_file(path).rows} == {path.name.removesuffix(".jsonl.gz")}
 
@@ -182,3 +182,19 @@ def replace_version(row, v):
     from dataclasses import replace
 
     return replace(row, tuner_version=v)
+
+
+@pytest.mark.parametrize("seeds, message", [("99", "have seeds 0-29 at most"), ("x", "is not an integer"),
+                                             ("3-1", "empty range")])  # fmt: skip
+def test_study_seeds_are_checked_before_any_work(tmp_path, capsys, seeds, message):
+    with pytest.raises(SystemExit) as exc:
+        study.parse_args(["--preset", "full", "--seeds", seeds, "--out", str(tmp_path / "o")])
+    assert exc.value.code == 2 and message in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_study_seeds_narrow_the_grid():
+    _, preset = study.parse_args(["--preset", "full", "--methods", "random", "--tasks", "s_shape", "--seeds", "3,29"])
+    cells, _ = study.study_cells(preset)
+    assert sorted({(c.budget, c.seed) for c in cells}) == [(300, 3), (300, 29), (1000, 3), (1000, 29), (3000, 3),
+                                                           (3000, 29), (10000, 3), (30000, 3)]  # fmt: skip
