@@ -171,8 +171,18 @@ def test_a_method_version_makes_old_rows_stale_and_their_re_runs_replace_them(tm
 
 def test_rows_written_before_versions_read_as_version_1():
     row = LeaderboardRow.from_dict(
-        {"tuner": "gradient", "task": "s_shape", "seed": 0, "budget": 10, "best_cost": 1.0, "evaluations": 10,
-         "wall_time": 0.1, "best_x": [0.0], "history": [[10, 1.0]], "schema": 2}  # fmt: skip
+        {
+            "tuner": "gradient",
+            "task": "s_shape",
+            "seed": 0,
+            "budget": 10,
+            "best_cost": 1.0,
+            "evaluations": 10,
+            "wall_time": 0.1,
+            "best_x": [0.0],
+            "history": [[10, 1.0]],
+            "schema": 2,
+        }  # fmt: skip
     )
     assert row.tuner_version == 1 and not row.key.endswith("|m1")
     assert replace_version(row, 2).key.endswith("|m2")

@@ -413,7 +413,7 @@ def test_the_paper_pair_called_directly_gives_the_pointer_path_bit_for_bit():
     twin_kin = replace(kin, step=kernel(kin.step.py_func))  # the same source, another compiled function
     twin_dyn = replace(dyn, step=kernel(dyn.step.py_func))
     for n in (1, 12):
-        per_run = ("task_index", "run_steps", "duration", "pose0", "x0", "plant", "actuation", "noise")
+        per_run = ("task_index", "run_steps", "duration", "pose0", "x0", "plant", "actuation", "noise", "runaway")
         sub = replace(inputs, **{f: getattr(inputs, f)[:n] for f in per_run})
         rows = [replace(k, params=k.params[:n], state=k.state[:n]) for k in (kin, dyn, twin_kin, twin_dyn)]
         direct = run_loop(rows[0], rows[1], sub, record=True)
@@ -443,7 +443,7 @@ def test_the_caputo_tail_rows_give_the_loop_the_computed_tail_bit_for_bit():
     kin, dyn = problem.build(gains).kernels(dt=batch.dt, horizon=horizon, x=batch.x0)
     assert kin.tail_memory == (batch.dt, horizon)
     for n in (3, 12):
-        per_run = ("task_index", "run_steps", "duration", "pose0", "x0", "plant", "actuation", "noise")
+        per_run = ("task_index", "run_steps", "duration", "pose0", "x0", "plant", "actuation", "noise", "runaway")
         sub = replace(inputs, **{f: getattr(inputs, f)[:n] for f in per_run})
         rows = [replace(k, params=k.params[:n], state=k.state[:n]) for k in (kin, dyn)]
         tailed = run_loop(rows[0], rows[1], sub, record=True)

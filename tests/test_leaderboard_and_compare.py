@@ -497,3 +497,32 @@ def test_a_tuner_that_never_sees_a_finite_cost_warns():
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # a finite cost anywhere: no warning
         make_tuner("pso", seed=0).minimize(lambda x: np.where(x[:, 0] > 0.5, 1.0, np.nan), bounds, 40)
+
+
+def test_a_row_records_the_cpu_model_and_the_flags_that_move_last_bits(tmp_path):
+    from tuners.harness.provenance import NUMERIC_FLAGS, cpu_identity, provenance
+
+    info = tmp_path / "cpuinfo"
+    block = "model name\t: Test CPU 9000\nflags\t\t: fpu sse2 avx2 fma avx512f tsc\n"
+    info.write_text(f"processor\t: 0\n{block}\nprocessor\t: 1\n{block}")
+    got = cpu_identity(info)
+    assert got["cpu_model"] == "Test CPU 9000" and got["cpu_flags"] == ["sse2", "avx2", "fma", "avx512f"]
+    other = tmp_path / "other"
+    other.write_text(info.read_text().replace(" avx512f", ""))
+    assert cpu_identity(other)["cpu_flags_sha"] != got["cpu_flags_sha"]
+    assert set(cpu_identity(tmp_path / "absent")) == {"cpu_model"}  # no cpuinfo: the model from platform alone
+    machine = provenance()["machine"]
+    assert "cpu_model" in machine and set(machine.get("cpu_flags", [])) <= set(NUMERIC_FLAGS)
+
+
+def test_the_vector_env_handed_to_sb3_names_the_adapter():
+    pytest.importorskip("stable_baselines3")
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    envs = gym.make_vec("WMRTrack-v0", num_envs=2)
+    with pytest.raises(ValueError, match=r"SB3VecEnvAdapter"):
+        PPO("MlpPolicy", envs)
+    from tuners.algorithms.one_step_env import SB3VecEnvAdapter
+
+    PPO("MlpPolicy", SB3VecEnvAdapter(envs), n_steps=2, batch_size=2)  # the adapter is what it takes

@@ -127,10 +127,13 @@ def test_a_run_scores_the_same_bit_for_bit_in_any_batch(plant):
 
 
 def test_scenarios_apply_to_the_physical_plant():
-    heavy = make_problem("circle", plant={"model": "physical", "mass_factor": 2.0})
-    nominal = make_problem("circle", plant="physical")
+    """With 0.5 N m motors the box's middle gains track the physical circle (unlimited, their start-up chatters
+    at tens of m/s and the runaway rule ends it): a doubled mass then changes the cost."""
+    heavy = make_problem("circle", plant={"model": "physical", "mass_factor": 2.0, "torque_limit": 0.5})
+    nominal = make_problem("circle", plant={"model": "physical", "torque_limit": 0.5})
     x = np.array(nominal.bounds).mean(axis=1)[None]
-    assert heavy.run(heavy.build(x)).cost[0] != nominal.run(nominal.build(x)).cost[0]
+    runs = [p.run(p.build(x)) for p in (heavy, nominal)]
+    assert not any(r.diverged[0] for r in runs) and runs[0].cost[0] != runs[1].cost[0]
     robust = make_robust_objective("circle", k=3, plant="physical")
     assert {s.model for s in robust.scenario_plants} == {"physical"}
     assert np.all(np.isfinite(robust(x)))

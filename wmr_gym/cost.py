@@ -28,5 +28,7 @@ def tracking_cost(
     """Cost per run from its MSE triple (n, 3), effort (n,) and divergence (n,)."""
     w = np.asarray(sim.mse_weights)
     cost = mse @ w + sim.effort_weight * effort
+    if not diverged.any() and np.isfinite(cost).all():  # the usual batch: no entry to replace
+        return cost
     penalty = sim.worst_tracking_cost * (2.0 - np.clip(diverge_time / duration, 0.0, 1.0))
     return np.where(diverged | ~np.isfinite(cost), penalty, cost)

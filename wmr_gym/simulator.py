@@ -514,7 +514,6 @@ def loop_inputs(batch: Batch, sim: SimConfig) -> LoopInputs:
     )
 
 
-
 def _empty_result(task, sim: SimConfig, record: bool) -> SimResult:
     """The result of a batch of no runs: every array has leading dimension 0."""
     one = task if isinstance(task, Task) else None

@@ -76,7 +76,12 @@ def run_cell(spec: CellSpec, progress=None) -> LeaderboardRow:
         result = tuner.minimize(view.target, view.bounds, spec.budget, x0=x0, progress=progress)
     result = in_physical(result, view)
     return result_row(
-        result, objective, tuner=spec.tuner, task=spec.task, seed=spec.seed, options=spec.recorded_options,
+        result,
+        objective,
+        tuner=spec.tuner,
+        task=spec.task,
+        seed=spec.seed,
+        options=spec.recorded_options,
         algorithm=spec.algorithm,
     )
 

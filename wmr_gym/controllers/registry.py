@@ -189,8 +189,8 @@ class ControllerSpec:
             raise ValueError(f"{name} has non-finite entries: {where}")
         lo, hi = self._lo, self._hi  # type: ignore[attr-defined]
         inside = np.where(self._lo_open, p > lo, p >= lo) & np.where(self._hi_open, p < hi, p <= hi)  # type: ignore
-        out = np.argwhere(~inside)
-        if out.size:
+        if not inside.all():
+            out = np.argwhere(~inside)
             where = ", ".join(
                 f"[{r}, {self.param_names[c]}]={p[r, c]:.6g} not in {self.intervals[c]}" for r, c in out[:10]
             )

@@ -29,8 +29,8 @@ def check_action(action, shape: tuple[int, ...], names: tuple[str, ...]) -> tupl
     a = np.asarray(action, dtype=float)
     if a.shape != shape:
         raise ValueError(f"action must have shape {shape} ({', '.join(names)}), got {a.shape}")
-    bad = np.argwhere(~np.isfinite(a))
-    if bad.size:
+    if not np.isfinite(a).all():
+        bad = np.argwhere(~np.isfinite(a))
         where = []
         for idx in bad[:10]:
             idx = tuple(int(i) for i in idx)

@@ -44,6 +44,16 @@ def _record_sample(rec, k, controller, pose, err, x, u, was_alive) -> None:
         rec[k] = np.where(was_alive[:, None], rec[k], rec[k - 1])
 
 
+def _leaving(u, err, x, max_control: float, bound2: float, runaway) -> np.ndarray:
+    """(n,) runs that leave their bounds at this sample: an input past ``max_control``, a position error past
+    the bound, or a body speed or turn rate past the runaway rule's (NaN and inf fail the comparisons, so
+    non-finite values are caught too)."""
+    bad = ~(np.abs(u).max(axis=1) <= max_control)
+    bad |= ~(err[:, 0] ** 2 + err[:, 1] ** 2 <= bound2)
+    bad |= ~(np.abs(x[:, :2]) <= runaway).all(axis=1)
+    return bad
+
+
 def numpy_loop(controller: Controller, batch: Batch, sim: SimConfig, *, record: bool = False) -> LoopOutputs:
     """The reference loop: one vectorised pass over the runs per control sample."""
     n, t, refs, run_steps, noise = batch.n, batch.t, batch.refs, batch.run_steps, batch.noise
@@ -69,10 +79,7 @@ def numpy_loop(controller: Controller, batch: Batch, sim: SimConfig, *, record: 
                 u = controller.step(refs[k], pose, x)
             else:
                 u = controller.step(refs[k], pose + noise[k, :, :3], x + noise[k, :, 3:])
-            # NaN and inf fail the comparisons, so these also catch non-finite values
-            bad = ~(np.abs(u).max(axis=1) <= sim.max_control)
-            bad |= ~(err[:, 0] ** 2 + err[:, 1] ** 2 <= bound2)
-            bad |= ~(np.abs(x[:, :2]) <= runaway).all(axis=1)
+            bad = _leaving(u, err, x, sim.max_control, bound2, runaway)
             if bad.any():
                 bad &= alive if not ragged else alive & (k < run_steps)
                 alive &= ~bad
