@@ -227,6 +227,7 @@ def main(argv=None) -> int:
         f"  env.step {parts['env.step']:.4f} = kernel alone {parts['kernel alone']:.4f} + controller build "
         f"(LQR solve, FOPID weights) {parts['controller build']:.4f} + the rest (checks, dispatch, result) {rest:.4f}"
     )
+    print(f"  env.step / kernel alone = {parts['env.step'] / parts['kernel alone']:.2f} (the aim: 2 or less)")
     print("\nvalue and gradient (all partials, complex step) against a plain rollout, ms per call:")
     for n, plain, grad in gradient_cost(args.task, sim, gains, repeat):
         print(f"  N={n:<3} plain {plain:8.3f}  value_and_grad {grad:8.3f}  ratio {grad / plain:5.1f}x")

@@ -89,9 +89,9 @@ def lqr_gains(
     """
     q_diag = np.atleast_2d(np.asarray(q_diag, dtype=float))
     r_diag = np.atleast_2d(np.asarray(r_diag, dtype=float))
-    if np.any(~np.isfinite(q_diag)) or np.any(q_diag < 0):
+    if not (np.isfinite(q_diag).all() and (q_diag >= 0).all()):
         raise ValueError("Q weights must be finite and >= 0")
-    if np.any(~np.isfinite(r_diag)) or np.any(r_diag <= 0):
+    if not (np.isfinite(r_diag).all() and (r_diag > 0).all()):
         raise ValueError("R weights must be finite and > 0")
     if _SKIP_SOLVE.get():
         return np.zeros((q_diag.shape[0], b.shape[1], a.shape[0]))
@@ -158,13 +158,22 @@ def lqr_gain_tangents(
 _SQUARE: dict[bytes, tuple | None] = {}
 
 
+_SQUARE_SEEN: dict[tuple[int, int], tuple] = {}
+
+
 def _square_plant(a: np.ndarray, b: np.ndarray):
-    """(A, B, B^-1) as contiguous floats when B is square and well conditioned, else None; cached."""
+    """(A, B, B^-1) as contiguous floats when B is square and well conditioned, else None; cached by value, and
+    by the arrays themselves for the read-only matrices a controller passes every time (no bytes to compare)."""
+    seen = _SQUARE_SEEN.get((id(a), id(b)))
+    if seen is not None and seen[0] is a and seen[1] is b:
+        return seen[2]
     key = a.tobytes() + b.tobytes() + bytes(str(a.shape + b.shape), "ascii")
     if key not in _SQUARE:
         a_, b_ = np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(b, dtype=float)
         ok = a_.shape == b_.shape and a_.ndim == 2 and a_.shape[0] == a_.shape[1] and np.linalg.cond(b_) < 1e12
         _SQUARE[key] = (a_, b_, np.linalg.inv(b_)) if ok else None
+    if not (a.flags.writeable or b.flags.writeable) and len(_SQUARE_SEEN) < 256:  # read-only: the value cannot change
+        _SQUARE_SEEN[(id(a), id(b))] = (a, b, _SQUARE[key])
     return _SQUARE[key]
 
 

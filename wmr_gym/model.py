@@ -102,7 +102,9 @@ class InverseDynamics:
         return InverseDynamics(robot)
 
     def __init__(self, robot: RobotParams) -> None:
-        a, b = dynamics_matrices(robot)
+        a, b = (np.array(m, dtype=float) for m in dynamics_matrices(robot))
+        a.setflags(write=False)  # shared by every controller of this robot (and known to the LQR solve by identity)
+        b.setflags(write=False)
         self._a, self._b = a, b
         self.a_diag = np.diag(a).copy()
         self.b_inv_t = np.linalg.inv(b).T

@@ -10,6 +10,7 @@ from wmr_gym import libm
 from wmr_gym.controllers.base import KinematicLaw, LawKernel
 from wmr_gym.fractional import (
     FractionalMemory,
+    channel_block_size,
     channel_state_size,
     fractional_step2,
     n_modes,
@@ -54,10 +55,12 @@ class FOPIDKinematics(KinematicLaw):
 
     def kernel(self, *, dt: float, horizon: float, n_runs: int) -> LawKernel:
         """Rows [kp, ki, kd, L, channel block (shared by both loops)]; state: two channel memories."""
-        n = self.lam.shape[0]
-        head = np.column_stack([self.kp[:, 0], self.ki[:, 0], self.kd[:, 0], np.full(n, self.lookahead)])
-        params = np.concatenate([head, pack_channel(self.lam, self.mu, dt, horizon)], axis=1)
-        state = np.zeros((n, 2 * channel_state_size(n_modes(dt, horizon))))
+        n, j = self.lam.shape[0], n_modes(dt, horizon)
+        params = np.empty((n, 4 + channel_block_size(j)))
+        params[:, 0], params[:, 1], params[:, 2] = self.kp[:, 0], self.ki[:, 0], self.kd[:, 0]
+        params[:, 3] = self.lookahead
+        params[:, 4:] = pack_channel(self.lam, self.mu, dt, horizon)  # its per-mode view needs a contiguous block
+        state = np.zeros((n, 2 * channel_state_size(j)))
         return LawKernel(fopid_kinematics_step, params, state, tail_memory=(float(dt), float(horizon)))
 
     def __call__(self, err: np.ndarray, ref: np.ndarray) -> np.ndarray:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from wmr_gym.config import ControllerConfig, RobotParams
@@ -56,12 +58,11 @@ class LQRDynamics(DynamicLaw):
         State: the filter w (4), then scratch for x_ref and xdot_ref (no allocation per step).
         """
         n = self.k.shape[0]
-        alpha = -np.expm1(-dt / self.config.derivative_filter)
-        head = np.tile(
-            [self.robot.wheel_radius, self.robot.track_width, alpha, 1.0 / dt, self.config.feedforward], (n, 1)
-        )
-        inverse = np.tile(self.inverse.packed(), (n, 1))
-        params = np.concatenate([head, self.k.reshape(n, 16), inverse], axis=1)
+        head, inverse = _constant_rows(self.robot, self.config, float(dt))
+        params = np.empty((n, head.size + 16 + inverse.size))  # the rows: [head, K, inverse], K the only per-run part
+        params[:, : head.size] = head
+        params[:, head.size : head.size + 16] = self.k.reshape(n, 16)
+        params[:, head.size + 16 :] = inverse
         state = np.zeros((n, 12))
         state[:, :4] = x
         return LawKernel(lqr_dynamics_step, params, state)
@@ -87,6 +88,18 @@ class LQRDynamics(DynamicLaw):
         w += step
         u_ff = self.inverse(xdot_ref, x_ref)
         return u_ff - (self.k * (x - x_ref)[:, None, :]).sum(axis=2)  # fixed order, as the compiled loop
+
+
+@lru_cache(maxsize=64)
+def _constant_rows(robot: RobotParams, config: ControllerConfig, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The parts of :meth:`LQRDynamics.kernel`'s rows no run's weights move: [r, D, alpha, 1/dt, feedforward] and
+    the packed inverse dynamics (cached: an env step builds one controller a step)."""
+    alpha = -np.expm1(-dt / config.derivative_filter)
+    head = np.array([robot.wheel_radius, robot.track_width, alpha, 1.0 / dt, config.feedforward], dtype=float)
+    inverse = np.array(InverseDynamics.of(robot).packed(), dtype=float)
+    head.setflags(write=False)
+    inverse.setflags(write=False)
+    return head, inverse
 
 
 @kernel
