@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import random
 import sys
+import warnings
 from collections.abc import Callable
 
 import numpy as np
@@ -228,7 +229,9 @@ def check_bad_tells_are_refused(make: Factory) -> None:
     _drive(tuner, sphere)
     with pytest.raises(RuntimeError, match="done"):
         tuner.tell(x, sphere(x))
-    assert tuner.result().evaluations <= 30
+    with warnings.catch_warnings():  # a tuner that asked its whole budget in the NaN batch saw no finite cost:
+        warnings.simplefilter("ignore", RuntimeWarning)  # it says so (tested in test_leaderboard_and_compare)
+        assert tuner.result().evaluations <= 30
     state = tuner.state_dict()
     with pytest.raises(ValueError, match="cannot be loaded"):
         make(0).load_state_dict({**state, "tuner": "not-" + tuner.name})
