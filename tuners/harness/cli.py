@@ -169,7 +169,7 @@ def check_run_arguments(parser: argparse.ArgumentParser, args: argparse.Namespac
         parser.error(f"--lease must be a positive number of seconds, got {args.lease}")
     problem = out_problem(args.out)
     if problem:
-        parser.error(f"--out {args.out!r}: {problem}" if not str(args.out).strip() else f"--out {args.out}: {problem}")
+        parser.error(f"--out {args.out!r}: {problem}")
     scheduler = getattr(args, "scheduler", None)
     if scheduler is not None:
         try:
