@@ -22,7 +22,7 @@ of its cells' recorded options, so a changed definition never reuses old cells.
 
 Every problem here is of problem version 1 (:data:`wmr_gym.PROBLEM_VERSION`): defined
 before the runaway rule (:meth:`wmr_gym.config.SimConfig.runaway_bounds`), which
-changes the cost of 14 % of random points in the wide box and 1 % in BSC-FOPID's
+changes the cost of 14-16 % of random points in the wide box and 1 % in BSC-FOPID's
 (and none of 4,000 in the paper's box), so they run with it off and their committed
 cells stand. A problem that turns it on records so in its definition.
 """
