@@ -2,6 +2,7 @@
 
 import gzip
 import json
+from dataclasses import replace
 
 import pytest
 
@@ -182,16 +183,10 @@ def test_rows_written_before_versions_read_as_version_1():
             "best_x": [0.0],
             "history": [[10, 1.0]],
             "schema": 2,
-        }  # fmt: skip
+        }
     )
     assert row.tuner_version == 1 and not row.key.endswith("|m1")
-    assert replace_version(row, 2).key.endswith("|m2")
-
-
-def replace_version(row, v):
-    from dataclasses import replace
-
-    return replace(row, tuner_version=v)
+    assert replace(row, tuner_version=2).key.endswith("|m2")
 
 
 @pytest.mark.parametrize("seeds, message", [("99", "have seeds 0-29 at most"), ("x", "is not an integer"),

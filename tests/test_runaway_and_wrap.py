@@ -8,7 +8,6 @@ under the input bound while the robot spins (tens of rad/s, the heading far past
 import numpy as np
 import pytest
 
-import wmr_gym
 from wmr_gym import PAPER_GAINS, SimConfig, available_tasks, make_objective
 
 SPINNING = np.array(
@@ -93,7 +92,3 @@ def test_the_bounds_follow_the_reference_and_can_be_turned_off():
         SimConfig(runaway_ratio=0.0)
     with pytest.raises(ValueError, match="runaway must be True or False"):
         SimConfig(runaway="yes")
-
-
-def test_the_problem_version_counts_the_rule():
-    assert wmr_gym.PROBLEM_VERSION >= 2

@@ -1,5 +1,6 @@
 """The test suite says what it did not check: a run without numba names the skipped equivalence tests."""
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -22,10 +23,7 @@ def test_a_run_without_numba_names_the_skipped_backend_equivalence_tests(tmp_pat
 
 @pytest.mark.slow
 def test_the_default_backend_numpy_still_runs_the_equivalence_tests():
-    env = {"WMRTRACK_BACKEND": "numpy", "PATH": "/usr/bin:/bin"}
-    import os
-
-    env["HOME"] = os.environ.get("HOME", "/root")
+    env = {"WMRTRACK_BACKEND": "numpy", "PATH": "/usr/bin:/bin", "HOME": os.environ.get("HOME", "/root")}
     out = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-m", "not slow",
                           "tests/test_compiled.py", "-k", "agree_on_robust"],
                          cwd=ROOT, capture_output=True, text=True, timeout=600, env=env)  # fmt: skip

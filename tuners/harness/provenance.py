@@ -17,6 +17,7 @@ come from the same code: the summary warns when a table mixes fingerprints.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import platform
 import subprocess
@@ -71,8 +72,6 @@ def cpu_identity(cpuinfo: str | os.PathLike = "/proc/cpuinfo") -> dict:
     """The CPU's model, the :data:`NUMERIC_FLAGS` it has, and a digest of all its flags (Linux's ``cpuinfo``;
     the model alone, from :mod:`platform`, elsewhere). Two rows whose last bits differ may come from two
     machines: this tells them apart."""
-    import hashlib
-
     model, flags = platform.processor() or None, []
     try:
         text = Path(cpuinfo).read_text(errors="replace")
