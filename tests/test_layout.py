@@ -14,7 +14,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("wmr_gym", "tuners", "baselines")
-from tuners.experiments import EXPERIMENTS as EXPERIMENT_CLIS  # noqa: E402
+from tuners.experiments import COMMANDS as EXPERIMENT_CLIS  # noqa: E402
 
 #: room -> the rooms it may import (its own always); a room is a module-name prefix.
 ALLOWED: dict[str, tuple[str, ...]] = {

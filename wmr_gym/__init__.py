@@ -20,6 +20,7 @@ from wmr_gym.gains import DEFAULT_GAIN_BOUNDS, GAIN_NAMES, PAPER_GAINS, PAPER_HY
 from wmr_gym.objective import Objective, make_objective
 from wmr_gym.plants import PlantSpec, available_plants, plant_spec, register_plant
 from wmr_gym.problem import PROBLEM_VERSION, TuningProblem, make_problem
+from wmr_gym.problem_file import TuningJob, load_job, load_problem
 from wmr_gym.simulator import SimResult, Traces, simulate
 from wmr_gym.tasks.trajectories import Task, available_tasks, make_task, register_task
 
@@ -49,6 +50,9 @@ __all__ = [
     "register_plant",
     "TuningProblem",
     "make_problem",
+    "TuningJob",
+    "load_job",
+    "load_problem",
     "SimResult",
     "Traces",
     "simulate",

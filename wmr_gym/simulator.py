@@ -141,6 +141,11 @@ class SimResult:
     def __len__(self) -> int:
         return int(self.cost.shape[0])
 
+    @property
+    def rms_position_error(self) -> np.ndarray:
+        """RMS of the position error per run, m: sqrt(MSE e_x + MSE e_y) (inf for a diverged run)."""
+        return np.sqrt(self.mse[:, 0] + self.mse[:, 1])
+
     def take(self, index) -> SimResult:
         """The results of runs ``index`` (an int or indices; an int keeps a leading axis of 1)."""
         idx = np.atleast_1d(np.asarray(index, dtype=int))
@@ -228,13 +233,19 @@ def reference_samples(task: Task, dt: float, n_steps: int) -> np.ndarray:
     ref = per_task.get(key)
     if ref is None:
         ref = np.ascontiguousarray(task.reference(np.arange(n_steps) * dt), dtype=float)
+        bad = np.flatnonzero(~np.isfinite(ref).all(axis=1))
+        if bad.size:
+            raise ValueError(f"task {task.name!r}: its reference is not finite at t = {bad[0] * dt:g} s: {ref[bad[0]]}")
         ref.setflags(write=False)
         per_task[key] = ref
     return ref
 
 
 def sample_times(duration: float, dt: float) -> np.ndarray:
-    """Control sample times 0, dt, ..., (N - 1) dt with N = floor(duration / dt)."""
+    """Control sample times 0, dt, ..., (N - 1) dt with N = floor(duration / dt); ValueError unless the
+    duration is finite and > 0 (a task of no time would score a perfect 0)."""
+    if not (np.isfinite(duration) and duration > 0):
+        raise ValueError(f"a task's duration must be a finite number > 0, got {duration!r}")
     n = max(int(np.floor(duration / dt + 1e-9)), 1)
     return np.arange(n) * dt
 

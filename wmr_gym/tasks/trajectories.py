@@ -131,10 +131,13 @@ class ParametricTask(Task):
     """A trajectory given as a smooth curve p(t) = (x(t), y(t)) with its derivatives.
 
     theta_d = atan2(ydot, xdot) (wrapped to (-pi, pi]), v_d = |(xdot, ydot)| and
-    omega_d = (xdot yddot - ydot xddot) / v_d^2.
+    omega_d = (xdot yddot - ydot xddot) / v_d^2. Where the curve is at rest (v_d = 0, a start from rest)
+    theta_d is the direction it sets off in, atan2(yddot, xddot), and omega_d is 0.
     """
 
     def __init__(self, name: str, duration: float, curve: Callable[[np.ndarray], tuple]) -> None:
+        if not (math.isfinite(duration) and duration > 0):
+            raise ValueError(f"task {name!r}: the duration must be a finite number > 0, got {duration!r}")
         self.name = name
         self._duration = float(duration)
         self._curve = curve
@@ -147,7 +150,10 @@ class ParametricTask(Task):
         t = np.asarray(t, dtype=float)
         x, y, xd, yd, xdd, ydd = self._curve(t)
         v = np.hypot(xd, yd)
-        return np.stack([x, y, np.arctan2(yd, xd), v, (xd * ydd - yd * xdd) / v**2], axis=-1)
+        moving = v > 0
+        theta = np.where(moving, np.arctan2(yd, xd), np.arctan2(ydd, xdd))
+        omega = np.divide(xd * ydd - yd * xdd, v**2, out=np.zeros_like(v), where=moving)
+        return np.stack([x, y, theta, v, omega], axis=-1)
 
 
 # --- the built-in tasks ------------------------------------------------------------

@@ -1,0 +1,229 @@
+"""Tune your own robot: ``python -m tuners.tune FILE [--out DIR]`` (also ``wmrtrack tune``).
+
+One problem file (:mod:`wmr_gym.problem_file`) in: the robot, its motors, its path, the
+controller and the tuner. Gains that a robot's own stack reads out, with a verdict on
+whether they will hold (:mod:`tuners.analysis.verdict`) and, when no gains meet the motors'
+limits, the reason and the remedies measured on this robot. :func:`tune` is the library
+function; the command line is a thin layer over it. Bad input (a misspelt key, a path that
+cannot be read or followed, an unknown tuner) prints one line and exits 2, before any work,
+with no output file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from tuners.contract.registry import make_tuner, resolve_tuner
+from tuners.experiments.tune_verdict import Verdict, judge
+from tuners.harness.cli import HelpFormatter, out_problem
+from tuners.harness.provenance import provenance
+from wmr_gym import Objective, PlantOptions, SimResult, controller_spec, load_job
+from wmr_gym.jit import announce_compile
+from wmr_gym.objective import RobustObjective
+from wmr_gym.problem_file import TuningJob
+from wmr_gym.tasks.scenarios import ScenarioDistribution
+
+__all__ = ["TuneOutcome", "tune", "diagnose", "main"]
+
+
+@dataclass(frozen=True)
+class TuneOutcome:
+    """What :func:`tune` found: the best parameters, their recorded run, the default gains' run, the verdict."""
+
+    job: TuningJob
+    best_params: np.ndarray
+    best_run: SimResult
+    default_run: SimResult | None
+    lqr_gain: np.ndarray | None
+    history: np.ndarray
+    evaluations: int
+    wall_time: float
+    verdict: Verdict
+    diagnosis: tuple[str, ...]
+    revision: str | None
+
+
+def _objective(job: TuningJob):
+    """The job's objective: the nominal robot's cost (with the motors' constraint), or the robust cost over
+    ``job.robust_scenarios`` robots within the verdict's ranges."""
+    if not job.robust_scenarios:
+        return Objective(job.problem, seed=job.seed, constraints=job.constraints)
+    p, v = job.problem.plant, job.verdict
+    scenarios = ScenarioDistribution(
+        mass_factor=(1 - v.mass, 1 + v.mass),
+        inertia_factor=(1 - v.inertia, 1 + v.inertia),
+        friction_factor=(1 - v.friction, 1 + v.friction),
+        torque_limit=None if p.torque_limit is None else (p.torque_limit, p.torque_limit),
+        pose_noise_sd=(p.pose_noise_sd, p.pose_noise_sd),
+        velocity_noise_sd=(p.velocity_noise_sd, p.velocity_noise_sd),
+        disturbance_torque=(p.disturbance_torque, p.disturbance_torque),
+    )
+    base = replace(job.problem, plant=PlantOptions(model=p.model, model_params=p.model_params))
+    return RobustObjective(base, scenarios, job.robust_scenarios, risk=job.risk, seed=job.seed)
+
+
+def _lqr_gain(job: TuningJob, params: np.ndarray) -> np.ndarray | None:
+    ctrl = job.problem.build(params[None, :])
+    k = getattr(getattr(ctrl, "dynamic", None), "k", None)
+    return None if k is None else np.asarray(k[0])
+
+
+def _peak_time(run: SimResult) -> float:
+    tau = np.abs(run.traces.torques[0]).max(axis=1)
+    return float(run.traces.t[int(np.argmax(tau))])
+
+
+def diagnose(job: TuningJob, params: np.ndarray, run: SimResult) -> tuple[str, ...]:
+    """Why the best gains break the motors' limit, and what works instead, measured on this robot (empty when
+    they meet it). Only a constrained job can break it: saturating motors never exceed their limit."""
+    limit = job.max_torque
+    if limit is None or job.constraints is None or run.peak_torque[0] <= limit:
+        return ()
+    lines = [
+        f"no gains the tuner tried keep the commanded torque within the motors' {limit:g} N m: the best asks "
+        f"{run.peak_torque[0]:.3g} N m at t = {_peak_time(run):.2f} s"
+    ]
+    demand = getattr(job.problem.task, "motor_demand", None)
+    if demand is not None:
+        need, at = demand(job.problem.robot, getattr(job.problem.plant.model_params, "wheel_inertia", 0.0))
+        lines.append(f"the path itself asks {need:.3g} N m at t = {at:.2f} s (its accelerations, with no error)")
+    else:
+        lines.append("the reference starts at speed from rest, so the feed-forward asks a start-up jump at t = 0")
+    saturated = replace(job.problem, plant=replace(job.problem.plant, torque_limit=limit))
+    sat = saturated.evaluate(params[None, :], seeds=[job.seed] if saturated.plant.noisy else None)
+    lines.append(
+        f"remedy, measured: motors.handling: saturate (motors that clip at {limit:g} N m) gives these gains an RMS "
+        f"error of {100 * sat.rms_position_error[0]:.2f} cm{' but diverges' if sat.diverged[0] else ''}"
+    )
+    bsc = controller_spec("bsc_fopid")
+    alt = replace(job.problem, controller=bsc, bounds=None)
+    alt_run = alt.evaluate(np.asarray(bsc.default)[None, :], seeds=[job.seed] if alt.plant.noisy else None)
+    lines.append(
+        f"remedy, measured: controller: bsc_fopid at its default gains asks {alt_run.peak_torque[0]:.3g} N m "
+        f"(RMS error {100 * alt_run.rms_position_error[0]:.2f} cm)"
+    )
+    return tuple(lines)
+
+
+def _progress_bar(total: int, enabled: bool):
+    if not enabled:
+        return None, lambda n: None
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=total, desc="tuning", unit="ep", file=sys.stderr, dynamic_ncols=True)
+    return bar, bar.update
+
+
+def _warm_up(job: TuningJob, stream) -> None:
+    """Compile the kernels of this controller and plant before the progress bar starts, saying so."""
+    if announce_compile(stream):
+        t0 = time.perf_counter()
+        Objective(job.problem, seed=job.seed)(np.asarray(job.problem.controller.default, dtype=float)[None, :])
+        print(f"compiled in {time.perf_counter() - t0:.0f} s", file=stream, flush=True)
+
+
+def tune(job: TuningJob, *, progress: bool = True, tuner_options: dict | None = None, stream=None) -> TuneOutcome:
+    """Run the job's tuner within its budget, then judge the best gains (module docstring)."""
+    stream = stream or sys.stderr
+    _warm_up(job, stream)
+    objective = _objective(job)
+    tuner = make_tuner(job.tuner, seed=job.seed, **(tuner_options or {}))
+    bar, tick = _progress_bar(job.budget, progress)
+    t0 = time.perf_counter()
+    try:
+        result = tuner.minimize(objective, objective.bounds, job.budget, progress=tick)
+    finally:
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - t0
+    best = np.asarray(result.best_x, dtype=float)
+    seeds = [job.seed] if job.problem.plant.noisy else None
+    best_run = job.problem.evaluate(best[None, :], seeds=seeds, record=True)
+    default = np.asarray(job.problem.controller.default, dtype=float)
+    default_run = job.problem.evaluate(default[None, :], seeds=seeds, record=True)
+    return TuneOutcome(
+        job=job,
+        best_params=best,
+        best_run=best_run,
+        default_run=default_run,
+        lqr_gain=_lqr_gain(job, best),
+        history=np.asarray(result.history, dtype=float),
+        evaluations=int(result.evaluations),
+        wall_time=wall,
+        verdict=judge(job, best),
+        diagnosis=diagnose(job, best, best_run),
+        revision=provenance()["git_revision"] or provenance()["packages"]["wmrtrack"],
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m tuners.tune", description=__doc__.split("\n\n")[0], formatter_class=HelpFormatter
+    )
+    p.add_argument("file", help="the problem file (YAML): robot, motors, path, controller, tuner")
+    p.add_argument("--out", default="runs/tune", help="folder for gains.yaml, the ROS 2 file and report.md")
+    p.add_argument("--tuner", default=None, help="override the file's tuner")
+    p.add_argument("--budget", type=int, default=None, help="override the file's budget (episodes)")
+    p.add_argument("--seed", type=int, default=None, help="override the file's seed")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def _job_of(parser: argparse.ArgumentParser, args: argparse.Namespace) -> TuningJob:
+    try:
+        job = load_job(args.file)
+    except ValueError as exc:
+        parser.exit(2, f"error: {exc}\n")
+    changes = {k: getattr(args, k) for k in ("tuner", "budget", "seed") if getattr(args, k) is not None}
+    if changes.get("budget", 1) < 1 or changes.get("seed", 0) < 0:
+        parser.exit(2, "error: --budget must be >= 1 and --seed >= 0\n")
+    job = replace(job, **changes)
+    try:
+        job = replace(job, tuner=resolve_tuner(job.tuner))
+        make_tuner(job.tuner, seed=job.seed)  # a tuner whose extra is missing says so here, before any work
+    except (ValueError, ImportError) as exc:
+        parser.exit(2, f"error: {args.file}: tuner: {exc}\n")
+    problem = out_problem(args.out)
+    if problem:
+        parser.exit(2, f"error: --out {args.out!r}: {problem}\n")
+    return job
+
+
+def main(argv=None) -> int:
+    from tuners.reporting.tune import write_outputs
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    job = _job_of(parser, args)
+    spec = job.problem.controller
+    robots = f", {job.robust_scenarios} robots per evaluation" if job.robust_scenarios else ""
+    print(
+        f"tuning {spec.name} ({spec.dim} parameters) on the {job.problem.plant.model} plant, a path of "
+        f"{job.problem.task.duration:.1f} s, with {job.tuner} for {job.budget} evaluations{robots}",
+        flush=True,
+    )
+    outcome = tune(job, progress=not args.no_progress)
+    s = outcome.best_run
+    episodes = outcome.evaluations * max(job.robust_scenarios, 1)
+    print(
+        f"tuned in {outcome.wall_time:.1f} s ({outcome.evaluations} evaluations, {episodes} episodes): cost "
+        f"{s.cost[0]:.6g}, RMS position error {100 * s.rms_position_error[0]:.2f} cm, peak torque "
+        f"{s.peak_torque[0]:.3g} N m on the nominal robot"
+    )
+    print("gains: " + ", ".join(f"{n}={v:.6g}" for n, v in zip(spec.param_names, outcome.best_params, strict=True)))
+    for line in outcome.diagnosis:
+        print(f"feasibility: {line}")
+    for line in outcome.verdict.lines():
+        print(line)
+    files = write_outputs(outcome, args.out)
+    print(f"wrote {', '.join(f.name for f in files)} to {args.out}/")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

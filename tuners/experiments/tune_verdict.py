@@ -1,0 +1,155 @@
+"""Will tuned gains hold on the robot? The checks after ``wmrtrack tune`` (docs/tune-your-robot.md).
+
+A tuned cost says how well the gains track the one simulated robot they were tuned on.
+A robot's owner needs to know more before putting them on hardware, so the gains are
+scored three ways, each a :class:`Check`:
+
+* ``nominal``: the problem file's own robot, plant and path;
+* ``mujoco``: the same robot as a MuJoCo model (wheels on a floor with friction), when the
+  ``mujoco`` extra is installed and the problem is not MuJoCo's already;
+* ``perturbed``: N robots whose mass, body inertia and friction are drawn uniformly within the
+  file's +- fractions (the controller still designs with the nominal values), from the job's seed.
+
+A run passes when it does not diverge, stays within the motors' torque (its commanded peak, when the
+plant does not saturate), holds a motor at its limit for at most ``verdict.max_saturation`` of the time
+(a loop that chatters between the limits tracks in simulation and wears out a gearbox), and tracks within
+``verdict.max_rms_error`` of RMS position error.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from wmr_gym import PlantOptions, SimResult, TuningProblem
+from wmr_gym.problem_file import TuningJob
+
+__all__ = ["Check", "Verdict", "judge", "perturbed_plants", "saturation"]
+
+
+@dataclass(frozen=True)
+class Check:
+    """One check: its name, its runs, how many passed, the worst RMS error (m) and peak torque (N m)."""
+
+    name: str
+    runs: int
+    passed: int
+    diverged: int
+    worst_rms: float
+    worst_peak_torque: float
+    worst_saturation: float = 0.0
+    note: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.passed == self.runs
+
+    def line(self) -> str:
+        status = "PASS" if self.ok else "FAIL"
+        rms = "diverged" if not np.isfinite(self.worst_rms) else f"RMS error {100 * self.worst_rms:.2f} cm"
+        worst = "" if self.runs == 1 else "worst "
+        head = f"{self.name:<10} {status}  {self.passed}/{self.runs} pass; {worst}{rms}"
+        tail = f", {worst}peak torque {self.worst_peak_torque:.3g} N m"
+        extra = f", {self.diverged} diverged" if self.diverged and self.runs > 1 else ""
+        if self.worst_saturation > 0:
+            extra += f", {worst}at the torque limit {self.worst_saturation:.0%} of the time"
+        return head + tail + extra + (f" ({self.note})" if self.note else "")
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The checks and the conclusion."""
+
+    checks: tuple[Check, ...]
+
+    @property
+    def ok(self) -> bool:
+        return all(c.ok for c in self.checks)
+
+    def lines(self) -> list[str]:
+        out = [c.line() for c in self.checks]
+        failed = [c.name for c in self.checks if not c.ok]
+        if failed:
+            out.append(f"verdict    NOT READY: {', '.join(failed)} failed; see report.md for the remedies")
+        else:
+            out.append("verdict    READY for a first trial on the robot (start slow, with a hand on the stop)")
+        return out
+
+
+def saturation(result: SimResult, torque_limit: float | None) -> np.ndarray:
+    """Per run, the fraction of control samples at which a wheel's torque is at the limit (within 1 %); needs
+    traces. 0 without a limit."""
+    if torque_limit is None:
+        return np.zeros(len(result))
+    at_limit = np.abs(result.traces.torques).max(axis=2) >= 0.99 * torque_limit
+    return at_limit.mean(axis=1)
+
+
+def _check(name: str, result: SimResult, job: TuningJob, note: str = "") -> Check:
+    v, limit = job.verdict, job.max_torque
+    rms, sat = result.rms_position_error, saturation(result, limit)
+    ok = ~result.diverged & (rms <= v.max_rms_error) & (sat <= v.max_saturation)
+    if limit is not None:
+        ok &= result.peak_torque <= limit * (1 + 1e-9)
+    return Check(
+        name=name,
+        runs=len(result),
+        passed=int(ok.sum()),
+        diverged=int(result.diverged.sum()),
+        worst_rms=float(rms.max()),
+        worst_peak_torque=float(result.peak_torque.max()),
+        worst_saturation=float(sat.max()),
+        note=note,
+    )
+
+
+def _seeds(problem: TuningProblem, n: int, seed: int):
+    return [seed] * n if problem.plant.noisy else None
+
+
+def perturbed_plants(job: TuningJob, rng: np.random.Generator) -> list[PlantOptions]:
+    """The verdict's perturbed robots: the job's plant with mass, inertia and friction factors drawn uniformly."""
+    v, plant = job.verdict, job.problem.plant
+    n = v.perturbed
+    factors = rng.uniform(-1.0, 1.0, (n, 3)) * np.array([v.mass, v.inertia, v.friction]) + 1.0
+    return [
+        replace(plant, mass_factor=float(m), inertia_factor=float(i), friction_factor=float(f)) for m, i, f in factors
+    ]
+
+
+def judge(job: TuningJob, params: np.ndarray, *, mujoco: bool | None = None) -> Verdict:
+    """The checks of parameter vector ``params`` (k,) on ``job`` (module docstring). ``mujoco``: run the MuJoCo
+    check (None: when installed, asked for, and the problem's plant is not MuJoCo already)."""
+    problem = job.problem
+    x = np.asarray(params, dtype=float)[None, :]
+    checks = [_check("nominal", problem.evaluate(x, seeds=_seeds(problem, 1, job.seed), record=True), job)]
+    if mujoco is None:
+        mujoco = job.verdict.mujoco and problem.plant.model != "mujoco" and _have_mujoco()
+    if mujoco:
+        plant = replace(problem.plant, model="mujoco", model_params={"wheel_inertia": _wheel_inertia(problem)})
+        result = problem.run(problem.build(x), plant=plant, seeds=_seeds(problem, 1, job.seed), record=True)
+        checks.append(_check("mujoco", result, job))
+    n = job.verdict.perturbed
+    if n:
+        rng = np.random.default_rng([job.seed, 1])  # the verdict's own stream, apart from the tuner's
+        plants = perturbed_plants(job, rng)
+        batch = problem.build(np.repeat(x, n, axis=0))
+        result = problem.run(batch, plant=plants, seeds=_seeds(problem, n, job.seed), record=True)
+        v = job.verdict
+        note = f"mass +-{v.mass:.0%}, inertia +-{v.inertia:.0%}, friction +-{v.friction:.0%}"
+        checks.append(_check("perturbed", result, job, note))
+    return Verdict(tuple(checks))
+
+
+def _wheel_inertia(problem: TuningProblem) -> float:
+    params = problem.plant.model_params
+    return float(getattr(params, "wheel_inertia", 2.5e-4))
+
+
+def _have_mujoco() -> bool:
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        return False
+    return True

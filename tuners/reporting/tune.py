@@ -1,0 +1,164 @@
+"""The files ``wmrtrack tune`` writes: the gains for the robot's own stack, and a report to read.
+
+* ``gains.yaml``: format ``wmrtrack-gains/1``. Top-level ``controller`` and ``parameters`` (name to value,
+  in the controller spec's order), the LQR gain matrix ``lqr_gain`` (4 x 4, u = u_ff - K (x - x_ref) on
+  [V, omega, omega_L, omega_R]) when the controller has one, the motors' limits, the robot, the path file
+  and its SHA-256, the code's revision, and the tuned run's cost, RMS error and peaks.
+* ``<node>.ros2.yaml``: the same parameters as a ROS 2 parameter file (``<node>: ros__parameters: ...``),
+  which ``ros2 run ... --ros-args --params-file`` reads.
+* ``report.md`` with ``tracking.png`` (path against reference), ``errors.png`` and ``torques.png``
+  (against the limit), ``convergence.png`` and ``convergence.csv`` (best cost per evaluation).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from tuners.reporting.plotting import new_axes, save
+
+__all__ = ["GAINS_FORMAT", "gains_document", "ros2_document", "write_outputs"]
+
+#: The gains file's format and version.
+GAINS_FORMAT = "wmrtrack-gains/1"
+
+
+def _floats(a) -> list:
+    return np.asarray(a, dtype=float).round(12).tolist()
+
+
+def _run_summary(result, index: int = 0) -> dict:
+    return {
+        "cost": float(result.cost[index]),
+        "rms_position_error_m": float(result.rms_position_error[index]),
+        "peak_torque_Nm": float(result.peak_torque[index]),
+        "peak_force_N": float(result.peak_force[index]),
+        "peak_speed_mps": float(result.peak_speed[index]),
+        "diverged": bool(result.diverged[index]),
+    }
+
+
+def gains_document(outcome) -> dict:
+    """The content of ``gains.yaml`` (module docstring) of a :class:`tuners.experiments.tune.TuneOutcome`."""
+    job, spec = outcome.job, outcome.job.problem.controller
+    settings = job.settings
+    doc = {
+        "format": GAINS_FORMAT,
+        "controller": spec.name,
+        "parameters": {n: float(v) for n, v in zip(spec.param_names, outcome.best_params, strict=True)},
+    }
+    if outcome.lqr_gain is not None:
+        doc["lqr_gain"] = {"state": ["V", "omega", "omega_L", "omega_R"], "K": _floats(outcome.lqr_gain)}
+    doc["limits"] = {k: v for k, v in settings["motors"].items() if v is not None}
+    doc["robot"] = settings["robot"]
+    doc["plant"] = settings["plant"]
+    doc["dt"] = settings["dt"]
+    doc["path"] = {
+        "file": None if job.path_file is None else job.path_file.name,
+        "sha256": job.path_sha256,
+        "duration_s": float(job.problem.task.duration),
+    }
+    doc["tuner"] = {"name": job.tuner, "budget": job.budget, "seed": job.seed, "evaluations": outcome.evaluations}
+    doc["revision"] = outcome.revision
+    doc["result"] = _run_summary(outcome.best_run)
+    doc["verdict"] = {"ready": outcome.verdict.ok, "checks": outcome.verdict.lines()}
+    return doc
+
+
+def ros2_document(outcome) -> dict:
+    """A ROS 2 parameter file: the gains under ``<node>: ros__parameters:`` (flat names, as ROS 2 wants)."""
+    doc = gains_document(outcome)
+    params: dict = {"controller": doc["controller"]}
+    params.update({f"gains.{k}": v for k, v in doc["parameters"].items()})
+    if "lqr_gain" in doc:
+        params["lqr_gain"] = [x for row in doc["lqr_gain"]["K"] for x in row]  # row-major, 16 doubles
+    params.update({f"limits.{k}": v for k, v in doc["limits"].items() if k != "handling"})
+    params["control_period"] = doc["dt"]
+    return {outcome.job.node: {"ros__parameters": params}}
+
+
+def _dump(doc: dict, path: Path) -> Path:
+    path.write_text(yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=100))
+    return path
+
+
+def _figures(outcome, out: Path) -> list[Path]:
+    tr, ref_run = outcome.best_run.traces, outcome.default_run
+    t = tr.t
+    files = []
+    fig, ax = new_axes(figsize=(6, 6))
+    ref = tr.reference if tr.reference.ndim == 2 else tr.reference[0]
+    ax.plot(ref[:, 0], ref[:, 1], "k--", lw=1.2, label="reference")
+    ax.plot(tr.pose[0, :, 0], tr.pose[0, :, 1], lw=1.5, label="tuned gains")
+    if ref_run is not None and ref_run.traces is not None:
+        ax.plot(ref_run.traces.pose[0, :, 0], ref_run.traces.pose[0, :, 1], lw=1.0, alpha=0.7, label="default gains")
+    ax.set_aspect("equal", adjustable="datalim")
+    files.append(save(fig, ax, out / "tracking.png", xlabel="x (m)", ylabel="y (m)", title="Tracked path"))
+    fig, ax = new_axes()
+    err = tr.errors[0]
+    ax.plot(t, 100 * np.hypot(err[:, 0], err[:, 1]), label="position error (cm)")
+    ax.plot(t, np.degrees(err[:, 2]), label="heading error (deg)")
+    files.append(save(fig, ax, out / "errors.png", xlabel="t (s)", ylabel="error", title="Tracking errors"))
+    fig, ax = new_axes()
+    ax.plot(t, tr.torques[0, :, 0], label="tau_L")
+    ax.plot(t, tr.torques[0, :, 1], label="tau_R")
+    if outcome.job.max_torque is not None:
+        for sign in (1, -1):
+            ax.axhline(sign * outcome.job.max_torque, color="r", ls=":", lw=1)
+    files.append(save(fig, ax, out / "torques.png", xlabel="t (s)", ylabel="N m", title="Wheel torques vs limit"))
+    hist = outcome.history
+    fig, ax = new_axes()
+    ax.semilogy(hist[:, 0], hist[:, 1])
+    files.append(save(fig, ax, out / "convergence.png", xlabel="episodes", ylabel="best cost", title="Convergence"))
+    return files
+
+
+def _report_markdown(outcome) -> str:
+    doc = gains_document(outcome)
+    job = outcome.job
+    lines = [
+        f"# Tuning report: {job.problem.controller.name} on {doc['path']['file'] or job.problem.task.name}",
+        "",
+        f"Tuner `{job.tuner}`, {outcome.evaluations} evaluations (budget {job.budget}"
+        f"{f', {job.robust_scenarios} robots each' if job.robust_scenarios else ''}), seed {job.seed}, "
+        f"{outcome.wall_time:.1f} s. Plant `{doc['plant']}`, motors {doc['limits'] or 'unlimited'}.",
+        "",
+        "| gains | cost | RMS position error (cm) | peak torque (N m) | diverged |",
+        "|---|---:|---:|---:|---|",
+    ]
+    for label, run in (("tuned", outcome.best_run), ("default", outcome.default_run)):
+        if run is None:
+            continue
+        s = _run_summary(run)
+        lines.append(
+            f"| {label} | {s['cost']:.4g} | {100 * s['rms_position_error_m']:.3g} | {s['peak_torque_Nm']:.3g} | "
+            f"{'yes' if s['diverged'] else 'no'} |"
+        )
+    lines += ["", "## Verdict", "", "```", *outcome.verdict.lines(), "```", ""]
+    if outcome.diagnosis:
+        lines += ["## Feasibility", "", *[f"- {d}" for d in outcome.diagnosis], ""]
+    lines += ["## Parameters", "", "| name | value |", "|---|---:|"]
+    lines += [f"| {k} | {v:.6g} |" for k, v in doc["parameters"].items()]
+    lines += ["", "## Figures", ""]
+    for name in ("tracking", "errors", "torques", "convergence"):
+        lines.append(f"![{name}]({name}.png)")
+    return "\n".join(lines) + "\n"
+
+
+def write_outputs(outcome, out: str | Path) -> list[Path]:
+    """Write every file of the module docstring into ``out`` (created); the paths written."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    files = [_dump(gains_document(outcome), out / "gains.yaml")]
+    files.append(_dump(ros2_document(outcome), out / f"{outcome.job.node}.ros2.yaml"))
+    hist = outcome.history
+    csv = out / "convergence.csv"
+    csv.write_text("episodes,best_cost\n" + "".join(f"{int(e)},{c!r}\n" for e, c in hist))
+    files.append(csv)
+    files += _figures(outcome, out)
+    report = out / "report.md"
+    report.write_text(_report_markdown(outcome))
+    files.append(report)
+    return files

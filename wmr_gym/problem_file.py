@@ -1,0 +1,359 @@
+"""The problem file: one YAML file describes one robot's tuning job (docs/tune-your-robot.md).
+
+>>> from wmr_gym import load_problem, load_job
+>>> problem = load_problem("examples/robot.yaml")   # the TuningProblem that ``wmrtrack tune`` tunes
+>>> job = load_job("examples/robot.yaml")           # the same, with the tuner, budget, limits and checks
+
+The schema (:class:`ProblemFile`, version :data:`SCHEMA_VERSION`) is validated by pydantic;
+units are SI (kg, m, s, N m, rad/s). Every error is a :class:`ValueError` with a one-line
+message that names the key (``robot.mass: must be > 0``) or the CSV line, and a misspelt
+key gets the closest valid one. The command line turns the same message into exit 2.
+
+The robot's keys map onto the simulator as follows (the paper's eq. 22 has one inertia I for
+the body's yaw and for each wheel; the file keeps the two apart):
+
+* ``mass``, ``body_inertia``, ``wheel_radius``, ``track``, ``friction`` are the controller's
+  model (:class:`~wmr_gym.config.RobotParams`: ``body_inertia`` is its ``inertia``) and the
+  simulated robot's;
+* ``wheel_inertia`` is the physical and MuJoCo plants' wheel spin inertia
+  (:class:`~wmr_gym.plants.PhysicalParams`); eq. 22, the paper's plant, has no separate one.
+
+``motors.max_torque`` is each wheel motor's limit. ``motors.handling: saturate`` (the default)
+simulates motors that saturate there, as real ones do; ``constrain`` simulates unlimited motors
+and asks the tuner for gains that never command more (Deb's feasibility rules,
+:mod:`wmr_gym.constraints`). A path whose own accelerations ask more torque than the motors
+give, whatever the gains, is refused before any tuning (:meth:`PathTask.motor_demand`).
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from wmr_gym.config import PlantOptions, RobotParams, SimConfig
+from wmr_gym.controllers.registry import available_controllers, controller_spec
+from wmr_gym.plants.registry import available_plants, plant_spec
+from wmr_gym.problem import TuningProblem, make_problem
+from wmr_gym.tasks.paths import DEFAULT_ACCEL, PathTask, read_path_csv
+from wmr_gym.tasks.trajectories import Task, available_tasks, make_task
+
+__all__ = ["SCHEMA_VERSION", "ProblemFile", "TuningJob", "VerdictSettings", "load_job", "load_problem", "parse_job"]
+
+#: The version of the problem file's schema; a file may state it as ``version: 1``.
+SCHEMA_VERSION = 1
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class RobotSection(_Strict):
+    """The robot: its mass and inertias, its wheels."""
+
+    mass: float = Field(gt=0, allow_inf_nan=False, description="kg")
+    body_inertia: float = Field(gt=0, allow_inf_nan=False, description="kg m^2 about the vertical axis")
+    wheel_radius: float = Field(gt=0, allow_inf_nan=False, description="m")
+    track: float = Field(gt=0, allow_inf_nan=False, description="m between the wheels")
+    wheel_inertia: float = Field(2.5e-4, ge=0, allow_inf_nan=False, description="kg m^2 per wheel with its motor")
+    friction: float = Field(0.05, ge=0, allow_inf_nan=False, description="viscous wheel friction, N m s/rad")
+
+
+class MotorsSection(_Strict):
+    """Each wheel motor's limits."""
+
+    max_torque: float | None = Field(None, gt=0, allow_inf_nan=False, description="N m per wheel")
+    max_speed: float | None = Field(None, gt=0, allow_inf_nan=False, description="rad/s per wheel")
+    handling: Literal["saturate", "constrain"] = "saturate"
+
+
+class PathSection(_Strict):
+    """The path: a CSV file, waypoints or a built-in task's name (exactly one)."""
+
+    csv: str | None = None
+    waypoints: list[list[float]] | None = None
+    task: str | None = None
+    speed: float | None = Field(None, gt=0, allow_inf_nan=False, description="m/s along the path")
+    accel: float = Field(DEFAULT_ACCEL, gt=0, allow_inf_nan=False, description="m/s^2 at start and stop")
+    smoothing: float = Field(0.0, ge=0, allow_inf_nan=False, description="m: 0 passes through every point")
+    start: list[float] | None = Field(None, description="[x, y, theta] of the robot at t = 0; default the path's")
+
+    @model_validator(mode="after")
+    def _one_source(self):
+        given = [k for k in ("csv", "waypoints", "task") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError(f"give exactly one of csv, waypoints or task, got {given or 'none'}")
+        if self.start is not None and len(self.start) != 3:
+            raise ValueError("start must be [x, y, theta]")
+        return self
+
+
+class NoiseSection(_Strict):
+    """Sensor noise and a constant disturbance, as the robot's sensors and floor give them."""
+
+    pose_sd: float = Field(0.0, ge=0, allow_inf_nan=False, description="m and rad, per control sample")
+    velocity_sd: float = Field(0.0, ge=0, allow_inf_nan=False, description="m/s and rad/s, per sample")
+    disturbance_torque: float = Field(0.0, allow_inf_nan=False, description="N m on both wheels")
+
+
+class VerdictSection(_Strict):
+    """When gains hold: the checks after tuning (:class:`VerdictSettings`)."""
+
+    max_rms_error: float = Field(0.05, gt=0, allow_inf_nan=False, description="m of RMS position error")
+    max_saturation: float = Field(0.05, ge=0, le=1, description="fraction of the time a motor may sit at its limit")
+    perturbed: int = Field(20, ge=0, le=1000, description="perturbed robots to check")
+    mass: float = Field(0.2, ge=0, lt=1, description="+- fraction of the mass")
+    inertia: float = Field(0.3, ge=0, lt=1, description="+- fraction of the body inertia")
+    friction: float = Field(0.5, ge=0, lt=1, description="+- fraction of the friction")
+    mujoco: bool = True
+
+
+class RobustSection(_Strict):
+    """Tune on several robots at once: each evaluation runs the gains on ``scenarios`` robots drawn (once, from
+    the seed) within the verdict's ranges of mass, inertia and friction, and scores their mean (or CVaR)."""
+
+    scenarios: int = Field(16, ge=0, le=256, description="robots per evaluation; 0: the nominal robot only")
+    risk: Literal["mean", "cvar"] = "mean"
+
+
+class CostSection(_Strict):
+    """The tuned cost: the paper's MSE of the errors plus ``effort_weight`` times the mean squared input
+    (:class:`~wmr_gym.config.SimConfig`). The small default makes a loop that chatters between the torque limits
+    (which tracks in simulation, its motors pinned at the limit) cost several times a smooth one, and moves a
+    smooth loop's cost by about 10 %."""
+
+    effort_weight: float = Field(1e-5, ge=0, allow_inf_nan=False)
+
+
+class ProblemFile(_Strict):
+    """One tuning job (module docstring). Keys and units are those of the documented example."""
+
+    version: Literal[1] = SCHEMA_VERSION
+    robot: RobotSection
+    motors: MotorsSection = MotorsSection()
+    path: PathSection
+    plant: str = "physical"
+    controller: str = "lqr_fopid"
+    tuner: str = "cma"
+    budget: int = Field(300, ge=1)
+    seed: int = Field(0, ge=0)
+    dt: float = Field(0.02, gt=0, le=0.5, allow_inf_nan=False, description="control period, s")
+    noise: NoiseSection = NoiseSection()
+    verdict: VerdictSection = VerdictSection()
+    robust: RobustSection = RobustSection()
+    cost: CostSection = CostSection()
+    node: str = Field("wmr_tracker", pattern=r"^[A-Za-z][A-Za-z0-9_]*$", description="the ROS 2 node's name")
+
+    @field_validator("plant")
+    @classmethod
+    def _plant(cls, v: str) -> str:
+        return _known(v, available_plants(), "plant")
+
+    @field_validator("controller")
+    @classmethod
+    def _controller(cls, v: str) -> str:
+        return _known(v, available_controllers(), "controller")
+
+
+def _known(value: str, names, what: str) -> str:
+    if value not in names:
+        close = difflib.get_close_matches(value, names, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise ValueError(f"unknown {what} {value!r}{hint} valid: {', '.join(names)}")
+    return value
+
+
+@dataclass(frozen=True)
+class VerdictSettings:
+    """The checks that say whether tuned gains will hold on the robot: the nominal problem, MuJoCo (when
+    installed and ``mujoco``), and ``perturbed`` robots with mass, body inertia and friction drawn uniformly
+    within +- the given fractions; each passes when it does not diverge, stays within the motors' torque, sits
+    at the torque limit at most ``max_saturation`` of the time and tracks within ``max_rms_error`` m (RMS of the
+    position error)."""
+
+    max_rms_error: float = 0.05
+    max_saturation: float = 0.05
+    perturbed: int = 20
+    mass: float = 0.2
+    inertia: float = 0.3
+    friction: float = 0.5
+    mujoco: bool = True
+
+
+@dataclass(frozen=True)
+class TuningJob:
+    """What a problem file asks: the problem, the constraint, the tuner and its budget, the checks.
+
+    ``constraints`` is ``{"peak_torque": max_torque}`` under ``motors.handling: constrain``, else None;
+    ``max_torque`` is the motors' limit (None: unlimited); ``robust_scenarios`` and ``risk`` the robust tuning
+    (:class:`RobustSection`: 0 scenarios tune on the nominal robot); ``path_sha256`` the hash of the path file (None
+    without one); ``source`` the problem file; ``settings`` the validated file as a dict (for the gains file).
+    """
+
+    problem: TuningProblem
+    constraints: dict | None
+    tuner: str
+    budget: int
+    seed: int
+    max_torque: float | None
+    verdict: VerdictSettings
+    robust_scenarios: int
+    risk: str
+    node: str
+    source: Path | None
+    path_file: Path | None
+    path_sha256: str | None
+    settings: dict
+
+
+def _first_error(exc: ValidationError, where: str) -> str:
+    errors = exc.errors()
+    # a misspelt key shows as an unknown key and a missing one: name the unknown one, with its suggestion
+    err = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
+    loc = ".".join(str(p) for p in err["loc"])
+    if err["type"] == "extra_forbidden":
+        parent, key = err["loc"][:-1], str(err["loc"][-1])
+        model: type[BaseModel] = ProblemFile
+        for part in parent:
+            model = model.model_fields[str(part)].annotation  # type: ignore[assignment]
+        close = difflib.get_close_matches(key, list(model.model_fields), n=1, cutoff=0.5)
+        hint = f"; did you mean {'.'.join([*map(str, parent), close[0]])!r}?" if close else ""
+        return f"{where}: unknown key {loc!r}{hint}"
+    if err["type"] == "missing":
+        return f"{where}: missing key {loc!r}"
+    message = err["msg"].removeprefix("Value error, ")
+    return f"{where}: {loc}: {message}" if loc else f"{where}: {message}"
+
+
+def _task_of(path: PathSection, base: Path, where: str) -> tuple[Task, Path | None]:
+    if path.task is not None:
+        if path.task not in available_tasks():
+            raise ValueError(f"{where}: path.task: {_known_message(path.task, available_tasks(), 'task')}")
+        return make_task(path.task), None
+    if path.csv is not None:
+        file = (base / path.csv).resolve()
+        points = read_path_csv(file)
+        source, label = file, file.name
+    else:
+        points, source, label = np.asarray(path.waypoints, dtype=float), None, f"{where}: path.waypoints"
+    if points.ndim == 2 and points.shape[1] == 2 and path.speed is None:
+        raise ValueError(f"{where}: path.speed is needed when the path has no t column")
+    return PathTask(points, speed=path.speed, accel=path.accel, smoothing=path.smoothing, where=label), source
+
+
+def _known_message(value, names, what) -> str:
+    try:
+        _known(value, names, what)
+    except ValueError as exc:
+        return str(exc)
+    return ""
+
+
+def _check_motors(task: Task, robot: RobotParams, f: ProblemFile, where: str) -> None:
+    """Refuse a path that no gains can follow within the motors (its own inverse dynamics)."""
+    if not isinstance(task, PathTask):
+        return
+    if f.motors.max_torque is not None:
+        peak, at = task.motor_demand(robot, f.robot.wheel_inertia)
+        if peak > f.motors.max_torque:
+            raise ValueError(
+                f"{where}: motors.max_torque: following the path asks {peak:.3g} N m of a wheel at t = {at:.3g} s, "
+                f"more than the motors' {f.motors.max_torque:g}; lower path.speed or path.accel"
+            )
+    if f.motors.max_speed is not None:
+        ref = task.reference(np.linspace(0.0, task.duration, 2001))
+        wheel = (np.abs(ref[:, 3]) + 0.5 * robot.track_width * np.abs(ref[:, 4])) / robot.wheel_radius
+        if wheel.max() > f.motors.max_speed:
+            raise ValueError(
+                f"{where}: motors.max_speed: the path asks {wheel.max():.3g} rad/s of a wheel, more than the "
+                f"motors' {f.motors.max_speed:g}; lower path.speed"
+            )
+
+
+def parse_job(data: dict, *, base: Path | str = ".", where: str = "problem", source: Path | None = None) -> TuningJob:
+    """The :class:`TuningJob` of a problem file's parsed content; paths are relative to ``base``."""
+    if not isinstance(data, dict):
+        raise ValueError(f"{where}: expected a mapping of keys (robot, motors, path, ...), got {type(data).__name__}")
+    try:
+        f = ProblemFile.model_validate(data)
+    except ValidationError as exc:
+        raise ValueError(_first_error(exc, where)) from None
+    task, path_file = _task_of(f.path, Path(base), where)
+    r = f.robot
+    robot = RobotParams(
+        wheel_radius=r.wheel_radius, track_width=r.track, mass=r.mass, inertia=r.body_inertia, friction=r.friction
+    )
+    _check_motors(task, robot, f, where)
+    spec = plant_spec(f.plant)
+    model_params = {"wheel_inertia": r.wheel_inertia} if spec.params_type is not None else None
+    saturate = f.motors.handling == "saturate"
+    plant = PlantOptions(
+        model=f.plant,
+        model_params=model_params,
+        torque_limit=f.motors.max_torque if saturate else None,
+        pose_noise_sd=f.noise.pose_sd,
+        velocity_noise_sd=f.noise.velocity_sd,
+        disturbance_torque=f.noise.disturbance_torque,
+    )
+    offset = None
+    if f.path.start is not None:
+        offset = tuple(float(a - b) for a, b in zip(f.path.start, task.start_pose, strict=True))
+    problem = make_problem(
+        task,
+        controller=f.controller,
+        robot=robot,
+        plant=plant,
+        sim=SimConfig(dt=f.dt, effort_weight=f.cost.effort_weight),
+        initial_offset=offset,
+    )
+    constraints = None
+    if f.motors.max_torque is not None and not saturate:
+        constraints = {"peak_torque": f.motors.max_torque}
+    if f.motors.handling == "constrain" and "robust" in data and f.robust.scenarios:
+        raise ValueError(f"{where}: robust.scenarios: robust tuning needs motors.handling: saturate")
+    if not controller_spec(f.controller).tunable:
+        raise ValueError(f"{where}: controller: {f.controller!r} has fixed parameters; pick a tunable one")
+    digest = hashlib.sha256(path_file.read_bytes()).hexdigest() if path_file is not None else None
+    return TuningJob(
+        problem=problem,
+        constraints=constraints,
+        tuner=f.tuner,
+        budget=f.budget,
+        seed=f.seed,
+        max_torque=f.motors.max_torque,
+        verdict=VerdictSettings(**f.verdict.model_dump()),
+        robust_scenarios=f.robust.scenarios if f.motors.handling == "saturate" else 0,
+        risk=f.robust.risk,
+        node=f.node,
+        source=source,
+        path_file=path_file,
+        path_sha256=digest,
+        settings=f.model_dump(),
+    )
+
+
+def load_job(path: str | Path) -> TuningJob:
+    """Read and check a problem file (module docstring); ValueError with a one-line message on bad input."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read the problem file ({exc.strerror or exc})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        line = f":{mark.line + 1}" if mark is not None else ""
+        raise ValueError(f"{path}{line}: not valid YAML ({getattr(exc, 'problem', None) or exc})") from None
+    return parse_job(data, base=path.resolve().parent, where=str(path), source=path.resolve())
+
+
+def load_problem(path: str | Path) -> TuningProblem:
+    """The :class:`~wmr_gym.problem.TuningProblem` a problem file describes (what ``wmrtrack tune`` tunes)."""
+    return load_job(path).problem
