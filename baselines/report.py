@@ -290,7 +290,7 @@ def _figure8(out, md, runs, verdicts):
     verdicts.append(
         "8-shape (Table 3), ours better than BSC-FOPID after [5] in every MSE component: "
         + ("holds" if better.all() else f"holds in {int(better.sum())} of 3 components")
-        + f" (ours [{mo[0]:.2e}, {mo[1]:.2e}, {mo[2]:.2e}], after [5] [{mb[0]:.2e}, {mb[1]:.2e}, {mb[2]:.2e}]; "
+        + f" (ours [{mo[0]:.2e}, {mo[1]:.2e}, {mo[2]:.2e}], after [5]: [{mb[0]:.2e}, {mb[1]:.2e}, {mb[2]:.2e}]; "
         "our 8-shape is the design's x = sin(2 pi t/40), y = 0.5 sin(4 pi t/40), since [5]'s is not available)."
         + ("" if better.all() else f" Likeliest cause: {DYNAMIC_CAUSE} (peak torque {tb:.0f} N m against {to:.0f}).")
     )

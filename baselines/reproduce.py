@@ -28,7 +28,6 @@ pipeline in seconds; its numbers mean nothing.
 from __future__ import annotations
 
 import argparse
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -38,8 +37,10 @@ from baselines.paper import TASKS
 from baselines.registry import NMPC_ROWS, NMPC_TUNER, available_baselines, make_baseline
 from baselines.report import write_report
 from tuners.contract.registry import available_tuners, make_tuner
+from tuners.harness import experiment as driver
 from tuners.harness.cells import in_physical, result_row
-from tuners.harness.cli import HelpFormatter, add_run_arguments, check_run_arguments, parse_seeds, run_grid
+from tuners.harness.cli import parse_seeds
+from tuners.harness.experiment import Experiment, Finished
 from tuners.harness.rows import LeaderboardRow, cell_key
 from wmr_gym import controller_spec, make_objective
 from wmr_gym.search_space import search_view
@@ -80,30 +81,60 @@ def run_tune_cell(cell: TuneCell, progress=None) -> LeaderboardRow:
     return result_row(res, objective, tuner=cell.tuner, task=cell.task, seed=cell.seed, options=cell.options)
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="python -m baselines.reproduce", description=__doc__.splitlines()[0], formatter_class=HelpFormatter
-    )
-    p.add_argument("--quick", action="store_true", help="tiny budgets: check the pipeline in seconds")
-    p.add_argument("--out", default="runs/reproduce", help="output folder")
-    p.add_argument("--seeds", default=None, help="tuning seeds (None: 0-2; --quick: 0)")
-    p.add_argument("--budget", type=int, default=None, help="evaluations per tuning (None: 600; --quick: 40)")
-    p.add_argument("--population", type=int, default=None, help="tuner population (None: 20; --quick: 10)")
-    p.add_argument("--tuner", default="igwo", help="the tuner used for every baseline")
-    p.add_argument("--dt", type=float, default=None, help="control period, s (None: 0.02; --quick: 0.05)")
-    p.add_argument("--baselines", default=None, help="comma-separated subset of the baselines")
-    p.add_argument("--nmpc", action=argparse.BooleanOptionalAction, default=None,
-                   help="the NMPC's rows (default: when casadi is installed)")  # fmt: skip
-    p.add_argument("--nmpc-budget", type=int, default=None, help="CMA-ES episodes for the NMPC (None: 30; --quick: 6)")
-    add_run_arguments(p, dask=False)
-    return p
+class Reproduce(Experiment):
+    """The reproduction (module docstring) as an experiment of the one driver: a failed cell is named, its
+    baseline left out of the report, and the rest reported."""
+
+    prog = "python -m baselines.reproduce"
+    description = __doc__.splitlines()[0]
+    store_name = STORE_NAME
+    default_out = "runs/reproduce"
+    dask = False
+    runner = staticmethod(run_tune_cell)
+
+    def add_arguments(self, p: argparse.ArgumentParser) -> None:
+        p.add_argument("--quick", action="store_true", help="tiny budgets: check the pipeline in seconds")
+        p.add_argument("--seeds", default=None, help="tuning seeds (None: 0-2; --quick: 0)")
+        p.add_argument("--budget", type=int, default=None, help="evaluations per tuning (None: 600; --quick: 40)")
+        p.add_argument("--population", type=int, default=None, help="tuner population (None: 20; --quick: 10)")
+        p.add_argument("--tuner", default="igwo", help="the tuner used for every baseline")
+        p.add_argument("--dt", type=float, default=None, help="control period, s (None: 0.02; --quick: 0.05)")
+        p.add_argument("--baselines", default=None, help="comma-separated subset of the baselines")
+        p.add_argument("--nmpc", action=argparse.BooleanOptionalAction, default=None,
+                       help="the NMPC's rows (default: when casadi is installed)")  # fmt: skip
+        p.add_argument(
+            "--nmpc-budget", type=int, default=None, help="CMA-ES episodes for the NMPC (None: 30; --quick: 6)"
+        )
+
+    def configure(self, parser: argparse.ArgumentParser, args: argparse.Namespace) -> list[TuneCell]:
+        return _cells(parser, args)
+
+    def cells(self, args: argparse.Namespace, plan: list[TuneCell]) -> list[TuneCell]:
+        return plan
+
+    def report(self, args: argparse.Namespace, plan, cells, finished: Finished) -> None:
+        out = Path(args.out)
+        missing = {c.baseline for c in cells if c.key not in finished.rows}
+        if missing:
+            print(f"left out of the report (a cell failed): {', '.join(sorted(missing))}")
+        names = [n for n in args.names if n not in missing and not (n in NMPC_ROWS and "nmpc" in missing)]
+        tuned = {(c.baseline, c.task, c.seed): finished.rows[c.key] for c in cells if c.key in finished.rows}
+        settings = {"budget": args.budget, "tuner": args.tuner, "quick": args.quick}
+        write_report(out, names, args.seeds, tuned, args.problem, **settings)
+        print(f"tuned in {finished.wall_time:.1f} s; report in {out / 'report.md'}")
+
+
+EXPERIMENT = Reproduce()
 
 
 def parse_args(argv=None) -> tuple[argparse.Namespace, list[TuneCell]]:
     """The flags (with ``seeds``, ``budget``, ``population``, ``problem`` and ``names`` filled in) and the
     cells they ask for; bad input exits 2 with a message, before any work."""
-    parser = _parser()
-    args = parser.parse_args(argv)
+    return driver.parse(EXPERIMENT, argv)
+
+
+def _cells(parser: argparse.ArgumentParser, args: argparse.Namespace) -> list[TuneCell]:
+    """The cells the flags ask for; fills in ``args.seeds``, ``budget``, ``population``, ``problem``, ``names``."""
 
     def given(value, quick, full):  # an explicit flag wins, 0 included: never "value or default"
         return value if value is not None else (quick if args.quick else full)
@@ -129,7 +160,6 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, list[TuneCell]]:
         make_tuner(args.tuner, seed=0, population=population)
     except (TypeError, ValueError) as exc:
         parser.error(f"--tuner {args.tuner} with --population {population}: {exc}")
-    check_run_arguments(parser, args)
     problem = {"sim": {"dt": dt}} if dt is not None else {}
     cells = [
         TuneCell(b, task, s, budget, args.tuner, population, problem)
@@ -146,7 +176,7 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, list[TuneCell]]:
         cells += [TuneCell("nmpc", task, 0, nmpc_budget, NMPC_TUNER, 6, problem, default) for task in TASKS]
         names = [*names, *NMPC_ROWS]
     args.seeds, args.budget, args.population, args.problem, args.names = seeds, budget, population, problem, names
-    return args, cells
+    return cells
 
 
 def _wants_nmpc(parser: argparse.ArgumentParser, args: argparse.Namespace) -> bool:
@@ -163,19 +193,8 @@ def _wants_nmpc(parser: argparse.ArgumentParser, args: argparse.Namespace) -> bo
 
 
 def main(argv=None) -> int:
-    args, cells = parse_args(argv)
-    out, budget = Path(args.out), args.budget
-    print(f"tuning with {args.tuner}, budget {budget}")
-    t0 = time.perf_counter()
-    outcome = run_grid(cells, out, STORE_NAME, args, runner=run_tune_cell)
-    if outcome.code != 0:
-        return outcome.code
-    rows = {r.key: r for r in outcome.store.rows()}
-    outcome.store.close()
-    tuned = {(c.baseline, c.task, c.seed): rows[c.key] for c in cells}  # the NMPC's seed is 0
-    write_report(out, args.names, args.seeds, tuned, args.problem, budget=budget, tuner=args.tuner, quick=args.quick)
-    print(f"tuned in {time.perf_counter() - t0:.1f} s; report in {out / 'report.md'}")
-    return 0
+    """``python -m baselines.reproduce``: parse the flags, tune the cells not stored yet, report."""
+    return driver.main(EXPERIMENT, argv)
 
 
 if __name__ == "__main__":

@@ -157,3 +157,23 @@ def test_paper_gains_table_prints_the_trace_figures(capsys):
     assert paper_gains.main(["--dt", "0.05"]) == 0
     out = capsys.readouterr().out
     assert "first below 1 mm" in out and "mu = 0.0625" in out and out.count("\n") == 9
+
+
+def test_a_failed_reproduction_cell_is_named_and_the_rest_reported(tmp_path, capsys, monkeypatch):
+    """Through the one driver: a cell that raises leaves its baseline out of the report; the rest is reported."""
+    from baselines import reproduce
+
+    real = reproduce.run_tune_cell
+
+    def failing(cell, progress=None):
+        if cell.baseline == "kanayama_lqr":
+            raise RuntimeError("this cell fails on purpose")
+        return real(cell, progress)
+
+    monkeypatch.setattr(reproduce.EXPERIMENT, "runner", staticmethod(failing))
+    argv = ["--quick", "--no-nmpc", "--out", str(tmp_path), "--jobs", "1", "--no-progress"]
+    assert reproduce.main([*argv, "--baselines", "lqr_fopid,kanayama_lqr"]) == 1
+    printed = capsys.readouterr()
+    assert "left out of the report (a cell failed): kanayama_lqr" in printed.out
+    report = (tmp_path / "report.md").read_text()
+    assert "Reproduction of Hussein" in report and "Kanayama" not in report.split("## Which")[0]

@@ -10,6 +10,7 @@ test_leaderboard_and_compare).
 from __future__ import annotations
 
 import contextlib
+import importlib
 import io
 import os
 import tempfile
@@ -19,53 +20,33 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from baselines import reproduce
-from tuners.experiments import bbob, compare, contextual, limits, pareto, robust, transfer
+from tuners.experiments import EXPERIMENTS, bbob
+from tuners.experiments import tune as tune_command
+from tuners.harness import experiment as driver
 
 RUN_FLAGS = ["--jobs", "--resume", "--fresh", "--lease", "--store-journal", "--no-progress", "--out", "--help"]
+#: flags left out of the fuzzing: --plugin imports what it names (module docstring)
+UNFUZZED = ("--help", "-h", "--plugin")
+
+
+def _flags(parser) -> list[str]:
+    return sorted({s for a in parser._actions for s in a.option_strings if s not in UNFUZZED and s not in RUN_FLAGS})
+
+
+def _experiment_cli(experiment):
+    return (lambda argv: driver.parse(experiment, argv)), _flags(driver.build_parser(experiment))
+
+
+def _tune_cli():
+    return tune_command.parse_args, _flags(tune_command.build_parser())
+
+
+#: Every command of the registry (tuners.experiments.EXPERIMENTS), the reproduction and tune, with the flags
+#: read off its own parser: a command registered there is fuzzed with no edit here.
 CLIS = {
-    "compare": (
-        compare.parse_args,
-        ["--tuners", "--variant", "--tasks", "--seeds", "--budget", "--population", "--dt", "--export", "--scheduler"],
-    ),
-    "reproduce": (
-        reproduce.parse_args,
-        ["--quick", "--seeds", "--budget", "--population", "--tuner", "--dt", "--baselines", "--nmpc-budget"],
-    ),
-    "bbob": (bbob.parse_args, ["--quick", "--functions", "--dims", "--instances", "--runs", "--budget-factor"]),
-    "robust": (
-        robust.parse_args,
-        ["--quick", "--task", "--scenarios", "--k", "--test-k", "--budget", "--seeds", "--dt", "--tuner", "--out"],
-    ),
-    "transfer": (
-        transfer.parse_args,
-        ["--quick", "--controllers", "--tasks", "--tuners", "--seeds", "--budget", "--tuned-on", "--scored-on"],
-    ),
-    "limits": (
-        limits.parse_args,
-        ["--quick", "--controllers", "--tasks", "--limits", "--metric", "--settings", "--seeds", "--budget", "--tuner"],
-    ),
-    "pareto": (
-        pareto.parse_args,
-        [
-            "--quick",
-            "--tasks",
-            "--controller",
-            "--seeds",
-            "--nsga-evaluations",
-            "--nsga-population",
-            "--sweep",
-            "--sweep-budget",
-            "--tuner",
-            "--ref-cost",
-            "--ref-torque",
-            "--ref-effort",
-            "--scheduler",
-        ],
-    ),
-    "contextual": (
-        contextual.parse_args,
-        ["--quick", "--episodes", "--tasks", "--budgets", "--nominal-budget", "--dt", "--seed", "--context-seed"],
-    ),
+    **{n: _experiment_cli(importlib.import_module(f"tuners.experiments.{n}").EXPERIMENT) for n in EXPERIMENTS},
+    "reproduce": _experiment_cli(reproduce.EXPERIMENT),
+    "tune": _tune_cli(),
 }
 VALUES = st.one_of(
     st.sampled_from(["", "0", "-1", "1", "2", "3", "7", "nan", "inf", "-inf", "1e300", "0.5", "1e-9", "99999999999"]),

@@ -37,6 +37,8 @@ ALLOWED: dict[str, tuple[str, ...]] = {
     "baselines": ("wmr_gym", "tuners.contract", "tuners.harness", "tuners.analysis", "tuners.reporting"),
     # the package itself registers the algorithms; the thin CLIs hand over to their experiment
     "tuners": ("tuners.contract", "tuners.algorithms"),
+    # the `wmrtrack` console script: the table of commands (it imports each command's module by name)
+    "tuners.commands": ("tuners.experiments",),
 }
 #: third-party modules a room may not import
 FORBIDDEN_LIBS: dict[str, tuple[str, ...]] = {"tuners.analysis": ("matplotlib",), "tuners.contract": ("matplotlib",)}
@@ -214,3 +216,104 @@ def test_a_cycle_is_named(tmp_path):
         },
     )
     assert import_cycles(files, tmp_path) == [["tuners.harness.a_mod", "tuners.harness.b_mod", "tuners.harness.a_mod"]]
+
+
+# --- the layers of wmr_gym (docs/layout.md) -----------------------------------------------------------------------
+
+#: wmr_gym's layers, lowest first: a module imports only its own layer and the layers below.
+WMR_LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    (
+        "core",
+        (
+            "wmr_gym.config",
+            "wmr_gym.jit",
+            "wmr_gym.libm",
+            "wmr_gym.model",
+            "wmr_gym.fractional",
+            "wmr_gym.lqr",
+            "wmr_gym.tracking_errors",
+            "wmr_gym.cost",
+            "wmr_gym.gains",
+            "wmr_gym.search_space",
+            "wmr_gym.loops.layout",
+            "wmr_gym.loops.fast_path",
+        ),
+    ),
+    ("parts", ("wmr_gym.controllers", "wmr_gym.plants", "wmr_gym.tasks")),
+    ("loops", ("wmr_gym.loops",)),
+    ("simulator", ("wmr_gym.simulator",)),
+    ("problem", ("wmr_gym.problem", "wmr_gym.constraints", "wmr_gym.oracle", "wmr_gym.rendering")),
+    ("gradients", ("wmr_gym.gradients",)),
+    ("api", ("wmr_gym.objective", "wmr_gym.envs", "wmr_gym.problem_file", "wmr_gym.bench", "wmr_gym")),
+)
+#: What the generic loops may know of the parts: their base classes, never a specific controller or plant
+#: (the paper's fast path is registered into wmr_gym.loops.fast_path by the parts themselves).
+LOOPS_MAY_SEE = ("wmr_gym.controllers.base", "wmr_gym.plants.base")
+
+
+def wmr_layer(module: str) -> int:
+    best, index = "", None
+    for i, (_, prefixes) in enumerate(WMR_LAYERS):
+        for prefix in prefixes:
+            if (module == prefix or module.startswith(prefix + ".")) and len(prefix) > len(best):
+                best, index = prefix, i
+    if index is None:
+        raise KeyError(f"{module} is in no layer of WMR_LAYERS: add it")
+    return index
+
+
+def wmr_layer_breaks(files: list[Path], root: Path = ROOT) -> list[str]:
+    """Every import inside wmr_gym that goes up a layer, or from the loops to a specific part."""
+    breaks = []
+    for path in files:
+        me = module_name(path, root)
+        if not me.startswith("wmr_gym"):
+            continue
+        for target, line in imports_of(path, root):
+            if not target.startswith("wmr_gym") or not _is_module(target, root) or me.startswith(target + "."):
+                continue
+            where = f"{path.relative_to(root)}:{line} imports {target}"
+            mine, theirs = wmr_layer(me), wmr_layer(target)
+            if theirs > mine:
+                breaks.append(f"{where}: layer {WMR_LAYERS[mine][0]} may not import layer {WMR_LAYERS[theirs][0]}")
+            elif WMR_LAYERS[mine][0] == "loops" and WMR_LAYERS[theirs][0] == "parts" and target not in LOOPS_MAY_SEE:
+                breaks.append(f"{where}: the generic loops never import a specific controller or plant")
+    return breaks
+
+
+def test_wmr_gym_imports_only_downward_and_its_loops_name_no_controller():
+    breaks = wmr_layer_breaks(project_files())
+    assert not breaks, "imports against wmr_gym's layers:\n" + "\n".join(breaks)
+
+
+def test_every_wmr_gym_module_has_a_layer():
+    for path in (ROOT / "wmr_gym").rglob("*.py"):
+        wmr_layer(module_name(path))  # raises for a module no layer names
+
+
+@pytest.mark.parametrize(
+    "module, source, expected",
+    [
+        ("wmr_gym/config.py", "from wmr_gym.simulator import simulate\n", "layer core may not import layer simulator"),
+        ("wmr_gym/loops/numpy_loop.py", "from wmr_gym.controllers.fopid import fopid\n", "never import a specific"),
+    ],
+)
+def test_a_deliberately_upward_import_is_named(tmp_path, module, source, expected):
+    files = _tree(tmp_path, {module: source, "wmr_gym/simulator.py": "", "wmr_gym/controllers/fopid.py": ""})
+    breaks = wmr_layer_breaks([files[0]], tmp_path)
+    assert len(breaks) == 1 and expected in breaks[0], breaks
+
+
+def test_no_package_imports_the_tools_and_the_tools_import_no_cycle():
+    tools = sorted((ROOT / "tools").glob("*.py"))
+    into_tools = [
+        str(p.relative_to(ROOT))
+        for p in project_files()
+        for node in ast.walk(ast.parse(p.read_text(encoding="utf-8")))
+        if isinstance(node, ast.ImportFrom)
+        and (node.module or "").split(".")[0] == "tools"
+        or isinstance(node, ast.Import)
+        and any(a.name.split(".")[0] == "tools" for a in node.names)
+    ]
+    assert not into_tools
+    assert not import_cycles(project_files() + tools)

@@ -21,14 +21,20 @@ def python_blocks(text: str) -> list[str]:
     return re.findall(r"^```python\n(.*?)^```", text, re.S | re.M)
 
 
-def test_the_readme_has_python_blocks():
-    blocks = python_blocks((ROOT / "README.md").read_text())
-    assert len(blocks) >= 5 and all(b.strip() for b in blocks)
+#: The documents whose Python blocks run as written: the README and the user guide.
+DOCUMENTS = ("README.md", "docs/guide.md")
+
+
+@pytest.mark.parametrize("document", DOCUMENTS)
+def test_the_documents_have_python_blocks(document):
+    blocks = python_blocks((ROOT / document).read_text())
+    assert len(blocks) >= 3 and all(b.strip() for b in blocks)
 
 
 @pytest.mark.slow
-def test_every_python_block_of_the_readme_runs(tmp_path):
-    blocks = python_blocks((ROOT / "README.md").read_text())
+@pytest.mark.parametrize("document", DOCUMENTS)
+def test_every_python_block_of_the_documents_runs(tmp_path, document):
+    blocks = python_blocks((ROOT / document).read_text())
     flags = "--tuners igwo,random --seeds 0-1 --budget 40 --population 10 --out runs/compare --export csv"
     compare = [sys.executable, "-m", "tuners.compare", *flags.split(), "--no-progress", "--jobs", "1"]
     env = {"MPLBACKEND": "Agg", "PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}

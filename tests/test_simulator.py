@@ -11,7 +11,7 @@ from wmr_gym import (
     simulate,
 )
 from wmr_gym.gains import DEFAULT_GAIN_BOUNDS
-from wmr_gym.loops.oracle import simulate_reference
+from wmr_gym.oracle import simulate_reference
 
 BOUNDS = np.array(DEFAULT_GAIN_BOUNDS)
 

@@ -296,3 +296,13 @@ def test_the_example_runs_from_the_command_line(tmp_path):
     )
     assert run.returncode == 0, run.stderr
     assert "verdict" in run.stdout and (out / "gains.yaml").exists()
+
+
+def test_a_hold_at_the_end_lengthens_the_episode_at_rest():
+    plain, held = PathTask(POINTS, speed=0.4), PathTask(POINTS, speed=0.4, hold=2.0)
+    assert held.duration == pytest.approx(plain.duration + 2.0)
+    end = held.reference(np.linspace(plain.duration, held.duration, 5))
+    np.testing.assert_allclose(end[:, :3], end[:1, :3].repeat(5, axis=0))
+    assert (end[:, 3:] == 0).all()
+    with pytest.raises(ValueError, match="hold must be a finite number >= 0"):
+        PathTask(POINTS, speed=0.4, hold=-1.0)

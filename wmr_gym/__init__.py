@@ -9,19 +9,27 @@ from gymnasium.envs.registration import register
 
 from wmr_gym.config import ControllerConfig, PlantOptions, RobotParams, SimConfig
 from wmr_gym.controllers import (
+    CascadeController,
     Controller,
     ControllerSpec,
+    DynamicLaw,
     HybridController,
+    KinematicLaw,
+    LawKernel,
+    LQRDynamics,
     available_controllers,
     controller_spec,
     register_controller,
 )
 from wmr_gym.gains import DEFAULT_GAIN_BOUNDS, GAIN_NAMES, PAPER_GAINS, PAPER_HYBRID_PARAMS
-from wmr_gym.objective import Objective, make_objective
-from wmr_gym.plants import PlantSpec, available_plants, plant_spec, register_plant
+from wmr_gym.jit import kernel
+from wmr_gym.objective import Objective, RobustObjective, make_objective, make_robust_objective
+from wmr_gym.plants import PlantSpec, PlantStep, available_plants, plant_spec, register_plant
 from wmr_gym.problem import PROBLEM_VERSION, TuningProblem, make_problem
 from wmr_gym.problem_file import TuningJob, load_job, load_problem
 from wmr_gym.simulator import SimResult, Traces, simulate
+from wmr_gym.tasks.paths import PathTask, path_split, random_path
+from wmr_gym.tasks.scenarios import ScenarioDistribution, make_scenarios
 from wmr_gym.tasks.trajectories import Task, available_tasks, make_task, register_task
 
 __version__ = "0.1.0"
@@ -34,6 +42,12 @@ __all__ = [
     "SimConfig",
     "Controller",
     "HybridController",
+    "KinematicLaw",
+    "DynamicLaw",
+    "CascadeController",
+    "LawKernel",
+    "LQRDynamics",
+    "kernel",
     "ControllerSpec",
     "available_controllers",
     "controller_spec",
@@ -44,7 +58,15 @@ __all__ = [
     "PAPER_GAINS",
     "Objective",
     "make_objective",
+    "RobustObjective",
+    "make_robust_objective",
+    "PathTask",
+    "random_path",
+    "path_split",
+    "ScenarioDistribution",
+    "make_scenarios",
     "PlantSpec",
+    "PlantStep",
     "available_plants",
     "plant_spec",
     "register_plant",

@@ -34,8 +34,8 @@ from wmr_gym.config import SimConfig
 from wmr_gym.controllers import HybridController
 from wmr_gym.gains import PAPER_HYBRID_PARAMS
 from wmr_gym.jit import BACKENDS
-from wmr_gym.loops.oracle import simulate_reference
 from wmr_gym.objective import make_objective
+from wmr_gym.oracle import simulate_reference
 from wmr_gym.simulator import simulate
 from wmr_gym.tasks.trajectories import make_task
 

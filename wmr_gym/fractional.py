@@ -44,7 +44,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.special import gamma
 
-from wmr_gym import libm
+import wmr_gym.libm as libm
 from wmr_gym.jit import fixed, kernel
 
 __all__ = [

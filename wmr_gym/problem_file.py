@@ -82,6 +82,7 @@ class PathSection(_Strict):
     speed: float | None = Field(None, gt=0, allow_inf_nan=False, description="m/s along the path")
     accel: float = Field(DEFAULT_ACCEL, gt=0, allow_inf_nan=False, description="m/s^2 at start and stop")
     smoothing: float = Field(0.0, ge=0, allow_inf_nan=False, description="m: 0 passes through every point")
+    hold: float = Field(0.0, ge=0, allow_inf_nan=False, description="s at rest at the end, scored (the horizon)")
     start: list[float] | None = Field(None, description="[x, y, theta] of the robot at t = 0; default the path's")
 
     @model_validator(mode="after")
@@ -244,7 +245,8 @@ def _task_of(path: PathSection, base: Path, where: str) -> tuple[Task, Path | No
         points, source, label = np.asarray(path.waypoints, dtype=float), None, f"{where}: path.waypoints"
     if points.ndim == 2 and points.shape[1] == 2 and path.speed is None:
         raise ValueError(f"{where}: path.speed is needed when the path has no t column")
-    return PathTask(points, speed=path.speed, accel=path.accel, smoothing=path.smoothing, where=label), source
+    task = PathTask(points, speed=path.speed, accel=path.accel, smoothing=path.smoothing, hold=path.hold, where=label)
+    return task, source
 
 
 def _known_message(value, names, what) -> str:

@@ -25,7 +25,9 @@ def _optuna():
     try:
         import optuna
     except ImportError as exc:  # pragma: no cover - the extra is missing
-        raise ImportError("the tpe and optuna_cmaes tuners need Optuna: pip install -e '.[hpo]'") from exc
+        raise ImportError(
+            "the tpe and optuna_cmaes tuners need the 'hpo' extra (Optuna): pip install -e '.[hpo]'"
+        ) from exc
     return optuna
 
 
@@ -35,6 +37,10 @@ class OptunaTuner(PopulationTuner):
     Warm start: the rows of ``x0`` are enqueued (``study.enqueue_trial``), so they
     are the first trials of the first batch.
     """
+
+    def __init__(self, seed: int = 0, **options: Any) -> None:
+        _optuna()  # a missing extra is said when the tuner is built, not when its run starts
+        super().__init__(seed=seed, **options)
 
     def _sampler(self, optuna, seed: int):
         raise NotImplementedError

@@ -1,9 +1,9 @@
 """Equal-budget comparison of tuners across seeds and tasks: ``python -m tuners.compare``.
 
-With no flags it runs the default experiment (IGWO, GWO, PSO, PPO, the reference
-optimisers CMA-ES, DE, NGOpt and random search, and the gradient tuners L-BFGS-B and
-DiffTune, on the S-shape, 30 seeds, 1,000 episodes each, on all cores) in about four
-and a half minutes on 2 cores and prints the leaderboard.
+With no flags it runs the default experiment (IGWO, GWO, PSO, PPO and the reference
+optimisers CMA-ES, DE, NGOpt and random search, on the S-shape, 10 seeds, 1,000 episodes
+each, on all cores) and prints the leaderboard. A default tuner whose extra is not installed
+(PPO: ``rl``; NGOpt: ``hpo``) is left out with one line that names the extra.
 Results go to ``--out`` (default ``runs/compare``):
 
 * ``leaderboard.sqlite``: one row per finished cell, stored as cells finish
@@ -45,9 +45,12 @@ from tuners.reporting.anytime import anytime_markdown, plot_anytime
 from tuners.reporting.scores import aggregate_markdown, plot_profiles
 from tuners.reporting.summary import plot_convergence, to_csv, to_markdown, to_text
 
-DEFAULT_TUNERS = ("igwo", "gwo", "pso", "ppo", "cma", "de", "ngopt", "random", "gradient", "difftune")
+#: The default comparison: the paper's family, PPO, the reference optimisers. Not the gradient tuners, whose
+#: complex twins compile for minutes on a first run (``--tuners gradient,difftune`` adds them). A default
+#: tuner whose extra is missing is left out with one line naming the extra.
+DEFAULT_TUNERS = ("igwo", "gwo", "pso", "ppo", "cma", "de", "ngopt", "random")
 DEFAULT_TASKS = ("s_shape",)
-DEFAULT_SEEDS = "0-29"
+DEFAULT_SEEDS = "0-9"
 DEFAULT_BUDGET = 1000
 
 
@@ -81,7 +84,12 @@ class Compare(Experiment):
     runner = staticmethod(run_cell)
 
     def add_arguments(self, p: argparse.ArgumentParser) -> None:
-        p.add_argument("--tuners", default=",".join(DEFAULT_TUNERS), help="comma-separated tuner names (or variants)")
+        p.add_argument(
+            "--tuners",
+            default=None,
+            help=f"comma-separated tuner names (or variants); default {','.join(DEFAULT_TUNERS)}, less those "
+            "whose extra is not installed",
+        )
         p.add_argument(
             "--variant",
             action="append",
@@ -217,10 +225,25 @@ def _variants(parser: argparse.ArgumentParser, given: list[str]) -> dict[str, tu
     return variants
 
 
+def _installed(tuners: tuple[str, ...]) -> list[str]:
+    """The tuners that can be built here; one line on stderr for each left out (its message names the extra)."""
+    kept = []
+    for name in tuners:
+        try:
+            make_tuner(name, seed=0)
+        except ImportError as exc:
+            print(f"left out {name}: {str(exc).splitlines()[0]}", file=sys.stderr)
+            continue
+        kept.append(name)
+    return kept
+
+
 def _grid_flags(parser: argparse.ArgumentParser, args: argparse.Namespace, variants: dict):
     """(tuners, tasks, seeds, budgets) of the flags, checked; also --population and --dt."""
     from wmr_gym import available_tasks
 
+    if args.tuners is None:
+        args.tuners = ",".join(_installed(DEFAULT_TUNERS))
     tuners, tasks = unique(names(args.tuners), "--tuners"), unique(names(args.tasks), "--tasks")
     if not tuners:
         parser.error(f"--tuners: none given; available: {', '.join(available_tuners())} (and --variant labels)")

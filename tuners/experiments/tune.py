@@ -28,7 +28,7 @@ from wmr_gym.objective import RobustObjective
 from wmr_gym.problem_file import TuningJob
 from wmr_gym.tasks.scenarios import ScenarioDistribution
 
-__all__ = ["TuneOutcome", "tune", "diagnose", "main"]
+__all__ = ["TuneOutcome", "tune", "diagnose", "parse_args", "main"]
 
 
 @dataclass(frozen=True)
@@ -194,12 +194,17 @@ def _job_of(parser: argparse.ArgumentParser, args: argparse.Namespace) -> Tuning
     return job
 
 
+def parse_args(argv=None) -> tuple[argparse.Namespace, TuningJob]:
+    """The flags and the job they ask for; bad input exits 2 with one line, before any work."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    return args, _job_of(parser, args)
+
+
 def main(argv=None) -> int:
     from tuners.reporting.tune import write_outputs
 
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    job = _job_of(parser, args)
+    args, job = parse_args(argv)
     spec = job.problem.controller
     robots = f", {job.robust_scenarios} robots per evaluation" if job.robust_scenarios else ""
     print(

@@ -23,11 +23,13 @@ import numpy as np
 
 from wmr_gym.controllers.backstepping import BacksteppingKinematics
 from wmr_gym.controllers.base import CascadeController
+from wmr_gym.controllers.fopid import fopid_kinematics_step
 from wmr_gym.controllers.fopid_velocity import FOPIDVelocityDynamics
 from wmr_gym.controllers.hybrid import HybridController
-from wmr_gym.controllers.lqr_tracking import LQRDynamics
+from wmr_gym.controllers.lqr_tracking import LQRDynamics, lqr_dynamics_step
 from wmr_gym.controllers.registry import ControllerSpec, register_controller
 from wmr_gym.gains import DEFAULT_GAIN_BOUNDS, GAIN_NAMES, HYBRID_PARAM_NAMES, PAPER_HYBRID_PARAMS, expand_gains
+from wmr_gym.loops.fast_path import register_direct_calls
 
 __all__: list[str] = []
 
@@ -184,3 +186,6 @@ def _nmpc_spec() -> ControllerSpec:
 
 for _spec in (*_SPECS, _nmpc_spec()):
     register_controller(_spec)
+
+# the paper's law pair, which the compiled loop calls directly (inlined: wmr_gym.loops.fast_path)
+register_direct_calls(kin=fopid_kinematics_step, dyn=lqr_dynamics_step)

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from wmr_gym import libm
+import wmr_gym.libm as libm
 from wmr_gym.controllers.base import KinematicLaw, LawKernel
 from wmr_gym.fractional import (
     FractionalMemory,

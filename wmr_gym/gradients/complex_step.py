@@ -319,7 +319,24 @@ def cache_dir() -> Path:
     return root / "complex_twins"
 
 
-def _load(text: str):
+#: Seconds the first compile of one controller-plant pair's twins takes on the project's 2-core machine.
+TWIN_COMPILE_SECONDS = (150, 300)
+
+
+def _announce_if_cold(folder: Path, digest: str, names: str) -> None:
+    """Say, before a first compile of these twins, that it is coming and about how long it takes."""
+    if any((folder / "__pycache__").glob(f"twins_{digest}.*.nbi")):
+        return
+    lo, hi = TWIN_COMPILE_SECONDS
+    print(
+        f"compiling the exact-gradient twins of {names} (once per version of the code, about {lo // 60}-{hi // 60} "
+        "minutes on 2 cores; later runs load them from the cache) ...",
+        file=sys.stderr,
+        flush=True,
+    )
+
+
+def _load(text: str, names: str = "a controller and a plant"):
     """Import the generated module from the cache folder (written once; numba caches its compiled code)."""
     digest = hashlib.sha256(text.encode()).hexdigest()[:20]
     folder = cache_dir()
@@ -334,6 +351,7 @@ def _load(text: str):
         folder = Path(tempfile.mkdtemp(prefix="wmrtrack-twins-"))
         path = folder / f"twins_{digest}.py"
         path.write_text(text, encoding="utf-8")
+    _announce_if_cold(folder, digest, names)
     name = f"wmrtrack_twins_{digest}"
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
@@ -359,7 +377,9 @@ def complex_loop(kin_step, dyn_step, plant_step=None):
     if not HAVE_NUMBA:
         raise RuntimeError("exact gradients need numba (the compiled loop)")
     if plant_step is None:
-        from wmr_gym.plants.paper import eq22_step_kernel as plant_step
+        from wmr_gym.loops.fast_path import direct_calls
+
+        plant_step = direct_calls()["adv"]
     key = (id(kin_step), id(dyn_step), id(plant_step))
     with _LOCK:
         if key not in _LOOPS:
@@ -369,6 +389,7 @@ def complex_loop(kin_step, dyn_step, plant_step=None):
             calls = {"kin": twins.twin(kin_step), "dyn": twins.twin(dyn_step), "adv": twins.twin(plant_step)}
             calls.update({name: calls[arg] for name, arg in compiled.DIRECT_CALLS.items()})  # one triple a loop
             run_one = twins.twin(compiled._run_one, calls)
-            module = _load(twins.module_text(_DRIVER.format(run_one=run_one)))
+            names = ", ".join(getattr(f, "__name__", str(f)) for f in (kin_step, dyn_step, plant_step))
+            module = _load(twins.module_text(_DRIVER.format(run_one=run_one)), names)
             _LOOPS[key] = (module._cs_loop, kin_step, dyn_step, plant_step)  # the steps keep their ids alive
         return _LOOPS[key][0]

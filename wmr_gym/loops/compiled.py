@@ -31,10 +31,9 @@ from functools import cached_property
 import numpy as np
 
 from wmr_gym.controllers.base import LawKernel
-from wmr_gym.controllers.fopid import fopid_kinematics_step
-from wmr_gym.controllers.lqr_tracking import lqr_dynamics_step
 from wmr_gym.fractional import tail_table
 from wmr_gym.jit import HAVE_NUMBA, compile_function, disable_compiled, kernel
+from wmr_gym.loops.fast_path import direct_calls
 from wmr_gym.loops.layout import (
     ACC_ALIVE,
     ACC_EFFORT,
@@ -52,7 +51,6 @@ from wmr_gym.loops.layout import (
     RECORD_FIELDS,
     REF_WIDTH,
 )
-from wmr_gym.plants.paper import eq22_step_kernel
 
 if HAVE_NUMBA:
     from numba import prange
@@ -189,9 +187,9 @@ def _run_one(i, kin, dyn, adv, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, sc
         err[0] = c * cx + s * cy
         err[1] = c * cy - s * cx
         err[2] = cth
-        if paper_laws:  # the paper's pair, called directly (not through a pointer), like the paper's plant step
-            fopid_kinematics_step(pk, sk, err, ref, cmd)
-            lqr_dynamics_step(pd, sd, cmd, mx, u)
+        if paper_laws:  # the registered pair, called directly (not through a pointer), like the plant step
+            direct_kin(pk, sk, err, ref, cmd)
+            direct_dyn(pd, sd, cmd, mx, u)
         else:
             kin(pk, sk, err, ref, cmd)
             dyn(pd, sd, cmd, mx, u)
@@ -238,7 +236,7 @@ def _run_one(i, kin, dyn, adv, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, sc
                     rec[i, kk, :] = rec[i, k, :]
             break
         if paper_plant:  # the plant model's step over the period, in place
-            eq22_step_kernel(pl, u, pose, x, bu)
+            direct_adv(pl, u, pose, x, bu)
         else:
             adv(pl, u, pose, x, bu)
     out[ACC_ALIVE] = 1.0 if alive else 0.0
@@ -248,7 +246,18 @@ def _run_one(i, kin, dyn, adv, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, sc
 #: The kernels :func:`_run_one` calls directly in place of a first-class argument (when ``scal`` says the
 #: plant or the law pair is the paper's), by that argument's name: the complex twins call the triple's own
 #: twins there (:mod:`wmr_gym.gradients.complex_step`).
-DIRECT_CALLS = {"fopid_kinematics_step": "kin", "lqr_dynamics_step": "dyn", "eq22_step_kernel": "adv"}
+DIRECT_CALLS = {"direct_kin": "kin", "direct_dyn": "dyn", "direct_adv": "adv"}
+
+#: The direct callees, bound from :mod:`wmr_gym.loops.fast_path` before the loop compiles (:func:`_bind`):
+#: numba reads a global's value when it compiles the function that names it.
+direct_kin = direct_dyn = direct_adv = None
+
+
+def _bind() -> dict:
+    """Bind the registered direct calls to this module's globals (once they are registered); return them."""
+    calls = direct_calls()
+    globals().update({name: calls[role] for name, role in DIRECT_CALLS.items()})
+    return calls
 
 
 def _loop_body(kin, dyn, adv, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec):
@@ -290,6 +299,7 @@ def _loop(parallel: bool):
         return fn
     with _LOCK:
         if parallel not in _LOOPS:
+            _bind()
             body = _loop_body_parallel if parallel else _loop_body
             _LOOPS[parallel] = compile_function(body, _signature(), parallel=parallel)
     return _LOOPS[parallel]
@@ -353,8 +363,9 @@ def _law_class():
 def loop_scalars(scal: np.ndarray, advance, kin_step=None, dyn_step=None) -> np.ndarray:
     """The kernel's scalars for the plant step ``advance`` (None: the paper's) and the law steps: the last two
     entries say whether the plant and the law pair are the paper's (then called directly, not through a pointer)."""
-    paper_plant = advance is None or advance is eq22_step_kernel
-    paper_laws = kin_step is fopid_kinematics_step and dyn_step is lqr_dynamics_step
+    calls = direct_calls()
+    paper_plant = advance is None or advance is calls["adv"]
+    paper_laws = kin_step is calls["kin"] and dyn_step is calls["dyn"]
     if paper_plant and not paper_laws:
         return scal
     out = scal.copy()
@@ -447,7 +458,7 @@ def run_loop(kin: LawKernel, dyn: LawKernel, inputs: LoopInputs, *, record: bool
         # the laws first, for their first-class signature, so that this is what the disk cache keeps of them:
         # compiled first as the loop's direct callees (the paper's pair), a second process would miss it
         kin_step, dyn_step = _law(kin.step), _law(dyn.step)
-        plant_step = _law(eq22_step_kernel if advance is None else advance)
+        plant_step = _law(direct_calls()["adv"] if advance is None else advance)
         loop = _loop(n >= PARALLEL_MIN_RUNS)
     except Exception as exc:  # numba present but failing: one warning, then the numpy path
         disable_compiled(f"{type(exc).__name__}: {exc}")

@@ -5,9 +5,10 @@
 * ``"mujoco"``: a MuJoCo model written here (the ``mujoco`` extra; numpy backend only).
 """
 
+from wmr_gym.loops.fast_path import register_direct_calls
 from wmr_gym.plants.base import PlantSpec, PlantStep
 from wmr_gym.plants.mujoco_robot import MujocoParams, make_mujoco_step
-from wmr_gym.plants.paper import make_paper_step
+from wmr_gym.plants.paper import eq22_step_kernel, make_paper_step
 from wmr_gym.plants.physical import PhysicalParams, make_no_slip_step
 from wmr_gym.plants.registry import (
     DEFAULT_PLANT,
@@ -62,3 +63,6 @@ register_plant(
         extra="mujoco",
     )
 )
+
+# the paper's plant step, which the compiled loop calls directly (inlined: wmr_gym.loops.fast_path)
+register_direct_calls(adv=eq22_step_kernel)

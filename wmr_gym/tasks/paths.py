@@ -92,6 +92,8 @@ class PathTask(Task):
         Peak acceleration of the start and the stop, m/s^2 (:data:`DEFAULT_ACCEL`).
     smoothing : float
         0: the spline passes through every point; > 0: within about this many metres of them.
+    hold : float
+        Seconds at rest at the end pose after the path ends, part of the episode (the settling is scored).
     name : str
     where : str
         Names the source in error messages (a file name, ``"waypoints"``).
@@ -104,14 +106,22 @@ class PathTask(Task):
         speed: float | None = None,
         accel: float = DEFAULT_ACCEL,
         smoothing: float = 0.0,
+        hold: float = 0.0,
         name: str = "path",
         where: str = "path",
     ) -> None:
         p = _distinct(_check_points(points, where), where)
         timed = p.shape[1] == 3
-        for label, value in (("accel", accel), ("smoothing", smoothing)) + ((("speed", speed),) if not timed else ()):
-            if value is None or not (math.isfinite(value) and (value >= 0 if label == "smoothing" else value > 0)):
-                raise ValueError(f"{where}: {label} must be a finite number > 0, got {value!r}")
+        checks = (("accel", accel), ("smoothing", smoothing), ("hold", hold)) + (
+            (("speed", speed),) if not timed else ()
+        )
+        for label, value in checks:
+            at_least_zero = label in ("smoothing", "hold")
+            if value is None or not (math.isfinite(value) and (value >= 0 if at_least_zero else value > 0)):
+                raise ValueError(
+                    f"{where}: {label} must be a finite number {'>=' if at_least_zero else '>'} 0, got {value!r}"
+                )
+        self.hold = float(hold)
         self.name = name
         self.points = p
         self._shape(p[:, :2], smoothing, where)
@@ -195,7 +205,8 @@ class PathTask(Task):
 
     @property
     def duration(self) -> float:
-        return self._duration
+        """The path's time plus the hold at its end, s."""
+        return self._duration + self.hold
 
     def reference(self, t: np.ndarray) -> np.ndarray:
         t = np.asarray(t, dtype=float)
