@@ -6,7 +6,8 @@ from tuners import available_tuners, make_tuner
 from tuners.contract.conformance import CHECKS
 
 # their own computation: TPE ~28 s per 1,000 trials in 11 dimensions; SAC and TD3 a gradient step per few episodes
-SLOW_TUNERS = {"tpe", "optuna_cmaes", "sac", "td3", "ngopt"}  # ngopt: its metamodel, ~20 ms an evaluation
+# bo: a GP fit and an acquisition per proposal, ~0.3 s each (a few minutes for the suite)
+SLOW_TUNERS = {"tpe", "optuna_cmaes", "sac", "td3", "ngopt", "bo"}  # ngopt: its metamodel, ~20 ms an evaluation
 NAMES = [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_TUNERS else n for n in available_tuners()]
 
 

@@ -23,7 +23,7 @@ from wmr_gym.controllers import (
 )
 from wmr_gym.gains import DEFAULT_GAIN_BOUNDS, GAIN_NAMES, PAPER_GAINS, PAPER_HYBRID_PARAMS
 from wmr_gym.jit import kernel
-from wmr_gym.objective import Objective, RobustObjective, make_objective, make_robust_objective
+from wmr_gym.objective import NoisyObjective, Objective, RobustObjective, make_objective, make_robust_objective
 from wmr_gym.plants import PlantSpec, PlantStep, available_plants, plant_spec, register_plant
 from wmr_gym.problem import PROBLEM_VERSION, TuningProblem, make_problem
 from wmr_gym.problem_file import TuningJob, load_job, load_problem
@@ -59,6 +59,7 @@ __all__ = [
     "Objective",
     "make_objective",
     "RobustObjective",
+    "NoisyObjective",
     "make_robust_objective",
     "PathTask",
     "random_path",

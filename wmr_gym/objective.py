@@ -16,7 +16,7 @@ from wmr_gym.problem import TuningProblem, make_problem
 from wmr_gym.simulator import SimResult
 from wmr_gym.tasks.scenarios import Scenario, ScenarioDistribution, make_scenarios
 
-__all__ = ["Objective", "RobustObjective", "cvar", "make_objective", "make_robust_objective"]
+__all__ = ["Objective", "NoisyObjective", "RobustObjective", "cvar", "make_objective", "make_robust_objective"]
 
 
 class Objective:
@@ -129,15 +129,66 @@ class Objective:
         return f"Objective(task={p.task.name!r}, controller={p.controller.name!r}, dt={p.sim.dt}{limits})"
 
 
-def make_objective(task="s_shape", *, seed: int = 0, constraints=None, **options) -> Objective:
+class NoisyObjective(Objective):
+    """The noisy twin: as on hardware, two evaluations of the same gains differ.
+
+    Every call draws new sensor noise for each run (the plant's ``pose_noise_sd`` and
+    ``velocity_noise_sd``) and a new disturbance torque, uniform in +-|``disturbance_torque``|,
+    from a generator seeded by ``seed``: the sequence of calls is reproducible, each call is
+    not a repeat. The plant must have a noise level or a disturbance (a twin with neither would
+    be silently deterministic: ValueError). :meth:`deterministic_twin` is the same problem with
+    neither, on which the leaderboard scores a noisy run's final gains
+    (:func:`tuners.harness.cells.result_row`).
+    """
+
+    def __init__(self, problem: TuningProblem, seed: int = 0, constraints=None) -> None:
+        plant = problem.plant
+        if not (plant.noisy or plant.disturbance_torque != 0.0):
+            raise ValueError(
+                "noisy=True needs a noise level: give the plant pose_noise_sd, velocity_noise_sd or "
+                "disturbance_torque > 0 (e.g. plant={'pose_noise_sd': 1e-3, 'velocity_noise_sd': 5e-3, "
+                "'disturbance_torque': 0.2})"
+            )
+        super().__init__(problem, seed=seed, constraints=constraints)
+        self._rng = np.random.default_rng(seed)
+
+    def evaluate(self, gains: np.ndarray, *, record: bool = False) -> SimResult:
+        g = self.problem.controller.check_params(gains, name="parameters")
+        plant, n = self.problem.plant, g.shape[0]
+        seeds = [int(s) for s in self._rng.integers(2**63 - 1, size=n)] if plant.noisy else None
+        plants = None
+        if plant.disturbance_torque != 0.0:
+            torques = self._rng.uniform(-1.0, 1.0, n) * abs(plant.disturbance_torque)
+            plants = [replace(plant, disturbance_torque=float(d)) for d in torques]
+        return self.problem.run(self.problem.build(g), seeds=seeds, plant=plants, record=record)
+
+    def native_vector_env(self, num_envs: int, bounds):
+        return None  # the env's own noise is drawn per episode from its seed, not from this twin's generator
+
+    def grad_info(self, gains: np.ndarray):
+        raise ValueError("value_and_grad: the noisy twin has no exact gradient (each call is a new draw)")
+
+    def deterministic_twin(self) -> Objective:
+        """The same problem without sensor noise or disturbance, with the same constraints."""
+        quiet = replace(self.problem.plant, pose_noise_sd=0.0, velocity_noise_sd=0.0, disturbance_torque=0.0)
+        return Objective(replace(self.problem, plant=quiet), seed=self.seed, constraints=self.constraints)
+
+    def __repr__(self) -> str:
+        return "Noisy" + super().__repr__()
+
+
+def make_objective(task="s_shape", *, seed: int = 0, constraints=None, noisy: bool = False, **options) -> Objective:
     """``make_objective(task=..., **options)`` with the options of ``gym.make("WMRTrack-v0")``.
 
     Options: controller (a registered name, default ``"lqr_fopid"``), robot, plant,
     controller_config, sim (dataclass or dict), bounds (k, 2), initial_offset (3,),
     task_kwargs, backend (``"compiled"`` or ``"numpy"``); ``seed`` fixes the noise of
     a noisy plant; ``constraints`` (``{metric: limit}``, see :class:`Objective`).
+    ``noisy=True`` gives the noisy twin (:class:`NoisyObjective`): the plant's noise and
+    disturbance redrawn at every evaluation, as on hardware.
     """
-    return Objective(make_problem(task, **options), seed=seed, constraints=constraints)
+    cls = NoisyObjective if noisy else Objective
+    return cls(make_problem(task, **options), seed=seed, constraints=constraints)
 
 
 RISKS = ("mean", "cvar")

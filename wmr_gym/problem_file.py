@@ -101,6 +101,7 @@ class NoiseSection(_Strict):
     pose_sd: float = Field(0.0, ge=0, allow_inf_nan=False, description="m and rad, per control sample")
     velocity_sd: float = Field(0.0, ge=0, allow_inf_nan=False, description="m/s and rad/s, per sample")
     disturbance_torque: float = Field(0.0, allow_inf_nan=False, description="N m on both wheels")
+    redraw: bool = Field(False, description="new noise and disturbance (+-disturbance_torque) at every evaluation")
 
 
 class VerdictSection(_Strict):
@@ -193,7 +194,8 @@ class TuningJob:
 
     ``constraints`` is ``{"peak_torque": max_torque}`` under ``motors.handling: constrain``, else None;
     ``max_torque`` is the motors' limit (None: unlimited); ``robust_scenarios`` and ``risk`` the robust tuning
-    (:class:`RobustSection`: 0 scenarios tune on the nominal robot); ``path_sha256`` the hash of the path file (None
+    (:class:`RobustSection`: 0 scenarios tune on the nominal robot); ``noisy`` the noisy twin
+    (``noise.redraw``: new noise at every evaluation); ``path_sha256`` the hash of the path file (None
     without one); ``source`` the problem file; ``settings`` the validated file as a dict (for the gains file).
     """
 
@@ -206,6 +208,7 @@ class TuningJob:
     verdict: VerdictSettings
     robust_scenarios: int
     risk: str
+    noisy: bool
     node: str
     source: Path | None
     path_file: Path | None
@@ -317,6 +320,8 @@ def parse_job(data: dict, *, base: Path | str = ".", where: str = "problem", sou
     constraints = None
     if f.motors.max_torque is not None and not saturate:
         constraints = {"peak_torque": f.motors.max_torque}
+    if f.noise.redraw and "robust" in data and f.robust.scenarios:
+        raise ValueError(f"{where}: noise.redraw: the noisy twin tunes one robot; set robust.scenarios: 0")
     if f.motors.handling == "constrain" and "robust" in data and f.robust.scenarios:
         raise ValueError(f"{where}: robust.scenarios: robust tuning needs motors.handling: saturate")
     if not controller_spec(f.controller).tunable:
@@ -330,7 +335,8 @@ def parse_job(data: dict, *, base: Path | str = ".", where: str = "problem", sou
         seed=f.seed,
         max_torque=f.motors.max_torque,
         verdict=VerdictSettings(**f.verdict.model_dump()),
-        robust_scenarios=f.robust.scenarios if f.motors.handling == "saturate" else 0,
+        robust_scenarios=0 if f.noise.redraw or f.motors.handling != "saturate" else f.robust.scenarios,
+        noisy=f.noise.redraw,
         risk=f.robust.risk,
         node=f.node,
         source=source,

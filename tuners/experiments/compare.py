@@ -52,6 +52,9 @@ DEFAULT_TUNERS = ("igwo", "gwo", "pso", "ppo", "cma", "de", "ngopt", "random")
 DEFAULT_TASKS = ("s_shape",)
 DEFAULT_SEEDS = "0-9"
 DEFAULT_BUDGET = 1000
+#: The noise of ``--noisy``: the robust preset's sensor noise (1 mm, 0.005 m/s and rad/s) and a disturbance torque
+#: redrawn in +-0.2 N m at every evaluation.
+NOISY_PLANT = {"pose_noise_sd": 1e-3, "velocity_noise_sd": 5e-3, "disturbance_torque": 0.2}
 
 
 def parse_variant(text: str) -> tuple[str, str, dict]:
@@ -105,6 +108,12 @@ class Compare(Experiment):
         )
         p.add_argument("--dt", type=float, default=None, help="control period of the simulation, s; None: 0.02")
         p.add_argument(
+            "--noisy",
+            action="store_true",
+            help="tune on the noisy twin (wmr_gym.NoisyObjective: new sensor noise and disturbance at every "
+            f"evaluation, {NOISY_PLANT}); each run is scored by its final gains on the deterministic twin",
+        )
+        p.add_argument(
             "--plugin",
             action="append",
             default=[],
@@ -140,6 +149,8 @@ class Compare(Experiment):
         tuners, tasks, seeds, budgets = _grid_flags(parser, args, variants)
         args.export = _export_formats(parser, args.export)
         problem = {"sim": {"dt": args.dt}} if args.dt is not None else {}
+        if args.noisy:
+            problem = {**problem, "noisy": True, "plant": dict(NOISY_PLANT)}
         x0 = read_x0(parser, args.x0)
         if args.checkpoint_every < 0:
             parser.error(f"--checkpoint-every must be >= 0 (0: no checkpoints), got {args.checkpoint_every}")

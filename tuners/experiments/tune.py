@@ -24,7 +24,7 @@ from tuners.harness.cli import HelpFormatter, out_problem
 from tuners.harness.provenance import provenance
 from wmr_gym import Objective, PlantOptions, SimResult, controller_spec, load_job
 from wmr_gym.jit import announce_compile
-from wmr_gym.objective import RobustObjective
+from wmr_gym.objective import NoisyObjective, RobustObjective
 from wmr_gym.problem_file import TuningJob
 from wmr_gym.tasks.scenarios import ScenarioDistribution
 
@@ -51,6 +51,8 @@ class TuneOutcome:
 def _objective(job: TuningJob):
     """The job's objective: the nominal robot's cost (with the motors' constraint), or the robust cost over
     ``job.robust_scenarios`` robots within the verdict's ranges."""
+    if job.noisy:
+        return NoisyObjective(job.problem, seed=job.seed, constraints=job.constraints)
     if not job.robust_scenarios:
         return Objective(job.problem, seed=job.seed, constraints=job.constraints)
     p, v = job.problem.plant, job.verdict

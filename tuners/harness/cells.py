@@ -146,11 +146,20 @@ def result_row(
     the cost the tuner saw.
     """
     best = result.best_x[None, :]
+    twin = getattr(objective, "deterministic_twin", None)
+    noisy_best = None
+    if twin is not None:  # a noisy run is scored by its final gains on the deterministic twin
+        objective, noisy_best = twin(), result.best_cost
     judged = objective.assess(best) if getattr(objective, "constraints", None) is not None else None
     check = judged.result if judged is not None else objective.evaluate(best)
     seen = judged.fitness[0] if judged is not None else check.cost[0]
-    check_resimulation(seen, result.best_cost)
+    if noisy_best is None:
+        check_resimulation(seen, result.best_cost)
+    else:
+        result = replace(result, best_cost=float(seen))
     extra = dict(result.extra)
+    if noisy_best is not None:
+        extra["noisy_best_cost"] = float(noisy_best)  # what the tuner saw of its best gains, in one draw
     extra["evaluations_per_second"] = result.evaluations_per_second
     extra["peaks"] = {name: float(getattr(check, name)[0]) for name in PEAK_FIELDS}
     if judged is not None:  # best_cost is the fitness; the tracking cost and the violations beside it
