@@ -32,6 +32,7 @@ _HELP = {
     "contextual": "one policy for a family of tasks",
     "bbob": "the tuners on the BBOB benchmark functions",
     "transfer": "gains tuned on one plant, run on the others",
+    "which": "which controller for my robot: cost, robustness and compute, at 5 N m",
     "reproduce": "the paper's tables and figures, with its baselines",
     "bench": "the simulator's speed, and its accuracy against solve_ivp",
 }

@@ -39,7 +39,7 @@ from wmr_gym.oracle import simulate_reference
 from wmr_gym.simulator import simulate
 from wmr_gym.tasks.trajectories import make_task
 
-__all__ = ["main", "episode_times"]
+__all__ = ["main", "episode_times", "step_seconds"]
 
 
 BLOCK_SECONDS = 0.2
@@ -157,6 +157,24 @@ if n:
 after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 print(json.dumps({"import": t1 - t0, "first": t2 - t1, "second": t3 - t2, "rss_mib": (after - before) / 1024}))
 """
+
+
+def step_seconds(problem, params: np.ndarray, trace) -> np.ndarray:
+    """Seconds of each control step of one robot's controller, in Python (its numpy law, or an MPC's solve),
+    along a recorded run (``trace``: the :class:`~wmr_gym.simulator.Traces` of one run of ``params``): the
+    per-step compute a robot's own computer would spend, as p50/p95/p99 of these."""
+    ctrl = problem.build(np.asarray(params, dtype=float)[None, :])
+    t = trace.t
+    refs = np.asarray(trace.reference if trace.reference.ndim == 2 else trace.reference[0])
+    ctrl.reset(dt=problem.sim.dt, horizon=t.size * problem.sim.dt, pose=trace.pose[:, 0], x=trace.state[:, 0])
+    if hasattr(ctrl, "preview"):
+        ctrl.preview(refs)
+    out = np.empty(t.size)
+    for k in range(t.size):
+        t0 = time.perf_counter()
+        ctrl.step(refs[k], trace.pose[:, k], trace.state[:, k])
+        out[k] = time.perf_counter() - t0
+    return out
 
 
 def _probe(cache_dir: str, n: int = 0) -> dict:

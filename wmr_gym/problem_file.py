@@ -281,6 +281,26 @@ def _check_motors(task: Task, robot: RobotParams, f: ProblemFile, where: str) ->
             )
 
 
+def _robot_of(r: RobotSection) -> RobotParams:
+    """The controller's model of the robot (``body_inertia`` is its I: module docstring)."""
+    return RobotParams(
+        wheel_radius=r.wheel_radius, track_width=r.track, mass=r.mass, inertia=r.body_inertia, friction=r.friction
+    )
+
+
+def _plant_of(f: ProblemFile) -> PlantOptions:
+    """The simulated robot: the plant model with the wheel inertia, the motors' saturation, the noise."""
+    model_params = {"wheel_inertia": f.robot.wheel_inertia} if plant_spec(f.plant).params_type is not None else None
+    return PlantOptions(
+        model=f.plant,
+        model_params=model_params,
+        torque_limit=f.motors.max_torque if f.motors.handling == "saturate" else None,
+        pose_noise_sd=f.noise.pose_sd,
+        velocity_noise_sd=f.noise.velocity_sd,
+        disturbance_torque=f.noise.disturbance_torque,
+    )
+
+
 def parse_job(data: dict, *, base: Path | str = ".", where: str = "problem", source: Path | None = None) -> TuningJob:
     """The :class:`TuningJob` of a problem file's parsed content; paths are relative to ``base``."""
     if not isinstance(data, dict):
@@ -290,22 +310,10 @@ def parse_job(data: dict, *, base: Path | str = ".", where: str = "problem", sou
     except ValidationError as exc:
         raise ValueError(_first_error(exc, where)) from None
     task, path_file = _task_of(f.path, Path(base), where)
-    r = f.robot
-    robot = RobotParams(
-        wheel_radius=r.wheel_radius, track_width=r.track, mass=r.mass, inertia=r.body_inertia, friction=r.friction
-    )
+    robot = _robot_of(f.robot)
     _check_motors(task, robot, f, where)
-    spec = plant_spec(f.plant)
-    model_params = {"wheel_inertia": r.wheel_inertia} if spec.params_type is not None else None
+    plant = _plant_of(f)
     saturate = f.motors.handling == "saturate"
-    plant = PlantOptions(
-        model=f.plant,
-        model_params=model_params,
-        torque_limit=f.motors.max_torque if saturate else None,
-        pose_noise_sd=f.noise.pose_sd,
-        velocity_noise_sd=f.noise.velocity_sd,
-        disturbance_torque=f.noise.disturbance_torque,
-    )
     offset = None
     if f.path.start is not None:
         offset = tuple(float(a - b) for a, b in zip(f.path.start, task.start_pose, strict=True))

@@ -6,6 +6,6 @@ and never another experiment. ``python -m tuners.<name>`` runs each.
 """
 
 #: Every experiment's name: its module here and its entry point ``python -m tuners.<name>``.
-EXPERIMENTS = ("compare", "study", "limits", "pareto", "robust", "contextual", "bbob", "transfer")
+EXPERIMENTS = ("compare", "study", "limits", "pareto", "robust", "contextual", "bbob", "transfer", "which")
 #: Every command of the package: the experiments and ``tune`` (``python -m tuners.<name>``, ``wmrtrack <name>``).
 COMMANDS = (*EXPERIMENTS, "tune")

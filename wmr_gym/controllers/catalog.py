@@ -27,7 +27,9 @@ from wmr_gym.controllers.fopid import fopid_kinematics_step
 from wmr_gym.controllers.fopid_velocity import FOPIDVelocityDynamics
 from wmr_gym.controllers.hybrid import HybridController
 from wmr_gym.controllers.lqr_tracking import LQRDynamics, lqr_dynamics_step
+from wmr_gym.controllers.pursuit import RPP_DEFAULT, RPP_PARAMS, RegulatedPurePursuit
 from wmr_gym.controllers.registry import ControllerSpec, register_controller
+from wmr_gym.controllers.stanley import STANLEY_DEFAULT, STANLEY_PARAMS, StanleyKinematics
 from wmr_gym.gains import DEFAULT_GAIN_BOUNDS, GAIN_NAMES, HYBRID_PARAM_NAMES, PAPER_HYBRID_PARAMS, expand_gains
 from wmr_gym.loops.fast_path import register_direct_calls
 
@@ -67,6 +69,21 @@ def _kanayama(p, robot, config):
 
 def _integral_backstepping(p, robot, config):
     return CascadeController(BacksteppingKinematics(p[:, :5]), _lqr(p[:, 5:], robot, config), p.shape[0])
+
+
+def _rpp(p, robot, config):
+    return CascadeController(RegulatedPurePursuit(p[:, :5]), FOPIDVelocityDynamics(p[:, 5:], robot), p.shape[0])
+
+
+def _stanley(p, robot, config):
+    return CascadeController(StanleyKinematics(p[:, :4]), FOPIDVelocityDynamics(p[:, 4:], robot), p.shape[0])
+
+
+#: The velocity loop of the deployed trackers: BSC-FOPID's, one FOPID per velocity channel (a robot base).
+_VEL_NAMES = tuple(f"{n}_v" for n, *_ in _FOPID_CH) + tuple(f"{n}_w" for n, *_ in _FOPID_CH)
+_VEL_BOUNDS = tuple(b for _, b, _, _ in _FOPID_CH) * 2
+_VEL_DEFAULT = tuple(d for _, _, d, _ in _FOPID_CH) * 2
+_VEL_DOMAIN = tuple(dom for *_, dom in _FOPID_CH) * 2
 
 
 def _bsc_fopid(p, robot, config):
@@ -146,6 +163,26 @@ _SPECS = (
         default=_BS_DEFAULT + tuple(d for _, _, d, _ in _FOPID_CH) * 2,
         domain=(_ANY,) * 3 + tuple(dom for *_, dom in _FOPID_CH) * 2,
         build=_bsc_fopid,
+    ),
+    ControllerSpec(
+        name="rpp",
+        label="Regulated Pure Pursuit (Nav2) + velocity FOPIDs",
+        description="Nav2's RPP (lookahead scaled by speed, curvature regulation) on BSC-FOPID's velocity loop.",
+        param_names=RPP_PARAMS + _VEL_NAMES,
+        bounds=((0.1, 5.0), (0.05, 1.0), (0.2, 3.0), (0.1, 3.0), (0.0, 5.0)) + _VEL_BOUNDS,
+        default=RPP_DEFAULT + _VEL_DEFAULT,
+        domain=(_POSITIVE, _POSITIVE, _POSITIVE, _POSITIVE, _ANY) + _VEL_DOMAIN,
+        build=_rpp,
+    ),
+    ControllerSpec(
+        name="stanley",
+        label="Stanley (differential drive) + velocity FOPIDs",
+        description="Thrun et al. 2006's steering law as a heading target, on BSC-FOPID's velocity loop.",
+        param_names=STANLEY_PARAMS + _VEL_NAMES,
+        bounds=((0.0, 10.0), (0.01, 5.0), (0.0, 10.0), (0.0, 5.0)) + _VEL_BOUNDS,
+        default=STANLEY_DEFAULT + _VEL_DEFAULT,
+        domain=(_ANY, _POSITIVE, _ANY, _ANY) + _VEL_DOMAIN,
+        build=_stanley,
     ),
     _ablation(
         "pid_lqr",

@@ -1,0 +1,179 @@
+"""Which controller for my robot? ``python -m tuners.which`` (also ``wmrtrack which``).
+
+Every tracker of the registry that a robot's owner would weigh, tuned the same way on the same robot and
+scored on what decides a deployment. The robot is the example's (``examples/robot.yaml``: 12 kg,
+0.4 kg m^2, 8 cm wheels, a 0.4 m track). It runs on the physical plant with motors that saturate at
+5 N m. Each tunable controller is tuned by CMA-ES (``--budget`` episodes, ``--seeds``). Its median-seed
+gains are then scored:
+
+* the tracking cost, the RMS position error and the peak torque on the nominal robot;
+* divergences, and the worst RMS error, over 32 robust scenarios: the robust preset's mass, inertia,
+  friction, sensor noise, disturbance and start offsets, at the same 5 N m motors;
+* the compute per control step of one robot's controller in Python, p50, p95 and p99 (its numpy law; the
+  NMPC's CasADi solve), against the 20 ms control period.
+
+The NMPC (the ``mpc`` extra) runs at its default weights, untuned, as the yardstick. The report goes to
+``--out`` (``report.md``, ``which.csv``).
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from tuners.harness import experiment as driver
+from tuners.harness.cells import CellSpec, run_cell
+from tuners.harness.cli import parse_seeds
+from tuners.harness.experiment import Experiment, Finished
+from wmr_gym import make_objective, make_scenarios
+from wmr_gym.bench import step_seconds
+from wmr_gym.tasks.scenarios import ScenarioDistribution
+
+__all__ = ["ROBOT", "CONTROLLERS", "EXPERIMENT", "STORE_NAME", "main", "score"]
+
+STORE_NAME = "which.sqlite"
+#: The example robot (examples/robot.yaml) as RobotParams fields, and its motors.
+ROBOT = {"mass": 12.0, "inertia": 0.4, "wheel_radius": 0.08, "track_width": 0.4}
+PLANT = {"model": "physical", "model_params": {"wheel_inertia": 0.002}, "torque_limit": 5.0}
+#: The tuned trackers; the NMPC joins at its default weights when casadi is installed.
+CONTROLLERS = ("lqr_fopid", "bsc_fopid", "rpp", "stanley")
+TASKS = ("s_shape", "figure8")
+ROBUST_K = 32
+
+
+def problem_options(controller: str) -> dict:
+    return {"controller": controller, "robot": dict(ROBOT), "plant": dict(PLANT)}
+
+
+def _scenarios() -> ScenarioDistribution:
+    """The robust preset, at the 5 N m motors of the table."""
+    return replace(make_scenarios("robust"), torque_limit=(PLANT["torque_limit"],) * 2)
+
+
+def score(controller: str, task: str, params: np.ndarray, seed: int = 0, robust_k: int = ROBUST_K) -> dict:
+    """One row of the table: nominal cost, RMS, peak torque; robust divergences over ``robust_k`` scenarios;
+    per-step compute (µs)."""
+    objective = make_objective(task, **problem_options(controller))
+    run = objective.evaluate(params[None, :], record=True)
+    rng = np.random.default_rng([seed, 7])
+    drawn = [_scenarios().sample(rng) for _ in range(robust_k)]
+    problem = objective.problem
+    plants = [replace(sc.plant, model=PLANT["model"], model_params=problem.plant.model_params) for sc in drawn]
+    offsets = np.array([sc.initial_offset for sc in drawn])
+    seeds = [sc.noise_seed for sc in drawn]
+    robust = problem.run(problem.build(np.repeat(params[None, :], robust_k, axis=0)), plant=plants,
+                         initial_offset=offsets, seeds=seeds)  # fmt: skip
+    micro = 1e6 * step_seconds(problem, params, run.traces)
+    rms = robust.rms_position_error
+    return {
+        "controller": controller,
+        "task": task,
+        "cost": float(run.cost[0]),
+        "rms_cm": float(100 * run.rms_position_error[0]),
+        "peak_torque": float(run.peak_torque[0]),
+        "robust_k": robust_k,
+        "robust_diverged": int(robust.diverged.sum()),
+        "robust_worst_rms_cm": float(100 * rms[~robust.diverged].max()) if (~robust.diverged).any() else np.inf,
+        "step_us_p50": float(np.percentile(micro, 50)),
+        "step_us_p95": float(np.percentile(micro, 95)),
+        "step_us_p99": float(np.percentile(micro, 99)),
+    }
+
+
+class Which(Experiment):
+    """The "which controller for my robot" table (module docstring)."""
+
+    prog = "python -m tuners.which"
+    description = __doc__.splitlines()[0]
+    store_name = STORE_NAME
+    default_out = "runs/which"
+    runner = staticmethod(run_cell)
+
+    def add_arguments(self, p: argparse.ArgumentParser) -> None:
+        p.add_argument("--controllers", default=",".join(CONTROLLERS), help="comma-separated tuned controllers")
+        p.add_argument("--tasks", default=",".join(TASKS), help="comma-separated tasks")
+        p.add_argument("--seeds", default="0-4", help="tuning seeds")
+        p.add_argument("--budget", type=int, default=300, help="CMA-ES episodes per tuning")
+        p.add_argument("--nmpc", action=argparse.BooleanOptionalAction, default=None, help="the NMPC's row")
+        p.add_argument("--robust-k", type=int, default=ROBUST_K, help="robust scenarios each row is scored on")
+        p.add_argument("--quick", action="store_true", help="one seed, 40 episodes, 4 scenarios: a pipeline check")
+
+    def configure(self, parser: argparse.ArgumentParser, args: argparse.Namespace) -> list[CellSpec]:
+        from wmr_gym import available_controllers, available_tasks
+
+        args.controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
+        args.tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
+        bad = [c for c in args.controllers if c not in available_controllers()] + [
+            t for t in args.tasks if t not in available_tasks()
+        ]
+        if bad or not args.controllers or not args.tasks:
+            parser.error(f"unknown or missing controllers or tasks: {bad}")
+        try:
+            args.seed_list = [0] if args.quick else parse_seeds(args.seeds)
+        except ValueError as exc:
+            parser.error(f"--seeds: {exc}")
+        budget = 40 if args.quick else args.budget
+        if budget < 1:
+            parser.error(f"--budget must be >= 1, got {budget}")
+        args.with_nmpc = _wants_nmpc(parser, args.nmpc)
+        args.robust_k = 4 if args.quick else args.robust_k
+        if args.robust_k < 1:
+            parser.error(f"--robust-k must be >= 1, got {args.robust_k}")
+        return [
+            CellSpec("cma", task, seed, budget, {}, problem_options(c))
+            for c in args.controllers
+            for task in args.tasks
+            for seed in args.seed_list
+        ]
+
+    def cells(self, args: argparse.Namespace, plan: list[CellSpec]) -> list[CellSpec]:
+        return plan
+
+    def report(self, args: argparse.Namespace, plan, cells, finished: Finished) -> None:
+        rows = []
+        for c in args.controllers:
+            for task in args.tasks:
+                mine = [finished.rows[x.key] for x in cells if x.key in finished.rows and x.problem["controller"] == c
+                        and x.task == task]  # fmt: skip
+                if not mine:
+                    print(f"left out {c} on {task}: no finished cell")
+                    continue
+                median = sorted(mine, key=lambda r: r.best_cost)[len(mine) // 2]
+                rows.append(score(c, task, np.asarray(median.best_gains, dtype=float), robust_k=args.robust_k))
+        if args.with_nmpc:
+            from wmr_gym import controller_spec
+
+            for task in args.tasks:
+                default = np.asarray(controller_spec("nmpc").default, dtype=float)
+                rows.append(score("nmpc", task, default, robust_k=args.robust_k))
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        from tuners.reporting.which import to_csv, to_markdown
+
+        (out / "which.csv").write_text(to_csv(rows))
+        (out / "report.md").write_text(to_markdown(rows, budget=cells[0].budget, seeds=args.seed_list))
+        print(to_markdown(rows, budget=cells[0].budget, seeds=args.seed_list))
+
+
+def _wants_nmpc(parser: argparse.ArgumentParser, asked: bool | None) -> bool:
+    try:
+        import casadi  # noqa: F401
+    except ImportError:
+        if asked:
+            parser.error("--nmpc needs the 'mpc' extra (CasADi): pip install -e '.[mpc]'")
+        return False
+    return asked is not False
+
+
+EXPERIMENT = Which()
+
+
+def main(argv=None) -> int:
+    return driver.main(EXPERIMENT, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,42 @@
+"""The "which controller for my robot" table (:mod:`tuners.experiments.which`) as Markdown and CSV."""
+
+from __future__ import annotations
+
+__all__ = ["COLUMNS", "to_csv", "to_markdown"]
+
+#: (key, header, format) of each column.
+COLUMNS = (
+    ("controller", "controller", "{}"),
+    ("task", "task", "{}"),
+    ("cost", "cost", "{:.3g}"),
+    ("rms_cm", "RMS error (cm)", "{:.3g}"),
+    ("peak_torque", "peak torque (N m)", "{:.3g}"),
+    ("robust_diverged", "robust: diverged", "{}"),
+    ("robust_k", "of scenarios", "{}"),
+    ("robust_worst_rms_cm", "robust: worst RMS (cm)", "{:.3g}"),
+    ("step_us_p50", "step p50 (µs)", "{:.0f}"),
+    ("step_us_p95", "step p95 (µs)", "{:.0f}"),
+    ("step_us_p99", "step p99 (µs)", "{:.0f}"),
+)
+
+
+def to_markdown(rows: list[dict], *, budget: int, seeds: list[int]) -> str:
+    head = [
+        "# Which controller for my robot",
+        "",
+        "The example robot (12 kg, 0.4 kg m^2, 8 cm wheels, 0.4 m track) on the physical plant, motors "
+        f"saturating at 5 N m. Tuned by CMA-ES, {budget} episodes, seeds {', '.join(map(str, seeds))}; the "
+        "median seed's gains scored. The NMPC runs at its default weights. Compute: one robot's controller "
+        "in Python per 20 ms control step (`python -m tuners.which`).",
+        "",
+        "| " + " | ".join(h for _, h, _ in COLUMNS) + " |",
+        "|" + "|".join("---" if k in ("controller", "task") else "---:" for k, _, _ in COLUMNS) + "|",
+    ]
+    body = ["| " + " | ".join(f.format(r[k]) for k, _, f in COLUMNS) + " |" for r in rows]
+    return "\n".join(head + body) + "\n"
+
+
+def to_csv(rows: list[dict]) -> str:
+    keys = [k for k, _, _ in COLUMNS]
+    return ",".join(keys) + "\n" + "".join(",".join(repr(r[k]) if isinstance(r[k], float) else str(r[k])
+                                                    for k in keys) + "\n" for r in rows)  # fmt: skip
