@@ -40,6 +40,7 @@ nav:
       - Force limits: results/limits_force.md
       - Pareto, lqr_fopid: results/pareto_lqr_fopid.md
       - Pareto, bsc_fopid: results/pareto_bsc_fopid.md
+      - Hardware budgets: results/hardware/README.md
       - Transfer: results/transfer/report.md
       - Transfer, how to read: results/transfer/README.md
       - NMPC reproduction: results/nmpc/reproduce_report.md

@@ -9,12 +9,16 @@ from tuners.contract.conformance import CHECKS
 # bo: a GP fit and an acquisition per proposal, ~0.3 s each (a few minutes for the suite)
 SLOW_TUNERS = {"tpe", "optuna_cmaes", "sac", "td3", "ngopt", "bo"}  # ngopt: its metamodel, ~20 ms an evaluation
 NAMES = [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_TUNERS else n for n in available_tuners()]
+#: Options the suite runs a tuner with, where its defaults would take minutes per check: bo proposes one point
+#: a GP fit by default (the hardware regime); in batches of 16, a light fit and acquisition, the suite's 80-600
+#: evaluations take seconds to a minute a check.
+SUITE_OPTIONS = {"bo": {"population": 16, "max_points": 48, "restarts": 1, "raw_samples": 32}}
 
 
 @pytest.mark.parametrize("check", CHECKS, ids=[c.__name__ for c in CHECKS])
 @pytest.mark.parametrize("name", NAMES)
 def test_tuner_conforms(name, check):
-    check(lambda seed: make_tuner(name, seed=seed))
+    check(lambda seed: make_tuner(name, seed=seed, **SUITE_OPTIONS.get(name, {})))
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -18,8 +18,9 @@ evaluations are handled as a hardware run needs.
   :meth:`minimum_budget` says so, and the study reports such a cell instead of running it.
 * **Its own compute.** One GP fit (warm-started from the last fit's hyperparameters, at most 50 steps
   from there) and one acquisition optimisation per proposal of ``population`` points (q, default 1:
-  one trial at a time, as on hardware). Past ``2 batch_growth`` points q grows by one every
-  ``batch_growth`` points, so that a long run's proposals stay few (BO is the tuner of short runs).
+  one trial at a time, as on hardware), on one torch thread (small matrices; the thread count is
+  restored after). BO is the tuner of short runs: a proposal costs about half a second at 110 points in
+  11 dimensions, so a run of thousands of evaluations is better left to CMA-ES or the gradient tuner.
   The fit keeps at most ``max_points`` points: the best half and the most recent half. ``TunerResult.extra`` reports the
   proposals' mean and maximum seconds.
 * **Determinism.** Every random draw of torch (the Sobol design, the MC sampler, the acquisition's
@@ -57,7 +58,6 @@ class BayesianOptimization(PopulationTuner):
     name = "bo"
     defaults: ClassVar[dict[str, Any]] = {
         "population": 1,
-        "batch_growth": 40,
         "initial": None,
         "max_points": 160,
         "restarts": 2,
@@ -72,8 +72,7 @@ class BayesianOptimization(PopulationTuner):
 
     def _check_options(self, options: dict[str, Any]) -> None:
         super()._check_options(options)
-        pairs = (("max_points", 4), ("restarts", 1), ("raw_samples", 2), ("mc_samples", 2), ("batch_growth", 0))
-        for key, minimum in pairs:
+        for key, minimum in (("max_points", 4), ("restarts", 1), ("raw_samples", 2), ("mc_samples", 2)):
             check_int_option(options, key, minimum)
         if options["initial"] is not None:
             check_int_option(options, "initial", 1)
@@ -97,8 +96,7 @@ class BayesianOptimization(PopulationTuner):
         xs, ys, seconds = [unit_x], [costs], []
         while f.remaining > 0:
             t0 = time.perf_counter()
-            seen = sum(len(y) for y in ys)
-            unit_next = self._propose(torch, np.concatenate(xs), np.concatenate(ys), self._batch(seen))
+            unit_next = self._propose(torch, np.concatenate(xs), np.concatenate(ys), self.population)
             seconds.append(time.perf_counter() - t0)
             costs = f(lo + unit_next * span)
             xs.append(unit_next)
@@ -110,14 +108,6 @@ class BayesianOptimization(PopulationTuner):
             "proposal_seconds_mean": float(np.mean(seconds)) if seconds else 0.0,
             "proposal_seconds_max": float(np.max(seconds)) if seconds else 0.0,
         }
-
-    def _batch(self, seen: int) -> int:
-        """Points a proposal asks for: ``population`` (q), growing by one for every ``batch_growth`` points seen
-        past twice that (0: never), so that a long run's own compute stays bounded."""
-        growth = self.options["batch_growth"]
-        if not growth:
-            return self.population
-        return max(self.population, seen // growth - 1)
 
     def _seed(self) -> int:
         return int(self.rng.integers(2**31 - 1))
@@ -149,6 +139,16 @@ class BayesianOptimization(PopulationTuner):
 
     def _propose(self, torch, x: np.ndarray, y: np.ndarray, q: int) -> np.ndarray:
         """The next q points in the unit cube: the GP of -log(cost), noisy EI maximised."""
+        x, log_cost = self._training_set(x, y)
+        seed = self._seed()
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)  # small matrices: one thread is fastest, and spares a shared machine
+        try:
+            return self._fit_and_maximise(torch, x, log_cost, q, seed)
+        finally:
+            torch.set_num_threads(threads)
+
+    def _fit_and_maximise(self, torch, x: np.ndarray, log_cost: np.ndarray, q: int, seed: int) -> np.ndarray:
         from botorch.acquisition.logei import qLogNoisyExpectedImprovement
         from botorch.exceptions.warnings import OptimizationWarning
         from botorch.fit import fit_gpytorch_mll
@@ -159,8 +159,6 @@ class BayesianOptimization(PopulationTuner):
         from gpytorch.mlls import ExactMarginalLogLikelihood
         from linear_operator.utils.warnings import NumericalWarning
 
-        x, log_cost = self._training_set(x, y)
-        seed = self._seed()
         with torch.random.fork_rng(), warnings.catch_warnings():
             # BoTorch's own retries (jitter on a nearly singular kernel, a restart of the acquisition's
             # optimiser) are routine here: the run's outcome is what counts, and it is recorded
