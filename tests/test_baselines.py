@@ -101,10 +101,10 @@ def test_interrupted_reproduction_resumes_without_duplicates(tmp_path, monkeypat
 
     args = ["--quick", "--out", str(tmp_path), "--jobs", "1", "--no-progress", "--baselines", "lqr_fopid,kanayama_lqr",
             "--no-nmpc"]  # fmt: skip
-    monkeypatch.setattr(reproduce, "run_tune_cell", flaky)
+    monkeypatch.setattr(reproduce.EXPERIMENT, "runner", staticmethod(flaky))  # the driver calls its runner
     assert reproduce.main(args) == 130
     assert len(read_rows(tmp_path / "tuning.sqlite")) == 3
-    monkeypatch.setattr(reproduce, "run_tune_cell", real)
+    monkeypatch.setattr(reproduce.EXPERIMENT, "runner", staticmethod(real))
     assert reproduce.main(args) == 2  # refuses to mix without --resume
     assert reproduce.main([*args, "--resume"]) == 0
     rows = read_rows(tmp_path / "tuning.sqlite")

@@ -262,7 +262,7 @@ def test_kernels_pass_with_numba_bounds_checking(tmp_path):
     env = {**os.environ, "NUMBA_BOUNDSCHECK": "1", "NUMBA_CACHE_DIR": str(tmp_path)}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=900)
     assert out.returncode == 0, out.stderr[-3000:]
-    assert len(out.stdout.splitlines()) == 7  # the built-in compiled controllers (a fresh process)
+    assert len(out.stdout.splitlines()) == 9  # the built-in compiled controllers, rpp and stanley included
 
 
 def test_wmr_gym_registers_every_controller_of_the_paper_comparison():
