@@ -64,7 +64,9 @@ def both(make, *args, **kwargs):
     return make(*args, backend="compiled", **kwargs), make(*args, backend="numpy", **kwargs)
 
 
-COMPILED = [n for n in available_controllers() if controller_spec(n).compiled]
+#: mppi has its own equivalence tests (tests/test_mppi.py): 56,000 rollouts a step are slow in numpy, and at
+#: random weights its closed loop is chaotic, so two summation orders part after ~100 steps.
+COMPILED = [n for n in available_controllers() if controller_spec(n).compiled and n != "mppi"]
 
 
 @pytest.mark.parametrize("task", ["s_shape", "circle", "figure8"])
@@ -262,7 +264,7 @@ def test_kernels_pass_with_numba_bounds_checking(tmp_path):
     env = {**os.environ, "NUMBA_BOUNDSCHECK": "1", "NUMBA_CACHE_DIR": str(tmp_path)}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=900)
     assert out.returncode == 0, out.stderr[-3000:]
-    assert len(out.stdout.splitlines()) == 9  # the built-in compiled controllers, rpp and stanley included
+    assert len(out.stdout.splitlines()) == 10  # the built-in compiled controllers, rpp, stanley and mppi included
 
 
 def test_wmr_gym_registers_every_controller_of_the_paper_comparison():

@@ -39,7 +39,7 @@ from wmr_gym.oracle import simulate_reference
 from wmr_gym.simulator import simulate
 from wmr_gym.tasks.trajectories import make_task
 
-__all__ = ["main", "episode_times", "step_seconds"]
+__all__ = ["main", "episode_times", "step_seconds", "kernel_step_seconds"]
 
 
 BLOCK_SECONDS = 0.2
@@ -175,6 +175,39 @@ def step_seconds(problem, params: np.ndarray, trace) -> np.ndarray:
         ctrl.step(refs[k], trace.pose[:, k], trace.state[:, k])
         out[k] = time.perf_counter() - t0
     return out
+
+
+def kernel_step_seconds(problem, params: np.ndarray, trace, threads: int = 1) -> np.ndarray:
+    """Seconds of each control step of one robot's compiled kinematic law along a recorded run (``trace``, as
+    for :func:`step_seconds`): the per-step compute of the law as machine code. MPPI, whose samples split
+    across threads, runs them on ``threads`` of numba's threads (its parallel form); other laws on one."""
+    import numba
+
+    from wmr_gym.controllers.mppi import MPPIKinematics, mppi_step_parallel
+    from wmr_gym.tracking_errors import robot_frame_errors
+
+    ctrl = problem.build(np.asarray(params, dtype=float)[None, :])
+    refs = np.asarray(trace.reference if trace.reference.ndim == 2 else trace.reference[0])
+    if hasattr(ctrl, "preview"):
+        ctrl.preview(refs)
+    kin, _ = ctrl.kernels(dt=problem.sim.dt, horizon=trace.t.size * problem.sim.dt, x=trace.state[:, 0])
+    p, state = kin.params[0], kin.state[0].copy()
+    err = robot_frame_errors(trace.errors[0], trace.pose[0, :, 2])
+    parallel = isinstance(ctrl.kinematic, MPPIKinematics) and threads > 1
+    out, seconds = np.empty(2), np.empty(trace.t.size)
+    saved = numba.get_num_threads()
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    try:
+        for k in range(trace.t.size):
+            t0 = time.perf_counter()
+            if parallel:
+                mppi_step_parallel(p, state, err[k], refs[k], out, threads)
+            else:
+                kin.step(p, state, err[k], refs[k], out)
+            seconds[k] = time.perf_counter() - t0
+    finally:
+        numba.set_num_threads(saved)
+    return seconds
 
 
 def _probe(cache_dir: str, n: int = 0) -> dict:

@@ -451,6 +451,8 @@ def simulate(
 
 def _compiled_outputs(controller, batch: Batch, inputs, sim: SimConfig, record: bool, backend) -> LoopOutputs | None:
     """The compiled loop's outputs, or None where the controller or the plant has no compiled form (numpy runs)."""
+    if hasattr(controller, "preview"):  # a controller that plans ahead (MPPI) packs the reference samples
+        controller.preview(batch.refs)
     kernels = controller.kernels(dt=batch.dt, horizon=batch.t.size * batch.dt, x=batch.x0)
     if kernels is None and backend == "compiled":
         raise ValueError(f"{type(controller).__name__} has no compiled form; use backend='numpy'")

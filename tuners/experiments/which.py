@@ -9,11 +9,13 @@ gains are then scored:
 * the tracking cost, the RMS position error and the peak torque on the nominal robot;
 * divergences, and the worst RMS error, over 32 robust scenarios: the robust preset's mass, inertia,
   friction, sensor noise, disturbance and start offsets, at the same 5 N m motors;
-* the compute per control step of one robot's controller in Python, p50, p95 and p99 (its numpy law; the
-  NMPC's CasADi solve), against the 20 ms control period.
+* the compute per control step of one robot's controller, p50, p95 and p99, against the 20 ms control
+  period: its numpy law in Python, the NMPC's CasADi solve, MPPI's compiled kernel on one thread (and, in
+  a section of its own, on one and two threads).
 
-The NMPC (the ``mpc`` extra) runs at its default weights, untuned, as the yardstick. The report goes to
-``--out`` (``report.md``, ``which.csv``).
+MPPI runs at Nav2's settings and the default weights (1,000 samples x 56 steps: an episode costs seconds,
+so it is not tuned here), and the NMPC (the ``mpc`` extra) at its default weights, as the yardstick. The
+report goes to ``--out`` (``report.md``, ``which.csv``).
 """
 
 from __future__ import annotations
@@ -29,17 +31,19 @@ from tuners.harness.cells import CellSpec, run_cell
 from tuners.harness.cli import parse_seeds
 from tuners.harness.experiment import Experiment, Finished
 from wmr_gym import make_objective, make_scenarios
-from wmr_gym.bench import step_seconds
+from wmr_gym.bench import kernel_step_seconds, step_seconds
 from wmr_gym.tasks.scenarios import ScenarioDistribution
 
-__all__ = ["ROBOT", "CONTROLLERS", "EXPERIMENT", "STORE_NAME", "main", "score"]
+__all__ = ["ROBOT", "CONTROLLERS", "EXPERIMENT", "STORE_NAME", "main", "score", "mppi_threads"]
 
 STORE_NAME = "which.sqlite"
 #: The example robot (examples/robot.yaml) as RobotParams fields, and its motors.
 ROBOT = {"mass": 12.0, "inertia": 0.4, "wheel_radius": 0.08, "track_width": 0.4}
 PLANT = {"model": "physical", "model_params": {"wheel_inertia": 0.002}, "torque_limit": 5.0}
-#: The tuned trackers; the NMPC joins at its default weights when casadi is installed.
+#: The tuned trackers; MPPI joins at its defaults, and the NMPC at its default weights when casadi is installed.
 CONTROLLERS = ("lqr_fopid", "bsc_fopid", "rpp", "stanley")
+#: What the compute columns time, per controller (the rest: the numpy law in Python).
+TIMED = {"mppi": "compiled, 1 thread", "nmpc": "CasADi solve"}
 TASKS = ("s_shape", "figure8")
 ROBUST_K = 32
 
@@ -66,7 +70,10 @@ def score(controller: str, task: str, params: np.ndarray, seed: int = 0, robust_
     seeds = [sc.noise_seed for sc in drawn]
     robust = problem.run(problem.build(np.repeat(params[None, :], robust_k, axis=0)), plant=plants,
                          initial_offset=offsets, seeds=seeds)  # fmt: skip
-    micro = 1e6 * step_seconds(problem, params, run.traces)
+    if controller == "mppi":
+        micro = 1e6 * kernel_step_seconds(problem, params, run.traces, threads=1)
+    else:
+        micro = 1e6 * step_seconds(problem, params, run.traces)
     rms = robust.rms_position_error
     return {
         "controller": controller,
@@ -77,6 +84,7 @@ def score(controller: str, task: str, params: np.ndarray, seed: int = 0, robust_
         "robust_k": robust_k,
         "robust_diverged": int(robust.diverged.sum()),
         "robust_worst_rms_cm": float(100 * rms[~robust.diverged].max()) if (~robust.diverged).any() else np.inf,
+        "timed": TIMED.get(controller, "numpy law"),
         "step_us_p50": float(np.percentile(micro, 50)),
         "step_us_p95": float(np.percentile(micro, 95)),
         "step_us_p99": float(np.percentile(micro, 99)),
@@ -98,6 +106,8 @@ class Which(Experiment):
         p.add_argument("--seeds", default="0-4", help="tuning seeds")
         p.add_argument("--budget", type=int, default=300, help="CMA-ES episodes per tuning")
         p.add_argument("--nmpc", action=argparse.BooleanOptionalAction, default=None, help="the NMPC's row")
+        p.add_argument("--mppi", action=argparse.BooleanOptionalAction, default=None,
+                       help="MPPI's row (default: on, off with --quick)")  # fmt: skip
         p.add_argument("--robust-k", type=int, default=ROBUST_K, help="robust scenarios each row is scored on")
         p.add_argument("--quick", action="store_true", help="one seed, 40 episodes, 4 scenarios: a pipeline check")
 
@@ -119,6 +129,7 @@ class Which(Experiment):
         if budget < 1:
             parser.error(f"--budget must be >= 1, got {budget}")
         args.with_nmpc = _wants_nmpc(parser, args.nmpc)
+        args.with_mppi = (not args.quick) if args.mppi is None else args.mppi
         args.robust_k = 4 if args.quick else args.robust_k
         if args.robust_k < 1:
             parser.error(f"--robust-k must be >= 1, got {args.robust_k}")
@@ -143,19 +154,38 @@ class Which(Experiment):
                     continue
                 median = sorted(mine, key=lambda r: r.best_cost)[len(mine) // 2]
                 rows.append(score(c, task, np.asarray(median.best_gains, dtype=float), robust_k=args.robust_k))
-        if args.with_nmpc:
-            from wmr_gym import controller_spec
+        from wmr_gym import controller_spec
 
+        for name in ("mppi",) * args.with_mppi + ("nmpc",) * args.with_nmpc:
             for task in args.tasks:
-                default = np.asarray(controller_spec("nmpc").default, dtype=float)
-                rows.append(score("nmpc", task, default, robust_k=args.robust_k))
+                rows.append(score(name, task, np.asarray(controller_spec(name).default, dtype=float),
+                                  robust_k=args.robust_k))  # fmt: skip
+        threads = mppi_threads(args.tasks[0]) if args.with_mppi else []
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
         from tuners.reporting.which import to_csv, to_markdown
 
         (out / "which.csv").write_text(to_csv(rows))
-        (out / "report.md").write_text(to_markdown(rows, budget=cells[0].budget, seeds=args.seed_list))
-        print(to_markdown(rows, budget=cells[0].budget, seeds=args.seed_list))
+        text = to_markdown(rows, budget=cells[0].budget, seeds=args.seed_list, threads=threads)
+        (out / "report.md").write_text(text)
+        print(text)
+
+
+def mppi_threads(task: str, threads=(1, 2)) -> list[dict]:
+    """MPPI's compiled per-step compute at its defaults on ``task`` (nominal run), on 1 and 2 threads (µs)."""
+    import numba
+
+    objective = make_objective(task, **problem_options("mppi"))
+    params = np.asarray(objective.problem.controller.default, dtype=float)
+    trace = objective.evaluate(params[None, :], record=True).traces
+    rows = []
+    for n in threads:
+        if n > numba.config.NUMBA_NUM_THREADS:
+            continue
+        micro = 1e6 * kernel_step_seconds(objective.problem, params, trace, threads=n)
+        rows.append({"task": task, "threads": n, **{f"p{q}": float(np.percentile(micro, q)) for q in (50, 95, 99)},
+                     "max": float(micro.max()), "steps": int(micro.size)})  # fmt: skip
+    return rows
 
 
 def _wants_nmpc(parser: argparse.ArgumentParser, asked: bool | None) -> bool:

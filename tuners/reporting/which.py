@@ -14,26 +14,36 @@ COLUMNS = (
     ("robust_diverged", "robust: diverged", "{}"),
     ("robust_k", "of scenarios", "{}"),
     ("robust_worst_rms_cm", "robust: worst RMS (cm)", "{:.3g}"),
+    ("timed", "compute of", "{}"),
     ("step_us_p50", "step p50 (µs)", "{:.0f}"),
     ("step_us_p95", "step p95 (µs)", "{:.0f}"),
     ("step_us_p99", "step p99 (µs)", "{:.0f}"),
 )
 
 
-def to_markdown(rows: list[dict], *, budget: int, seeds: list[int]) -> str:
+def to_markdown(rows: list[dict], *, budget: int, seeds: list[int], threads: list[dict] = ()) -> str:
     head = [
         "# Which controller for my robot",
         "",
         "The example robot (12 kg, 0.4 kg m^2, 8 cm wheels, 0.4 m track) on the physical plant, motors "
         f"saturating at 5 N m. Tuned by CMA-ES, {budget} episodes, seeds {', '.join(map(str, seeds))}; the "
-        "median seed's gains scored. The NMPC runs at its default weights. Compute: one robot's controller "
-        "in Python per 20 ms control step (`python -m tuners.which`).",
+        "median seed's gains scored. MPPI runs at Nav2's settings and default weights, the NMPC at its default "
+        "weights. Compute: one robot's controller per 20 ms control step, as the column says "
+        "(`python -m tuners.which`).",
         "",
         "| " + " | ".join(h for _, h, _ in COLUMNS) + " |",
-        "|" + "|".join("---" if k in ("controller", "task") else "---:" for k, _, _ in COLUMNS) + "|",
+        "|" + "|".join("---" if k in TEXT else "---:" for k, _, _ in COLUMNS) + "|",
     ]
     body = ["| " + " | ".join(f.format(r[k]) for k, _, f in COLUMNS) + " |" for r in rows]
+    if threads:
+        body += ["", "## MPPI per control step, compiled (µs; the control period is 20,000)", ""]
+        body += ["| task | threads | p50 | p95 | p99 | max | steps |", "|---|---:|---:|---:|---:|---:|---:|"]
+        body += [f"| {r['task']} | {r['threads']} | {r['p50']:.0f} | {r['p95']:.0f} | {r['p99']:.0f} | "
+                 f"{r['max']:.0f} | {r['steps']} |" for r in threads]  # fmt: skip
     return "\n".join(head + body) + "\n"
+
+
+TEXT = ("controller", "task", "timed")
 
 
 def to_csv(rows: list[dict]) -> str:

@@ -13,6 +13,9 @@ integral_backstepping 11  integral action on Kanayama's errors (after [11]) + LQ
 bsc_fopid          13     backstepping kinematics + a FOPID per velocity channel (after [5])
 pid_lqr            9      the hybrid with lambda = mu = 0 (D^0 = identity)
 pid_lqr_integer    9      the hybrid with lambda = mu = 1 (a true PID)
+rpp                15     Nav2's Regulated Pure Pursuit + BSC-FOPID's velocity loop
+stanley            14     Stanley (Thrun et al. 2006) for a differential drive + the velocity loop
+mppi               16     Nav2's MPPI (sampling MPC, compiled) + the velocity loop
 nmpc               6      a nonlinear MPC on the same plant (CasADi, the ``mpc`` extra; numpy backend only)
 ================== ====== =============================================================
 """
@@ -27,13 +30,21 @@ from wmr_gym.controllers.fopid import fopid_kinematics_step
 from wmr_gym.controllers.fopid_velocity import FOPIDVelocityDynamics
 from wmr_gym.controllers.hybrid import HybridController
 from wmr_gym.controllers.lqr_tracking import LQRDynamics, lqr_dynamics_step
+from wmr_gym.controllers.mppi import (
+    MPPI_BOUNDS,
+    MPPI_DEFAULT,
+    MPPI_PARAMS,
+    MPPIController,
+    MPPIKinematics,
+    MPPISettings,
+)
 from wmr_gym.controllers.pursuit import RPP_DEFAULT, RPP_PARAMS, RegulatedPurePursuit
 from wmr_gym.controllers.registry import ControllerSpec, register_controller
 from wmr_gym.controllers.stanley import STANLEY_DEFAULT, STANLEY_PARAMS, StanleyKinematics
 from wmr_gym.gains import DEFAULT_GAIN_BOUNDS, GAIN_NAMES, HYBRID_PARAM_NAMES, PAPER_HYBRID_PARAMS, expand_gains
 from wmr_gym.loops.fast_path import register_direct_calls
 
-__all__: list[str] = []
+__all__ = ["mppi_spec"]
 
 _ANY, _ORDER, _WEIGHT, _POSITIVE = "(-inf, inf)", "[0, 1]", "[0, inf)", "(0, inf)"
 _B = np.array(DEFAULT_GAIN_BOUNDS)
@@ -199,6 +210,30 @@ _SPECS = (
 )
 
 
+def mppi_spec(settings: MPPISettings | None = None, name: str = "mppi") -> ControllerSpec:
+    """MPPI's spec with these settings (samples, horizon, model step, limits, seed): pass it to
+    ``make_objective(controller=...)`` or register it under another name."""
+    st = settings or MPPISettings()
+    k = len(MPPI_PARAMS)
+
+    def build(p, robot, config):
+        kin = MPPIKinematics(p[:, :k], st)
+        return MPPIController(kin, FOPIDVelocityDynamics(p[:, k:], robot), p.shape[0])
+
+    return ControllerSpec(
+        name=name,
+        label="MPPI (Nav2) + velocity FOPIDs",
+        description=f"Nav2's sampling MPC ({st.samples:,} samples x {st.horizon} steps) on BSC-FOPID's velocity "
+        "loop; compiled.",
+        param_names=MPPI_PARAMS + _VEL_NAMES,
+        bounds=MPPI_BOUNDS + _VEL_BOUNDS,
+        default=MPPI_DEFAULT + _VEL_DEFAULT,
+        domain=(_POSITIVE, _WEIGHT, _POSITIVE, _POSITIVE, _WEIGHT, _WEIGHT) + _VEL_DOMAIN,
+        build=build,
+        log_scale=MPPI_PARAMS,
+    )
+
+
 def _nmpc(p, robot, config):
     from wmr_gym.controllers.nmpc import NMPCController
 
@@ -221,7 +256,7 @@ def _nmpc_spec() -> ControllerSpec:
     )
 
 
-for _spec in (*_SPECS, _nmpc_spec()):
+for _spec in (*_SPECS, mppi_spec(), _nmpc_spec()):
     register_controller(_spec)
 
 # the paper's law pair, which the compiled loop calls directly (inlined: wmr_gym.loops.fast_path)

@@ -212,6 +212,8 @@ class ControllerSpec:
             ctrl = self.controller(np.array(self.default)[None])
         except ImportError:  # an optional dependency missing (the NMPC's CasADi)
             return False
+        if hasattr(ctrl, "preview"):  # a law that plans ahead (MPPI) packs the reference: a still one will do
+            ctrl.preview(np.zeros((2, 5)))
         return ctrl.kernels(dt=0.02, horizon=1.0, x=np.zeros((1, 4))) is not None
 
     @property
