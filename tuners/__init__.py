@@ -17,6 +17,7 @@ package; the names of the harness, the analysis and the reporting (:data:`LAZY`)
 ``import tuners`` stays light and the root imports no room above the algorithms.
 """
 
+from tuners.algorithms.auto import AutoTuner
 from tuners.algorithms.gradient import DiffTuneTuner, LBFGSBTuner
 from tuners.algorithms.gwo import GWO, IGWO
 from tuners.algorithms.pso import PSO
@@ -117,3 +118,4 @@ register_tuner("td3", _extra("td3", "rl", "tuners.algorithms.offpolicy", "TD3Tun
 register_tuner("tpe", _extra("tpe", "hpo", "tuners.algorithms.optuna_samplers", "TPETuner"))
 register_tuner("optuna_cmaes", _extra("optuna_cmaes", "hpo", "tuners.algorithms.optuna_samplers", "OptunaCmaEsTuner"))
 register_tuner("ngopt", _ngopt)
+register_tuner("auto", AutoTuner)

@@ -106,6 +106,13 @@ class Objective:
         fitness = assess_result(info.result, self.constraints, worst).fitness
         return fitness, fitness_gradient(info, self.constraints, worst)
 
+    @property
+    def gradient_available(self) -> bool:
+        """Whether :meth:`value_and_grad` gives this objective's exact gradient: a differentiable controller,
+        and the cost of this class (a subclass that redefines it, or the noisy twin, has none)."""
+        same = type(self).__call__ is Objective.__call__ and type(self).evaluate is Objective.evaluate
+        return bool(same and self.problem.controller.differentiable)
+
     def grad_info(self, gains: np.ndarray):
         """The tracking cost's value and gradient with the divergence flags, the metrics' gradients and the
         plain rollouts' result (a :class:`wmr_gym.gradients.rollout.Gradient`)."""

@@ -301,6 +301,13 @@ class Tuner(ABC):
 
         load_state_dict(self, state, objective=objective, progress=progress)
 
+    def run_on(self, objective: BudgetedObjective, bounds: np.ndarray) -> dict[str, Any]:
+        """Run this tuner's algorithm, from its seed, on a budgeted objective another tuner's run holds (a
+        portfolio's delegate: ``auto``). The evaluations count in that run; what the algorithm returns is its
+        extra outcomes. The same seed on the same objective asks what :meth:`minimize` would ask."""
+        self.rng = np.random.default_rng(self.seed)
+        return self._minimize(objective, np.asarray(bounds, dtype=float)) or {}
+
     @abstractmethod
     def _minimize(self, objective: BudgetedObjective, bounds: np.ndarray) -> dict[str, Any] | None:
         """Run the algorithm on the budgeted objective; may return extra outcomes."""

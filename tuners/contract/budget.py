@@ -107,6 +107,13 @@ class BudgetedObjective:
         """Whether the objective the points are scored by offers exact gradients (``value_and_grad``)."""
         return callable(getattr(self.target, "value_and_grad", None))
 
+    @property
+    def exact_gradient(self) -> bool:
+        """Whether the target's ``value_and_grad`` gives exact gradients here: it offers one and does not say
+        otherwise through its ``gradient_available`` (False for ``wmr_gym``'s noisy twin, a controller without
+        a compiled form, or a subclass that redefines the cost)."""
+        return self.has_gradient and bool(getattr(self.target, "gradient_available", True))
+
     def value_and_grad(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Costs (n,) and gradients (n, d) from the target's ``value_and_grad``: one evaluation a row.
 
