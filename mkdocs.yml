@@ -41,6 +41,7 @@ nav:
       - Pareto, lqr_fopid: results/pareto_lqr_fopid.md
       - Pareto, bsc_fopid: results/pareto_bsc_fopid.md
       - Hardware budgets: results/hardware/README.md
+      - auto against the winners: results/auto.md
       - Transfer: results/transfer/report.md
       - Transfer, how to read: results/transfer/README.md
       - NMPC reproduction: results/nmpc/reproduce_report.md
@@ -60,6 +61,7 @@ nav:
 # the study's cells, the transfer rows and other data files are results for the code, not pages
 exclude_docs: |
   results/**/cells/
+  results/hardware/*/summary.md
   *.jsonl.gz
   *.sqlite*
   *.csv

@@ -121,7 +121,21 @@ class Reproduce(Experiment):
         tuned = {(c.baseline, c.task, c.seed): finished.rows[c.key] for c in cells if c.key in finished.rows}
         settings = {"budget": args.budget, "tuner": args.tuner, "quick": args.quick}
         write_report(out, names, args.seeds, tuned, args.problem, **settings)
-        print(f"tuned in {finished.wall_time:.1f} s; report in {out / 'report.md'}")
+        write_compute(out, names, args.problem)
+        print(f"tuned in {finished.wall_time:.1f} s; report in {out / 'report.md'}, compute in {out / 'compute.md'}")
+
+
+def write_compute(out: Path, names, problem: dict) -> None:
+    """``compute.md``: each controller's per-step compute on the S-shape at its default parameters, beside the
+    report (a timing of this machine, so apart from the report, which reruns byte for byte)."""
+    from tuners.reporting.compute import compute_lines
+    from wmr_gym.bench import compute_rows
+
+    controllers = list(dict.fromkeys("nmpc" if n in NMPC_ROWS else n for n in names))
+    sim = {"sim": problem["sim"]} if "sim" in problem else {}
+    rows = compute_rows(controllers, "s_shape", **sim)
+    text = ["# Per-step compute of the reproduction's controllers", "", *compute_lines(rows, "s_shape")]
+    (out / "compute.md").write_text("\n".join(text))
 
 
 EXPERIMENT = Reproduce()

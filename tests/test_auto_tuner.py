@@ -11,20 +11,23 @@ import pytest
 
 import wmr_gym
 from tuners import make_tuner
-from tuners.algorithms.auto import BO_UP_TO, DE_FROM, GRADIENT_UP_TO, choose
+from tuners.algorithms.auto import BO_UP_TO, DE_FROM, LONG_RUN, choose
 
 
 @pytest.mark.parametrize(
     ("budget", "gradient", "bo", "expected"),
     [
         (20, True, True, "gradient"),
-        (GRADIENT_UP_TO, True, True, "gradient"),
-        (GRADIENT_UP_TO + 1, True, True, "de"),
+        (LONG_RUN, True, True, "gradient"),
+        (LONG_RUN + 1, True, True, "cma"),
+        (LONG_RUN + 1, False, True, "cma"),
         (20, False, True, "bo"),
         (BO_UP_TO, False, True, "bo"),
         (BO_UP_TO, False, False, "pso"),
         (BO_UP_TO + 1, False, True, "pso"),
+        (DE_FROM - 1, False, True, "pso"),
         (DE_FROM, False, True, "de"),
+        (LONG_RUN, False, True, "de"),
     ],
 )
 def test_the_rules_choose_by_budget_and_gradient(budget, gradient, bo, expected):
@@ -78,3 +81,26 @@ def test_delegate_options_naming_an_unknown_tuner_are_refused():
         make_tuner("auto", delegate_options={"nope": {}})
     with pytest.raises(ValueError, match="delegate_options"):
         make_tuner("auto", delegate_options={"bo": 3})
+
+
+def _row(tuner, task, seed, budget, cost):
+    from tuners import LeaderboardRow
+
+    return LeaderboardRow(tuner, task, seed, budget, cost, budget, 0.1, [0.0], [[budget, cost]])
+
+
+def test_a_portfolio_scores_as_its_delegate_and_misses_past_the_tolerance():
+    """Log-normalised: random's median 1e-2 is 1, the best 1e-6 is 0; a delegate at 1e-5 scores 0.25."""
+    from tuners.analysis.portfolio import score_portfolio
+
+    rows = [_row("random", "t", s, 50, 1e-2) for s in range(4)] + [_row("de", "t", s, 50, 1e-6) for s in range(4)]
+    rows += [_row("pso", "t", s, 50, 1e-5) for s in range(4)] + [_row("pso", "t", s, 500, 1e-6) for s in range(4)]
+    rows += [_row("random", "t", s, 500, 1e-2) for s in range(4)]
+    rows += [_row("de", "t", s, 500, 1.5e-6) for s in range(4)]
+    cells = score_portfolio(rows, lambda budget: "pso", grid="g")
+    first, second = cells
+    assert (first.winner, first.delegate, first.own_runs) == ("de", "pso", False)
+    assert first.iqm == pytest.approx(0.25) and first.miss
+    assert second.winner == "pso" and second.gap == 0.0 and not second.miss
+    own = rows + [_row("auto", "t", s, 50, 1e-6) for s in range(4)]
+    assert not score_portfolio(own, lambda budget: "pso", grid="g")[0].miss  # its own runs, when the grid has them

@@ -66,6 +66,7 @@ EXPECTED = [
     "fig9_circle_errors.png",
     "fig10_figure8_paths.png",
     "tuning.sqlite",
+    "compute.md",
 ]
 
 
@@ -87,6 +88,8 @@ def test_quick_reproduction_writes_every_table_and_figure(tmp_path):
     assert len(read_rows(tmp_path / "tuning.sqlite")) == 3 * len(tunable) + nmpc
     if nmpc:
         assert "| NMPC, default weights | s_shape | 1 |" in report and "| NMPC, weights tuned by cma |" in report
+    compute = (tmp_path / "compute.md").read_text()
+    assert "| lqr_fopid | numpy law |" in compute and ("| nmpc | CasADi solve |" in compute) == bool(nmpc)
 
 
 def test_interrupted_reproduction_resumes_without_duplicates(tmp_path, monkeypatch):

@@ -29,6 +29,9 @@ def test_limits_quick_writes_the_table_and_its_report(tmp_path, capsys):
             assert r["best_cost"] == "" and float(r["least_peak"]) > float(r["limit"])
     text = (out / "report.md").read_text()
     assert "Winner:" in text and "## s_shape, saturating" in text
+    compute = text.split("## Compute per control step")[1].splitlines()
+    timed = [line.split(" | ") for line in compute if line.startswith("| lqr_fopid") or line.startswith("| kanayama")]
+    assert len(timed) == 2 and all(t[1] == "numpy law" and 0 < float(t[2]) <= float(t[4].rstrip(" |")) for t in timed)
     # rerun with --resume: nothing is run again, the same table comes out
     before = (out / "limits.csv").read_text()
     assert limits.main(["--quick", "--out", str(out), "--jobs", "1", "--no-progress", "--resume", "--no-nmpc"]) == 0

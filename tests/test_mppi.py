@@ -130,3 +130,13 @@ def test_the_law_needs_the_reference_ahead():
     law = MPPIKinematics([[0.3, 0.015, 0.2, 0.4, 50.0, 2.0]])
     with pytest.raises(RuntimeError, match="preview"):
         law.kernel(dt=0.02, horizon=1.0, n_runs=1)
+
+
+def test_the_per_step_compute_times_mppis_compiled_kernel():
+    from wmr_gym.bench import per_step_compute
+
+    spec = mppi_spec(MPPISettings(samples=50, horizon=8))
+    problem = wmr_gym.make_problem("circle", controller=spec, sim={"dt": 0.1})
+    row = per_step_compute(problem, np.asarray(spec.default))
+    assert row["timed"] == "compiled, 1 thread"
+    assert 0 < row["step_us_p50"] <= row["step_us_p95"] <= row["step_us_p99"]

@@ -21,6 +21,8 @@ from wmr_gym.controllers import (
     controller_spec,
     register_controller,
 )
+from wmr_gym.controllers.catalog import mppi_spec
+from wmr_gym.controllers.mppi import MPPISettings
 from wmr_gym.gains import DEFAULT_GAIN_BOUNDS, GAIN_NAMES, PAPER_GAINS, PAPER_HYBRID_PARAMS
 from wmr_gym.jit import kernel
 from wmr_gym.objective import NoisyObjective, Objective, RobustObjective, make_objective, make_robust_objective
@@ -52,6 +54,8 @@ __all__ = [
     "available_controllers",
     "controller_spec",
     "register_controller",
+    "MPPISettings",
+    "mppi_spec",
     "GAIN_NAMES",
     "DEFAULT_GAIN_BOUNDS",
     "PAPER_HYBRID_PARAMS",

@@ -39,7 +39,7 @@ from wmr_gym.oracle import simulate_reference
 from wmr_gym.simulator import simulate
 from wmr_gym.tasks.trajectories import make_task
 
-__all__ = ["main", "episode_times", "step_seconds", "kernel_step_seconds"]
+__all__ = ["main", "episode_times", "step_seconds", "kernel_step_seconds", "per_step_compute", "compute_rows"]
 
 
 BLOCK_SECONDS = 0.2
@@ -208,6 +208,39 @@ def kernel_step_seconds(problem, params: np.ndarray, trace, threads: int = 1) ->
     finally:
         numba.set_num_threads(saved)
     return seconds
+
+
+def per_step_compute(problem, params: np.ndarray, trace=None) -> dict:
+    """p50, p95 and p99 (µs) of one robot's controller per control step along a run of ``params`` (recorded
+    here when ``trace`` is None), and what was timed: MPPI's compiled kernel on one thread, the NMPC's CasADi
+    solve, or the numpy law in Python (:func:`kernel_step_seconds`, :func:`step_seconds`)."""
+    from wmr_gym.controllers.mppi import MPPIController
+    from wmr_gym.controllers.nmpc import NMPCController
+
+    params = np.asarray(params, dtype=float)
+    if trace is None:
+        trace = problem.evaluate(params[None, :], record=True).traces
+    kind = type(problem.build(params[None, :]))
+    if issubclass(kind, MPPIController):
+        timed, seconds = "compiled, 1 thread", kernel_step_seconds(problem, params, trace, threads=1)
+    else:
+        timed = "CasADi solve" if issubclass(kind, NMPCController) else "numpy law"
+        seconds = step_seconds(problem, params, trace)
+    micro = 1e6 * seconds
+    return {"timed": timed, **{f"step_us_p{q}": float(np.percentile(micro, q)) for q in (50, 95, 99)}}
+
+
+def compute_rows(controllers, task: str, **options) -> list[dict]:
+    """Per controller, its per-step compute at its default parameters on ``task`` (p50/p95/p99, µs): what
+    a robot's computer spends on it every control period (:func:`wmr_gym.bench.per_step_compute`).
+    ``options`` go to ``make_problem`` (``sim``, say)."""
+    from wmr_gym.problem import make_problem
+
+    rows = []
+    for name in controllers:
+        problem = make_problem(task, controller=name, **options)
+        rows.append({"controller": name, **per_step_compute(problem, np.asarray(problem.controller.default))})
+    return rows
 
 
 def _probe(cache_dir: str, n: int = 0) -> dict:

@@ -5,19 +5,23 @@ run it is given and hands the whole run to one registered tuner (:meth:`Tuner.ru
 seed, so that its asks are the delegate's own):
 
 1. **Exact gradients** (the objective's ``value_and_grad`` and its ``gradient_available``: a deterministic
-   ``wmr_gym`` objective of a differentiable controller). Then ``gradient`` (L-BFGS-B on exact gradients
-   with restarts) up to :data:`GRADIENT_UP_TO` episodes, and ``de`` beyond. The evidence: on the
-   deterministic twin ``gradient`` leads every column at 20, 50 and 110 episodes
-   (``docs/results/hardware/``); in the study it scores 0.000 in the paper's box at 300 to 3,000 episodes
-   and leads the seven problems pooled at 1,000; it was run to 3,000 only, and DE leads the wide boxes at
-   1,000 and 3,000 (``docs/results/study/report.md``).
+   ``wmr_gym`` objective of a differentiable controller), up to :data:`LONG_RUN` episodes: ``gradient``
+   (L-BFGS-B on exact gradients with restarts). The evidence: on the deterministic twin it leads every
+   column at 20, 50 and 110 episodes (``docs/results/hardware/``); in the study it scores 0.000 on the
+   four problems of the paper's box at 300 to 3,000 episodes (``docs/results/study/report.md``).
 2. **No exact gradient, a short run** (the noisy twin, a robot, a plain function; at most
    :data:`BO_UP_TO` episodes): ``bo``, GP Bayesian optimisation, when the ``bo`` extra is installed. The
    evidence: on the noisy twin it leads every column at 50 and 110 episodes and is within 1 % of the best
    at 20. Its own compute grows with its points (a second a proposal near 110), which is why the range
    ends there.
-3. **No exact gradient, a longer run**: ``pso`` below :data:`DE_FROM` episodes, ``de`` from there (PSO
-   leads the study's gradient-free methods at 300 episodes, DE at 1,000 and 3,000 on the wide boxes).
+3. **No exact gradient, a longer run, up to** :data:`LONG_RUN`: ``pso`` below :data:`DE_FROM` episodes
+   (the best gradient-free method of the paper's box at 300), ``de`` from there (it leads the wide boxes
+   at 1,000 and 3,000).
+4. **Past** :data:`LONG_RUN` **episodes**: ``cma`` (0.000 on the paper's box at 10,000, and it leads the
+   wide S-shape at 10,000 and 30,000; the gradient tuners were run to 3,000 only).
+
+What no rule of the budget can see is the wide boxes' many minima, where ``gradient`` stalls (the
+study's wide problems at 300 to 3,000): the misses are measured in ``docs/results/auto.md``.
 
 ``TunerResult.extra`` names the ``delegate`` and ``why``, beside the delegate's own outcomes.
 ``delegate_options`` passes options to a delegate by name (``{"bo": {"population": 16}}``). Where
@@ -34,10 +38,10 @@ from tuners.contract.base import Tuner
 from tuners.contract.budget import BudgetedObjective, BudgetExhausted
 from tuners.contract.registry import available_tuners, make_tuner
 
-__all__ = ["AutoTuner", "choose", "GRADIENT_UP_TO", "BO_UP_TO", "DE_FROM"]
+__all__ = ["AutoTuner", "choose", "LONG_RUN", "BO_UP_TO", "DE_FROM"]
 
-#: The largest budget ``gradient`` is chosen for (the study ran it to 3,000 episodes).
-GRADIENT_UP_TO = 3000
+#: Past this budget ``cma`` runs (the study ran the gradient tuners to 3,000 episodes).
+LONG_RUN = 3000
 #: The largest budget ``bo`` is chosen for (the hardware regime: 10 x d for 11 gains, and BO's compute).
 BO_UP_TO = 200
 #: The budget from which ``de`` is chosen over ``pso`` when there is no exact gradient.
@@ -56,17 +60,17 @@ def _have_bo() -> bool:
 
 def choose(budget: int, *, exact_gradient: bool, bo_installed: bool | None = None) -> tuple[str, str]:
     """The tuner ``auto`` runs for this budget, and why (module docstring)."""
+    if budget > LONG_RUN:
+        return "cma", f"budget {budget} > {LONG_RUN}"
     if exact_gradient:
-        if budget <= GRADIENT_UP_TO:
-            return "gradient", f"exact gradients, budget {budget} <= {GRADIENT_UP_TO}"
-        return "de", f"exact gradients but budget {budget} > {GRADIENT_UP_TO}, where DE leads the wide boxes"
+        return "gradient", f"exact gradients, budget {budget} <= {LONG_RUN}"
     if budget <= BO_UP_TO:
         if _have_bo() if bo_installed is None else bo_installed:
             return "bo", f"no exact gradient, budget {budget} <= {BO_UP_TO}"
         return "pso", f"no exact gradient, budget {budget} <= {BO_UP_TO}, but the 'bo' extra is not installed"
     if budget < DE_FROM:
         return "pso", f"no exact gradient, budget {budget} < {DE_FROM}"
-    return "de", f"no exact gradient, budget {budget} >= {DE_FROM}"
+    return "de", f"no exact gradient, budget {budget} in [{DE_FROM}, {LONG_RUN}]"
 
 
 class AutoTuner(Tuner):

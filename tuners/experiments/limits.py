@@ -37,7 +37,15 @@ from wmr_gym import available_controllers, available_tasks
 from wmr_gym.constraints import HANDLINGS
 from wmr_gym.tasks.trajectories import PAPER_TASKS
 
-__all__ = ["SETTINGS", "LimitsConfig", "LimitEntry", "limit_problem", "limit_cells", "summarise_limits", "main"]
+__all__ = [
+    "SETTINGS",
+    "LimitsConfig",
+    "LimitEntry",
+    "limit_problem",
+    "limit_cells",
+    "summarise_limits",
+    "main",
+]
 
 #: The ways a torque limit is imposed (module docstring): Deb's rules, a penalty, a saturating actuator.
 SETTINGS: tuple[str, ...] = (*HANDLINGS, "saturating")
@@ -241,8 +249,9 @@ def _cell_text(e: LimitEntry | None, unit: str) -> str:
     return f"{e.median_cost:.3g} ({e.feasible}/{e.runs})"
 
 
-def report_markdown(entries: list[LimitEntry], config: LimitsConfig) -> str:
-    """The report: per task and setting a controller x limit table of median feasible costs, and the winners."""
+def report_markdown(entries: list[LimitEntry], config: LimitsConfig, compute: list[dict] = ()) -> str:
+    """The report: per task and setting a controller x limit table of median feasible costs, and the winners;
+    then each controller's per-step compute (``compute``: :func:`wmr_gym.bench.compute_rows`)."""
     index = {(e.controller, e.task, e.limit, e.setting): e for e in entries}
     lines = [
         f"# Tracking within limits of {config.metric}",
@@ -264,6 +273,10 @@ def report_markdown(entries: list[LimitEntry], config: LimitsConfig) -> str:
                 lines.append(f"| {c} | " + " | ".join(cells) + " |")
             named = [f"{x:g} {config.unit}: {win.get((task, x, setting)) or 'none feasible'}" for x in config.limits]
             lines += ["", "Winner: " + "; ".join(named) + ".", ""]
+    if compute:
+        from tuners.reporting.compute import compute_lines
+
+        lines += compute_lines(list(compute), config.tasks[0])
     return "\n".join(lines) + "\n"
 
 
@@ -327,10 +340,14 @@ class Limits(Experiment):
     def report(self, args: argparse.Namespace, plan: LimitsConfig, cells, finished: Finished) -> None:
         """limits.csv and report.md."""
         entries = summarise_limits(limit_cells(plan), finished.rows, plan.metric)
-        if _wants_nmpc(args, plan):
+        with_nmpc = _wants_nmpc(args, plan)
+        if with_nmpc:
             entries += nmpc_entries(plan.tasks, plan.limits, plan.metric)
         write_csv(entries, finished.out / "limits.csv")
-        text = report_markdown(entries, plan)
+        from wmr_gym.bench import compute_rows
+
+        compute = compute_rows((*plan.controllers, *("nmpc",) * with_nmpc), plan.tasks[0])
+        text = report_markdown(entries, plan, compute)
         (finished.out / "report.md").write_text(text)
         print(text)
         print(f"{len(cells)} cells in {finished.wall_time:.1f} s; table in {finished.out / 'limits.csv'}",

@@ -31,7 +31,7 @@ from tuners.harness.cells import CellSpec, run_cell
 from tuners.harness.cli import parse_seeds
 from tuners.harness.experiment import Experiment, Finished
 from wmr_gym import make_objective, make_scenarios
-from wmr_gym.bench import kernel_step_seconds, step_seconds
+from wmr_gym.bench import kernel_step_seconds, per_step_compute
 from wmr_gym.tasks.scenarios import ScenarioDistribution
 
 __all__ = ["ROBOT", "CONTROLLERS", "EXPERIMENT", "STORE_NAME", "main", "score", "mppi_threads"]
@@ -42,8 +42,6 @@ ROBOT = {"mass": 12.0, "inertia": 0.4, "wheel_radius": 0.08, "track_width": 0.4}
 PLANT = {"model": "physical", "model_params": {"wheel_inertia": 0.002}, "torque_limit": 5.0}
 #: The tuned trackers; MPPI joins at its defaults, and the NMPC at its default weights when casadi is installed.
 CONTROLLERS = ("lqr_fopid", "bsc_fopid", "rpp", "stanley")
-#: What the compute columns time, per controller (the rest: the numpy law in Python).
-TIMED = {"mppi": "compiled, 1 thread", "nmpc": "CasADi solve"}
 TASKS = ("s_shape", "figure8")
 ROBUST_K = 32
 
@@ -70,10 +68,6 @@ def score(controller: str, task: str, params: np.ndarray, seed: int = 0, robust_
     seeds = [sc.noise_seed for sc in drawn]
     robust = problem.run(problem.build(np.repeat(params[None, :], robust_k, axis=0)), plant=plants,
                          initial_offset=offsets, seeds=seeds)  # fmt: skip
-    if controller == "mppi":
-        micro = 1e6 * kernel_step_seconds(problem, params, run.traces, threads=1)
-    else:
-        micro = 1e6 * step_seconds(problem, params, run.traces)
     rms = robust.rms_position_error
     return {
         "controller": controller,
@@ -84,10 +78,7 @@ def score(controller: str, task: str, params: np.ndarray, seed: int = 0, robust_
         "robust_k": robust_k,
         "robust_diverged": int(robust.diverged.sum()),
         "robust_worst_rms_cm": float(100 * rms[~robust.diverged].max()) if (~robust.diverged).any() else np.inf,
-        "timed": TIMED.get(controller, "numpy law"),
-        "step_us_p50": float(np.percentile(micro, 50)),
-        "step_us_p95": float(np.percentile(micro, 95)),
-        "step_us_p99": float(np.percentile(micro, 99)),
+        **per_step_compute(problem, params, run.traces),
     }
 
 
