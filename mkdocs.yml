@@ -45,6 +45,7 @@ nav:
       - Transfer: results/transfer/report.md
       - Transfer, how to read: results/transfer/README.md
       - NMPC reproduction: results/nmpc/reproduce_report.md
+      - Reproduction, compute per step: results/nmpc/reproduce_compute.md
       - NMPC mismatch: results/nmpc/mismatch.md
       - NMPC timing: results/nmpc/timing.md
       - Gradients, oracle: results/gradients/oracle.md

@@ -14,8 +14,10 @@ gains are then scored:
   a section of its own, on one and two threads).
 
 MPPI runs at Nav2's settings and the default weights (1,000 samples x 56 steps: an episode costs seconds,
-so it is not tuned here), and the NMPC (the ``mpc`` extra) at its default weights, as the yardstick. The
-report goes to ``--out`` (``report.md``, ``which.csv``).
+so it is not tuned here). The NMPC (the ``mpc`` extra) joins at its default weights with ``--nmpc`` only:
+its model is eq. 22, and on the physical plant its solves run to their iteration cap. The report goes to
+``--out`` (``report.md``, ``which.csv``; ``scores.jsonl`` keeps each scored row, so a rerun with
+``--resume`` scores only what is new).
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from wmr_gym.tasks.scenarios import ScenarioDistribution
 __all__ = ["ROBOT", "CONTROLLERS", "EXPERIMENT", "STORE_NAME", "main", "score", "mppi_threads"]
 
 STORE_NAME = "which.sqlite"
+SCORES_NAME = "scores.jsonl"
 #: The example robot (examples/robot.yaml) as RobotParams fields, and its motors.
 ROBOT = {"mass": 12.0, "inertia": 0.4, "wheel_radius": 0.08, "track_width": 0.4}
 PLANT = {"model": "physical", "model_params": {"wheel_inertia": 0.002}, "torque_limit": 5.0}
@@ -96,7 +99,8 @@ class Which(Experiment):
         p.add_argument("--tasks", default=",".join(TASKS), help="comma-separated tasks")
         p.add_argument("--seeds", default="0-4", help="tuning seeds")
         p.add_argument("--budget", type=int, default=300, help="CMA-ES episodes per tuning")
-        p.add_argument("--nmpc", action=argparse.BooleanOptionalAction, default=None, help="the NMPC's row")
+        p.add_argument("--nmpc", action=argparse.BooleanOptionalAction, default=None,
+                       help="the NMPC at its default weights (slow here: see the docstring)")  # fmt: skip
         p.add_argument("--mppi", action=argparse.BooleanOptionalAction, default=None,
                        help="MPPI's row (default: on, off with --quick)")  # fmt: skip
         p.add_argument("--robust-k", type=int, default=ROBUST_K, help="robust scenarios each row is scored on")
@@ -135,7 +139,11 @@ class Which(Experiment):
         return plan
 
     def report(self, args: argparse.Namespace, plan, cells, finished: Finished) -> None:
-        rows = []
+        from wmr_gym import controller_spec
+
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        wanted = []  # (controller, task, gains) of every row, in the table's order
         for c in args.controllers:
             for task in args.tasks:
                 mine = [finished.rows[x.key] for x in cells if x.key in finished.rows and x.problem["controller"] == c
@@ -144,22 +152,39 @@ class Which(Experiment):
                     print(f"left out {c} on {task}: no finished cell")
                     continue
                 median = sorted(mine, key=lambda r: r.best_cost)[len(mine) // 2]
-                rows.append(score(c, task, np.asarray(median.best_gains, dtype=float), robust_k=args.robust_k))
-        from wmr_gym import controller_spec
-
+                wanted.append((c, task, np.asarray(median.best_gains, dtype=float)))
         for name in ("mppi",) * args.with_mppi + ("nmpc",) * args.with_nmpc:
-            for task in args.tasks:
-                rows.append(score(name, task, np.asarray(controller_spec(name).default, dtype=float),
-                                  robust_k=args.robust_k))  # fmt: skip
+            wanted += [(name, task, np.asarray(controller_spec(name).default, dtype=float)) for task in args.tasks]
+        rows = scored(out / SCORES_NAME, wanted, args.robust_k)
         threads = mppi_threads(args.tasks[0]) if args.with_mppi else []
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
         from tuners.reporting.which import to_csv, to_markdown
 
         (out / "which.csv").write_text(to_csv(rows))
         text = to_markdown(rows, budget=cells[0].budget, seeds=args.seed_list, threads=threads)
         (out / "report.md").write_text(text)
         print(text)
+
+
+def scored(path: Path, wanted: list[tuple[str, str, np.ndarray]], robust_k: int) -> list[dict]:
+    """The table's rows, each scored once: a row is appended to ``path`` (JSON lines) as it is scored, and a
+    rerun (``--resume``) reads it back instead of scoring it again (MPPI's rows cost minutes)."""
+    import json
+
+    done = {}
+    if path.exists():
+        for line in path.read_text().splitlines():
+            entry = json.loads(line)
+            done[entry["key"]] = entry["row"]
+    rows = []
+    for i, (controller, task, params) in enumerate(wanted, start=1):
+        key = json.dumps([controller, task, [float(v) for v in params], robust_k])
+        if key not in done:
+            print(f"scoring {controller} on {task} ({i}/{len(wanted)}) ...", flush=True)
+            done[key] = score(controller, task, params, robust_k=robust_k)
+            with path.open("a") as fh:
+                fh.write(json.dumps({"key": key, "row": done[key]}) + "\n")
+        rows.append(done[key])
+    return rows
 
 
 def mppi_threads(task: str, threads=(1, 2)) -> list[dict]:
@@ -180,13 +205,16 @@ def mppi_threads(task: str, threads=(1, 2)) -> list[dict]:
 
 
 def _wants_nmpc(parser: argparse.ArgumentParser, asked: bool | None) -> bool:
+    """--nmpc: off unless asked. Its model is eq. 22, so on the physical plant its solves run to their
+    iteration cap (over 0.3 s a step: a robust row would take hours); its row on eq. 22 within 5 N m is in
+    the torque-limits table."""
+    if not asked:
+        return False
     try:
         import casadi  # noqa: F401
     except ImportError:
-        if asked:
-            parser.error("--nmpc needs the 'mpc' extra (CasADi): pip install -e '.[mpc]'")
-        return False
-    return asked is not False
+        parser.error("--nmpc needs the 'mpc' extra (CasADi): pip install -e '.[mpc]'")
+    return True
 
 
 EXPERIMENT = Which()
