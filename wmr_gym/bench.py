@@ -198,6 +198,11 @@ def kernel_step_seconds(problem, params: np.ndarray, trace, threads: int = 1) ->
     saved = numba.get_num_threads()
     numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     try:
+        warm = state.copy()  # the first call compiles (or loads) the kernel: not a control step's compute
+        if parallel:
+            mppi_step_parallel(p, warm, err[0], refs[0], out, threads)
+        else:
+            kin.step(p, warm, err[0], refs[0], out)
         for k in range(trace.t.size):
             t0 = time.perf_counter()
             if parallel:

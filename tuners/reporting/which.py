@@ -22,14 +22,18 @@ COLUMNS = (
 
 
 def to_markdown(rows: list[dict], *, budget: int, seeds: list[int], threads: list[dict] = ()) -> str:
+    names = {r["controller"] for r in rows}
     head = [
         "# Which controller for my robot",
         "",
         "The example robot (12 kg, 0.4 kg m^2, 8 cm wheels, 0.4 m track) on the physical plant, motors "
         f"saturating at 5 N m. Tuned by CMA-ES, {budget} episodes, seeds {', '.join(map(str, seeds))}; the "
-        "median seed's gains scored. MPPI runs at Nav2's settings and default weights, the NMPC at its default "
-        "weights. Compute: one robot's controller per 20 ms control step, as the column says "
-        "(`python -m tuners.which`).",
+        "median seed's gains scored."
+        + (" MPPI runs untuned, at Nav2's settings and its default weights." if "mppi" in names else "")
+        + (" The NMPC runs at its default weights." if "nmpc" in names else "")
+        + " Robust: the robust preset's scenarios (mass, inertia, friction, sensor noise, disturbance, start "
+        "offsets) at the same motors. Compute: one robot's controller per 20 ms control step, as the column "
+        "says (`python -m tuners.which`).",
         "",
         "| " + " | ".join(h for _, h, _ in COLUMNS) + " |",
         "|" + "|".join("---" if k in TEXT else "---:" for k, _, _ in COLUMNS) + "|",
