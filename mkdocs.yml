@@ -42,6 +42,7 @@ nav:
       - Pareto, bsc_fopid: results/pareto_bsc_fopid.md
       - Hardware budgets: results/hardware/README.md
       - auto against the winners: results/auto.md
+      - Which controller for my robot: results/which/report.md
       - Transfer: results/transfer/report.md
       - Transfer, how to read: results/transfer/README.md
       - NMPC reproduction: results/nmpc/reproduce_report.md
