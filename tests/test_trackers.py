@@ -99,3 +99,17 @@ def test_a_negative_lookahead_is_refused_by_the_spec():
     x[0, 0] = -1.0
     with pytest.raises(ValueError, match="lookahead_time"):
         objective(x)
+
+
+@pytest.mark.parametrize("plant", ["paper", "physical", "mujoco"])
+def test_every_deployed_tracker_runs_on_every_plant(plant):
+    """RPP, Stanley and (a light) MPPI at their defaults on eq. 22, the physical plant and MuJoCo (the numpy
+    loop): none diverges; Stanley and MPPI track the circle within a centimetre, RPP lags it by its curvature
+    regulation's 12 cm (the hand-derived case above)."""
+    if plant == "mujoco":
+        pytest.importorskip("mujoco")
+    light_mppi = wmr_gym.mppi_spec(wmr_gym.MPPISettings(samples=100, horizon=30))
+    for controller, worst in (("rpp", 0.13), ("stanley", 0.01), (light_mppi, 0.01)):
+        objective = wmr_gym.make_objective("circle", controller=controller, plant=plant, robot=ROBOT)
+        result = objective.evaluate(np.asarray(objective.problem.controller.default)[None])
+        assert not result.diverged[0] and result.rms_position_error[0] < worst, (controller, plant)
