@@ -140,3 +140,15 @@ def test_the_per_step_compute_times_mppis_compiled_kernel():
     row = per_step_compute(problem, np.asarray(spec.default))
     assert row["timed"] == "compiled, 1 thread"
     assert 0 < row["step_us_p50"] <= row["step_us_p95"] <= row["step_us_p99"]
+
+
+def test_mppi_has_no_exact_gradient_and_auto_tunes_it_without_one():
+    from tuners import make_tuner
+
+    spec = mppi_spec(MPPISettings(samples=16, horizon=5))
+    objective = wmr_gym.make_objective("circle", controller=spec, sim={"dt": 0.1})
+    assert not spec.differentiable and not objective.gradient_available
+    with pytest.raises(ValueError, match="no exact gradient"):
+        objective.value_and_grad(np.asarray(spec.default)[None])
+    result = make_tuner("auto", seed=0).minimize(objective, objective.bounds, 300)
+    assert result.extra["delegate"] == "pso" and np.isfinite(result.best_cost)

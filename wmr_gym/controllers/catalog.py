@@ -231,6 +231,7 @@ def mppi_spec(settings: MPPISettings | None = None, name: str = "mppi") -> Contr
         domain=(_POSITIVE, _WEIGHT, _POSITIVE, _POSITIVE, _WEIGHT, _WEIGHT) + _VEL_DOMAIN,
         build=build,
         log_scale=MPPI_PARAMS,
+        gradient=False,
     )
 
 

@@ -100,6 +100,9 @@ class ControllerSpec:
     log_scale : tuple of str
         Parameters searched on a log scale by default (:mod:`wmr_gym.search_space`); their
         lower bounds must be > 0. Empty: every parameter on a linear scale.
+    gradient : bool
+        False for a compiled controller whose laws have no exact-gradient twin (MPPI: its sampled noise
+        and softmax are not written for complex numbers): ``value_and_grad`` then refuses it.
     """
 
     name: str
@@ -112,6 +115,7 @@ class ControllerSpec:
     build: Builder
     tunable: bool = True
     log_scale: tuple[str, ...] = ()
+    gradient: bool = True
 
     def __post_init__(self) -> None:
         k = len(self.param_names)
@@ -219,8 +223,9 @@ class ControllerSpec:
     @property
     def differentiable(self) -> bool:
         """Whether ``value_and_grad`` gives this controller's exact gradient: tunable, and compiled (the complex
-        twins of its laws are made from their compiled forms: :mod:`wmr_gym.gradients.complex_step`)."""
-        return self.tunable and self.compiled
+        twins of its laws are made from their compiled forms: :mod:`wmr_gym.gradients.complex_step`), and
+        not marked ``gradient=False``."""
+        return self.tunable and self.gradient and self.compiled
 
     def controller(self, params, robot: RobotParams | None = None, config: ControllerConfig | None = None):
         """The batched :class:`Controller` of (n, k) parameters (checked first)."""
@@ -258,6 +263,7 @@ def check_differentiable(spec) -> None:
     if not spec.differentiable:
         ok = [name for name in available_controllers() if controller_spec(name).differentiable]
         raise ValueError(
-            f"controller {spec.name!r} has no exact gradient (its laws have no compiled form, or it is not tuned); "
+            f"controller {spec.name!r} has no exact gradient (its laws have no compiled form or no complex twin, or "
+            "it is not tuned); "
             f"differentiable controllers: {', '.join(ok)}"
         )
