@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wmr_gym.controllers.base import CascadeController, DynamicLaw, KinematicLaw, LawKernel
+from wmr_gym.controllers.base import CascadeController, KinematicLaw, LawKernel
 from wmr_gym.jit import compile_function, kernel
 
 __all__ = [
@@ -260,7 +260,7 @@ class MPPIKinematics(KinematicLaw):
             raise ValueError("MPPI temperature, vx_std and wz_std must be > 0, gamma and the weights >= 0")
         self.p, self.settings = p, settings or MPPISettings()
         self._refs: np.ndarray | None = None
-        self._dt = 0.0
+        self._dt, self._state = 0.0, None
 
     def preview(self, refs: np.ndarray) -> None:
         """The reference samples of the whole episode, (T, 5) or (T, n, 5)."""
@@ -342,9 +342,6 @@ def _numpy_step(p: np.ndarray, s: np.ndarray, err: np.ndarray, ref: np.ndarray, 
 
 class MPPIController(CascadeController):
     """MPPI's commands on a velocity loop; it passes the reference ahead (:meth:`preview`) to the law."""
-
-    def __init__(self, kinematic: MPPIKinematics, dynamic: DynamicLaw, n_runs: int) -> None:
-        super().__init__(kinematic, dynamic, n_runs)
 
     def preview(self, refs: np.ndarray) -> None:
         self.kinematic.preview(refs)
