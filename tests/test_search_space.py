@@ -83,3 +83,26 @@ def test_a_log_scaled_cell_searches_the_unit_box_and_stores_physical_gains():
     assert gains[5:].max() > 1.0  # physical weights, not unit-box coordinates
     objective = wmr_gym.make_objective("s_shape", **problem)
     assert objective(gains[None])[0] == pytest.approx(row.best_cost, rel=1e-9)
+
+
+def test_the_domain_check_holds_open_and_closed_ends_exactly():
+    """An open end refuses its own value and takes the next float; a closed end takes its value (lqr_fopid:
+    lambda in [0, 1], r_force in (0, inf))."""
+    spec = wmr_gym.controller_spec("lqr_fopid")
+    names = spec.param_names
+    lam, r_force = names.index("lambda"), names.index("r_force")
+    x = np.array(spec.default, dtype=float)
+    for value, ok in ((0.0, True), (1.0, True), (np.nextafter(1.0, 2.0), False), (np.nextafter(0.0, -1.0), False)):
+        y = x.copy()
+        y[lam] = value
+        if ok:
+            spec.check_params(y)
+        else:
+            with pytest.raises(ValueError, match=r"outside the controller's domain: \[0, lambda\]"):
+                spec.check_params(y)
+    y = x.copy()
+    y[r_force] = 0.0
+    with pytest.raises(ValueError, match=r"\[0, r_force\]=0 not in \(0, inf\)"):
+        spec.check_params(y)
+    y[r_force] = 5e-324  # the smallest float above the open end
+    spec.check_params(y)

@@ -68,6 +68,7 @@ __all__ = [
 _LOG_STEP = 1.0  # trapezoid step in log(rho)
 _TAIL = 1e-3  # rho_min * horizon: where the lumped low-frequency tail starts
 _TOP = 36.0  # rho_max * h: exp(-36) is negligible
+_EPS = float(np.finfo(float).eps)  # what np.sinc puts for a zero argument
 #: The memory is built for at least this long a horizon, s, so that runs of
 #: different episode lengths share the same nodes (and give identical results
 #: alone or batched together); longer episodes extend it.
@@ -97,10 +98,13 @@ def soe_weights(order: np.ndarray, rho: np.ndarray) -> np.ndarray:
     tail, which carries all of the kernel at a = 1).
     """
     a = np.asarray(order, dtype=float)[:, None]
-    rho_min = rho[0] * 3.0
-    trap = _LOG_STEP * np.sin(np.pi * a) / np.pi * rho[None, 1:] ** (1.0 - a)
-    tail = np.sinc(1.0 - a) * rho_min ** (1.0 - a)
-    return np.concatenate([tail, trap], axis=1)
+    rest = 1.0 - a
+    out = np.empty((a.shape[0], rho.size))
+    x = np.pi * rest  # np.sinc(rest), written out (the same operations, so the same bits) to save its overhead
+    x = np.where(x, x, _EPS)
+    np.multiply(np.sin(x) / x, (rho[0] * 3.0) ** rest, out=out[:, :1])
+    np.multiply(_LOG_STEP * np.sin(np.pi * a) / np.pi, rho[None, 1:] ** rest, out=out[:, 1:])
+    return out
 
 
 def memory_horizon(h: float, horizon: float) -> float:
@@ -169,29 +173,40 @@ def pack_channel(lam: np.ndarray, mu: np.ndarray, h: float, horizon: float) -> n
     """
     lam = _check_orders("lambda", lam)
     mu = _check_orders("mu", mu)
-    rho, decay, m0, m1 = mode_constants(float(h), memory_horizon(h, horizon))
+    span = memory_horizon(h, horizon)
+    rho, decay, _, _ = mode_constants(float(h), span)
     n, j = lam.shape[0], rho.size
     w = soe_weights(np.concatenate([lam, 1.0 - mu]), rho)  # (2n, J): integral, then derivative weights
     w_int, w_der = w[:n], w[n:]
-    orders = np.concatenate([lam + 2.0, 2.0 - mu])
-    g = gamma(orders)
-    out = np.empty((n, channel_block_size(j)))
+    g = gamma(np.concatenate([lam + 2.0, 2.0 - mu]))
+    out = np.repeat(_block_template(float(h), span)[None, :], n, axis=0)  # h, J and the orders' own constants
     out[:, 0] = lam
     out[:, 1] = h**lam / g[:n]
     out[:, 2] = h ** (-mu) / g[n:]
     w_der_decay = w_der * decay
     out[:, 3] = w_der_decay.sum(axis=1)
     out[:, 4] = lam == 0.0
-    out[:, 5] = h
-    out[:, 6] = j
     per_mode = out[:, _BLOCK_HEAD:].reshape(n, j, 7)
     per_mode[:, :, 0] = w_int * decay
     per_mode[:, :, 1] = -(w_der_decay * rho)
     per_mode[:, :, 2] = w_der
-    per_mode[:, :, 3] = rho
-    per_mode[:, :, 4] = decay
-    per_mode[:, :, 5] = m1
-    per_mode[:, :, 6] = m0 - m1
+    return out
+
+
+@lru_cache(maxsize=64)
+def _block_template(h: float, span: float) -> np.ndarray:
+    """One channel block with what no order moves filled in: h, J and per mode [rho, decay, m1, m0 - m1]."""
+    rho, decay, m0, m1 = mode_constants(h, span)
+    j = rho.size
+    out = np.zeros(channel_block_size(j))
+    out[5] = h
+    out[6] = j
+    per_mode = out[_BLOCK_HEAD:].reshape(j, 7)
+    per_mode[:, 3] = rho
+    per_mode[:, 4] = decay
+    per_mode[:, 5] = m1
+    per_mode[:, 6] = m0 - m1
+    out.setflags(write=False)
     return out
 
 

@@ -118,6 +118,8 @@ class TuningProblem:
     def start_offset(self, initial_offset=None) -> np.ndarray | None:
         """The offset added to the task's start pose: the problem's plus ``initial_offset`` ((3,) or (n, 3));
         None when it is zero."""
+        if self.initial_offset is None and initial_offset is None:
+            return None
         offset = np.zeros(3) if self.initial_offset is None else np.asarray(self.initial_offset, dtype=float)
         if initial_offset is not None:
             offset = offset + np.asarray(initial_offset, dtype=float)

@@ -130,6 +130,10 @@ class ControllerSpec:
         object.__setattr__(self, "_hi", np.array([iv.hi for iv in intervals]))
         object.__setattr__(self, "_lo_open", np.array([iv.lo_open for iv in intervals]))
         object.__setattr__(self, "_hi_open", np.array([iv.hi_open for iv in intervals]))
+        # closed bounds equivalent on finite values: p > lo is p >= the next float above lo
+        lo, hi, lo_open, hi_open = (getattr(self, f"_{n}") for n in ("lo", "hi", "lo_open", "hi_open"))
+        object.__setattr__(self, "_lo_closed", np.where(lo_open, np.nextafter(lo, np.inf), lo))
+        object.__setattr__(self, "_hi_closed", np.where(hi_open, np.nextafter(hi, -np.inf), hi))
         self.check_bounds(self.bounds)
         self.check_params(np.array(self.default)[None], name=f"{self.name} default")
         try:
@@ -191,8 +195,7 @@ class ControllerSpec:
             bad = np.argwhere(~finite)
             where = ", ".join(f"[{r}, {self.param_names[c]}]={p[r, c]}" for r, c in bad[:10])
             raise ValueError(f"{name} has non-finite entries: {where}")
-        lo, hi = self._lo, self._hi  # type: ignore[attr-defined]
-        inside = np.where(self._lo_open, p > lo, p >= lo) & np.where(self._hi_open, p < hi, p <= hi)  # type: ignore
+        inside = (p >= self._lo_closed) & (p <= self._hi_closed)  # type: ignore[attr-defined]  # finite p only
         if not inside.all():
             out = np.argwhere(~inside)
             where = ", ".join(

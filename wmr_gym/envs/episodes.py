@@ -56,6 +56,11 @@ class EpisodeSource:
     def contextual(self) -> bool:
         return self.contexts is not None
 
+    @property
+    def seeded(self) -> bool:
+        """Whether an episode reads its seed: a noisy plant, drawn scenarios or contexts (else it is not drawn)."""
+        return self.problem.plant.noisy or self.scenarios is not None or self.contexts is not None
+
     def draw_context(self, rng: np.random.Generator) -> Context | None:
         return self.contexts.sample(rng, self.split) if self.contexts is not None else None
 

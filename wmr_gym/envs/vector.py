@@ -84,7 +84,7 @@ class WMRTrackVectorEnv(VectorEnv, metaclass=_NamesTheAdapter):
     def step(self, actions):
         a, clipped = check_action(actions, self.action_space.shape, self._template.param_names)
         gains = self.problem.space.from_action(a)
-        episode_seeds = [int(rng.integers(2**63 - 1)) for rng in self._rngs]
+        episode_seeds = [int(rng.integers(2**63 - 1)) if self.episodes.seeded else 0 for rng in self._rngs]
         result = self.episodes.run(gains, self._contexts, episode_seeds)
         judged = self._template.assess(result)
         rewards = -np.asarray(judged.fitness, dtype=np.float64)

@@ -252,7 +252,7 @@ class WMRTrackEnv(gym.Env):
     def step(self, action):
         a, clipped = check_action(action, self.action_space.shape, self.param_names)
         gains = self.problem.space.from_action(a)[None, :]
-        episode_seed = int(self.np_random.integers(2**63 - 1))
+        episode_seed = int(self.np_random.integers(2**63 - 1)) if self.episodes.seeded else 0
         if self.gradient:
             return self._step_with_gradient(gains, clipped, episode_seed)
         result = self.episodes.run(gains, [self.context], [episode_seed], record=self.render_mode is not None)
