@@ -526,3 +526,31 @@ def test_the_vector_env_handed_to_sb3_names_the_adapter():
     from tuners.algorithms.one_step_env import SB3VecEnvAdapter
 
     PPO("MlpPolicy", SB3VecEnvAdapter(envs), n_steps=2, batch_size=2)  # the adapter is what it takes
+
+
+def test_compare_runs_the_studys_problems_on_either_twin(tmp_path):
+    """--tasks takes the study's problems: their controller, box and limit, under their own names."""
+    from tuners.harness.problems import PROBLEMS, WIDE_BOUNDS
+
+    out = tmp_path / "run"
+    argv = ["--tuners", "random", "--tasks", "bsc_figure8,wide_figure8", "--seeds", "0", "--budget", "4"]
+    assert compare.main([*argv, *FAST, "--noisy", "--jobs", "1", "--out", str(out)]) == 0
+    rows = {r.task: r for r in read_rows(out / "leaderboard.sqlite")}
+    assert set(rows) == {"bsc_figure8", "wide_figure8"}
+    bsc, wide = rows["bsc_figure8"], rows["wide_figure8"]
+    assert len(bsc.best_x) == len(wmr_gym.controller_spec("bsc_fopid").param_names) == 13
+    # the noisy run's score is its final gains on the deterministic twin of the study's own problem
+    options = PROBLEMS["bsc_figure8"].options()
+    twin = wmr_gym.make_objective("figure8", **{**options, "sim": {**options["sim"], "dt": 0.1}})
+    assert twin(np.array([bsc.best_x]))[0] == bsc.best_cost
+    lo, hi = np.array(WIDE_BOUNDS).T
+    assert np.all((np.array(wide.best_x) >= lo) & (np.array(wide.best_x) <= hi))
+    assert wide.extra["constraints"]["limits"] == {"peak_force": 60.0}
+    assert "noisy_best_cost" in wide.extra
+
+
+def test_compare_refuses_a_paper_warm_start_on_a_study_problem(capsys):
+    with pytest.raises(SystemExit) as exc:
+        compare.main(["--tasks", "wide_figure8", "--x0", "paper", "--tuners", "random"])
+    assert exc.value.code == 2
+    assert "--x0 warm-starts the paper's 11 gains" in capsys.readouterr().err

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import wmr_gym
-from tuners.experiments.study_problems import WIDE_BOUNDS, WIDE_LOG_SCALE
 from tuners.harness.cells import CellSpec, run_cell
+from tuners.harness.problems import WIDE_BOUNDS, WIDE_LOG_SCALE
 from wmr_gym.search_space import SearchSpace, make_search_space, search_view
 
 

@@ -40,6 +40,7 @@ from tuners.harness.cells import CellSpec, run_cell
 from tuners.harness.cli import names, parse_seeds, unique
 from tuners.harness.experiment import Experiment, Finished
 from tuners.harness.export import EXPORT_FORMATS, export
+from tuners.harness.problems import PROBLEMS, REPORTED
 from tuners.harness.rows import LeaderboardRow
 from tuners.reporting.anytime import anytime_markdown, plot_anytime
 from tuners.reporting.scores import aggregate_markdown, plot_profiles
@@ -55,6 +56,31 @@ DEFAULT_BUDGET = 1000
 #: The noise of ``--noisy``: the robust preset's sensor noise (1 mm, 0.005 m/s and rad/s) and a disturbance torque
 #: redrawn in +-0.2 N m at every evaluation.
 NOISY_PLANT = {"pose_noise_sd": 1e-3, "velocity_noise_sd": 5e-3, "disturbance_torque": 0.2}
+
+
+#: The study's problems a comparison also takes as ``--tasks`` (:mod:`tuners.harness.problems`): those
+#: that are not a plain task in the paper's box (whose names are the task names) and are not a mean over
+#: scenarios.
+STUDY_TASKS: tuple[str, ...] = tuple(n for n in REPORTED if PROBLEMS[n].family != "paper")
+
+
+def task_problem(task: str, *, dt: float | None = None, noisy: bool = False) -> dict:
+    """The ``CellSpec.problem`` of a ``--tasks`` entry: a task in the paper's box, or a study problem (its
+    controller, box, scales and limits, and the task it runs, under ``"task"``); ``dt`` and the noisy twin on top.
+    """
+    problem: dict = {}
+    if task in STUDY_TASKS:
+        study = PROBLEMS[task]
+        problem = {**study.options(), "task": study.task}
+        if "log_scale" in problem:
+            problem["log_scale"] = list(problem["log_scale"])  # as the row's JSON will read it back
+        if study.constraints:
+            problem["constraints"] = dict(study.constraints)
+    if dt is not None:
+        problem["sim"] = {**problem.get("sim", {}), "dt": dt}
+    if noisy:
+        problem = {**problem, "noisy": True, "plant": dict(NOISY_PLANT)}
+    return problem
 
 
 def parse_variant(text: str) -> tuple[str, str, dict]:
@@ -148,10 +174,10 @@ class Compare(Experiment):
         variants = _variants(parser, args.variant)
         tuners, tasks, seeds, budgets = _grid_flags(parser, args, variants)
         args.export = _export_formats(parser, args.export)
-        problem = {"sim": {"dt": args.dt}} if args.dt is not None else {}
-        if args.noisy:
-            problem = {**problem, "noisy": True, "plant": dict(NOISY_PLANT)}
         x0 = read_x0(parser, args.x0)
+        if x0 is not None and any(t in STUDY_TASKS for t in tasks):
+            parser.error("--x0 warm-starts the paper's 11 gains in the paper's box; not with a study problem")
+        problems = {task: task_problem(task, dt=args.dt, noisy=args.noisy) for task in tasks}
         if args.checkpoint_every < 0:
             parser.error(f"--checkpoint-every must be >= 0 (0: no checkpoints), got {args.checkpoint_every}")
         settings = _tuner_settings(parser, tuners, variants, args.population, x0)
@@ -161,7 +187,7 @@ class Compare(Experiment):
                 for tuner in tuners:
                     algorithm, opts = settings[tuner]
                     for seed in seeds:
-                        cell = CellSpec(tuner, task, seed, budget, opts, problem, tuple(plugins), algorithm, x0)
+                        cell = CellSpec(tuner, task, seed, budget, opts, problems[task], tuple(plugins), algorithm, x0)
                         cells.append(_with_checkpoints(cell, Path(args.out), args))
         return cells
 
@@ -262,9 +288,12 @@ def _grid_flags(parser: argparse.ArgumentParser, args: argparse.Namespace, varia
         tuners = unique([resolve_tuner(t, tuple(variants)) for t in tuners], "--tuners")
     except ValueError as exc:
         parser.error(f"--tuners: {exc}")
-    bad = [t for t in tasks if t not in available_tasks()]
+    bad = [t for t in tasks if t not in available_tasks() and t not in STUDY_TASKS]
     if bad or not tasks:
-        parser.error(f"unknown task(s) {bad}; available: {', '.join(available_tasks())}")
+        parser.error(
+            f"unknown task(s) {bad}; available: {', '.join(available_tasks())}, and the study's problems "
+            f"{', '.join(STUDY_TASKS)}"
+        )
     try:
         seeds = parse_seeds(args.seeds)
     except ValueError as exc:

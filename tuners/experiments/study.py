@@ -2,7 +2,7 @@
 
 Every method of :mod:`tuners.experiments.study_settings` (IGWO, GWO, PSO, CMA-ES, DE,
 NGOpt, TPE, random search, PPO, SAC, TD3) runs with its frozen settings on every
-problem of :mod:`tuners.experiments.study_problems` (the paper's box on the
+problem of :mod:`tuners.harness.problems` (the paper's box on the
 S-shape, the circle, the figure-8 and the robust objective; a wide log-scaled box
 under a force limit on the S-shape and the figure-8; BSC-FOPID on the figure-8) at
 every budget of the preset, from the same seeds, on the shared runner
@@ -32,8 +32,6 @@ import numpy as np
 
 from tuners.analysis.study import StudyContext
 from tuners.contract.registry import make_tuner
-from tuners.experiments.study_problems import PROBLEMS, REPORTED, StudyProblem
-from tuners.experiments.study_problems import problem as problem_named
 from tuners.experiments.study_settings import (
     CANDIDATES,
     FROZEN,
@@ -50,12 +48,14 @@ from tuners.harness import experiment as driver
 from tuners.harness.cells import PEAK_FIELDS, check_resimulation, in_physical, robot_metrics
 from tuners.harness.cli import names, parse_seeds, unique
 from tuners.harness.experiment import Experiment, Finished
+from tuners.harness.problems import PROBLEMS, REPORTED, StudyProblem
+from tuners.harness.problems import problem as problem_named
 from tuners.harness.provenance import provenance
 from tuners.harness.rows import LeaderboardRow, cell_key, jsonable, make_row
 
 __all__ = ["Preset", "PRESETS", "TASKS", "StudyCell", "study_cells", "run_study_cell", "search_cells", "main"]
 
-#: The study's problems (tuners.experiments.study_problems); "robust" is the S-shape's robust objective.
+#: The study's problems (tuners.harness.problems); "robust" is the S-shape's robust objective.
 TASKS: tuple[str, ...] = REPORTED
 
 

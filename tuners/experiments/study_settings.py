@@ -39,7 +39,7 @@ GRADIENT_METHODS: tuple[str, ...] = ("gradient", "difftune")
 UNAVAILABLE: dict[str, str] = {}
 
 #: Where the settings are searched (not a problem of the study) and at what cost per method: the wide box on
-#: the circle (tuners.experiments.study_problems), a problem of the new families that the study does not report.
+#: the circle (tuners.harness.problems), a problem of the new families that the study does not report.
 SEARCH: dict[str, Any] = {"task": "wide_circle", "task_kwargs": {}, "seeds": (0, 1, 2, 3, 4), "budget": 1000}
 #: The first search's problem (2026-12-14): the paper's box on the circle at 0.3 m/s, a vertex landscape.
 SEARCH_PAPER: dict[str, Any] = {

@@ -26,7 +26,8 @@ PEAK_FIELDS = CONSTRAINT_METRICS
 
 @dataclass(frozen=True)
 class CellSpec:
-    """What to run. ``problem`` holds ``wmr_gym.make_objective`` options (e.g. ``sim``)."""
+    """What to run. ``problem`` holds ``wmr_gym.make_objective`` options (e.g. ``sim``), and ``"task"`` when the
+    simulated task is not the cell's own name (a study problem's, ``wide_figure8`` runs ``figure8``)."""
 
     tuner: str
     task: str
@@ -66,7 +67,8 @@ def run_cell(spec: CellSpec, progress=None) -> LeaderboardRow:
         load_plugin(plugin)
     from wmr_gym.search_space import search_view
 
-    objective = make_objective(spec.task, **spec.problem)
+    options = dict(spec.problem)
+    objective = make_objective(options.pop("task", spec.task), **options)  # a study problem names its task
     view = search_view(objective)
     tuner = make_tuner(spec.algorithm or spec.tuner, seed=spec.seed, **spec.tuner_options)
     x0 = None if spec.x0 is None else view.to_search(np.array(spec.x0, dtype=float))
