@@ -76,6 +76,17 @@ def test_lqr_rejects_invalid_weights():
         lqr_gains(a, b, np.ones((1, 4)), np.zeros((1, 4)))
     with pytest.raises(ValueError, match="Q weights"):
         lqr_gains(a, b, -np.ones((1, 4)), np.ones((1, 4)))
+    for bad in (np.nan, np.inf):  # non-finite weights, anywhere in a batch
+        q, r = np.ones((3, 4)), np.ones((3, 4))
+        q[2, 1] = bad
+        with pytest.raises(ValueError, match="Q weights"):
+            lqr_gains(a, b, q, np.ones((3, 4)))
+        r[1, 3] = bad
+        with pytest.raises(ValueError, match="R weights"):
+            lqr_gains(a, b, np.ones((3, 4)), r)
+    q = np.ones((2, 4))
+    q[1, 0] = 0.0  # a zero Q weight is allowed
+    assert np.isfinite(lqr_gains(a, b, q, np.ones((2, 4)))).all()
 
 
 @pytest.mark.parametrize("compiled", [False, True, None])

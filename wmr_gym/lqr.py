@@ -89,9 +89,10 @@ def lqr_gains(
     """
     q_diag = np.atleast_2d(np.asarray(q_diag, dtype=float))
     r_diag = np.atleast_2d(np.asarray(r_diag, dtype=float))
-    if not (np.isfinite(q_diag).all() and (q_diag >= 0).all()):
+    # finite and >= 0 (> 0) as two reductions: a NaN makes min() NaN, which fails the comparison
+    if q_diag.size and not (q_diag.min() >= 0 and np.isfinite(q_diag.max())):
         raise ValueError("Q weights must be finite and >= 0")
-    if not (np.isfinite(r_diag).all() and (r_diag > 0).all()):
+    if r_diag.size and not (r_diag.min() > 0 and np.isfinite(r_diag.max())):
         raise ValueError("R weights must be finite and > 0")
     if _SKIP_SOLVE.get():
         return np.zeros((q_diag.shape[0], b.shape[1], a.shape[0]))
@@ -105,9 +106,10 @@ def lqr_gains(
     if plant is not None:
         k = np.empty((q_diag.shape[0], b.shape[1], a.shape[0]))
         riccati_rows(*plant, np.ascontiguousarray(q_diag), np.ascontiguousarray(r_diag), k)
-        bad = ~np.isfinite(k).all(axis=(1, 2))
-        if bad.any():  # the rows the iterations did not solve, by the numpy batch, one by one
-            k[bad] = lqr_gains(a, b, q_diag[bad], r_diag[bad], compiled=False)
+        if not np.isfinite(k.sum()):  # some rows the iterations did not solve: by the numpy batch, one by one
+            bad = ~np.isfinite(k).all(axis=(1, 2))  # none, when only the sum overflowed
+            if bad.any():
+                k[bad] = lqr_gains(a, b, q_diag[bad], r_diag[bad], compiled=False)
         return k
     with np.errstate(all="ignore"):
         try:
