@@ -70,6 +70,19 @@ def hardware(auto_dir: Path) -> tuple[list, list[str]]:
     return cells, lines
 
 
+def problems() -> list:
+    """The hardware preset's study problems (the wide figure-8, BSC-FOPID on the figure-8) on both twins: auto's
+    score in a cell is its delegate's committed runs there (``docs/results/hardware/problems``), as in the study."""
+    cells = []
+    for twin, gradient in (("deterministic", True), ("noisy", False)):
+        path = RESULTS / "hardware" / "problems" / twin / "rows.jsonl.gz"
+        if path.exists():
+            rows = read_cells_file(path).rows
+            delegate = lambda b, g=gradient: choose(b, exact_gradient=g, bo_installed=True)[0]  # noqa: E731
+            cells += score_portfolio(rows, delegate, grid=f"hardware problems, {twin}")
+    return cells
+
+
 def study(gradient: bool) -> list:
     """The study's cells, auto's delegate chosen as on an objective with (or without) exact gradients."""
     cells = []
@@ -81,6 +94,7 @@ def study(gradient: bool) -> list:
 
 def main(argv: list[str]) -> int:
     cells, lines = hardware(Path(argv[1]))
+    cells += problems()
     cells += study(gradient=True)
     blind = study(gradient=False)  # as auto would run the study on an objective with no gradient (a robot's)
     blind_head = ("The same cells, auto's delegate chosen as on an objective that offers no exact gradient (pso "

@@ -1,0 +1,58 @@
+"""env.step against the kernel alone, in two checkouts side by side (the bar: env.step at 2x the kernel or less).
+
+    python tools/bench_step_ratio.py OLD_TREE NEW_TREE [--rounds 5]
+
+Each round times, in a fresh interpreter of each tree in turn, one ``env.step`` of ``WMRTrack-v0`` (N = 1,
+the S-shape, the paper's box) beside the compiled loop alone on the same episode
+(``wmr_gym.bench.single_episode_parts``: alternating blocks, so that the machine's noise hits both alike),
+and prints each round's ratio and the medians. The ratio is taken within one process, so a busier
+machine moves both times and less the ratio; it still moves it (the Python around the kernel suffers more
+from a shared cache than the kernel does), so run it on an otherwise idle machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+SNIPPET = r"""
+import json
+import numpy as np
+from wmr_gym.bench import single_episode_parts
+from wmr_gym.config import SimConfig
+r = single_episode_parts("s_shape", SimConfig(), np.zeros((1, 11)), 15)
+print(json.dumps({"step": r["env.step"], "kernel": r["kernel alone"]}))
+"""
+
+
+def run(tree: Path) -> dict[str, float]:
+    done = subprocess.run([sys.executable, "-c", SNIPPET], cwd=tree, capture_output=True, text=True, check=True,
+                          env={"PYTHONPATH": str(tree), "PATH": "/usr/bin:/bin", "NUMBA_NUM_THREADS": "1"})  # fmt: skip
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("old", type=Path)
+    p.add_argument("new", type=Path)
+    p.add_argument("--rounds", type=int, default=5)
+    args = p.parse_args(argv)
+    run(args.old), run(args.new)  # warm both numba caches
+    ratios: dict[str, list[float]] = {"old": [], "new": []}
+    print(f"{'round':>5} {'tree':>4} {'env.step us':>12} {'kernel us':>10} {'ratio':>6}")
+    for i in range(args.rounds):
+        for label, tree in (("old", args.old), ("new", args.new)):
+            r = run(tree)
+            ratios[label].append(r["step"] / r["kernel"])
+            print(f"{i + 1:>5} {label:>4} {r['step'] * 1e3:12.0f} {r['kernel'] * 1e3:10.0f} {ratios[label][-1]:6.2f}")
+    for label, values in ratios.items():
+        print(f"{label}: median ratio {statistics.median(values):.2f} (min {min(values):.2f}, max {max(values):.2f})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
