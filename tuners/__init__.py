@@ -112,6 +112,7 @@ def _ngopt(seed: int = 0, **options) -> Tuner:
 for _cls in (IGWO, GWO, PSO, CMAES, DifferentialEvolution, RandomSearch, SobolSearch, LBFGSBTuner, DiffTuneTuner):
     register_tuner(_cls.name, _cls)
 register_tuner("bo", _extra("bo", "bo", "tuners.algorithms.bo", "BayesianOptimization"))
+register_tuner("turbo", _extra("turbo", "bo", "tuners.algorithms.turbo", "TrustRegionBO"))
 register_tuner("ppo", _extra("ppo", "rl", "tuners.algorithms.ppo", "PPOTuner"))
 register_tuner("sac", _extra("sac", "rl", "tuners.algorithms.offpolicy", "SACTuner"))
 register_tuner("td3", _extra("td3", "rl", "tuners.algorithms.offpolicy", "TD3Tuner"))

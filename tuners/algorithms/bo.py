@@ -137,18 +137,20 @@ class BayesianOptimization(PopulationTuner):
             x, y = x[keep], y[keep]
         return x, np.log(np.maximum(y, 1e-300))
 
-    def _propose(self, torch, x: np.ndarray, y: np.ndarray, q: int) -> np.ndarray:
-        """The next q points in the unit cube: the GP of -log(cost), noisy EI maximised."""
+    def _propose(self, torch, x: np.ndarray, y: np.ndarray, q: int, region=None) -> np.ndarray:
+        """The next q points in the unit cube: the GP of -log(cost), noisy EI maximised (within ``region``)."""
         x, log_cost = self._training_set(x, y)
         seed = self._seed()
         threads = torch.get_num_threads()
         torch.set_num_threads(1)  # small matrices: one thread is fastest, and spares a shared machine
         try:
-            return self._fit_and_maximise(torch, x, log_cost, q, seed)
+            return self._fit_and_maximise(torch, x, log_cost, q, seed, region)
         finally:
             torch.set_num_threads(threads)
 
-    def _fit_and_maximise(self, torch, x: np.ndarray, log_cost: np.ndarray, q: int, seed: int) -> np.ndarray:
+    def _fit_and_maximise(self, torch, x: np.ndarray, log_cost: np.ndarray, q: int, seed: int, region=None):
+        """Fit the GP, then maximise the acquisition over the unit cube, or over ``region(lengthscales)``'s
+        (lower, upper) corners when given (the trust region of :class:`TrustRegionBO`)."""
         from botorch.acquisition.logei import qLogNoisyExpectedImprovement
         from botorch.exceptions.warnings import OptimizationWarning
         from botorch.fit import fit_gpytorch_mll
@@ -177,7 +179,12 @@ class BayesianOptimization(PopulationTuner):
             self._hyper = {k: v for k, v in model.state_dict().items() if "outcome_transform" not in k}
             sampler = SobolQMCNormalSampler(torch.Size([self.options["mc_samples"]]), seed=seed)
             acq = qLogNoisyExpectedImprovement(model, X_baseline=tx, sampler=sampler, prune_baseline=True)
-            unit = torch.stack([torch.zeros(x.shape[1]), torch.ones(x.shape[1])]).to(torch.float64)
+            if region is None:
+                unit = torch.stack([torch.zeros(x.shape[1]), torch.ones(x.shape[1])]).to(torch.float64)
+            else:
+                kernel = getattr(model.covar_module, "base_kernel", model.covar_module)
+                lower, upper = region(kernel.lengthscale.detach().numpy().ravel().astype(float))
+                unit = torch.as_tensor(np.stack([lower, upper]), dtype=torch.float64)
             candidate, _ = optimize_acqf(
                 acq,
                 bounds=unit,
