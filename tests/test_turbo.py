@@ -74,3 +74,13 @@ def test_on_a_flat_cost_the_region_halves_to_its_floor_then_restarts():
     again = make_tuner("turbo", seed=0, **LIGHT).minimize(lambda x: np.ones(len(x)), np.array([[0, 1.0]] * 2), 40)
     assert again.extra == {**result.extra, "proposal_seconds_mean": again.extra["proposal_seconds_mean"],
                            "proposal_seconds_max": again.extra["proposal_seconds_max"]}  # fmt: skip
+
+
+def test_a_budget_within_the_design_is_bos_design_exactly():
+    """At 20 episodes in 11 dimensions both run only their 23-point Sobol design, drawn from the same seed:
+    the hardware tables give turbo no column of its own there."""
+    f = lambda x: np.sum((x - 0.3) ** 2, axis=1)  # noqa: E731
+    box = np.array([[0.0, 1.0]] * 11)
+    bo, turbo = (make_tuner(name, seed=4).minimize(f, box, 20) for name in ("bo", "turbo"))
+    assert bo.best_cost == turbo.best_cost and np.array_equal(bo.best_x, turbo.best_x)
+    assert np.array_equal(bo.history, turbo.history)

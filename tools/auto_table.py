@@ -30,6 +30,9 @@ than {TOLERANCE} above the winner's.
 
 - **The hardware preset** (20, 50 and 110 episodes, the S-shape and the figure-8, 10 seeds, both twins):
   auto's own runs, against the committed rows of `docs/results/hardware/`.
+- **The hardware preset's study problems** (the wide figure-8 and BSC-FOPID on the figure-8, the same
+  budgets, both twins): auto's score in a cell is that of its delegate's committed runs there
+  (`docs/results/hardware/problems`), as for the study.
 - **The study** (7 problems, 300 to 30,000 episodes): auto's score in a cell is that of its delegate's
   committed runs there (`docs/results/study/cells`), which are auto's own bit for bit (checked below on the
   hardware cells, and on every branch by `tests/test_auto_tuner.py`). Its rules were read off these same
