@@ -11,7 +11,7 @@ shaped by the GP's length scales, and resizes that box by how the proposals fare
   clipped to the cube. ``length`` starts at ``length_init`` (0.8).
 * **Resizing.** A proposal that improves the best cost by more than 1e-3 of it is a success, any other a
   failure. ``success_tolerance`` successes in a row double the length (at most ``length_max``);
-  ``failure_tolerance`` failures in a row (None: the dimension, over the batch size ``population``) halve
+  ``failure_tolerance`` failures in a row (None: max(4, d) over the batch size ``population``) halve
   it. Below ``length_min`` the region restarts: a new Sobol design of ``initial`` points, and the model
   forgets the old points (the run's best is kept by the budget, as for every tuner).
 * **The rest is ``bo``'s:** the design, the GP of log cost, noisy expected improvement (BoTorch's
