@@ -207,7 +207,7 @@ class Compare(Experiment):
         out, rows = finished.out, list(finished.rows.values())
         grids = {(r.task, r.budget) for r in rows} - {(c.task, c.budget) for c in cells}
         print()
-        print(_report(rows, out))
+        print(write_report(rows, out))
         if grids:
             print(f"the summary covers the whole store: also {len(grids)} (task, budget) grid(s) of earlier runs")
         ran = finished.run
@@ -390,7 +390,7 @@ STORE_NAME = Compare.store_name
 CHECKPOINTS = "checkpoints"
 
 
-def _report(rows: list[LeaderboardRow], out: Path) -> str:
+def write_report(rows: list[LeaderboardRow], out: Path) -> str:
     """summary.md (per task, anytime, across tasks), summary.csv and the figures; returns the terminal table."""
     summaries = summarise(rows)
     md = ["# Leaderboard\n", to_markdown(summaries), "## Anytime performance\n", anytime_markdown(rows)]
