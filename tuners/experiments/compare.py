@@ -126,7 +126,12 @@ class Compare(Experiment):
             metavar="LABEL=TUNER[:KEY=VALUE,...]",
             help="a named variant of a tuner for --tuners, e.g. igwo2=igwo:shared_draw=false",
         )
-        p.add_argument("--tasks", default=",".join(DEFAULT_TASKS), help="comma-separated task names")
+        p.add_argument(
+            "--tasks",
+            default=",".join(DEFAULT_TASKS),
+            help=f"comma-separated task names, or the study's problems ({', '.join(STUDY_TASKS)}: their controller, "
+            "box, scales and limit)",
+        )
         p.add_argument("--seeds", default=DEFAULT_SEEDS, help="e.g. 0-4 or 0,1,7")
         p.add_argument("--budget", default=str(DEFAULT_BUDGET), help="evaluations per cell; several: 300,600")
         p.add_argument(
