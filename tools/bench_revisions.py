@@ -52,8 +52,9 @@ print(json.dumps(out))
 """
 
 
-def run(tree: Path) -> dict[str, float]:
-    done = subprocess.run([sys.executable, "-c", SNIPPET], cwd=tree, capture_output=True, text=True, check=True,
+def run(tree: Path, snippet: str = SNIPPET) -> dict[str, float]:
+    """The JSON that ``snippet`` prints last, run in a fresh interpreter of ``tree`` on one numba thread."""
+    done = subprocess.run([sys.executable, "-c", snippet], cwd=tree, capture_output=True, text=True, check=True,
                           env={"PYTHONPATH": str(tree), "PATH": "/usr/bin:/bin", "NUMBA_NUM_THREADS": "1"})  # fmt: skip
     return json.loads(done.stdout.strip().splitlines()[-1])
 

@@ -13,11 +13,12 @@ from a shared cache than the kernel does), so run it on an otherwise idle machin
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
-import subprocess
 import sys
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_revisions import run  # noqa: E402  (a script beside this one)
 
 SNIPPET = r"""
 import json
@@ -29,24 +30,18 @@ print(json.dumps({"step": r["env.step"], "kernel": r["kernel alone"]}))
 """
 
 
-def run(tree: Path) -> dict[str, float]:
-    done = subprocess.run([sys.executable, "-c", SNIPPET], cwd=tree, capture_output=True, text=True, check=True,
-                          env={"PYTHONPATH": str(tree), "PATH": "/usr/bin:/bin", "NUMBA_NUM_THREADS": "1"})  # fmt: skip
-    return json.loads(done.stdout.strip().splitlines()[-1])
-
-
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("old", type=Path)
     p.add_argument("new", type=Path)
     p.add_argument("--rounds", type=int, default=5)
     args = p.parse_args(argv)
-    run(args.old), run(args.new)  # warm both numba caches
+    run(args.old, SNIPPET), run(args.new, SNIPPET)  # warm both numba caches
     ratios: dict[str, list[float]] = {"old": [], "new": []}
     print(f"{'round':>5} {'tree':>4} {'env.step us':>12} {'kernel us':>10} {'ratio':>6}")
     for i in range(args.rounds):
         for label, tree in (("old", args.old), ("new", args.new)):
-            r = run(tree)
+            r = run(tree, SNIPPET)
             ratios[label].append(r["step"] / r["kernel"])
             print(f"{i + 1:>5} {label:>4} {r['step'] * 1e3:12.0f} {r['kernel'] * 1e3:10.0f} {ratios[label][-1]:6.2f}")
     for label, values in ratios.items():

@@ -86,13 +86,16 @@ class BayesianOptimization(PopulationTuner):
         it a run is the design alone, with no model."""
         return self.initial_design(11) + self.population
 
-    def _minimize(self, f: BudgetedObjective, bounds: np.ndarray) -> dict[str, Any]:
-        torch = require_botorch()
-        d = bounds.shape[0]
+    def _start(self, torch, f: BudgetedObjective, bounds: np.ndarray):
+        """A run's first step: (lo, span, the initial design in the unit cube, its costs), with no GP fitted yet."""
         lo, span = bounds[:, 0], bounds[:, 1] - bounds[:, 0]
         self._hyper = None
-        unit_x = self._design(torch, d, f.x0, lo, span)
-        costs = f(lo + unit_x * span)
+        unit_x = self._design(torch, bounds.shape[0], f.x0, lo, span)
+        return lo, span, unit_x, f(lo + unit_x * span)
+
+    def _minimize(self, f: BudgetedObjective, bounds: np.ndarray) -> dict[str, Any]:
+        torch = require_botorch()
+        lo, span, unit_x, costs = self._start(torch, f, bounds)
         xs, ys, seconds = [unit_x], [costs], []
         while f.remaining > 0:
             t0 = time.perf_counter()

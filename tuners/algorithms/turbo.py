@@ -103,11 +103,9 @@ class TrustRegionBO(BayesianOptimization):
     def _minimize(self, f: BudgetedObjective, bounds: np.ndarray) -> dict[str, Any]:
         torch = require_botorch()
         d = bounds.shape[0]
-        lo, span = bounds[:, 0], bounds[:, 1] - bounds[:, 0]
-        self._hyper = None
-        unit_x = self._design(torch, d, f.x0, lo, span)
+        lo, span, unit_x, costs = self._start(torch, f, bounds)
         design = int(unit_x.shape[0])
-        xs, ys = [unit_x], [f(lo + unit_x * span)]
+        xs, ys = [unit_x], [costs]
         region, seconds, shrinks, restarts = self._region(d), [], 0, 0
         while f.remaining > 0:
             x, y = np.concatenate(xs), np.concatenate(ys)
