@@ -59,12 +59,17 @@ def run(tree: Path, snippet: str = SNIPPET) -> dict[str, float]:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def parse_trees(argv, description: str) -> argparse.Namespace:
+    """The flags of a two-tree bench: OLD_TREE NEW_TREE [--rounds N]."""
+    p = argparse.ArgumentParser(description=description)
     p.add_argument("old", type=Path)
     p.add_argument("new", type=Path)
     p.add_argument("--rounds", type=int, default=5)
-    args = p.parse_args(argv)
+    return p.parse_args(argv)
+
+
+def main(argv=None) -> int:
+    args = parse_trees(argv, __doc__.splitlines()[0])
     run(args.old), run(args.new)  # warm both numba caches
     samples: dict[str, dict[str, list[float]]] = {"old": {}, "new": {}}
     for _ in range(args.rounds):

@@ -12,13 +12,12 @@ from a shared cache than the kernel does), so run it on an otherwise idle machin
 
 from __future__ import annotations
 
-import argparse
 import statistics
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_revisions import run  # noqa: E402  (a script beside this one)
+from bench_revisions import parse_trees, run  # noqa: E402  (a script beside this one)
 
 SNIPPET = r"""
 import json
@@ -31,11 +30,7 @@ print(json.dumps({"step": r["env.step"], "kernel": r["kernel alone"]}))
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("old", type=Path)
-    p.add_argument("new", type=Path)
-    p.add_argument("--rounds", type=int, default=5)
-    args = p.parse_args(argv)
+    args = parse_trees(argv, __doc__.splitlines()[0])
     run(args.old, SNIPPET), run(args.new, SNIPPET)  # warm both numba caches
     ratios: dict[str, list[float]] = {"old": [], "new": []}
     print(f"{'round':>5} {'tree':>4} {'env.step us':>12} {'kernel us':>10} {'ratio':>6}")
