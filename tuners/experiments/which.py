@@ -15,7 +15,8 @@ gains are then scored:
 
 MPPI runs at Nav2's settings and the default weights (1,000 samples x 56 steps: an episode costs seconds,
 so it is not tuned here). The NMPC (the ``mpc`` extra) joins at its default weights with ``--nmpc`` only:
-its model is eq. 22, and on the physical plant its solves run to their iteration cap. The report goes to
+its model is eq. 22, and on the physical plant its solves run to their iteration cap, so its robust count
+is the first ``--nmpc-robust-k`` (4) of the same scenarios. The report goes to
 ``--out`` (``report.md``, ``which.csv``; ``scores.jsonl`` keeps each scored row, so a rerun with
 ``--resume`` scores only what is new).
 """
@@ -47,6 +48,9 @@ PLANT = {"model": "physical", "model_params": {"wheel_inertia": 0.002}, "torque_
 CONTROLLERS = ("lqr_fopid", "bsc_fopid", "rpp", "stanley")
 TASKS = ("s_shape", "figure8")
 ROBUST_K = 32
+#: The NMPC's robust scenarios (``--nmpc-robust-k``): its solves cost over 0.3 s a step here, so a scenario
+#: costs minutes and 32 of them hours; its row says how many it was scored on.
+NMPC_ROBUST_K = 4
 
 
 def problem_options(controller: str) -> dict:
@@ -104,6 +108,8 @@ class Which(Experiment):
         p.add_argument("--mppi", action=argparse.BooleanOptionalAction, default=None,
                        help="MPPI's row (default: on, off with --quick)")  # fmt: skip
         p.add_argument("--robust-k", type=int, default=ROBUST_K, help="robust scenarios each row is scored on")
+        p.add_argument("--nmpc-robust-k", type=int, default=NMPC_ROBUST_K,
+                       help="robust scenarios of the NMPC's rows (at most --robust-k; each costs minutes)")  # fmt: skip
         p.add_argument("--quick", action="store_true", help="one seed, 40 episodes, 4 scenarios: a pipeline check")
 
     def configure(self, parser: argparse.ArgumentParser, args: argparse.Namespace) -> list[CellSpec]:
@@ -128,6 +134,9 @@ class Which(Experiment):
         args.robust_k = 4 if args.quick else args.robust_k
         if args.robust_k < 1:
             parser.error(f"--robust-k must be >= 1, got {args.robust_k}")
+        if args.nmpc_robust_k < 1:
+            parser.error(f"--nmpc-robust-k must be >= 1, got {args.nmpc_robust_k}")
+        args.nmpc_robust_k = min(args.nmpc_robust_k, args.robust_k)
         return [
             CellSpec("cma", task, seed, budget, {}, problem_options(c))
             for c in args.controllers
@@ -143,7 +152,7 @@ class Which(Experiment):
 
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        wanted = []  # (controller, task, gains) of every row, in the table's order
+        wanted = []  # (controller, task, gains, robust scenarios) of every row, in the table's order
         for c in args.controllers:
             for task in args.tasks:
                 mine = [finished.rows[x.key] for x in cells if x.key in finished.rows and x.problem["controller"] == c
@@ -152,10 +161,11 @@ class Which(Experiment):
                     print(f"left out {c} on {task}: no finished cell")
                     continue
                 median = sorted(mine, key=lambda r: r.best_cost)[len(mine) // 2]
-                wanted.append((c, task, np.asarray(median.best_gains, dtype=float)))
-        for name in ("mppi",) * args.with_mppi + ("nmpc",) * args.with_nmpc:
-            wanted += [(name, task, np.asarray(controller_spec(name).default, dtype=float)) for task in args.tasks]
-        rows = scored(out / SCORES_NAME, wanted, args.robust_k)
+                wanted.append((c, task, np.asarray(median.best_gains, dtype=float), args.robust_k))
+        defaults = (("mppi", args.robust_k),) * args.with_mppi + (("nmpc", args.nmpc_robust_k),) * args.with_nmpc
+        for name, k in defaults:
+            wanted += [(name, task, np.asarray(controller_spec(name).default, dtype=float), k) for task in args.tasks]
+        rows = scored(out / SCORES_NAME, wanted)
         threads = mppi_threads(args.tasks[0]) if args.with_mppi else []
         from tuners.reporting.which import to_csv, to_markdown
 
@@ -165,9 +175,10 @@ class Which(Experiment):
         print(text)
 
 
-def scored(path: Path, wanted: list[tuple[str, str, np.ndarray]], robust_k: int) -> list[dict]:
-    """The table's rows, each scored once: a row is appended to ``path`` (JSON lines) as it is scored, and a
-    rerun (``--resume``) reads it back instead of scoring it again (MPPI's rows cost minutes)."""
+def scored(path: Path, wanted: list[tuple[str, str, np.ndarray, int]]) -> list[dict]:
+    """The table's rows, (controller, task, parameters, robust scenarios) each scored once: a row is appended
+    to ``path`` (JSON lines) as it is scored, and a rerun (``--resume``) reads it back instead of scoring it
+    again (MPPI's rows cost minutes, the NMPC's hours)."""
     import json
 
     done = {}
@@ -176,7 +187,7 @@ def scored(path: Path, wanted: list[tuple[str, str, np.ndarray]], robust_k: int)
             entry = json.loads(line)
             done[entry["key"]] = entry["row"]
     rows = []
-    for i, (controller, task, params) in enumerate(wanted, start=1):
+    for i, (controller, task, params, robust_k) in enumerate(wanted, start=1):
         key = json.dumps([controller, task, [float(v) for v in params], robust_k])
         if key not in done:
             print(f"scoring {controller} on {task} ({i}/{len(wanted)}) ...", flush=True)
