@@ -1,3 +1,7 @@
+import hashlib
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from scipy.special import gamma
@@ -101,6 +105,78 @@ def test_soe_kernel_is_accurate_on_its_range():
         w = soe_weights(np.array([a]), rho)[0]
         approx = (w * np.exp(-np.outer(tau, rho))).sum(axis=1)
         np.testing.assert_allclose(approx, tau ** (a - 1) / gamma(a), rtol=1e-3)
+
+
+def _numpy_weights(order, rho):
+    """The weights written with numpy's ufuncs (the formula of soe_weights' docstring, np.sinc's guard)."""
+    a = np.asarray(order, dtype=float)[:, None]
+    x = np.pi * (1.0 - a)
+    x = np.where(x, x, np.finfo(float).eps)
+    tail = np.sin(x) / x * (rho[0] * 3.0) ** (1.0 - a)
+    return np.concatenate([tail, np.sin(np.pi * a) / np.pi * rho[None, 1:] ** (1.0 - a)], axis=1)
+
+
+def _packed_numpy(lam, mu, h, horizon):
+    """pack_channel's block from numpy ufuncs and the module's documented layout, as an oracle."""
+    rho, decay, m0, m1 = mode_constants(h, max(horizon, 128.0, h))
+    w_int, w_der = _numpy_weights(lam, rho), _numpy_weights(1.0 - mu, rho)
+    n, j = lam.size, rho.size
+    out = np.zeros((n, 7 + 7 * j))
+    out[:, 0], out[:, 5], out[:, 6], out[:, 4] = lam, h, j, lam == 0.0
+    out[:, 1] = h**lam / gamma(lam + 2.0)
+    out[:, 2] = h ** (-mu) / gamma(2.0 - mu)
+    out[:, 3] = (w_der * decay).sum(axis=1)
+    modes = out[:, 7:].reshape(n, j, 7)
+    modes[:, :, 0], modes[:, :, 1], modes[:, :, 2] = w_int * decay, -(w_der * decay * rho), w_der
+    modes[:, :, 3], modes[:, :, 4], modes[:, :, 5], modes[:, :, 6] = rho, decay, m1, m0 - m1
+    return out
+
+
+@pytest.mark.parametrize(("h", "horizon"), [(0.01, 30.0), (0.001, 30.0), (0.05, 300.0)])
+def test_the_compiled_block_is_numpys_formula(h, horizon):
+    """The compiled weights and block (libm's sin and pow) against numpy's ufuncs: the same bits on a machine whose
+    numpy calls libm for them (this project's), within 2 ulp on one with numpy's own AVX-512 functions."""
+    rng = np.random.default_rng(3)
+    lam = np.r_[0.0, 1.0, 5e-324, 1.0 - 2.0**-53, rng.uniform(0, 1, 60)]
+    mu = np.r_[1.0, 0.0, 1.0 - 2.0**-53, 5e-324, rng.uniform(0, 1, 60)]
+    rho = mode_constants(h, max(horizon, 128.0))[0]
+    np.testing.assert_array_max_ulp(soe_weights(lam, rho), _numpy_weights(lam, rho), maxulp=2)
+    np.testing.assert_array_max_ulp(pack_channel(lam, mu, h, horizon), _packed_numpy(lam, mu, h, horizon), maxulp=2)
+
+
+_PACK_DIGEST = """
+import hashlib, sys
+import numpy as np
+import wmr_gym.jit
+from wmr_gym.fractional import pack_channel
+if sys.argv[1] == "python":
+    wmr_gym.jit.disable_compiled("the test asks for the Python functions")
+lam = np.linspace(0.0, 1.0, 41)
+print(hashlib.sha1(pack_channel(lam, lam[::-1].copy(), 0.01, 30.0).tobytes()).hexdigest())
+"""
+
+
+def test_the_block_is_the_same_bits_without_the_compiler():
+    """With the compiled backend off (a compile failure, or no numba), the Python functions fill the same block."""
+    digests = {
+        mode: subprocess.run(
+            [sys.executable, "-W", "ignore", "-c", _PACK_DIGEST, mode], capture_output=True, text=True, check=True
+        ).stdout.strip()
+        for mode in ("compiled", "python")
+    }
+    lam = np.linspace(0.0, 1.0, 41)
+    here = hashlib.sha1(pack_channel(lam, lam[::-1].copy(), 0.01, 30.0).tobytes())
+    assert digests["python"] == digests["compiled"] == here.hexdigest()
+
+
+@pytest.mark.parametrize(
+    ("lam", "mu", "message"),
+    [([1.2], [0.3], r"lambda orders must lie in \[0, 1\]"), ([0.2], [np.nan], r"mu orders must lie in \[0, 1\]"),
+     ([[0.2]], [0.3], r"lambda must have shape \(n,\)"), ([0.2, 0.1], [0.3], "lambda and mu shapes differ")],
+)  # fmt: skip
+def test_pack_channel_names_bad_orders(lam, mu, message):
+    with pytest.raises(ValueError, match=message):
+        pack_channel(np.array(lam), np.array(mu), 0.01, 30.0)
 
 
 @pytest.mark.parametrize("bad", [-0.1, 1.1, np.nan])

@@ -39,13 +39,14 @@ References: Jiang, Zhang, Zhang and Zhang, Commun. Comput. Phys. 21 (2017) 650
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
 import numpy as np
 from scipy.special import gamma
 
 import wmr_gym.libm as libm
-from wmr_gym.jit import fixed, kernel
+from wmr_gym.jit import call_compiled, fixed, kernel
 
 __all__ = [
     "soe_nodes",
@@ -95,16 +96,45 @@ def soe_weights(order: np.ndarray, rho: np.ndarray) -> np.ndarray:
     ``order`` has shape (n,); the result has shape (n, J). Built from the nodes of
     :func:`soe_nodes`: the trapezoid weights ``step sin(pi a)/pi rho_j^(1-a)`` and
     the tail weight ``sinc(1 - a) rho_min^(1-a)`` (exact zeroth moment of the
-    tail, which carries all of the kernel at a = 1).
+    tail, which carries all of the kernel at a = 1). Computed by the compiled
+    :func:`_soe_weight`, as :func:`pack_channel` computes them.
     """
-    a = np.asarray(order, dtype=float)[:, None]
-    rest = 1.0 - a
+    a = np.asarray(order, dtype=float)
+    rho = np.ascontiguousarray(rho, dtype=float)
     out = np.empty((a.shape[0], rho.size))
-    x = np.pi * rest  # np.sinc(rest), written out (the same operations, so the same bits) to save its overhead
-    x = np.where(x, x, _EPS)
-    np.multiply(np.sin(x) / x, (rho[0] * 3.0) ** rest, out=out[:, :1])
-    np.multiply(_LOG_STEP * np.sin(np.pi * a) / np.pi, rho[None, 1:] ** rest, out=out[:, 1:])
+    call_compiled(_fill_weights, a, rho, out)
     return out
+
+
+@kernel(inline="always")
+def _order_factors(a):
+    """An order's own factors of its weights: (sinc(1 - a), step sin(pi a) / pi, 1 - a).
+
+    ``np.sinc`` written out, with its guard of a zero argument (eps, so that a = 1 gives exactly 1).
+    """
+    rest = 1.0 - a
+    x = np.pi * rest
+    if x == 0.0:
+        x = _EPS
+    return math.sin(x) / x, _LOG_STEP * math.sin(np.pi * a) / np.pi, rest
+
+
+@kernel(inline="always")
+def _soe_weight(factors, rho, m):
+    """w_m(a) from :func:`_order_factors`: the tail's weight for m = 0, the trapezoid's after."""
+    sinc, step, rest = factors
+    if m == 0:
+        return sinc * (rho[0] * 3.0) ** rest
+    return step * rho[m] ** rest
+
+
+@kernel
+def _fill_weights(order, rho, out):
+    """Compiled: ``out[i, m] = w_m(order[i])`` (:func:`soe_weights`)."""
+    for i in range(order.shape[0]):
+        f = _order_factors(order[i])
+        for m in range(rho.shape[0]):
+            out[i, m] = _soe_weight(f, rho, m)
 
 
 def memory_horizon(h: float, horizon: float) -> float:
@@ -170,27 +200,54 @@ def pack_channel(lam: np.ndarray, mu: np.ndarray, h: float, horizon: float) -> n
     :func:`fractional_step`: a head [lambda, c_int, c_der, sum_der, identity, h, J],
     then per mode j the 7 numbers [w_int decay, -w_der decay rho, w_der, rho, decay,
     m1, m0 - m1] side by side, so that one pass over the modes reads contiguous memory.
+    The order-dependent numbers are filled in by one compiled call (:func:`_fill_blocks`);
+    the sum over the modes stays numpy's, and so does the Gamma function (scipy's).
     """
-    lam = _check_orders("lambda", lam)
-    mu = _check_orders("mu", mu)
+    lam = np.asarray(lam, dtype=float)
+    mu = np.asarray(mu, dtype=float)
+    if lam.ndim != 1 or mu.ndim != 1 or lam.shape != mu.shape:
+        _check_orders("lambda", lam), _check_orders("mu", mu)
+        raise ValueError(f"lambda and mu shapes differ: {lam.shape} vs {mu.shape}")
     span = memory_horizon(h, horizon)
-    rho, decay, _, _ = mode_constants(float(h), span)
-    n, j = lam.shape[0], rho.size
-    w = soe_weights(np.concatenate([lam, 1.0 - mu]), rho)  # (2n, J): integral, then derivative weights
-    w_int, w_der = w[:n], w[n:]
+    rho = mode_constants(float(h), span)[0]
+    template = _block_template(float(h), span)
+    n = lam.shape[0]
+    out = np.empty((n, template.size))
+    w_der_decay = np.empty((n, int(template[6])))
     g = gamma(np.concatenate([lam + 2.0, 2.0 - mu]))
-    out = np.repeat(_block_template(float(h), span)[None, :], n, axis=0)  # h, J and the orders' own constants
-    out[:, 0] = lam
-    out[:, 1] = h**lam / g[:n]
-    out[:, 2] = h ** (-mu) / g[n:]
-    w_der_decay = w_der * decay
+    if not call_compiled(_fill_blocks, lam, mu, g, float(h), rho, template, w_der_decay, out):
+        _check_orders("lambda", lam), _check_orders("mu", mu)  # raises, naming the bad orders
     out[:, 3] = w_der_decay.sum(axis=1)
-    out[:, 4] = lam == 0.0
-    per_mode = out[:, _BLOCK_HEAD:].reshape(n, j, 7)
-    per_mode[:, :, 0] = w_int * decay
-    per_mode[:, :, 1] = -(w_der_decay * rho)
-    per_mode[:, :, 2] = w_der
     return out
+
+
+@kernel
+def _fill_blocks(lam, mu, g, h, rho, template, w_der_decay, out):
+    """Compiled: each run's block from the template and its orders (:func:`pack_channel`); False if an
+    order is outside [0, 1] (NaN included), True otherwise. ``w_der_decay`` gets w_der,j decay_j, whose sum
+    over j is the block's ``sum_der``."""
+    n, j = lam.shape[0], rho.shape[0]
+    ok = True
+    for r in range(n):
+        lam_r, mu_r = lam[r], mu[r]
+        if not (lam_r >= 0.0 and lam_r <= 1.0 and mu_r >= 0.0 and mu_r <= 1.0):
+            ok = False
+        out[r, :] = template
+        out[r, 0] = lam_r
+        out[r, 1] = h**lam_r / g[r]
+        out[r, 2] = h ** (-mu_r) / g[n + r]
+        out[r, 4] = 1.0 if lam_r == 0.0 else 0.0
+        f_int = _order_factors(lam_r)
+        f_der = _order_factors(1.0 - mu_r)
+        for m in range(j):
+            c = _BLOCK_HEAD + 7 * m
+            decay = template[c + 4]
+            out[r, c] = _soe_weight(f_int, rho, m) * decay
+            w_der = _soe_weight(f_der, rho, m)
+            w_der_decay[r, m] = w_der * decay
+            out[r, c + 1] = -(w_der_decay[r, m] * rho[m])
+            out[r, c + 2] = w_der
+    return ok
 
 
 @lru_cache(maxsize=64)

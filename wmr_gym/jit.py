@@ -36,6 +36,7 @@ __all__ = [
     "fixed",
     "resolve_backend",
     "disable_compiled",
+    "call_compiled",
     "compiled_available",
     "cache_is_cold",
     "announce_compile",
@@ -134,6 +135,21 @@ def fixed(x):
     multiplications, not a complex product. Marking a constant that does depend on the parameters would
     drop its derivative: the gradient oracle test (central differences) catches that."""
     return x
+
+
+def call_compiled(f: Callable, *args):
+    """``f(*args)``, compiled when the compiled backend works, else ``f``'s Python function.
+
+    For a :func:`kernel` that the numpy path calls too (the fractional memory's weights, say): both run
+    the same operations on the same libm, so they give the same bits. A compile failure switches the
+    compiled backend off (:func:`disable_compiled`) and runs the Python function.
+    """
+    if _disabled_reason is None:
+        try:
+            return f(*args)
+        except _numba.core.errors.NumbaError as exc:
+            disable_compiled(f"{getattr(f, '__name__', f)} did not compile: {type(exc).__name__}")
+    return getattr(f, "py_func", f)(*args)
 
 
 def disable_compiled(reason: str) -> None:

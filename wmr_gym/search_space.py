@@ -44,6 +44,10 @@ class SearchSpace:
         log.setflags(write=False)
         object.__setattr__(self, "bounds", b)
         object.__setattr__(self, "log", log)
+        # what every action's map reads, made once (an env step maps one action): the same bits as made each time
+        object.__setattr__(self, "_any_log", bool(log.any()))
+        object.__setattr__(self, "_lo", b[:, 0])
+        object.__setattr__(self, "_span", b[:, 1] - b[:, 0])
 
     @property
     def dim(self) -> int:
@@ -51,7 +55,7 @@ class SearchSpace:
 
     @property
     def any_log(self) -> bool:
-        return bool(self.log.any())
+        return self._any_log
 
     def from_unit(self, u) -> np.ndarray:
         """Physical parameters of unit-box points (..., k)."""
@@ -78,9 +82,8 @@ class SearchSpace:
     def from_action(self, a) -> np.ndarray:
         """Physical parameters of actions in [-1, 1] (SB3's convention); affine where linear."""
         a = np.asarray(a, dtype=float)
-        if not self.any_log:  # the historical formula, kept so that linear boxes give the same bits
-            lo, hi = self.bounds[:, 0], self.bounds[:, 1]
-            return lo + 0.5 * (a + 1.0) * (hi - lo)
+        if not self._any_log:  # the historical formula, kept so that linear boxes give the same bits
+            return self._lo + 0.5 * (a + 1.0) * self._span
         return self.from_unit(0.5 * (a + 1.0))
 
     def to_action(self, x) -> np.ndarray:

@@ -489,9 +489,13 @@ def _prepared(n, task, robot, plant, sim, seeds, initial_offset) -> tuple[Batch,
         return prepare_batch(
             n, task, robot=robot, plant=plant, sim=sim, seeds=seeds, initial_offset=initial_offset
         ), None
+    cache = _task_cache(task)
+    last = cache.get("last")  # the same frozen configs as the last call (an env's steps): no hashing of their fields
+    if initial_offset is None and last is not None and last[0] == n and last[1] is robot and last[2] is plant:
+        if last[3] is sim:
+            return last[4]
     off = None if initial_offset is None else np.asarray(initial_offset, dtype=float)
     key = ("batch", n, robot, plant, sim, None if off is None else (off.shape, off.tobytes()))
-    cache = _task_cache(task)
     hit = cache.get(key)
     if hit is None:
         batch = prepare_batch(n, task, robot=robot, plant=plant, sim=sim, initial_offset=initial_offset)
@@ -502,6 +506,8 @@ def _prepared(n, task, robot, plant, sim, seeds, initial_offset) -> tuple[Batch,
             for k in [k for k in cache if isinstance(k, tuple) and k[0] == "batch"]:
                 del cache[k]
         cache[key] = hit
+    if initial_offset is None:
+        cache["last"] = (n, robot, plant, sim, hit)
     return hit
 
 

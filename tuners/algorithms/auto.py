@@ -11,9 +11,9 @@ seed, so that its asks are the delegate's own):
    four problems of the paper's box at 300 to 3,000 episodes (``docs/results/study/report.md``).
 2. **No exact gradient, a short run** (the noisy twin, a robot, a plain function; at most
    :data:`BO_UP_TO` episodes): ``bo``, GP Bayesian optimisation, when the ``bo`` extra is installed. The
-   evidence: on the noisy twin it leads every column at 50 and 110 episodes and is within 1 % of the best
-   at 20. Its own compute grows with its points (a second a proposal near 110), which is why the range
-   ends there.
+   evidence: on the noisy twin of the paper's box it leads every column at 110 episodes and is within 1 %
+   of the best at 20; at 50, ``turbo`` (run after these rules were set) beats it by 3 % and 1.48 times.
+   Its own compute grows with its points (a second a proposal near 110), which is why the range ends there.
 3. **No exact gradient, a longer run, up to** :data:`LONG_RUN`: ``pso`` below :data:`DE_FROM` episodes
    (the best gradient-free method of the paper's box at 300), ``de`` from there (it leads the wide boxes
    at 1,000 and 3,000).

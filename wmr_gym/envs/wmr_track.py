@@ -36,7 +36,7 @@ def check_action(action, shape: tuple[int, ...], names: tuple[str, ...]) -> tupl
             idx = tuple(int(i) for i in idx)
             where.append(f"{list(idx)} ({names[idx[-1]]}) = {a[idx]}")
         raise ValueError(f"action has non-finite entries: {', '.join(where)}")
-    clipped = np.clip(a, -1.0, 1.0)
+    clipped = np.minimum(np.maximum(a, -1.0), 1.0)  # np.clip's bits for finite entries, without its wrappers
     return clipped, clipped != a
 
 
@@ -257,10 +257,12 @@ class WMRTrackEnv(gym.Env):
             return self._step_with_gradient(gains, clipped, episode_seed)
         result = self.episodes.run(gains, [self.context], [episode_seed], record=self.render_mode is not None)
         self._traces = result.traces
-        judged = self.assess(result)
-        reward = -float(judged.fitness[0])
         info = step_info(result, 0, gains, clipped[None, :], self.param_names)
-        if self.constraints is not None:
+        if self.constraints is None:  # the fitness is the cost
+            reward = -info["cost"]
+        else:
+            judged = self.assess(result)
+            reward = -float(judged.fitness[0])
             info.update(constraint_info(judged, 0))
         if self.context is not None:
             info["context"] = self.context
