@@ -206,8 +206,7 @@ def pack_channel(lam: np.ndarray, mu: np.ndarray, h: float, horizon: float) -> n
     lam = np.asarray(lam, dtype=float)
     mu = np.asarray(mu, dtype=float)
     if lam.ndim != 1 or mu.ndim != 1 or lam.shape != mu.shape:
-        _check_orders("lambda", lam), _check_orders("mu", mu)
-        raise ValueError(f"lambda and mu shapes differ: {lam.shape} vs {mu.shape}")
+        _refuse_orders(lam, mu)
     span = memory_horizon(h, horizon)
     rho = mode_constants(float(h), span)[0]
     template = _block_template(float(h), span)
@@ -216,9 +215,16 @@ def pack_channel(lam: np.ndarray, mu: np.ndarray, h: float, horizon: float) -> n
     w_der_decay = np.empty((n, int(template[6])))
     g = gamma(np.concatenate([lam + 2.0, 2.0 - mu]))
     if not call_compiled(_fill_blocks, lam, mu, g, float(h), rho, template, w_der_decay, out):
-        _check_orders("lambda", lam), _check_orders("mu", mu)  # raises, naming the bad orders
+        _refuse_orders(lam, mu)
     out[:, 3] = w_der_decay.sum(axis=1)
     return out
+
+
+def _refuse_orders(lam: np.ndarray, mu: np.ndarray) -> None:
+    """Raise the ValueError that names what is wrong with the orders (checked in compiled code first)."""
+    _check_orders("lambda", lam)
+    _check_orders("mu", mu)
+    raise ValueError(f"lambda and mu shapes differ: {lam.shape} vs {mu.shape}")
 
 
 @kernel

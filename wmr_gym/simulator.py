@@ -491,8 +491,8 @@ def _prepared(n, task, robot, plant, sim, seeds, initial_offset) -> tuple[Batch,
         ), None
     cache = _task_cache(task)
     last = cache.get("last")  # the same frozen configs as the last call (an env's steps): no hashing of their fields
-    if initial_offset is None and last is not None and last[0] == n and last[1] is robot and last[2] is plant:
-        if last[3] is sim:
+    if initial_offset is None and last is not None and last[0] == n:
+        if last[1] is robot and last[2] is plant and last[3] is sim:
             return last[4]
     off = None if initial_offset is None else np.asarray(initial_offset, dtype=float)
     key = ("batch", n, robot, plant, sim, None if off is None else (off.shape, off.tobytes()))
