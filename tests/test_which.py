@@ -39,3 +39,15 @@ def test_bad_flags_exit_2_with_a_message(argv, message, tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         which.main([*argv, "--out", str(tmp_path / "w")])
     assert exc.value.code == 2 and message in capsys.readouterr().err
+
+
+def test_the_report_says_on_how_many_scenarios_the_nmpc_was_scored():
+    from tuners.reporting.which import to_markdown
+
+    row = {"controller": "nmpc", "task": "s_shape", "cost": 1e-3, "rms_cm": 1.0, "peak_torque": 5.0,
+           "robust_diverged": 0, "robust_k": 4, "robust_worst_rms_cm": 1.0, "timed": "CasADi solve",
+           "step_us_p50": 1.0, "step_us_p95": 2.0, "step_us_p99": 3.0}  # fmt: skip
+    assert "The NMPC runs at its default weights, on the first 4 of the robust scenarios." in to_markdown(
+        [row], budget=300, seeds=[0]
+    )
+    assert "NMPC" not in to_markdown([{**row, "controller": "stanley"}], budget=300, seeds=[0])

@@ -23,6 +23,8 @@ COLUMNS = (
 
 def to_markdown(rows: list[dict], *, budget: int, seeds: list[int], threads: list[dict] = ()) -> str:
     names = {r["controller"] for r in rows}
+    nmpc_k = "/".join(str(k) for k in sorted({r["robust_k"] for r in rows if r["controller"] == "nmpc"}))
+    nmpc = f" The NMPC runs at its default weights, on the first {nmpc_k} of the robust scenarios." if nmpc_k else ""
     head = [
         "# Which controller for my robot",
         "",
@@ -30,7 +32,7 @@ def to_markdown(rows: list[dict], *, budget: int, seeds: list[int], threads: lis
         f"saturating at 5 N m. Tuned by CMA-ES, {budget} episodes, seeds {', '.join(map(str, seeds))}; the "
         "median seed's gains scored."
         + (" MPPI runs untuned, at Nav2's settings and its default weights." if "mppi" in names else "")
-        + (" The NMPC runs at its default weights." if "nmpc" in names else "")
+        + nmpc
         + " Robust: the robust preset's scenarios (mass, inertia, friction, sensor noise, disturbance, start "
         "offsets) at the same motors. Compute: one robot's controller per 20 ms control step, as the column "
         "says (`python -m tuners.which`).",
