@@ -33,7 +33,7 @@ def test_quick_which_writes_the_table_and_a_rerun_scores_nothing_again(tmp_path,
     ("argv", "message"),
     [(["--controllers", "nope"], "unknown or missing"), (["--budget", "0"], "--budget"),
      (["--robust-k", "0"], "--robust-k"), (["--nmpc-robust-k", "0"], "--nmpc-robust-k"),
-     (["--seeds", "x"], "--seeds")],
+     (["--nmpc-tasks", "circle"], "--nmpc-tasks must be among --tasks"), (["--seeds", "x"], "--seeds")],
 )  # fmt: skip
 def test_bad_flags_exit_2_with_a_message(argv, message, tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:

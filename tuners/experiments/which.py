@@ -16,7 +16,8 @@ gains are then scored:
 MPPI runs at Nav2's settings and the default weights (1,000 samples x 56 steps: an episode costs seconds,
 so it is not tuned here). The NMPC (the ``mpc`` extra) joins at its default weights with ``--nmpc`` only:
 its model is eq. 22, and on the physical plant its solves run to their iteration cap, so its robust count
-is the first ``--nmpc-robust-k`` (4) of the same scenarios. The report goes to
+is the first ``--nmpc-robust-k`` (4) of the same scenarios, on the tasks of ``--nmpc-tasks`` (default: all).
+The report goes to
 ``--out`` (``report.md``, ``which.csv``; ``scores.jsonl`` keeps each scored row, so a rerun with
 ``--resume`` scores only what is new).
 """
@@ -108,6 +109,7 @@ class Which(Experiment):
         p.add_argument("--mppi", action=argparse.BooleanOptionalAction, default=None,
                        help="MPPI's row (default: on, off with --quick)")  # fmt: skip
         p.add_argument("--robust-k", type=int, default=ROBUST_K, help="robust scenarios each row is scored on")
+        p.add_argument("--nmpc-tasks", default=None, help="comma-separated tasks of the NMPC's rows (default: --tasks)")
         p.add_argument("--nmpc-robust-k", type=int, default=NMPC_ROBUST_K,
                        help="robust scenarios of the NMPC's rows (at most --robust-k; each costs minutes)")  # fmt: skip
         p.add_argument("--quick", action="store_true", help="one seed, 40 episodes, 4 scenarios: a pipeline check")
@@ -137,6 +139,9 @@ class Which(Experiment):
         if args.nmpc_robust_k < 1:
             parser.error(f"--nmpc-robust-k must be >= 1, got {args.nmpc_robust_k}")
         args.nmpc_robust_k = min(args.nmpc_robust_k, args.robust_k)
+        args.nmpc_tasks = args.tasks if args.nmpc_tasks is None else [t.strip() for t in args.nmpc_tasks.split(",")]
+        if not set(args.nmpc_tasks) <= set(args.tasks) or "" in args.nmpc_tasks:
+            parser.error(f"--nmpc-tasks must be among --tasks ({', '.join(args.tasks)}), got {args.nmpc_tasks}")
         return [
             CellSpec("cma", task, seed, budget, {}, problem_options(c))
             for c in args.controllers
@@ -162,9 +167,10 @@ class Which(Experiment):
                     continue
                 median = sorted(mine, key=lambda r: r.best_cost)[len(mine) // 2]
                 wanted.append((c, task, np.asarray(median.best_gains, dtype=float), args.robust_k))
-        defaults = (("mppi", args.robust_k),) * args.with_mppi + (("nmpc", args.nmpc_robust_k),) * args.with_nmpc
-        for name, k in defaults:
-            wanted += [(name, task, np.asarray(controller_spec(name).default, dtype=float), k) for task in args.tasks]
+        defaults = (("mppi", args.robust_k, args.tasks),) * args.with_mppi
+        defaults += (("nmpc", args.nmpc_robust_k, args.nmpc_tasks),) * args.with_nmpc
+        for name, k, tasks in defaults:
+            wanted += [(name, task, np.asarray(controller_spec(name).default, dtype=float), k) for task in tasks]
         rows = scored(out / SCORES_NAME, wanted)
         threads = mppi_threads(args.tasks[0]) if args.with_mppi else []
         from tuners.reporting.which import to_csv, to_markdown
