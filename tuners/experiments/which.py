@@ -15,9 +15,10 @@ gains are then scored:
 
 MPPI runs at Nav2's settings and the default weights (1,000 samples x 56 steps: an episode costs seconds,
 so it is not tuned here). The NMPC (the ``mpc`` extra) joins at its default weights with ``--nmpc`` only:
-its model is eq. 22, and on the physical plant its solves run to their iteration cap, so its robust count
-is the first ``--nmpc-robust-k`` (4) of the same scenarios, on the tasks of ``--nmpc-tasks`` (default: all).
-The report goes to
+its model is eq. 22, whose body forces the physical plant's motors do not carry, so here it does not move
+the robot and its solves run to their iteration cap (a row took 70 minutes). Its robust count is the first
+``--nmpc-robust-k`` (4) of the same scenarios, on the tasks of ``--nmpc-tasks`` (default: all). The report
+goes to
 ``--out`` (``report.md``, ``which.csv``; ``scores.jsonl`` keeps each scored row, so a rerun with
 ``--resume`` scores only what is new).
 """
