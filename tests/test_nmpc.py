@@ -1,4 +1,4 @@
-"""The nonlinear MPC on the simulator's own plant: its model, its solve against an independent one, its loop."""
+"""The nonlinear MPC on the simulator's own plant: its two models, its solve against an independent one, its loop."""
 
 import subprocess
 import sys
@@ -15,13 +15,17 @@ from wmr_gym.simulator import reference_samples, sample_times, simulate
 from wmr_gym.tasks.trajectories import make_task
 
 casadi = pytest.importorskip("casadi")
+from wmr_gym.config import PlantOptions  # noqa: E402
 from wmr_gym.controllers.nmpc import (  # noqa: E402
     NMPC_DEFAULT,
     NMPCController,
     NMPCProblem,
     NMPCSettings,
+    no_slip_step_function,
     plant_step_function,
+    settings_for_plant,
 )
+from wmr_gym.plants.physical import NoSlipStep, PhysicalParams  # noqa: E402
 
 DT, N = 0.02, 10
 
@@ -157,3 +161,103 @@ def test_the_env_carries_the_nmpc_solve_statistics_in_info(short_task):
     assert (
         np.isfinite(reward) and "solver" not in gym.make("WMRTrack-v0", task=short_task).unwrapped.step(np.zeros(11))[4]
     )
+
+
+# --- the no-slip model: the NMPC on the physical plant ------------------------------------------------------------
+
+#: A robot unlike the paper's (the "which controller" table's), and its wheels.
+OTHER = RobotParams(mass=12.0, inertia=0.4, wheel_radius=0.08, track_width=0.4)
+WHEELS = PhysicalParams(wheel_inertia=0.002)
+
+
+def test_the_no_slip_model_is_the_physical_plants_step():
+    plant = NoSlipStep([OTHER], WHEELS, DT)
+    f = no_slip_step_function(OTHER, WHEELS, DT)
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        pose, x = rng.normal(size=(1, 3)), rng.normal(size=(1, 4))
+        u = np.r_[rng.normal(size=2) * 50, rng.normal(size=2) * 5][None]  # the body forces are dropped
+        new_pose, new_x = plant(pose, x, u)
+        got = np.asarray(f(np.r_[pose[0], x[0, :2]], u[0, 2:])).ravel()
+        np.testing.assert_allclose(got, np.r_[new_pose[0], new_x[0, :2]], rtol=1e-13, atol=1e-15)
+
+
+def test_the_registry_nmpc_takes_the_problems_plant_model_and_motor_limits():
+    assert settings_for_plant(None) == NMPCSettings()
+    paper = settings_for_plant(PlantOptions(torque_limit=7.0, force_limit=9.0))
+    assert (paper.model, paper.torque_limit, paper.force_limit) == ("paper", 7.0, 9.0)
+    physical = settings_for_plant(
+        PlantOptions(model="physical", model_params={"wheel_inertia": 0.002}, torque_limit=5.0)
+    )
+    assert (physical.model, physical.model_params, physical.torque_limit) == ("no_slip", WHEELS, 5.0)
+    assert settings_for_plant(PlantOptions(model="physical")).model_params is None  # the model's default
+    assert settings_for_plant(PlantOptions(model="mujoco")).model == "no_slip"  # its motors carry the torques only
+    assert settings_for_plant(PlantOptions(), horizon=4).horizon == 4
+    problem = wmr_gym.make_problem(
+        "circle",
+        controller="nmpc",
+        plant={"model": "physical", "model_params": {"wheel_inertia": 0.002}, "torque_limit": 5.0},
+    )
+    built = problem.build(np.array(NMPC_DEFAULT)[None])
+    assert built.settings == NMPCSettings(torque_limit=5.0, model="no_slip", model_params=WHEELS)
+    with pytest.raises(ValueError, match="unknown NMPC prediction model 'kinematic'"):
+        NMPCSettings(model="kinematic")
+    with pytest.raises(ValueError, match="model_params must be None or PhysicalParams"):
+        NMPCSettings(model="no_slip", model_params={"wheel_inertia": 0.1})
+
+
+def _no_slip_first_move(s0, ref, w, bound):
+    """The no-slip OCP by SLSQP over the two torques, rolled out by the plant's own NoSlipStep: an independent solve."""
+    from scipy.optimize import minimize
+
+    step = NoSlipStep([OTHER], WHEELS, DT)
+
+    def cost(flat):
+        tau = flat.reshape(N, 2) * bound
+        pose, x, c = s0[None, :3].copy(), np.r_[s0[3:], 0.0, 0.0][None], 0.0
+        for k in range(N):
+            pose, x = step(pose, x, np.r_[0.0, 0.0, tau[k]][None])
+            c += w[4] * (tau[k, 0] ** 2 + tau[k, 1] ** 2)
+            e = pose[0] - ref[k + 1, :3]
+            c += (w[5] if k + 1 == N else 1.0) * (w[0] * (e[0] ** 2 + e[1] ** 2) + w[1] * e[2] ** 2)
+            c += w[2] * ((x[0, 0] - ref[k + 1, 3]) ** 2 + (x[0, 1] - ref[k + 1, 4]) ** 2)
+        return c
+
+    res = minimize(cost, np.zeros(2 * N), method="SLSQP", bounds=[(-1, 1)] * (2 * N),
+                   options={"maxiter": 500, "ftol": 1e-14})  # fmt: skip
+    assert res.success, res.message
+    return res.x.reshape(N, 2)[0] * bound
+
+
+@pytest.mark.slow
+def test_the_no_slip_first_move_matches_an_independent_solve_on_sampled_states():
+    settings = NMPCSettings(horizon=N, torque_limit=2.0, model="no_slip", model_params=WHEELS)
+    problem = NMPCProblem(OTHER, DT, settings)
+    task = make_task("circle")
+    refs = np.asarray(reference_samples(task, DT, sample_times(task.duration, DT).size))
+    w, rng = np.array(NMPC_DEFAULT), np.random.default_rng(2)
+    for _ in range(3):
+        k0 = int(rng.integers(0, 900))
+        ref = refs[k0 : k0 + N + 1].copy()
+        ref[:, 2] = np.unwrap(ref[:, 2])
+        s0 = np.r_[ref[0, :3] + rng.normal(0, 0.02, 3), ref[0, 3], ref[0, 4]]
+        u, _, ok, _ = problem.solve(s0, ref, w, problem.start(s0))
+        assert ok and u[0] == u[1] == 0.0  # no body force is commanded
+        independent = _no_slip_first_move(s0, ref, w, 2.0)
+        np.testing.assert_allclose(u[2:], independent, rtol=0, atol=1e-4 * np.abs(independent).max())
+
+
+def test_on_the_physical_plant_the_no_slip_nmpc_tracks_and_the_eq22_one_does_not_move(short_task):
+    """The failure the no-slip model fixes: eq. 22's NMPC puts its effort into body forces the motors drop."""
+    plant = {"model": "physical", "model_params": {"wheel_inertia": 0.002}, "torque_limit": 5.0}
+    problem = wmr_gym.make_problem(short_task, controller="nmpc", robot=OTHER, plant=plant)
+    weights = np.array(NMPC_DEFAULT)[None]
+    ours = problem.build(weights)
+    result = problem.run(ours)
+    eq22 = NMPCController(weights, OTHER, settings=NMPCSettings(torque_limit=5.0, max_iter=5))
+    stuck = problem.run(eq22)
+    paper = problem.run(wmr_gym.make_problem(short_task, robot=OTHER, plant=plant).build(
+        np.asarray(wmr_gym.PAPER_GAINS)[None]))  # fmt: skip
+    assert ours.stats[0].failures == 0 and not result.diverged[0] and result.peak_torque[0] <= 5.0 + 1e-9
+    assert result.cost[0] < paper.cost[0] / 10
+    assert stuck.rms_position_error[0] > 100 * result.rms_position_error[0]

@@ -47,7 +47,8 @@ def test_the_report_says_on_how_many_scenarios_the_nmpc_was_scored():
     row = {"controller": "nmpc", "task": "s_shape", "cost": 1e-3, "rms_cm": 1.0, "peak_torque": 5.0,
            "robust_diverged": 0, "robust_k": 4, "robust_worst_rms_cm": 1.0, "timed": "CasADi solve",
            "step_us_p50": 1.0, "step_us_p95": 2.0, "step_us_p99": 3.0}  # fmt: skip
-    assert "The NMPC runs at its default weights, on the first 4 of the robust scenarios." in to_markdown(
-        [row], budget=300, seeds=[0]
-    )
+    said = to_markdown([{**row, "predicts": "no_slip"}], budget=300, seeds=[0])
+    assert "predicting with the physical plant's no-slip model" in said
+    assert "on the first 4 of the robust scenarios." in said
+    assert "predicting with eq. 22," in to_markdown([row], budget=300, seeds=[0])  # a row from before the model
     assert "NMPC" not in to_markdown([{**row, "controller": "stanley"}], budget=300, seeds=[0])

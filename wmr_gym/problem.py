@@ -106,7 +106,7 @@ class TuningProblem:
     def build(self, params: np.ndarray) -> Controller:
         """The batched controller of (n, k) parameters (checked against the domain)."""
         t0 = time.perf_counter()
-        ctrl = self.controller.controller(params, self.robot, self.controller_config)
+        ctrl = self.controller.controller(params, self.robot, self.controller_config, self.plant)
         if self.clock is not None:  # the controllers' design (the LQR solve) is the simulator's time too
             self.clock.seconds += time.perf_counter() - t0
         return ctrl

@@ -14,13 +14,13 @@ gains are then scored:
   a section of its own, on one and two threads).
 
 MPPI runs at Nav2's settings and the default weights (1,000 samples x 56 steps: an episode costs seconds,
-so it is not tuned here). The NMPC (the ``mpc`` extra) joins at its default weights with ``--nmpc`` only:
-its model is eq. 22, whose body forces the physical plant's motors do not carry, so here it does not move
-the robot and its solves run to their iteration cap (a row took 70 minutes). Its robust count is the first
-``--nmpc-robust-k`` (4) of the same scenarios, on the tasks of ``--nmpc-tasks`` (default: all). The report
-goes to
-``--out`` (``report.md``, ``which.csv``; ``scores.jsonl`` keeps each scored row, so a rerun with
-``--resume`` scores only what is new).
+so it is not tuned here). The NMPC (the ``mpc`` extra, on by default when CasADi is installed) runs at its
+default weights and predicts with the plant's own model, the no-slip rows of the physical plant, with the
+5 N m as hard bounds (:func:`wmr_gym.controllers.nmpc.settings_for_plant`). Its robust count is the first
+``--nmpc-robust-k`` (default: all ``--robust-k``) of the same scenarios, on the tasks of ``--nmpc-tasks``
+(default: all). The report goes to ``--out`` (``report.md``, ``which.csv``; ``scores.jsonl`` keeps each
+scored row, so a rerun with ``--resume`` scores only what is new; an NMPC row's key names its model, so a
+row scored with another model is not read back).
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ from wmr_gym import make_objective, make_scenarios
 from wmr_gym.bench import kernel_step_seconds, per_step_compute
 from wmr_gym.tasks.scenarios import ScenarioDistribution
 
-__all__ = ["ROBOT", "CONTROLLERS", "EXPERIMENT", "STORE_NAME", "main", "score", "mppi_threads"]
+__all__ = ["ROBOT", "CONTROLLERS", "EXPERIMENT", "STORE_NAME", "main", "score", "row_key", "mppi_threads"]
 
 STORE_NAME = "which.sqlite"
 SCORES_NAME = "scores.jsonl"
@@ -50,9 +50,6 @@ PLANT = {"model": "physical", "model_params": {"wheel_inertia": 0.002}, "torque_
 CONTROLLERS = ("lqr_fopid", "bsc_fopid", "rpp", "stanley")
 TASKS = ("s_shape", "figure8")
 ROBUST_K = 32
-#: The NMPC's robust scenarios (``--nmpc-robust-k``): its solves cost over 0.3 s a step here, so a scenario
-#: costs minutes and 32 of them hours; its row says how many it was scored on.
-NMPC_ROBUST_K = 4
 
 
 def problem_options(controller: str) -> dict:
@@ -88,7 +85,25 @@ def score(controller: str, task: str, params: np.ndarray, seed: int = 0, robust_
         "robust_diverged": int(robust.diverged.sum()),
         "robust_worst_rms_cm": float(100 * rms[~robust.diverged].max()) if (~robust.diverged).any() else np.inf,
         **per_step_compute(problem, params, run.traces),
+        **_prediction_model(controller),
     }
+
+
+def _prediction_model(controller: str) -> dict:
+    """{"predicts": its model} for a controller that predicts with a model of the plant (the NMPC), else {}."""
+    if controller != "nmpc":
+        return {}
+    from wmr_gym.config import PlantOptions
+    from wmr_gym.controllers.nmpc import settings_for_plant
+
+    return {"predicts": settings_for_plant(PlantOptions(**PLANT)).model}
+
+
+def row_key(controller: str, task: str, params: np.ndarray, robust_k: int) -> str:
+    """The key of a scored row in ``scores.jsonl``: what it was scored on (and the NMPC's prediction model)."""
+    import json
+
+    return json.dumps([controller, task, [float(v) for v in params], robust_k, *_prediction_model(controller).values()])
 
 
 class Which(Experiment):
@@ -106,13 +121,13 @@ class Which(Experiment):
         p.add_argument("--seeds", default="0-4", help="tuning seeds")
         p.add_argument("--budget", type=int, default=300, help="CMA-ES episodes per tuning")
         p.add_argument("--nmpc", action=argparse.BooleanOptionalAction, default=None,
-                       help="the NMPC at its default weights (slow here: see the docstring)")  # fmt: skip
+                       help="the NMPC at its default weights (default: on with CasADi, off with --quick)")  # fmt: skip
         p.add_argument("--mppi", action=argparse.BooleanOptionalAction, default=None,
                        help="MPPI's row (default: on, off with --quick)")  # fmt: skip
         p.add_argument("--robust-k", type=int, default=ROBUST_K, help="robust scenarios each row is scored on")
         p.add_argument("--nmpc-tasks", default=None, help="comma-separated tasks of the NMPC's rows (default: --tasks)")
-        p.add_argument("--nmpc-robust-k", type=int, default=NMPC_ROBUST_K,
-                       help="robust scenarios of the NMPC's rows (at most --robust-k; each costs minutes)")  # fmt: skip
+        p.add_argument("--nmpc-robust-k", type=int, default=None,
+                       help="robust scenarios of the NMPC's rows (default and at most: --robust-k)")  # fmt: skip
         p.add_argument("--quick", action="store_true", help="one seed, 40 episodes, 4 scenarios: a pipeline check")
 
     def configure(self, parser: argparse.ArgumentParser, args: argparse.Namespace) -> list[CellSpec]:
@@ -132,11 +147,13 @@ class Which(Experiment):
         budget = 40 if args.quick else args.budget
         if budget < 1:
             parser.error(f"--budget must be >= 1, got {budget}")
-        args.with_nmpc = _wants_nmpc(parser, args.nmpc)
+        args.with_nmpc = _wants_nmpc(parser, False if args.quick and args.nmpc is None else args.nmpc)
         args.with_mppi = (not args.quick) if args.mppi is None else args.mppi
         args.robust_k = 4 if args.quick else args.robust_k
         if args.robust_k < 1:
             parser.error(f"--robust-k must be >= 1, got {args.robust_k}")
+        if args.nmpc_robust_k is None:
+            args.nmpc_robust_k = args.robust_k
         if args.nmpc_robust_k < 1:
             parser.error(f"--nmpc-robust-k must be >= 1, got {args.nmpc_robust_k}")
         args.nmpc_robust_k = min(args.nmpc_robust_k, args.robust_k)
@@ -185,7 +202,7 @@ class Which(Experiment):
 def scored(path: Path, wanted: list[tuple[str, str, np.ndarray, int]]) -> list[dict]:
     """The table's rows, (controller, task, parameters, robust scenarios) each scored once: a row is appended
     to ``path`` (JSON lines) as it is scored, and a rerun (``--resume``) reads it back instead of scoring it
-    again (MPPI's rows cost minutes, the NMPC's hours)."""
+    again (MPPI's rows cost minutes)."""
     import json
 
     done = {}
@@ -195,7 +212,7 @@ def scored(path: Path, wanted: list[tuple[str, str, np.ndarray, int]]) -> list[d
             done[entry["key"]] = entry["row"]
     rows = []
     for i, (controller, task, params, robust_k) in enumerate(wanted, start=1):
-        key = json.dumps([controller, task, [float(v) for v in params], robust_k])
+        key = row_key(controller, task, params, robust_k)
         if key not in done:
             print(f"scoring {controller} on {task} ({i}/{len(wanted)}) ...", flush=True)
             done[key] = score(controller, task, params, robust_k=robust_k)
@@ -223,15 +240,15 @@ def mppi_threads(task: str, threads=(1, 2)) -> list[dict]:
 
 
 def _wants_nmpc(parser: argparse.ArgumentParser, asked: bool | None) -> bool:
-    """--nmpc: off unless asked. Its model is eq. 22, so on the physical plant its solves run to their
-    iteration cap (over 0.3 s a step: a robust row would take hours); its row on eq. 22 within 5 N m is in
-    the torque-limits table."""
-    if not asked:
+    """--nmpc: None is on when CasADi is installed; True without it exits 2 naming the extra."""
+    if asked is False:
         return False
     try:
         import casadi  # noqa: F401
     except ImportError:
-        parser.error("--nmpc needs the 'mpc' extra (CasADi): pip install -e '.[mpc]'")
+        if asked:
+            parser.error("--nmpc needs the 'mpc' extra (CasADi): pip install -e '.[mpc]'")
+        return False
     return True
 
 

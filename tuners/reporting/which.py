@@ -23,8 +23,11 @@ COLUMNS = (
 
 def to_markdown(rows: list[dict], *, budget: int, seeds: list[int], threads: list[dict] = ()) -> str:
     names = {r["controller"] for r in rows}
-    nmpc_k = "/".join(str(k) for k in sorted({r["robust_k"] for r in rows if r["controller"] == "nmpc"}))
-    nmpc = f" The NMPC runs at its default weights, on the first {nmpc_k} of the robust scenarios." if nmpc_k else ""
+    mine = [r for r in rows if r["controller"] == "nmpc"]
+    nmpc_k = "/".join(str(k) for k in sorted({r["robust_k"] for r in mine}))
+    models = "/".join(sorted({MODEL_NAMES.get(r.get("predicts"), "eq. 22") for r in mine}))
+    nmpc = (f" The NMPC runs at its default weights, predicting with {models}, its torques bounded at the motors',"
+            f" on the first {nmpc_k} of the robust scenarios." if mine else "")  # fmt: skip
     head = [
         "# Which controller for my robot",
         "",
@@ -50,6 +53,8 @@ def to_markdown(rows: list[dict], *, budget: int, seeds: list[int], threads: lis
 
 
 TEXT = ("controller", "task", "timed")
+#: The NMPC's prediction models (``wmr_gym.controllers.nmpc.MODELS``) in words.
+MODEL_NAMES = {"paper": "eq. 22", "no_slip": "the physical plant's no-slip model"}
 
 
 def to_csv(rows: list[dict]) -> str:

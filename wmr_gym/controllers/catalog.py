@@ -16,7 +16,7 @@ pid_lqr_integer    9      the hybrid with lambda = mu = 1 (a true PID)
 rpp                15     Nav2's Regulated Pure Pursuit + BSC-FOPID's velocity loop
 stanley            14     Stanley (Thrun et al. 2006) for a differential drive + the velocity loop
 mppi               16     Nav2's MPPI (sampling MPC, compiled) + the velocity loop
-nmpc               6      a nonlinear MPC on the same plant (CasADi, the ``mpc`` extra; numpy backend only)
+nmpc               6      a nonlinear MPC on the problem's plant model (CasADi, the ``mpc`` extra; numpy only)
 ================== ====== =============================================================
 """
 
@@ -235,10 +235,10 @@ def mppi_spec(settings: MPPISettings | None = None, name: str = "mppi") -> Contr
     )
 
 
-def _nmpc(p, robot, config):
-    from wmr_gym.controllers.nmpc import NMPCController
+def _nmpc(p, robot, config, plant):
+    from wmr_gym.controllers.nmpc import NMPCController, settings_for_plant
 
-    return NMPCController(p, robot, config)
+    return NMPCController(p, robot, config, settings=settings_for_plant(plant))
 
 
 def _nmpc_spec() -> ControllerSpec:
@@ -247,13 +247,15 @@ def _nmpc_spec() -> ControllerSpec:
     return ControllerSpec(
         name="nmpc",
         label="nonlinear MPC (CasADi)",
-        description="Multiple-shooting NMPC on the simulator's own plant, 10 samples ahead; its weights are tuned.",
+        description="Multiple-shooting NMPC on the problem's own plant model and motor limits, 10 samples ahead; "
+        "its weights are tuned.",
         param_names=NMPC_PARAMS,
         bounds=NMPC_BOUNDS,
         default=NMPC_DEFAULT,
         domain=("[0, inf)",) * len(NMPC_PARAMS),
         build=_nmpc,
         log_scale=NMPC_PARAMS,
+        plant_aware=True,
     )
 
 

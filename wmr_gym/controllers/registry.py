@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wmr_gym.config import ControllerConfig, RobotParams
+from wmr_gym.config import ControllerConfig, PlantOptions, RobotParams
 from wmr_gym.controllers.base import Controller
 from wmr_gym.search_space import SearchSpace, make_search_space
 
@@ -39,7 +39,8 @@ __all__ = [
     "DEFAULT_CONTROLLER",
 ]
 
-Builder = Callable[[np.ndarray, RobotParams, ControllerConfig], Controller]
+#: (params, robot, config) -> Controller; a ``plant_aware`` spec's builder also takes the PlantOptions.
+Builder = Callable[..., Controller]
 DEFAULT_CONTROLLER = "lqr_fopid"
 _INTERVAL = re.compile(r"^\s*([\[(])\s*([^,\s]+)\s*,\s*([^\])\s]+)\s*([\])])\s*$")
 
@@ -103,6 +104,10 @@ class ControllerSpec:
     gradient : bool
         False for a compiled controller whose laws have no exact-gradient twin (MPPI: its sampled noise
         and softmax are not written for complex numbers): ``value_and_grad`` then refuses it.
+    plant_aware : bool
+        True for a controller that predicts with the plant it drives (the NMPC): ``build`` then takes the
+        problem's :class:`~wmr_gym.config.PlantOptions` as a fourth argument (its model and motor limits,
+        the nominal robot's; never a scenario's draws).
     """
 
     name: str
@@ -116,6 +121,7 @@ class ControllerSpec:
     tunable: bool = True
     log_scale: tuple[str, ...] = ()
     gradient: bool = True
+    plant_aware: bool = False
 
     def __post_init__(self) -> None:
         k = len(self.param_names)
@@ -230,9 +236,12 @@ class ControllerSpec:
         not marked ``gradient=False``."""
         return self.tunable and self.gradient and self.compiled
 
-    def controller(self, params, robot: RobotParams | None = None, config: ControllerConfig | None = None):
-        """The batched :class:`Controller` of (n, k) parameters (checked first)."""
-        return self.build(self.check_params(params), robot or RobotParams(), config or ControllerConfig())
+    def controller(self, params, robot: RobotParams | None = None, config: ControllerConfig | None = None,
+                   plant: PlantOptions | None = None):  # fmt: skip
+        """The batched :class:`Controller` of (n, k) parameters (checked first); ``plant`` reaches a
+        ``plant_aware`` builder (None: the paper's plant)."""
+        args = (self.check_params(params), robot or RobotParams(), config or ControllerConfig())
+        return self.build(*args, plant or PlantOptions()) if self.plant_aware else self.build(*args)
 
 
 _REGISTRY: dict[str, ControllerSpec] = {}
