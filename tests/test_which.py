@@ -17,13 +17,17 @@ def test_quick_which_writes_the_table_and_a_rerun_scores_nothing_again(tmp_path,
     first = capsys.readouterr().out
     assert "scoring stanley on circle (1/1)" in first
     rows = list(csv.DictReader((out / "which.csv").open()))
-    assert [(r["controller"], r["task"], r["timed"]) for r in rows] == [("stanley", "circle", "numpy law")]
+    assert [(r["controller"], r["gains"], r["task"], r["timed"]) for r in rows] == [
+        ("stanley", "tuned (median of 1 seed)", "circle", "numpy law")
+    ]
     row = rows[0]
     assert int(row["robust_k"]) == 4 and 0 <= int(row["robust_diverged"]) <= 4
     assert 0 < float(row["step_us_p50"]) <= float(row["step_us_p95"]) <= float(row["step_us_p99"])
     assert float(row["peak_torque"]) <= 5.0 + 1e-9  # the motors saturate at 5 N m
     report = (out / "report.md").read_text()
-    assert "| stanley | circle |" in report and "MPPI per control step" not in report  # --quick leaves MPPI out
+    assert (
+        "| stanley | tuned (median of 1 seed) | circle |" in report and "MPPI per control step" not in report
+    )  # --quick leaves MPPI out
     assert which.main([*argv, "--resume"]) == 0
     assert "scoring" not in capsys.readouterr().out
     assert list(csv.DictReader((out / "which.csv").open())) == rows

@@ -184,12 +184,15 @@ class Which(Experiment):
                     print(f"left out {c} on {task}: no finished cell")
                     continue
                 median = sorted(mine, key=lambda r: r.best_cost)[len(mine) // 2]
-                wanted.append((c, task, np.asarray(median.best_gains, dtype=float), args.robust_k))
+                tuned = f"tuned (median of {len(mine)} seed{'s' * (len(mine) > 1)})"
+                wanted.append((c, task, np.asarray(median.best_gains, dtype=float), args.robust_k, tuned))
         defaults = (("mppi", args.robust_k, args.tasks),) * args.with_mppi
         defaults += (("nmpc", args.nmpc_robust_k, args.nmpc_tasks),) * args.with_nmpc
         for name, k, tasks in defaults:
-            wanted += [(name, task, np.asarray(controller_spec(name).default, dtype=float), k) for task in tasks]
-        rows = scored(out / SCORES_NAME, wanted)
+            wanted += [(name, task, np.asarray(controller_spec(name).default, dtype=float), k, "default")
+                       for task in tasks]  # fmt: skip
+        got = scored(out / SCORES_NAME, [w[:4] for w in wanted])
+        rows = [{**row, "gains": w[4]} for row, w in zip(got, wanted, strict=True)]
         threads = mppi_threads(args.tasks[0]) if args.with_mppi else []
         from tuners.reporting.which import to_csv, to_markdown
 

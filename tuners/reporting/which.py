@@ -7,6 +7,7 @@ __all__ = ["COLUMNS", "to_csv", "to_markdown"]
 #: (key, header, format) of each column.
 COLUMNS = (
     ("controller", "controller", "{}"),
+    ("gains", "gains", "{}"),
     ("task", "task", "{}"),
     ("cost", "cost", "{:.3g}"),
     ("rms_cm", "RMS error (cm)", "{:.3g}"),
@@ -22,7 +23,7 @@ COLUMNS = (
 
 
 def to_markdown(rows: list[dict], *, budget: int, seeds: list[int], threads: list[dict] = ()) -> str:
-    names = {r["controller"] for r in rows}
+    mppi_default = any(r["controller"] == "mppi" and r.get("gains", "default") == "default" for r in rows)
     mine = [r for r in rows if r["controller"] == "nmpc"]
     nmpc_k = "/".join(str(k) for k in sorted({r["robust_k"] for r in mine}))
     models = "/".join(sorted({MODEL_NAMES.get(r.get("predicts"), "eq. 22") for r in mine}))
@@ -34,7 +35,7 @@ def to_markdown(rows: list[dict], *, budget: int, seeds: list[int], threads: lis
         "The example robot (12 kg, 0.4 kg m^2, 8 cm wheels, 0.4 m track) on the physical plant, motors "
         f"saturating at 5 N m. Tuned by CMA-ES, {budget} episodes, seeds {', '.join(map(str, seeds))}; the "
         "median seed's gains scored."
-        + (" MPPI runs untuned, at Nav2's settings and its default weights." if "mppi" in names else "")
+        + (" MPPI's default row runs at Nav2's settings and its default weights." if mppi_default else "")
         + nmpc
         + " Robust: the robust preset's scenarios (mass, inertia, friction, sensor noise, disturbance, start "
         "offsets) at the same motors. Compute: one robot's controller per 20 ms control step, as the column "
@@ -43,7 +44,7 @@ def to_markdown(rows: list[dict], *, budget: int, seeds: list[int], threads: lis
         "| " + " | ".join(h for _, h, _ in COLUMNS) + " |",
         "|" + "|".join("---" if k in TEXT else "---:" for k, _, _ in COLUMNS) + "|",
     ]
-    body = ["| " + " | ".join(f.format(r[k]) for k, _, f in COLUMNS) + " |" for r in rows]
+    body = ["| " + " | ".join(f.format(r.get(k, "")) for k, _, f in COLUMNS) + " |" for r in rows]
     if threads:
         body += ["", "## MPPI per control step, compiled (µs; the control period is 20,000)", ""]
         body += ["| task | threads | p50 | p95 | p99 | max | steps |", "|---|---:|---:|---:|---:|---:|---:|"]
@@ -52,7 +53,7 @@ def to_markdown(rows: list[dict], *, budget: int, seeds: list[int], threads: lis
     return "\n".join(head + body) + "\n"
 
 
-TEXT = ("controller", "task", "timed")
+TEXT = ("controller", "gains", "task", "timed")
 #: The NMPC's prediction models (``wmr_gym.controllers.nmpc.MODELS``) in words.
 MODEL_NAMES = {"paper": "eq. 22", "no_slip": "the physical plant's no-slip model"}
 
