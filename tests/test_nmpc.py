@@ -261,3 +261,17 @@ def test_on_the_physical_plant_the_no_slip_nmpc_tracks_and_the_eq22_one_does_not
     assert ours.stats[0].failures == 0 and not result.diverged[0] and result.peak_torque[0] <= 5.0 + 1e-9
     assert result.cost[0] < paper.cost[0] / 10
     assert stuck.rms_position_error[0] > 100 * result.rms_position_error[0]
+
+
+def test_the_no_slip_nmpc_holds_on_mujoco(short_task):
+    """MuJoCo's wheels roll on a floor with friction, no model of ours: the no-slip prediction still tracks."""
+    pytest.importorskip("mujoco")
+    plant = {"model": "mujoco", "torque_limit": 5.0}
+    problem = wmr_gym.make_problem(short_task, controller="nmpc", robot=OTHER, plant=plant)
+    ctrl = problem.build(np.array(NMPC_DEFAULT)[None])
+    assert ctrl.settings.model == "no_slip"
+    result = problem.run(ctrl)
+    paper = problem.run(wmr_gym.make_problem(short_task, robot=OTHER, plant=plant).build(
+        np.asarray(wmr_gym.PAPER_GAINS)[None]))  # fmt: skip
+    assert not result.diverged[0] and result.peak_torque[0] <= 5.0 + 1e-9 and ctrl.stats[0].failures == 0
+    assert result.cost[0] < paper.cost[0] / 10
