@@ -44,28 +44,31 @@ def test_the_prediction_model_is_the_simulators_step():
     assert np.all(np.isfinite(straight)) and straight[0] == pytest.approx(0.2 * DT * np.cos(0.3))
 
 
-def _single_shooting_first_move(s0, ref, w, bound):
-    """The same OCP by scipy's SLSQP over the inputs alone, the plant rolled out by PlantStep: an independent solve."""
+def _single_shooting_first_move(step, pose0, x0, ref, w, bound, commands=(0, 1, 2, 3)):
+    """The same OCP by scipy's SLSQP over the inputs alone, the plant rolled out by its own PlantStep: an
+    independent solve. ``commands`` are the inputs' places in (F_L, F_R, tau_L, tau_R), the others 0;
+    ``bound`` is their box (len(commands),)."""
     from scipy.optimize import minimize
 
-    a, b = dynamics_matrices(RobotParams())
-    step = Eq22Step(np.diag(a), b, DT)
+    m = len(commands)
+    prices = np.array([w[3], w[3], w[4], w[4]])[list(commands)]
 
     def cost(flat):
-        u = flat.reshape(N, 4) * bound
-        pose, x, c = s0[None, :3].copy(), s0[None, 3:].copy(), 0.0
+        u = np.zeros((N, 4))
+        u[:, list(commands)] = flat.reshape(N, m) * bound
+        pose, x, c = pose0[None].copy(), x0[None].copy(), 0.0
         for k in range(N):
             pose, x = step(pose, x, u[k][None])
-            c += w[3] * (u[k, 0] ** 2 + u[k, 1] ** 2) + w[4] * (u[k, 2] ** 2 + u[k, 3] ** 2)
+            c += float(prices @ u[k, list(commands)] ** 2)
             e = pose[0] - ref[k + 1, :3]
             c += (w[5] if k + 1 == N else 1.0) * (w[0] * (e[0] ** 2 + e[1] ** 2) + w[1] * e[2] ** 2)
             c += w[2] * ((x[0, 0] - ref[k + 1, 3]) ** 2 + (x[0, 1] - ref[k + 1, 4]) ** 2)
         return c
 
-    res = minimize(cost, np.zeros(4 * N), method="SLSQP", bounds=[(-1, 1)] * (4 * N),
+    res = minimize(cost, np.zeros(m * N), method="SLSQP", bounds=[(-1, 1)] * (m * N),
                    options={"maxiter": 500, "ftol": 1e-14})  # fmt: skip
     assert res.success, res.message
-    return res.x.reshape(N, 4)[0] * bound
+    return res.x.reshape(N, m)[0] * bound
 
 
 @pytest.mark.slow
@@ -84,7 +87,9 @@ def test_the_first_move_matches_an_independent_solve_on_sampled_states(solver):
         s0[5:] = [(s0[3] - 0.135 * s0[4]) / 0.05, (s0[3] + 0.135 * s0[4]) / 0.05]
         u, _, ok, _ = problem.solve(s0, ref, w, np.concatenate([np.tile(s0, N + 1), np.zeros(4 * N)]))
         assert ok
-        independent = _single_shooting_first_move(s0, ref, w, settings.input_bounds())
+        a, b = dynamics_matrices(RobotParams())
+        independent = _single_shooting_first_move(Eq22Step(np.diag(a), b, DT), s0[:3], s0[3:], ref, w,
+                                                  settings.input_bounds())  # fmt: skip
         np.testing.assert_allclose(u, independent, rtol=0, atol=1e-4 * np.abs(independent).max())
 
 
@@ -206,29 +211,6 @@ def test_the_registry_nmpc_takes_the_problems_plant_model_and_motor_limits():
         NMPCSettings(model="no_slip", model_params={"wheel_inertia": 0.1})
 
 
-def _no_slip_first_move(s0, ref, w, bound):
-    """The no-slip OCP by SLSQP over the two torques, rolled out by the plant's own NoSlipStep: an independent solve."""
-    from scipy.optimize import minimize
-
-    step = NoSlipStep([OTHER], WHEELS, DT)
-
-    def cost(flat):
-        tau = flat.reshape(N, 2) * bound
-        pose, x, c = s0[None, :3].copy(), np.r_[s0[3:], 0.0, 0.0][None], 0.0
-        for k in range(N):
-            pose, x = step(pose, x, np.r_[0.0, 0.0, tau[k]][None])
-            c += w[4] * (tau[k, 0] ** 2 + tau[k, 1] ** 2)
-            e = pose[0] - ref[k + 1, :3]
-            c += (w[5] if k + 1 == N else 1.0) * (w[0] * (e[0] ** 2 + e[1] ** 2) + w[1] * e[2] ** 2)
-            c += w[2] * ((x[0, 0] - ref[k + 1, 3]) ** 2 + (x[0, 1] - ref[k + 1, 4]) ** 2)
-        return c
-
-    res = minimize(cost, np.zeros(2 * N), method="SLSQP", bounds=[(-1, 1)] * (2 * N),
-                   options={"maxiter": 500, "ftol": 1e-14})  # fmt: skip
-    assert res.success, res.message
-    return res.x.reshape(N, 2)[0] * bound
-
-
 @pytest.mark.slow
 def test_the_no_slip_first_move_matches_an_independent_solve_on_sampled_states():
     settings = NMPCSettings(horizon=N, torque_limit=2.0, model="no_slip", model_params=WHEELS)
@@ -243,7 +225,8 @@ def test_the_no_slip_first_move_matches_an_independent_solve_on_sampled_states()
         s0 = np.r_[ref[0, :3] + rng.normal(0, 0.02, 3), ref[0, 3], ref[0, 4]]
         u, _, ok, _ = problem.solve(s0, ref, w, problem.start(s0))
         assert ok and u[0] == u[1] == 0.0  # no body force is commanded
-        independent = _no_slip_first_move(s0, ref, w, 2.0)
+        step, x0 = NoSlipStep([OTHER], WHEELS, DT), np.r_[s0[3:], 0.0, 0.0]  # the wheel speeds follow the body
+        independent = _single_shooting_first_move(step, s0[:3], x0, ref, w, np.full(2, 2.0), commands=(2, 3))
         np.testing.assert_allclose(u[2:], independent, rtol=0, atol=1e-4 * np.abs(independent).max())
 
 
