@@ -14,6 +14,9 @@ from tuners.contract.conformance import sphere
 
 BOUNDS = np.tile([-5.0, 5.0], (4, 1))
 BUDGET = 150
+#: The model-based tuners fit a GP at every ask (seconds each at 150 points): the same replay on a shorter run.
+MODEL_BASED = ("auto", "bo", "turbo")
+MODEL_BASED_BUDGET = 40
 
 FINISH = """
 import json, sys
@@ -34,13 +37,16 @@ json.dump(out, open(sys.argv[2], "w"))
 
 
 @pytest.mark.slow
-def test_a_checkpoint_restored_in_a_new_process_ends_bit_identical(tmp_path):
+@pytest.mark.parametrize("model_based", [False, True], ids=["cheap", "model_based"])
+def test_a_checkpoint_restored_in_a_new_process_ends_bit_identical(tmp_path, model_based):
+    names = [n for n in available_tuners() if (n in MODEL_BASED) == model_based]
+    budget = MODEL_BASED_BUDGET if model_based else BUDGET
     states, reference = {}, {}
-    for name in available_tuners():
-        r = make_tuner(name, seed=7).minimize(sphere, BOUNDS, BUDGET)
+    for name in names:
+        r = make_tuner(name, seed=7).minimize(sphere, BOUNDS, budget)
         reference[name] = [r.best_x.tolist(), r.best_cost, r.evaluations, r.history.tolist()]
         tuner = make_tuner(name, seed=7)
-        tuner.start(BOUNDS, BUDGET)
+        tuner.start(BOUNDS, budget)
         for _ in range(2):  # stop after two tells
             x = tuner.ask()
             tuner.tell(x, sphere(x))
@@ -51,7 +57,8 @@ def test_a_checkpoint_restored_in_a_new_process_ends_bit_identical(tmp_path):
         [sys.executable, "-c", FINISH, str(tmp_path / "states.json"), str(tmp_path / "out.json")], check=True
     )
     finished = json.loads((tmp_path / "out.json").read_text())
-    for name in available_tuners():
+    assert sorted(finished) == sorted(names)
+    for name in names:
         assert finished[name] == json.loads(json.dumps(reference[name])), name
 
 

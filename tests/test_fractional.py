@@ -1,9 +1,11 @@
 import hashlib
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
+from libm_numpy import own_simd_targets, run_with_libm
 from scipy.special import gamma
 
 from wmr_gym.fractional import (
@@ -132,16 +134,31 @@ def _packed_numpy(lam, mu, h, horizon):
     return out
 
 
+#: numpy's own SIMD sin and pow (on an AVX-512 CPU) are each within a couple of ulp of libm's; the formula composes
+#: the two with a division and a product, so the compiled block (libm) may differ from it by a few ulp there.
+OWN_SIMD_ULP = 4
+
+
 @pytest.mark.parametrize(("h", "horizon"), [(0.01, 30.0), (0.001, 30.0), (0.05, 300.0)])
 def test_the_compiled_block_is_numpys_formula(h, horizon):
-    """The compiled weights and block (libm's sin and pow) against numpy's ufuncs: the same bits on a machine whose
-    numpy calls libm for them (this project's), within 2 ulp on one with numpy's own AVX-512 functions."""
+    """The compiled weights and block (libm's sin and pow) against numpy's ufuncs: the same bits where numpy calls
+    libm for them, within :data:`OWN_SIMD_ULP` where numpy runs its own AVX-512 functions (the bits are then checked
+    in a child process with those off: the next test)."""
+    maxulp = OWN_SIMD_ULP if own_simd_targets() else 0
     rng = np.random.default_rng(3)
     lam = np.r_[0.0, 1.0, 5e-324, 1.0 - 2.0**-53, rng.uniform(0, 1, 60)]
     mu = np.r_[1.0, 0.0, 1.0 - 2.0**-53, 5e-324, rng.uniform(0, 1, 60)]
     rho = mode_constants(h, max(horizon, 128.0))[0]
-    np.testing.assert_array_max_ulp(soe_weights(lam, rho), _numpy_weights(lam, rho), maxulp=2)
-    np.testing.assert_array_max_ulp(pack_channel(lam, mu, h, horizon), _packed_numpy(lam, mu, h, horizon), maxulp=2)
+    np.testing.assert_array_max_ulp(soe_weights(lam, rho), _numpy_weights(lam, rho), maxulp=maxulp)
+    np.testing.assert_array_max_ulp(
+        pack_channel(lam, mu, h, horizon), _packed_numpy(lam, mu, h, horizon), maxulp=maxulp
+    )
+
+
+@pytest.mark.skipif(not own_simd_targets(), reason="numpy's sin and pow are libm's here: the test above held the bits")
+def test_the_compiled_block_is_numpys_formula_to_the_bit_where_numpy_is_libm():
+    run = run_with_libm([f"tests/{Path(__file__).name}::test_the_compiled_block_is_numpys_formula"])
+    assert run.returncode == 0 and " passed" in run.stdout, run.stdout[-3000:] + run.stderr[-2000:]
 
 
 _PACK_DIGEST = """

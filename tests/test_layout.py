@@ -24,7 +24,8 @@ ALLOWED: dict[str, tuple[str, ...]] = {
     "tuners.integrations": ("tuners.contract",),
     "tuners.harness": ("tuners.contract", "wmr_gym"),
     "tuners.analysis": ("tuners.harness.rows", "tuners.contract.serial"),
-    "tuners.reporting": ("tuners.analysis", "tuners.harness.rows", "tuners.contract.serial"),
+    # wmr_gym.atomic: files written whole (a leaf of wmr_gym's core that imports nothing of the project)
+    "tuners.reporting": ("tuners.analysis", "tuners.harness.rows", "tuners.contract.serial", "wmr_gym.atomic"),
     "tuners.experiments": (
         "tuners.contract",
         "tuners.algorithms",
@@ -237,6 +238,8 @@ WMR_LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "wmr_gym.search_space",
             "wmr_gym.loops.layout",
             "wmr_gym.loops.fast_path",
+            "wmr_gym.atomic",
+            "wmr_gym.input_files",
         ),
     ),
     ("parts", ("wmr_gym.controllers", "wmr_gym.plants", "wmr_gym.tasks")),

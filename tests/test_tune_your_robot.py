@@ -184,7 +184,7 @@ BAD = [
     ),
     ("times back", _set("path", csv="t.csv"), (("t.csv", "x,y,t\n0,0,0\n1,0,2\n2,0,1\n"),), r"t.csv:4: times must"),
     ("zero duration", lambda d: d.update(path={"waypoints": [[0, 0, 1], [1, 0, 1]]}), (), r"times must increase"),
-    ("negative speed", _set("path", speed=-0.4), (), r"path.speed: Input should be greater than 0"),
+    ("negative speed", _set("path", speed=-0.4), (), r"path.speed: Input should be greater than or equal to 0.001"),
     ("torque", _set("path", speed=0.4, accel=20.0), (), r"asks .* N m of a wheel .* more than the motors' 5"),
     (
         "wheel speed",

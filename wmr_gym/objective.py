@@ -169,6 +169,14 @@ class NoisyObjective(Objective):
             plants = [replace(plant, disturbance_torque=float(d)) for d in torques]
         return self.problem.run(self.problem.build(g), seeds=seeds, plant=plants, record=record)
 
+    def state_dict(self) -> dict:
+        """The noise generator's state, as JSON data: a resumed run draws the noise it would have drawn."""
+        return {"bit_generator": self._rng.bit_generator.state}
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore the noise generator from :meth:`state_dict`."""
+        self._rng.bit_generator.state = state["bit_generator"]
+
     def native_vector_env(self, num_envs: int, bounds):
         return None  # the env's own noise is drawn per episode from its seed, not from this twin's generator
 

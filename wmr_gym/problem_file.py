@@ -29,29 +29,58 @@ from __future__ import annotations
 
 import difflib
 import hashlib
+import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from wmr_gym.config import PlantOptions, RobotParams, SimConfig
 from wmr_gym.controllers.registry import available_controllers, controller_spec
+from wmr_gym.input_files import load_yaml, read_text, resolve_inside
 from wmr_gym.plants.registry import available_plants, plant_spec
 from wmr_gym.problem import TuningProblem, make_problem
 from wmr_gym.tasks.paths import DEFAULT_ACCEL, PathTask, read_path_csv
 from wmr_gym.tasks.trajectories import Task, available_tasks, make_task
 
-__all__ = ["SCHEMA_VERSION", "ProblemFile", "TuningJob", "VerdictSettings", "load_job", "load_problem", "parse_job"]
+__all__ = [
+    "MAX_BUDGET",
+    "MAX_DURATION",
+    "MAX_STEPS",
+    "MIN_DT",
+    "MIN_SPEED",
+    "SCHEMA_VERSION",
+    "ProblemFile",
+    "TuningJob",
+    "VerdictSettings",
+    "load_job",
+    "load_problem",
+    "parse_job",
+]
 
 #: The version of the problem file's schema; a file may state it as ``version: 1``.
 SCHEMA_VERSION = 1
+#: The largest ``budget`` (evaluations): about a day of robust tuning on 2 cores.
+MAX_BUDGET = 1_000_000
+#: The longest reference a problem may have, s (its duration, the hold included).
+MAX_DURATION = 6 * 3600.0
+#: The most control periods of one episode (the path's duration over dt).
+MAX_STEPS = 2_000_000
+#: The shortest control period, s.
+MIN_DT = 1e-4
+#: The slowest cruise speed, m/s.
+MIN_SPEED = 1e-3
+#: A ROS 2 node name: letters, digits and underscores, not starting with a digit, short enough for a file name.
+NODE_PATTERN = r"^[A-Za-z_][A-Za-z0-9_]{0,199}$"
+
+_Finite = Annotated[float, Field(allow_inf_nan=False)]
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # strict: a boolean is no number and a float no integer (``max_torque: true`` is refused, not 1 N m)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
 
 
 class RobotSection(_Strict):
@@ -79,11 +108,11 @@ class PathSection(_Strict):
     csv: str | None = None
     waypoints: list[list[float]] | None = None
     task: str | None = None
-    speed: float | None = Field(None, gt=0, allow_inf_nan=False, description="m/s along the path")
+    speed: float | None = Field(None, ge=MIN_SPEED, allow_inf_nan=False, description="m/s along the path")
     accel: float = Field(DEFAULT_ACCEL, gt=0, allow_inf_nan=False, description="m/s^2 at start and stop")
     smoothing: float = Field(0.0, ge=0, allow_inf_nan=False, description="m: 0 passes through every point")
     hold: float = Field(0.0, ge=0, allow_inf_nan=False, description="s at rest at the end, scored (the horizon)")
-    start: list[float] | None = Field(None, description="[x, y, theta] of the robot at t = 0; default the path's")
+    start: list[_Finite] | None = Field(None, description="[x, y, theta] of the robot at t = 0; default the path's")
 
     @model_validator(mode="after")
     def _one_source(self):
@@ -143,14 +172,24 @@ class ProblemFile(_Strict):
     plant: str = "physical"
     controller: str = "lqr_fopid"
     tuner: str = "cma"
-    budget: int = Field(300, ge=1)
+    budget: int = Field(300, ge=1, le=MAX_BUDGET)
     seed: int = Field(0, ge=0)
-    dt: float = Field(0.02, gt=0, le=0.5, allow_inf_nan=False, description="control period, s")
+    dt: float = Field(0.02, ge=MIN_DT, le=0.5, allow_inf_nan=False, description="control period, s")
     noise: NoiseSection = NoiseSection()
     verdict: VerdictSection = VerdictSection()
     robust: RobustSection = RobustSection()
     cost: CostSection = CostSection()
-    node: str = Field("wmr_tracker", pattern=r"^[A-Za-z][A-Za-z0-9_]*$", description="the ROS 2 node's name")
+    node: str = Field("wmr_tracker", description="the ROS 2 node's name")
+
+    @field_validator("node")
+    @classmethod
+    def _node(cls, v: str) -> str:
+        if not re.fullmatch(NODE_PATTERN, v):
+            raise ValueError(
+                f"{v[:40] + ('...' if len(v) > 40 else '')!r} is not a ROS 2 node name: 1-200 letters, digits and "
+                "underscores, not starting with a digit"
+            )
+        return v
 
     @field_validator("plant")
     @classmethod
@@ -231,24 +270,34 @@ def _first_error(exc: ValidationError, where: str) -> str:
         return f"{where}: unknown key {loc!r}{hint}"
     if err["type"] == "missing":
         return f"{where}: missing key {loc!r}"
-    message = err["msg"].removeprefix("Value error, ")
+    if err["type"] in ("float_type", "int_type") and isinstance(err.get("input"), bool):
+        message = f"expected a number, got {str(err['input']).lower()}"
+    elif err["type"] == "int_type" and isinstance(err.get("input"), float):
+        message = f"expected a whole number, got {err['input']!r}"
+    else:
+        message = err["msg"].removeprefix("Value error, ")
     return f"{where}: {loc}: {message}" if loc else f"{where}: {message}"
 
 
-def _task_of(path: PathSection, base: Path, where: str) -> tuple[Task, Path | None]:
+def _task_of(path: PathSection, base: Path, where: str, allow_outside: bool) -> tuple[Task, Path | None]:
     if path.task is not None:
         if path.task not in available_tasks():
             raise ValueError(f"{where}: path.task: {_known_message(path.task, available_tasks(), 'task')}")
         return make_task(path.task), None
     if path.csv is not None:
-        file = (base / path.csv).resolve()
-        points = read_path_csv(file)
+        file = resolve_inside(path.csv, base, key="path.csv", where=where, allow_outside=allow_outside)
+        points = read_path_csv(file, quote=file.is_relative_to(Path(base).resolve()))
         source, label = file, file.name
     else:
         points, source, label = np.asarray(path.waypoints, dtype=float), None, f"{where}: path.waypoints"
     if points.ndim == 2 and points.shape[1] == 2 and path.speed is None:
         raise ValueError(f"{where}: path.speed is needed when the path has no t column")
     task = PathTask(points, speed=path.speed, accel=path.accel, smoothing=path.smoothing, hold=path.hold, where=label)
+    if task.duration > MAX_DURATION:
+        raise ValueError(
+            f"{where}: path: the reference lasts {task.duration:.4g} s, more than the {MAX_DURATION:g} s a problem may "
+            "have; are the units metres and m/s?"
+        )
     return task, source
 
 
@@ -301,15 +350,39 @@ def _plant_of(f: ProblemFile) -> PlantOptions:
     )
 
 
-def parse_job(data: dict, *, base: Path | str = ".", where: str = "problem", source: Path | None = None) -> TuningJob:
-    """The :class:`TuningJob` of a problem file's parsed content; paths are relative to ``base``."""
+def _check_combinations(f: ProblemFile, data: dict, where: str) -> None:
+    """Refuse keys that are valid alone and contradict each other."""
+    if f.noise.redraw and "robust" in data and f.robust.scenarios:
+        raise ValueError(f"{where}: noise.redraw: the noisy twin tunes one robot; set robust.scenarios: 0")
+    if f.motors.handling == "constrain" and "robust" in data and f.robust.scenarios:
+        raise ValueError(f"{where}: robust.scenarios: robust tuning needs motors.handling: saturate")
+    if not controller_spec(f.controller).tunable:
+        raise ValueError(f"{where}: controller: {f.controller!r} has fixed parameters; pick a tunable one")
+
+
+def parse_job(
+    data: dict,
+    *,
+    base: Path | str = ".",
+    where: str = "problem",
+    source: Path | None = None,
+    allow_outside_paths: bool = False,
+) -> TuningJob:
+    """The :class:`TuningJob` of a problem file's parsed content; paths are relative to ``base`` and must stay
+    inside it unless ``allow_outside_paths``."""
     if not isinstance(data, dict):
         raise ValueError(f"{where}: expected a mapping of keys (robot, motors, path, ...), got {type(data).__name__}")
     try:
         f = ProblemFile.model_validate(data)
     except ValidationError as exc:
         raise ValueError(_first_error(exc, where)) from None
-    task, path_file = _task_of(f.path, Path(base), where)
+    task, path_file = _task_of(f.path, Path(base), where, allow_outside_paths)
+    steps = task.duration / f.dt
+    if steps > MAX_STEPS:
+        raise ValueError(
+            f"{where}: dt: {task.duration:.4g} s of path at dt = {f.dt:g} s is {steps:,.0f} control periods, more "
+            f"than {MAX_STEPS:,}; raise dt or shorten the path"
+        )
     robot = _robot_of(f.robot)
     _check_motors(task, robot, f, where)
     plant = _plant_of(f)
@@ -328,12 +401,7 @@ def parse_job(data: dict, *, base: Path | str = ".", where: str = "problem", sou
     constraints = None
     if f.motors.max_torque is not None and not saturate:
         constraints = {"peak_torque": f.motors.max_torque}
-    if f.noise.redraw and "robust" in data and f.robust.scenarios:
-        raise ValueError(f"{where}: noise.redraw: the noisy twin tunes one robot; set robust.scenarios: 0")
-    if f.motors.handling == "constrain" and "robust" in data and f.robust.scenarios:
-        raise ValueError(f"{where}: robust.scenarios: robust tuning needs motors.handling: saturate")
-    if not controller_spec(f.controller).tunable:
-        raise ValueError(f"{where}: controller: {f.controller!r} has fixed parameters; pick a tunable one")
+    _check_combinations(f, data, where)
     digest = hashlib.sha256(path_file.read_bytes()).hexdigest() if path_file is not None else None
     return TuningJob(
         problem=problem,
@@ -354,20 +422,22 @@ def parse_job(data: dict, *, base: Path | str = ".", where: str = "problem", sou
     )
 
 
-def load_job(path: str | Path) -> TuningJob:
-    """Read and check a problem file (module docstring); ValueError with a one-line message on bad input."""
+def load_job(path: str | Path, *, allow_outside_paths: bool = False) -> TuningJob:
+    """Read and check a problem file (module docstring); ValueError with a one-line message on bad input.
+
+    The file and the path file it names are read by :mod:`wmr_gym.input_files`: regular files within the size
+    limit, UTF-8 (a byte-order mark is accepted), YAML without duplicate keys, and a path file inside the problem
+    file's folder unless ``allow_outside_paths``.
+    """
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read the problem file ({exc.strerror or exc})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = f":{mark.line + 1}" if mark is not None else ""
-        raise ValueError(f"{path}{line}: not valid YAML ({getattr(exc, 'problem', None) or exc})") from None
-    return parse_job(data, base=path.resolve().parent, where=str(path), source=path.resolve())
+    data = load_yaml(read_text(path, "problem file"), str(path))
+    return parse_job(
+        data,
+        base=path.resolve().parent,
+        where=str(path),
+        source=path.resolve(),
+        allow_outside_paths=allow_outside_paths,
+    )
 
 
 def load_problem(path: str | Path) -> TuningProblem:

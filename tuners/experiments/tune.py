@@ -12,23 +12,28 @@ with no output file.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 
 from tuners.contract.registry import make_tuner, resolve_tuner
+from tuners.contract.serial import jsonable
 from tuners.experiments.tune_verdict import Verdict, judge
 from tuners.harness.cli import HelpFormatter, out_problem
+from tuners.harness.outdir import FolderBusy, FolderNotEmpty, OutputFolder
 from tuners.harness.provenance import provenance
 from wmr_gym import Objective, PlantOptions, SimResult, controller_spec, load_job
+from wmr_gym.atomic import atomic_write
 from wmr_gym.jit import announce_compile
 from wmr_gym.objective import NoisyObjective, RobustObjective
-from wmr_gym.problem_file import TuningJob
+from wmr_gym.problem_file import MAX_BUDGET, TuningJob
 from wmr_gym.tasks.scenarios import ScenarioDistribution
 
-__all__ = ["TuneOutcome", "tune", "diagnose", "parse_args", "main"]
+__all__ = ["Interrupted", "TuneOutcome", "tune", "diagnose", "load_checkpoint", "save_checkpoint", "parse_args", "main"]
 
 
 @dataclass(frozen=True)
@@ -129,16 +134,139 @@ def _warm_up(job: TuningJob, stream) -> None:
         print(f"compiled in {time.perf_counter() - t0:.0f} s", file=stream, flush=True)
 
 
-def tune(job: TuningJob, *, progress: bool = True, tuner_options: dict | None = None, stream=None) -> TuneOutcome:
-    """Run the job's tuner within its budget, then judge the best gains (module docstring)."""
+#: Seconds between two checkpoints of a running tune (a SIGKILL loses at most the evaluations since the last).
+CHECKPOINT_SECONDS = 2.0
+#: The checkpoint's format and version.
+CHECKPOINT_FORMAT = "wmrtrack-tune-checkpoint/1"
+
+
+class Interrupted(Exception):
+    """A tune stopped by Ctrl-C (SIGINT), its checkpoint saved: ``evaluations`` told, in ``checkpoint``."""
+
+    def __init__(self, evaluations: int, checkpoint: Path | None) -> None:
+        super().__init__(f"interrupted after {evaluations} evaluations")
+        self.evaluations, self.checkpoint = evaluations, checkpoint
+
+
+def _job_key(job: TuningJob) -> dict:
+    """What a checkpoint must match to be resumed: the problem file's content, the tuner, its budget and seed."""
+    return {
+        "settings": jsonable(job.settings),
+        "path_sha256": job.path_sha256,
+        "tuner": job.tuner,
+        "budget": job.budget,
+        "seed": job.seed,
+    }
+
+
+def _objective_state(objective) -> dict | None:
+    return objective.state_dict() if hasattr(objective, "state_dict") else None
+
+
+def save_checkpoint(path: Path, job: TuningJob, tuner, objective_states: dict[int, dict | None]) -> Path:
+    """The running tune's checkpoint: the tuner's state, the best so far, and the objective's state (its noise
+    generator) as it was when the told evaluations were done (``objective_states``: by count of evaluations)."""
+    state = tuner.state_dict()
+    told = [(np.asarray(b["x"], dtype=float), np.asarray(b["cost"], dtype=float)) for b in state["told"]]
+    best = None
+    if told:
+        x = np.concatenate([b[0] for b in told])
+        c = np.concatenate([b[1] for b in told])
+        c = np.where(np.isfinite(c), c, np.inf)
+        i = int(np.argmin(c))
+        names = job.problem.controller.param_names
+        best = {"cost": float(c[i]), "parameters": dict(zip(names, map(float, x[i]), strict=True))}
+    doc = {
+        "format": CHECKPOINT_FORMAT,
+        "job": _job_key(job),
+        "evaluations": state["evaluations"],
+        "best_so_far": best,
+        "objective": objective_states.get(state["evaluations"]),
+        "tuner": state,
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return atomic_write(path, json.dumps(doc))
+
+
+def load_checkpoint(path: Path, job: TuningJob) -> dict:
+    """The checkpoint at ``path`` for ``job``; ValueError naming the file if it is missing, torn or another job's."""
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ValueError(f"--resume: no checkpoint at {path}; run without --resume to start afresh") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(
+            f"--resume: the checkpoint {path} is unreadable or torn ({exc}); delete it to start afresh"
+        ) from None
+    if not isinstance(doc, dict) or doc.get("format") != CHECKPOINT_FORMAT:
+        raise ValueError(f"--resume: {path} is not a checkpoint of this version ({CHECKPOINT_FORMAT}); delete it")
+    if doc.get("job") != json.loads(json.dumps(_job_key(job))):
+        raise ValueError(
+            f"--resume: the checkpoint {path} is of another problem, tuner, budget or seed than this run; "
+            "run with the same file and flags, or delete it"
+        )
+    return doc
+
+
+def _drive(job: TuningJob, tuner, objective, tick, checkpoint: Path | None, resume: dict | None, every: float):
+    """Ask and tell to the budget, checkpointing every ``every`` seconds; the tuner's result."""
+    if resume is not None:
+        if resume.get("objective") is not None:
+            objective.load_state_dict(resume["objective"])
+        tuner.load_state_dict(resume["tuner"], objective=objective, progress=tick)
+    else:
+        tuner.start(objective.bounds, job.budget, progress=tick, objective=objective)
+    last = time.monotonic()
+    told = tuner.state_dict()["evaluations"]
+    # the objective's state at each count of evaluations told: a Ctrl-C between evaluating a batch and telling it
+    # saves the state from before the batch, which the resumed run evaluates again with the same noise
+    states = {told: _objective_state(objective)}
+    try:
+        while not tuner.done:
+            x = tuner.ask()
+            costs = np.asarray(objective(x), dtype=float)
+            states = {told: states[told], told + len(x): _objective_state(objective)}
+            tuner.tell(x, costs)
+            told += len(x)
+            if checkpoint is not None and time.monotonic() - last >= every:
+                save_checkpoint(checkpoint, job, tuner, states)
+                last = time.monotonic()
+        return tuner.result()
+    except KeyboardInterrupt:
+        if checkpoint is None:
+            raise Interrupted(tuner.state_dict()["evaluations"], None) from None
+        save_checkpoint(checkpoint, job, tuner, states)
+        raise Interrupted(tuner.state_dict()["evaluations"], checkpoint) from None
+    finally:
+        tuner.close()
+
+
+def tune(
+    job: TuningJob,
+    *,
+    progress: bool = True,
+    tuner_options: dict | None = None,
+    stream=None,
+    checkpoint: str | Path | None = None,
+    resume: bool = False,
+    checkpoint_every: float = CHECKPOINT_SECONDS,
+) -> TuneOutcome:
+    """Run the job's tuner within its budget, then judge the best gains (module docstring).
+
+    ``checkpoint``: a file the run's state is saved to every ``checkpoint_every`` seconds (0: after every batch)
+    and on Ctrl-C (then :class:`Interrupted` is raised); ``resume``: go on from that file, counting its evaluations
+    once.
+    """
     stream = stream or sys.stderr
+    checkpoint = None if checkpoint is None else Path(checkpoint)
+    state = load_checkpoint(checkpoint, job) if resume and checkpoint is not None else None
     _warm_up(job, stream)
     objective = _objective(job)
     tuner = make_tuner(job.tuner, seed=job.seed, **(tuner_options or {}))
     bar, tick = _progress_bar(job.budget, progress)
     t0 = time.perf_counter()
     try:
-        result = tuner.minimize(objective, objective.bounds, job.budget, progress=tick)
+        result = _drive(job, tuner, objective, tick, checkpoint, state, checkpoint_every)
     finally:
         if bar is not None:
             bar.close()
@@ -169,6 +297,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("file", help="the problem file (YAML): robot, motors, path, controller, tuner")
     p.add_argument("--out", default="runs/tune", help="folder for gains.yaml, the ROS 2 file and report.md")
+    p.add_argument("--force", action="store_true", help="replace a non-empty --out whole (refused without it)")
+    p.add_argument("--resume", action="store_true", help="go on from the checkpoint an interrupted run left")
+    p.add_argument(
+        "--allow-outside-paths", action="store_true", help="let the problem file name files outside its folder"
+    )
+    p.add_argument(
+        "--checkpoint-every",
+        type=float,
+        default=CHECKPOINT_SECONDS,
+        metavar="S",
+        help="seconds between checkpoints (0: after every batch); a SIGKILL loses at most this much work",
+    )
     p.add_argument("--tuner", default=None, help="override the file's tuner")
     p.add_argument("--budget", type=int, default=None, help="override the file's budget (episodes)")
     p.add_argument("--seed", type=int, default=None, help="override the file's seed")
@@ -178,12 +318,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _job_of(parser: argparse.ArgumentParser, args: argparse.Namespace) -> TuningJob:
     try:
-        job = load_job(args.file)
+        job = load_job(args.file, allow_outside_paths=args.allow_outside_paths)
     except ValueError as exc:
         parser.exit(2, f"error: {exc}\n")
     changes = {k: getattr(args, k) for k in ("tuner", "budget", "seed") if getattr(args, k) is not None}
-    if changes.get("budget", 1) < 1 or changes.get("seed", 0) < 0:
-        parser.exit(2, "error: --budget must be >= 1 and --seed >= 0\n")
+    if not args.checkpoint_every >= 0:
+        parser.exit(2, "error: --checkpoint-every must be a number of seconds >= 0\n")
+    if not 1 <= changes.get("budget", 1) <= MAX_BUDGET or changes.get("seed", 0) < 0:
+        parser.exit(2, f"error: --budget must be within 1 and {MAX_BUDGET:,}, and --seed >= 0\n")
     job = replace(job, **changes)
     try:
         job = replace(job, tuner=resolve_tuner(job.tuner))
@@ -203,10 +345,7 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, TuningJob]:
     return args, _job_of(parser, args)
 
 
-def main(argv=None) -> int:
-    from tuners.reporting.tune import write_outputs
-
-    args, job = parse_args(argv)
+def _announce(job: TuningJob) -> None:
     spec = job.problem.controller
     robots = f", {job.robust_scenarios} robots per evaluation" if job.robust_scenarios else ""
     print(
@@ -214,8 +353,10 @@ def main(argv=None) -> int:
         f"{job.problem.task.duration:.1f} s, with {job.tuner} for {job.budget} evaluations{robots}",
         flush=True,
     )
-    outcome = tune(job, progress=not args.no_progress)
-    s = outcome.best_run
+
+
+def _summarise(outcome: TuneOutcome) -> None:
+    job, s, spec = outcome.job, outcome.best_run, outcome.job.problem.controller
     episodes = outcome.evaluations * max(job.robust_scenarios, 1)
     print(
         f"tuned in {outcome.wall_time:.1f} s ({outcome.evaluations} evaluations, {episodes} episodes): cost "
@@ -227,9 +368,57 @@ def main(argv=None) -> int:
         print(f"feasibility: {line}")
     for line in outcome.verdict.lines():
         print(line)
-    files = write_outputs(outcome, args.out)
-    print(f"wrote {', '.join(f.name for f in files)} to {args.out}/")
-    return 0
+
+
+def run(args: argparse.Namespace, job: TuningJob) -> int:
+    """Tune into ``args.out`` through an :class:`~tuners.harness.outdir.OutputFolder`; the exit code."""
+    from tuners.reporting.tune import write_outputs
+
+    try:
+        folder = OutputFolder(args.out, force=args.force).__enter__()
+    except (FolderBusy, FolderNotEmpty, ValueError) as exc:
+        print(f"error: --out {args.out!r}: {exc}", file=sys.stderr)
+        return 2
+    try:
+        _announce(job)
+        checkpoint = folder.partial / "checkpoint.json"
+        try:
+            outcome = tune(
+                job,
+                progress=not args.no_progress,
+                checkpoint=checkpoint,
+                resume=args.resume,
+                checkpoint_every=args.checkpoint_every,
+            )
+        except Interrupted as stop:
+            print(
+                f"interrupted after {stop.evaluations} evaluations; checkpoint {stop.checkpoint}; go on with "
+                f"--resume (the same file and flags)",
+                file=sys.stderr,
+            )
+            return 130
+        except ValueError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        _summarise(outcome)
+        files = write_outputs(outcome, folder.staging)
+        folder.commit()
+        print(f"wrote {', '.join(f.name for f in files)} to {args.out}/")
+        return 0
+    except OSError as exc:
+        print(f"error: writing {args.out}: {exc.strerror or exc}; the folder is as it was", file=sys.stderr)
+        return 1
+    finally:
+        folder.__exit__(None, None, None)
+
+
+def main(argv=None) -> int:
+    try:
+        args, job = parse_args(argv)
+        return run(args, job)
+    except KeyboardInterrupt:  # before or after the tuner's loop (which checkpoints): one line, nothing written
+        print("interrupted; nothing was written", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -18,8 +18,9 @@ import numpy as np
 import yaml
 
 from tuners.reporting.plotting import new_axes, save
+from wmr_gym.atomic import atomic_write
 
-__all__ = ["GAINS_FORMAT", "gains_document", "ros2_document", "write_outputs"]
+__all__ = ["GAINS_FORMAT", "convergence_csv", "gains_document", "ros2_document", "write_outputs"]
 
 #: The gains file's format and version.
 GAINS_FORMAT = "wmrtrack-gains/1"
@@ -80,8 +81,7 @@ def ros2_document(outcome) -> dict:
 
 
 def _dump(doc: dict, path: Path) -> Path:
-    path.write_text(yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=100))
-    return path
+    return atomic_write(path, yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=100))
 
 
 def _figures(outcome, out: Path) -> list[Path]:
@@ -147,18 +147,20 @@ def _report_markdown(outcome) -> str:
     return "\n".join(lines) + "\n"
 
 
+def convergence_csv(history: np.ndarray) -> str:
+    """The best cost per evaluation as CSV text (``episodes,best_cost``), the costs as plain decimal numbers."""
+    return "episodes,best_cost\n" + "".join(f"{int(e)},{float(c)!r}\n" for e, c in np.asarray(history))
+
+
 def write_outputs(outcome, out: str | Path) -> list[Path]:
-    """Write every file of the module docstring into ``out`` (created); the paths written."""
+    """Write every file of the module docstring into the folder ``out`` (created), each one atomically; the
+    paths written. ``wmrtrack tune`` writes into a staging folder that it renames into place when all are
+    written (:class:`tuners.harness.outdir.OutputFolder`)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     files = [_dump(gains_document(outcome), out / "gains.yaml")]
     files.append(_dump(ros2_document(outcome), out / f"{outcome.job.node}.ros2.yaml"))
-    hist = outcome.history
-    csv = out / "convergence.csv"
-    csv.write_text("episodes,best_cost\n" + "".join(f"{int(e)},{c!r}\n" for e, c in hist))
-    files.append(csv)
+    files.append(atomic_write(out / "convergence.csv", convergence_csv(outcome.history)))
     files += _figures(outcome, out)
-    report = out / "report.md"
-    report.write_text(_report_markdown(outcome))
-    files.append(report)
+    files.append(atomic_write(out / "report.md", _report_markdown(outcome)))
     return files

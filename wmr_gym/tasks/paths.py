@@ -34,10 +34,13 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import CubicSpline, splev, splprep
 
+from wmr_gym.input_files import read_text, snippet
 from wmr_gym.tasks.trajectories import Task
 
 __all__ = [
     "DEFAULT_ACCEL",
+    "MAX_POINTS",
+    "MAX_GRID",
     "PathTask",
     "read_path_csv",
     "random_path",
@@ -52,6 +55,10 @@ DEFAULT_ACCEL = 0.4
 _SMOOTHSTEP_PEAK = 15.0 / 8.0
 #: Samples per metre of path for the arc-length table (the spline is evaluated on it once).
 _SAMPLES_PER_METRE = 400
+#: The most points a path may have (a CSV's lines or waypoints).
+MAX_POINTS = 100_000
+#: The most samples of the arc-length table (memory: about 60 bytes a sample while it is built).
+MAX_GRID = 5_000_000
 
 
 def _smoothstep(u):
@@ -64,6 +71,8 @@ def _check_points(points, where) -> np.ndarray:
     p = np.asarray(points, dtype=float)
     if p.ndim != 2 or p.shape[1] not in (2, 3):
         raise ValueError(f"{where}: expected points as rows of (x, y) or (x, y, t), got shape {p.shape}")
+    if len(p) > MAX_POINTS:
+        raise ValueError(f"{where}: {len(p):,} points, more than the {MAX_POINTS:,} a path may have")
     bad = np.flatnonzero(~np.isfinite(p).all(axis=1))
     if bad.size:
         raise ValueError(f"{where}: point {bad[0] + 1} is not finite: {p[bad[0]].tolist()}")
@@ -139,6 +148,11 @@ class PathTask(Task):
         s_factor = len(xy) * smoothing**2
         tck, _ = splprep([xy[:, 0], xy[:, 1]], u=chord / chord[-1], k=k, s=s_factor, quiet=2)
         m = max(int(chord[-1] * _SAMPLES_PER_METRE), 200) * max(1, len(xy) // 50 + 1)
+        if m > MAX_GRID:
+            raise ValueError(
+                f"{where}: a path of {chord[-1]:.4g} m through {len(xy):,} points is too long to sample (a table of "
+                f"{m:,} samples, more than {MAX_GRID:,}); are the units metres? Thin the points or split the path"
+            )
         u = np.linspace(0.0, 1.0, m + 1)
         dx, dy = splev(u, tck, der=1)
         speed_u = np.hypot(dx, dy)
@@ -240,19 +254,27 @@ def _ramp_distance(t, r):
     return r * (u**6 - 3 * u**5 + 2.5 * u**4)
 
 
-def read_path_csv(path: str | Path) -> np.ndarray:
-    """Points (n, 2) or (n, 3) of a CSV with a header ``x,y`` or ``x,y,t`` (m, s); errors name the line."""
+def read_path_csv(path: str | Path, *, quote: bool = True) -> np.ndarray:
+    """Points (n, 2) or (n, 3) of a CSV with a header ``x,y`` or ``x,y,t`` (m, s); errors name the line.
+
+    The file is read by :func:`wmr_gym.input_files.read_text` (a regular file within the size limit, UTF-8 with
+    or without a byte-order mark). A message quotes a short snippet of a bad line, or nothing when ``quote`` is
+    false (a file from outside the problem's folder). At most :data:`MAX_POINTS` points.
+    """
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read the path file ({exc.strerror or exc})") from None
+    text = read_text(path, "path file")
     rows = list(csv.reader(text.splitlines()))
     if not rows:
         raise ValueError(f"{path}: the path file is empty")
+
+    def shown(row) -> str:
+        return f": {snippet(','.join(row))}" if quote else ""
+
     header = [h.strip().lower() for h in rows[0]]
     if header[:2] != ["x", "y"] or header[2:] not in ([], ["t"]):
-        raise ValueError(f"{path}:1: expected a header 'x,y' or 'x,y,t', got {','.join(rows[0])!r}")
+        raise ValueError(f"{path}:1: expected a header 'x,y' or 'x,y,t', got another first line{shown(rows[0])}")
+    if len(rows) - 1 > MAX_POINTS:
+        raise ValueError(f"{path}: {len(rows) - 1:,} lines of points, more than the {MAX_POINTS:,} a path may have")
     points, lines = [], []
     for line, row in enumerate(rows[1:], start=2):
         if not row or all(not c.strip() for c in row):
@@ -262,9 +284,9 @@ def read_path_csv(path: str | Path) -> np.ndarray:
         try:
             values = [float(c) for c in row]
         except ValueError:
-            raise ValueError(f"{path}:{line}: not a number: {','.join(row)!r}") from None
+            raise ValueError(f"{path}:{line}: not a number{shown(row)}") from None
         if not all(math.isfinite(v) for v in values):
-            raise ValueError(f"{path}:{line}: not finite: {','.join(row)!r}")
+            raise ValueError(f"{path}:{line}: not finite{shown(row)}")
         points.append(values)
         lines.append(line)
     if not points:
