@@ -24,8 +24,14 @@ ALLOWED: dict[str, tuple[str, ...]] = {
     "tuners.integrations": ("tuners.contract",),
     "tuners.harness": ("tuners.contract", "wmr_gym"),
     "tuners.analysis": ("tuners.harness.rows", "tuners.contract.serial"),
-    # wmr_gym.atomic: files written whole (a leaf of wmr_gym's core that imports nothing of the project)
-    "tuners.reporting": ("tuners.analysis", "tuners.harness.rows", "tuners.contract.serial", "wmr_gym.atomic"),
+    # wmr_gym.atomic: files written whole; wmr_gym.runtime.gains_file: the gains file's format, written once
+    "tuners.reporting": (
+        "tuners.analysis",
+        "tuners.harness.rows",
+        "tuners.contract.serial",
+        "wmr_gym.atomic",
+        "wmr_gym.runtime.gains_file",
+    ),
     "tuners.experiments": (
         "tuners.contract",
         "tuners.algorithms",
@@ -247,6 +253,7 @@ WMR_LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("simulator", ("wmr_gym.simulator",)),
     ("problem", ("wmr_gym.problem", "wmr_gym.constraints", "wmr_gym.oracle", "wmr_gym.rendering")),
     ("gradients", ("wmr_gym.gradients",)),
+    ("runtime", ("wmr_gym.runtime",)),
     ("api", ("wmr_gym.objective", "wmr_gym.envs", "wmr_gym.problem_file", "wmr_gym.bench", "wmr_gym")),
 )
 #: What the generic loops may know of the parts: their base classes, never a specific controller or plant

@@ -239,7 +239,7 @@ def test_tune_writes_gains_the_robot_stack_reads(tmp_path, capsys):
     assert "gains: kp=" in printed and "nominal" in printed and "verdict" in printed
     gains = yaml.safe_load((out / "gains.yaml").read_text())
     spec = wmr_gym.controller_spec("lqr_fopid")
-    assert gains["format"] == "wmrtrack-gains/1" and gains["controller"] == "lqr_fopid"
+    assert gains["format"] == "wmrtrack-gains/2" and gains["controller"] == "lqr_fopid"
     assert list(gains["parameters"]) == list(spec.param_names)
     assert np.array(gains["lqr_gain"]["K"]).shape == (4, 4)
     assert gains["limits"]["max_torque"] == 5.0 and gains["robot"]["mass"] == 12.0

@@ -29,7 +29,8 @@ from wmr_gym.objective import NoisyObjective, Objective, RobustObjective, make_o
 from wmr_gym.plants import PlantSpec, PlantStep, available_plants, plant_spec, register_plant
 from wmr_gym.problem import PROBLEM_VERSION, TuningProblem, make_problem
 from wmr_gym.problem_file import TuningJob, load_job, load_problem
-from wmr_gym.simulator import SimResult, Traces, simulate
+from wmr_gym.runtime import Tracker, load_tracker
+from wmr_gym.simulator import SimResult, Traces, plant_step, simulate
 from wmr_gym.tasks.paths import PathTask, path_split, random_path
 from wmr_gym.tasks.scenarios import ScenarioDistribution, make_scenarios
 from wmr_gym.tasks.trajectories import Task, available_tasks, make_task, register_task
@@ -38,6 +39,9 @@ __version__ = "0.1.0"
 
 __all__ = [
     "PROBLEM_VERSION",
+    "Tracker",
+    "load_tracker",
+    "plant_step",
     "RobotParams",
     "PlantOptions",
     "ControllerConfig",

@@ -29,7 +29,7 @@ import contextvars
 import control
 import numpy as np
 
-from wmr_gym.jit import compiled_available, kernel
+from wmr_gym.jit import call_compiled, kernel
 
 __all__ = ["lqr_gain", "lqr_gains", "lqr_gain_tangents", "riccati_rows", "skip_solve", "COMPILED_MAX_ROWS"]
 
@@ -85,7 +85,8 @@ def lqr_gains(
         far outside any sensible range, e.g. 1e300) come back as NaN, and the
         simulator scores such a run as diverged.
     compiled : bool or None
-        Use :func:`riccati_rows` or the numpy batch (None: compiled when numba works).
+        True or None: :func:`riccati_rows` (compiled when numba works, else its Python function, which gives the
+        same bits); False: the numpy batch (an independent solve, for tests).
     """
     q_diag = np.atleast_2d(np.asarray(q_diag, dtype=float))
     r_diag = np.atleast_2d(np.asarray(r_diag, dtype=float))
@@ -100,12 +101,12 @@ def lqr_gains(
         q_one, r_one, index = _distinct_rows(q_diag, r_diag)
         if q_one.shape[0] < q_diag.shape[0]:
             return lqr_gains(a, b, q_one, r_one, compiled=compiled)[index]
-    if compiled is None:
-        compiled = compiled_available()
-    plant = _square_plant(a, b) if compiled else None
+    plant = _square_plant(a, b) if compiled is not False else None
     if plant is not None:
         k = np.empty((q_diag.shape[0], b.shape[1], a.shape[0]))
-        riccati_rows(*plant, np.ascontiguousarray(q_diag), np.ascontiguousarray(r_diag), k)
+        # compiled when numba works, else its Python function: the same operations, the same bits (a tracker on a
+        # robot without numba designs the gain the simulator designed)
+        call_compiled(riccati_rows, *plant, np.ascontiguousarray(q_diag), np.ascontiguousarray(r_diag), k)
         if not np.isfinite(k.sum()):  # some rows the iterations did not solve: by the numpy batch, one by one
             bad = ~np.isfinite(k).all(axis=(1, 2))  # none, when only the sum overflowed
             if bad.any():

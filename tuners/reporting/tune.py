@@ -1,9 +1,11 @@
 """The files ``wmrtrack tune`` writes: the gains for the robot's own stack, and a report to read.
 
-* ``gains.yaml``: format ``wmrtrack-gains/1``. Top-level ``controller`` and ``parameters`` (name to value,
-  in the controller spec's order), the LQR gain matrix ``lqr_gain`` (4 x 4, u = u_ff - K (x - x_ref) on
-  [V, omega, omega_L, omega_R]) when the controller has one, the motors' limits, the robot, the path file
-  and its SHA-256, the code's revision, and the tuned run's cost, RMS error and peaks.
+* ``gains.yaml``: format ``wmrtrack-gains/2`` (:mod:`wmr_gym.runtime.gains_file`): the controller, its
+  parameters, its fixed settings, the robot model, the plant, the period, the reference and the conventions,
+  which :func:`wmr_gym.runtime.load_tracker` rebuilds the controller from; then the LQR gain matrix
+  ``lqr_gain`` (4 x 4, u = u_ff - K (x - x_ref) on [V, omega, omega_L, omega_R]) when the controller has one,
+  the motors' limits, the path file and its SHA-256, the code's revision, and the tuned run's cost, RMS error
+  and peaks.
 * ``<node>.ros2.yaml``: the same parameters as a ROS 2 parameter file (``<node>: ros__parameters: ...``),
   which ``ros2 run ... --ros-args --params-file`` reads.
 * ``report.md`` with ``tracking.png`` (path against reference), ``errors.png`` and ``torques.png``
@@ -19,11 +21,10 @@ import yaml
 
 from tuners.reporting.plotting import new_axes, save
 from wmr_gym.atomic import atomic_write
+from wmr_gym.runtime.gains_file import GAINS_FORMAT
+from wmr_gym.runtime.gains_file import gains_document as runtime_gains_document
 
 __all__ = ["GAINS_FORMAT", "convergence_csv", "gains_document", "ros2_document", "write_outputs"]
-
-#: The gains file's format and version.
-GAINS_FORMAT = "wmrtrack-gains/1"
 
 
 def _floats(a) -> list:
@@ -42,20 +43,14 @@ def _run_summary(result, index: int = 0) -> dict:
 
 
 def gains_document(outcome) -> dict:
-    """The content of ``gains.yaml`` (module docstring) of a :class:`tuners.experiments.tune.TuneOutcome`."""
-    job, spec = outcome.job, outcome.job.problem.controller
+    """The content of ``gains.yaml`` (module docstring) of a :class:`tuners.experiments.tune.TuneOutcome`: the
+    rebuildable core that :func:`wmr_gym.runtime.load_tracker` reads, then what the tune found."""
+    job = outcome.job
     settings = job.settings
-    doc = {
-        "format": GAINS_FORMAT,
-        "controller": spec.name,
-        "parameters": {n: float(v) for n, v in zip(spec.param_names, outcome.best_params, strict=True)},
-    }
+    doc = runtime_gains_document(job.problem, outcome.best_params, wheel_inertia=settings["robot"]["wheel_inertia"])
     if outcome.lqr_gain is not None:
         doc["lqr_gain"] = {"state": ["V", "omega", "omega_L", "omega_R"], "K": _floats(outcome.lqr_gain)}
     doc["limits"] = {k: v for k, v in settings["motors"].items() if v is not None}
-    doc["robot"] = settings["robot"]
-    doc["plant"] = settings["plant"]
-    doc["dt"] = settings["dt"]
     doc["path"] = {
         "file": None if job.path_file is None else job.path_file.name,
         "sha256": job.path_sha256,
@@ -123,7 +118,7 @@ def _report_markdown(outcome) -> str:
         "",
         f"Tuner `{job.tuner}`, {outcome.evaluations} evaluations (budget {job.budget}"
         f"{f', {job.robust_scenarios} robots each' if job.robust_scenarios else ''}), seed {job.seed}, "
-        f"{outcome.wall_time:.1f} s. Plant `{doc['plant']}`, motors {doc['limits'] or 'unlimited'}.",
+        f"{outcome.wall_time:.1f} s. Plant `{doc['plant']['model']}`, motors {doc['limits'] or 'unlimited'}.",
         "",
         "| gains | cost | RMS position error (cm) | peak torque (N m) | diverged |",
         "|---|---:|---:|---:|---|",

@@ -133,6 +133,7 @@ class PathTask(Task):
         self.hold = float(hold)
         self.name = name
         self.points = p
+        self.smoothing = float(smoothing)
         self._shape(p[:, :2], smoothing, where)
         if timed:
             self._timed(p[:, 2], where)
