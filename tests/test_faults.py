@@ -428,3 +428,39 @@ def test_a_grid_and_an_import_writing_one_store_at_once_leave_it_whole(tmp_path)
     assert got.integrity == "ok", got
     assert got.whole and got.writes["writer"] > 0 and got.writes["importer"] > 0, got
     print(f"\nFAULT | two writers on one store, {got.journal} (SQLite {got.sqlite_version}) | {got.writes} | whole |")
+
+
+def _children(pid: int) -> list[int]:
+    """The pids whose parent is ``pid`` (read from /proc)."""
+    kids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            kids.append(int(stat.parent.name))
+    return kids
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.slow
+def test_worker_processes_end_when_compare_is_killed(tmp_path):
+    out = tmp_path / "run"
+    proc = compare(*GRID, "--seeds", "0-19", "--jobs", "2", *QUIET, "--out", str(out))
+    wait_for_rows(out, 1, proc)
+    workers = [k for k in _children(proc.pid) if "loky" in Path(f"/proc/{k}/cmdline").read_text()]
+    assert workers, "no worker process found"
+    os.kill(proc.pid, signal.SIGKILL)  # the parent alone: its workers are not signalled
+    proc.wait()
+    deadline = time.monotonic() + 20
+    while any(map(_alive, workers)) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(map(_alive, workers)), "worker processes outlived their parent"

@@ -249,3 +249,46 @@ def test_a_wal_store_open_in_another_process_stays_wal_and_says_so(tmp_path, cap
     alone = ResultStore(path, StoreConfig(journal_mode="delete"))  # now it has the file to itself
     alone.close()
     assert journal_of(path) == "delete"
+
+
+def _filled(tmp_path, n=200):
+    path = tmp_path / "s.sqlite"
+    store = ResultStore(path)
+    store.extend(row(seed=s) for s in range(n))
+    store.close()
+    return path
+
+
+def test_a_page_damaged_store_gets_one_message_with_its_path_from_keys_and_rows(tmp_path):
+    from tuners.harness.store import StoreError
+
+    path = _filled(tmp_path)
+    data = bytearray(path.read_bytes())
+    page = int.from_bytes(data[16:18], "big") or 65536
+    assert len(data) > 3 * page
+    data[page:] = b"\xa5" * (len(data) - page)  # every page but the first overwritten, the size unchanged
+    path.write_bytes(bytes(data))
+    with pytest.raises(StoreError, match=str(path)) as err:
+        store = ResultStore(path)
+        store.keys()
+        store.rows()
+    assert "malformed" in str(err.value) or "not a database" in str(err.value)
+    with pytest.raises(StoreError, match=str(path)):
+        read_rows(path)
+
+
+def test_a_store_that_cannot_be_written_gets_one_message_with_its_path(tmp_path):
+    from tuners.harness.store import StoreError
+
+    path = _filled(tmp_path, n=3)
+    for side in ("-wal", "-shm"):
+        (tmp_path / f"s.sqlite{side}").unlink(missing_ok=True)
+    made = subprocess.run(["chattr", "+i", str(path)], capture_output=True)  # root ignores file modes; not this
+    if made.returncode != 0:
+        pytest.skip(f"chattr +i is refused here ({made.stderr.decode().strip()}): no read-only file for root")
+    try:
+        with pytest.raises(StoreError, match=str(path)):
+            store = ResultStore(path)
+            store.put(row(seed=99))
+    finally:
+        subprocess.run(["chattr", "-i", str(path)], check=True)

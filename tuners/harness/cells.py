@@ -7,6 +7,7 @@ give the same rows on any backend.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -108,7 +109,13 @@ def _run_with_checkpoints(spec: CellSpec, tuner, view, x0, progress) -> TunerRes
     path = Path(spec.checkpoint)
     objective = view.target
     if spec.resume_checkpoint and path.exists():
-        load(tuner, path, objective=objective, progress=progress)
+        try:
+            load(tuner, path, objective=objective, progress=progress)
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise ValueError(
+                f"the cell's checkpoint {path} is torn ({type(exc).__name__} at byte {getattr(exc, 'pos', '?')}): "
+                "delete it to run this cell from its start"
+            ) from None
     else:
         tuner.start(view.bounds, spec.budget, x0=x0, progress=progress, objective=objective)
     tells = 0

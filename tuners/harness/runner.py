@@ -155,6 +155,28 @@ class _InlineExecutor:
         pass
 
 
+#: Seconds between a worker's looks at its parent (:func:`watch_parent`).
+PARENT_POLL_SECONDS = 0.5
+
+
+def watch_parent() -> None:
+    """In a worker process: end it when the process that started it dies (a SIGKILL of ``compare`` included),
+    instead of idling until loky's timeout. A daemon thread polls the parent's pid: when the parent dies the
+    worker is handed to another process (init, or a subreaper), and its parent pid changes."""
+    import os
+    import threading
+    import time
+
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_SECONDS)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="watch-parent", daemon=True).start()
+
+
 class _Executor:
     """The backend: inline, loky processes or Dask; ``capacity`` cells are kept in flight."""
 
@@ -200,7 +222,9 @@ class _Executor:
 
         # a pool broken by a dead worker is replaced here, at the next submission
         # idle workers live 10 min (loky's default, 10 s, retires a worker between two long cells of another)
-        self.pool = get_reusable_executor(max_workers=self.capacity, env=WORKER_ENV, timeout=600)
+        self.pool = get_reusable_executor(
+            max_workers=self.capacity, env=WORKER_ENV, timeout=600, initializer=watch_parent
+        )
         return self.pool.submit(fn, cell)
 
     def refresh_capacity(self) -> None:

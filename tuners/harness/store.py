@@ -52,6 +52,7 @@ __all__ = [
     "StoreFull",
     "StoreNotEmpty",
     "StoreTooNew",
+    "StoreUnavailable",
     "StoreUnreadable",
     "open_store",
     "read_rows",
@@ -130,6 +131,10 @@ class StoreTooNew(StoreError):
     """The file was written by a newer store schema than this version reads."""
 
 
+class StoreUnavailable(StoreError):
+    """The store's file cannot be opened, read or written (read-only, locked by another program)."""
+
+
 class StoreFull(StoreError):
     """A write failed for want of space (the disk or the filesystem's quota is full)."""
 
@@ -161,7 +166,10 @@ class _Guard:
                 f"{self.path} is not a readable results store ({exc}): not SQLite, truncated or corrupt; "
                 "it was left as it is (move it away, or use --fresh to start over)"
             ) from exc
-        return False
+        raise StoreUnavailable(
+            f"{self.path}: the results store cannot be used ({exc}): a read-only file or folder, or one that "
+            "another program holds; it was left as it is"
+        ) from exc
 
 
 def _check_whole(path: Path) -> None:
@@ -252,7 +260,8 @@ class ResultStore:
         created = not self.path.exists()
         if not created:
             _check_whole(self.path)
-        self._db = sqlite3.connect(self.path, timeout=self.config.busy_timeout, isolation_level=None)
+        with _Guard(self.path):
+            self._db = sqlite3.connect(self.path, timeout=self.config.busy_timeout, isolation_level=None)
         try:
             with _Guard(self.path):
                 self._open(created)
@@ -353,15 +362,17 @@ class ResultStore:
 
     def rows(self) -> list[LeaderboardRow]:
         """Every stored row, in the order they were stored."""
-        return [
-            LeaderboardRow.from_dict(json.loads(r)) for (r,) in self._db.execute("select row from cells order by rowid")
-        ]
+        with _Guard(self.path):
+            stored = self._db.execute("select row from cells order by rowid").fetchall()
+        return [LeaderboardRow.from_dict(json.loads(r)) for (r,) in stored]
 
     def keys(self) -> set[str]:
-        return {k for (k,) in self._db.execute("select key from cells")}
+        with _Guard(self.path):
+            return {k for (k,) in self._db.execute("select key from cells")}
 
     def __len__(self) -> int:
-        return int(self._db.execute("select count(*) from cells").fetchone()[0])
+        with _Guard(self.path):
+            return int(self._db.execute("select count(*) from cells").fetchone()[0])
 
     def extend(self, rows: Iterable[LeaderboardRow]) -> int:
         """Store the rows whose cells are not stored yet, in one transaction; how many were new.
@@ -463,7 +474,8 @@ def read_rows(path: str | os.PathLike) -> list[LeaderboardRow]:
         return LeaderboardStore(path).rows()
     if not path.exists():
         raise FileNotFoundError(path)
-    db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    with _Guard(path):
+        db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
     try:
         with _Guard(path):
             return [
