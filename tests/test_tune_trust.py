@@ -327,3 +327,91 @@ def test_a_byte_order_mark_is_accepted_in_the_problem_and_the_path_file(tmp_path
     f.write_text("\ufeff" + f.read_text(), encoding="utf-8")
     job = load_job(f)
     assert job.problem.task.duration > 0
+
+
+# --- honest verdicts -------------------------------------------------------------------------------------------
+
+
+def test_not_ready_comes_with_measured_remedies_in_the_console_and_the_report(tmp_path, capsys):
+    f = _job(tmp_path, verdict={"max_rms_error": 1e-5, "perturbed": 2, "mujoco": False}, budget=30)
+    assert main([str(f), "--out", str(tmp_path / "o"), "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    assert "NOT READY" in printed and "margins, nominal: RMS" in printed
+    assert "a slower path does not pass" in printed or "path.speed" in printed
+    for other in ("bsc_fopid", "stanley", "pid_lqr", "rpp"):
+        assert f"controller: {other}, tuned for 20 evaluations, is" in printed
+    report = (tmp_path / "o" / "report.md").read_text()
+    assert "## Remedies" in report and "controller: stanley, tuned for 20 evaluations" in report
+    assert "cost (nominal robot)" in report and "tuned cost: the nominal robot" in report
+
+
+def test_controller_auto_tunes_the_candidates_and_says_which_it_kept_and_why(tmp_path, capsys):
+    f = _job(tmp_path, controller="auto", budget=50)
+    assert main([str(f), "--out", str(tmp_path / "o"), "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    assert "controller: auto (bsc_fopid, lqr_fopid, stanley, pid_lqr, rpp)" in printed
+    chosen = printed.split("auto: chosen: ")[1].split(" ")[0]
+    assert _gains(tmp_path / "o")["controller"] == chosen
+    assert printed.count("margin") >= 5 and "## Choice" in (tmp_path / "o" / "report.md").read_text()
+    assert main([str(f), "--out", str(tmp_path / "o2"), "--resume", "--no-progress"]) == 2
+
+
+def test_the_verdict_checks_the_simulated_wheel_speeds_against_the_motors(tmp_path):
+    from tuners.experiments.tune_verdict import judge, wheel_speed
+
+    job = load_job(_job(tmp_path))
+    ref = job.problem.task.reference(np.linspace(0, job.problem.task.duration, 2001))
+    need = float(((np.abs(ref[:, 3]) + 0.2 * np.abs(ref[:, 4])) / 0.08).max())  # what the path itself asks
+    box = np.asarray(job.problem.bounds)
+    points = np.random.default_rng(0).uniform(box[:, 0], box[:, 1], (40, box.shape[0]))
+    runs = job.problem.evaluate(points, record=True)
+    peaks = wheel_speed(runs)
+    fast = np.flatnonzero(~runs.diverged & (peaks > 1.1 * need))
+    assert fast.size, "no gains of the sample drive a wheel past the path's own need"
+    x, peak = points[fast[0]], float(peaks[fast[0]])
+    loose_rms = {"max_rms_error": 0.5, "perturbed": 2, "mujoco": False}  # the wheel speed is the bar that binds
+    tight = load_job(_job(tmp_path, motors={"max_torque": 5.0, "max_speed": 0.5 * (need + peak)}, verdict=loose_rms))
+    verdict = judge(tight, x, mujoco=False)  # the path passes the file's check; the simulated wheels do not
+    assert not verdict.checks[0].ok and "wheel speed" in verdict.checks[0].line()
+    assert verdict.checks[0].margin < 0
+    loose = judge(load_job(_job(tmp_path, motors={"max_torque": 5.0, "max_speed": 1.01 * peak}, verdict=loose_rms)), x)
+    assert loose.checks[0].ok and loose.checks[0].worst_wheel_speed == pytest.approx(peak)
+    assert 0 < loose.checks[0].margin < 0.02
+
+
+def test_a_missing_mujoco_extra_is_named_not_dropped(tmp_path):
+    script = (
+        "import sys, builtins\n"
+        "real = builtins.__import__\n"
+        "def block(name, *a, **k):\n"
+        "    if name == 'mujoco' or name.startswith('mujoco.'):\n"
+        "        raise ImportError('mujoco blocked for this test')\n"
+        "    return real(name, *a, **k)\n"
+        "builtins.__import__ = block\n"
+        "import numpy as np\n"
+        "from wmr_gym import load_job\n"
+        "from tuners.experiments.tune_verdict import judge\n"
+        f"job = load_job({str(_job(tmp_path, verdict={'perturbed': 1, 'mujoco': True}))!r})\n"
+        "print('\\n'.join(judge(job, np.asarray(job.problem.controller.default)).lines()))\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    run = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "mujoco     SKIPPED (install the mujoco extra" in run.stdout
+
+
+def test_gains_on_a_bound_are_named_and_the_search_key_moves_the_box(tmp_path):
+    from tuners.experiments.tune_remedies import bound_warnings
+
+    job = load_job(_job(tmp_path, search={"kp": [0.2, 3.0], "q1": [1.0, 50.0]}))
+    names = list(job.problem.controller.param_names)
+    box = np.asarray(job.problem.bounds)
+    assert box[names.index("kp")].tolist() == [0.2, 3.0] and box[names.index("q1")].tolist() == [1.0, 50.0]
+    x = box.mean(axis=1)
+    x[names.index("kp")] = 2.99
+    lines = bound_warnings(job, x)
+    assert len(lines) == 1 and "kp = 2.99 sits on its upper bound 3" in lines[0] and "search:" in lines[0]
+    with pytest.raises(ValueError, match=r"search.kpp: not a parameter of lqr_fopid; did you mean 'kp'\?"):
+        load_job(_job(tmp_path, search={"kpp": [0.1, 1.0]}))
+    with pytest.raises(ValueError, match=r"search.kp: give \[low, high\] with low < high"):
+        load_job(_job(tmp_path, search={"kp": [2.0, 1.0]}))

@@ -51,6 +51,8 @@ __all__ = [
     "MAX_STEPS",
     "MIN_DT",
     "MIN_SPEED",
+    "AUTO",
+    "AUTO_CANDIDATES",
     "SCHEMA_VERSION",
     "ProblemFile",
     "TuningJob",
@@ -62,6 +64,10 @@ __all__ = [
 
 #: The version of the problem file's schema; a file may state it as ``version: 1``.
 SCHEMA_VERSION = 1
+#: ``controller: auto``: tune the candidate controllers within the budget and keep the one that passes best.
+AUTO = "auto"
+#: The controllers ``controller: auto`` tries, in this order (a tie keeps the first).
+AUTO_CANDIDATES = ("bsc_fopid", "lqr_fopid", "stanley", "pid_lqr", "rpp")
 #: The largest ``budget`` (evaluations): about a day of robust tuning on 2 cores.
 MAX_BUDGET = 1_000_000
 #: The longest reference a problem may have, s (its duration, the hold included).
@@ -180,6 +186,9 @@ class ProblemFile(_Strict):
     robust: RobustSection = RobustSection()
     cost: CostSection = CostSection()
     node: str = Field("wmr_tracker", description="the ROS 2 node's name")
+    search: dict[str, list[float]] | None = Field(
+        None, description="the search box per parameter, {name: [low, high]} (default: the controller's box)"
+    )
 
     @field_validator("node")
     @classmethod
@@ -199,7 +208,7 @@ class ProblemFile(_Strict):
     @field_validator("controller")
     @classmethod
     def _controller(cls, v: str) -> str:
-        return _known(v, available_controllers(), "controller")
+        return v if v == AUTO else _known(v, (*available_controllers(), AUTO), "controller")
 
 
 def _known(value: str, names, what: str) -> str:
@@ -235,7 +244,8 @@ class TuningJob:
     ``max_torque`` is the motors' limit (None: unlimited); ``robust_scenarios`` and ``risk`` the robust tuning
     (:class:`RobustSection`: 0 scenarios tune on the nominal robot); ``noisy`` the noisy twin
     (``noise.redraw``: new noise at every evaluation); ``path_sha256`` the hash of the path file (None
-    without one); ``source`` the problem file; ``settings`` the validated file as a dict (for the gains file).
+    without one); ``source`` the problem file; ``settings`` the validated file as a dict (for the gains file);
+    ``auto`` whether the file asked for ``controller: auto`` (then ``problem`` holds the first candidate).
     """
 
     problem: TuningProblem
@@ -253,6 +263,7 @@ class TuningJob:
     path_file: Path | None
     path_sha256: str | None
     settings: dict
+    auto: bool = False
 
 
 def _first_error(exc: ValidationError, where: str) -> str:
@@ -350,13 +361,62 @@ def _plant_of(f: ProblemFile) -> PlantOptions:
     )
 
 
+def _bounds_of(f: ProblemFile, controller: str, where: str) -> np.ndarray | None:
+    """The search box: the controller's, with the rows that ``search`` names replaced."""
+    if not f.search:
+        return None
+    if f.controller == AUTO:
+        raise ValueError(f"{where}: search: names one controller's parameters; give a controller, not auto")
+    spec = controller_spec(controller)
+    box = np.array(spec.bounds, dtype=float)
+    for name, pair in f.search.items():
+        if name not in spec.param_names:
+            close = difflib.get_close_matches(name, spec.param_names, n=1, cutoff=0.5)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ValueError(
+                f"{where}: search.{name}: not a parameter of {controller}{hint} ({', '.join(spec.param_names)})"
+            )
+        if len(pair) != 2 or not all(np.isfinite(pair)) or not pair[0] < pair[1]:
+            raise ValueError(f"{where}: search.{name}: give [low, high] with low < high, got {pair}")
+        box[spec.param_names.index(name)] = pair
+    try:
+        return spec.check_bounds(box)
+    except ValueError as exc:
+        raise ValueError(f"{where}: search: {exc}") from None
+
+
+def _problem_of(f: ProblemFile, task: Task, where: str) -> TuningProblem:
+    """The problem of a validated file and its task: the period's count, the motors, the start, the box."""
+    steps = task.duration / f.dt
+    if steps > MAX_STEPS:
+        raise ValueError(
+            f"{where}: dt: {task.duration:.4g} s of path at dt = {f.dt:g} s is {steps:,.0f} control periods, more "
+            f"than {MAX_STEPS:,}; raise dt or shorten the path"
+        )
+    robot = _robot_of(f.robot)
+    _check_motors(task, robot, f, where)
+    offset = None
+    if f.path.start is not None:
+        offset = tuple(float(a - b) for a, b in zip(f.path.start, task.start_pose, strict=True))
+    controller = AUTO_CANDIDATES[0] if f.controller == AUTO else f.controller
+    return make_problem(
+        task,
+        controller=controller,
+        robot=robot,
+        plant=_plant_of(f),
+        sim=SimConfig(dt=f.dt, effort_weight=f.cost.effort_weight),
+        initial_offset=offset,
+        bounds=_bounds_of(f, controller, where),
+    )
+
+
 def _check_combinations(f: ProblemFile, data: dict, where: str) -> None:
     """Refuse keys that are valid alone and contradict each other."""
     if f.noise.redraw and "robust" in data and f.robust.scenarios:
         raise ValueError(f"{where}: noise.redraw: the noisy twin tunes one robot; set robust.scenarios: 0")
     if f.motors.handling == "constrain" and "robust" in data and f.robust.scenarios:
         raise ValueError(f"{where}: robust.scenarios: robust tuning needs motors.handling: saturate")
-    if not controller_spec(f.controller).tunable:
+    if f.controller != AUTO and not controller_spec(f.controller).tunable:
         raise ValueError(f"{where}: controller: {f.controller!r} has fixed parameters; pick a tunable one")
 
 
@@ -377,29 +437,9 @@ def parse_job(
     except ValidationError as exc:
         raise ValueError(_first_error(exc, where)) from None
     task, path_file = _task_of(f.path, Path(base), where, allow_outside_paths)
-    steps = task.duration / f.dt
-    if steps > MAX_STEPS:
-        raise ValueError(
-            f"{where}: dt: {task.duration:.4g} s of path at dt = {f.dt:g} s is {steps:,.0f} control periods, more "
-            f"than {MAX_STEPS:,}; raise dt or shorten the path"
-        )
-    robot = _robot_of(f.robot)
-    _check_motors(task, robot, f, where)
-    plant = _plant_of(f)
-    saturate = f.motors.handling == "saturate"
-    offset = None
-    if f.path.start is not None:
-        offset = tuple(float(a - b) for a, b in zip(f.path.start, task.start_pose, strict=True))
-    problem = make_problem(
-        task,
-        controller=f.controller,
-        robot=robot,
-        plant=plant,
-        sim=SimConfig(dt=f.dt, effort_weight=f.cost.effort_weight),
-        initial_offset=offset,
-    )
+    problem = _problem_of(f, task, where)
     constraints = None
-    if f.motors.max_torque is not None and not saturate:
+    if f.motors.max_torque is not None and f.motors.handling != "saturate":
         constraints = {"peak_torque": f.motors.max_torque}
     _check_combinations(f, data, where)
     digest = hashlib.sha256(path_file.read_bytes()).hexdigest() if path_file is not None else None
@@ -419,6 +459,7 @@ def parse_job(
         path_file=path_file,
         path_sha256=digest,
         settings=f.model_dump(),
+        auto=f.controller == AUTO,
     )
 
 

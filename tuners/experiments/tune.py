@@ -22,16 +22,15 @@ import numpy as np
 
 from tuners.contract.registry import make_tuner, resolve_tuner
 from tuners.contract.serial import jsonable
+from tuners.experiments.tune_remedies import Candidate, bound_warnings, choose, job_objective, remedies, retarget
 from tuners.experiments.tune_verdict import Verdict, judge
 from tuners.harness.cli import HelpFormatter, out_problem
 from tuners.harness.outdir import FolderBusy, FolderNotEmpty, OutputFolder
 from tuners.harness.provenance import provenance
-from wmr_gym import Objective, PlantOptions, SimResult, controller_spec, load_job
+from wmr_gym import Objective, SimResult, controller_spec, load_job
 from wmr_gym.atomic import atomic_write
 from wmr_gym.jit import announce_compile
-from wmr_gym.objective import NoisyObjective, RobustObjective
-from wmr_gym.problem_file import MAX_BUDGET, TuningJob
-from wmr_gym.tasks.scenarios import ScenarioDistribution
+from wmr_gym.problem_file import AUTO_CANDIDATES, MAX_BUDGET, TuningJob
 
 __all__ = ["Interrupted", "TuneOutcome", "tune", "diagnose", "load_checkpoint", "save_checkpoint", "parse_args", "main"]
 
@@ -51,27 +50,9 @@ class TuneOutcome:
     verdict: Verdict
     diagnosis: tuple[str, ...]
     revision: str | None
-
-
-def _objective(job: TuningJob):
-    """The job's objective: the nominal robot's cost (with the motors' constraint), or the robust cost over
-    ``job.robust_scenarios`` robots within the verdict's ranges."""
-    if job.noisy:
-        return NoisyObjective(job.problem, seed=job.seed, constraints=job.constraints)
-    if not job.robust_scenarios:
-        return Objective(job.problem, seed=job.seed, constraints=job.constraints)
-    p, v = job.problem.plant, job.verdict
-    scenarios = ScenarioDistribution(
-        mass_factor=(1 - v.mass, 1 + v.mass),
-        inertia_factor=(1 - v.inertia, 1 + v.inertia),
-        friction_factor=(1 - v.friction, 1 + v.friction),
-        torque_limit=None if p.torque_limit is None else (p.torque_limit, p.torque_limit),
-        pose_noise_sd=(p.pose_noise_sd, p.pose_noise_sd),
-        velocity_noise_sd=(p.velocity_noise_sd, p.velocity_noise_sd),
-        disturbance_torque=(p.disturbance_torque, p.disturbance_torque),
-    )
-    base = replace(job.problem, plant=PlantOptions(model=p.model, model_params=p.model_params))
-    return RobustObjective(base, scenarios, job.robust_scenarios, risk=job.risk, seed=job.seed)
+    warnings: tuple[str, ...] = ()
+    remedies: tuple[str, ...] = ()
+    choice: tuple[str, ...] = ()
 
 
 def _lqr_gain(job: TuningJob, params: np.ndarray) -> np.ndarray | None:
@@ -250,18 +231,21 @@ def tune(
     checkpoint: str | Path | None = None,
     resume: bool = False,
     checkpoint_every: float = CHECKPOINT_SECONDS,
+    remedy: bool = True,
+    remedy_others: bool = True,
 ) -> TuneOutcome:
     """Run the job's tuner within its budget, then judge the best gains (module docstring).
 
     ``checkpoint``: a file the run's state is saved to every ``checkpoint_every`` seconds (0: after every batch)
     and on Ctrl-C (then :class:`Interrupted` is raised); ``resume``: go on from that file, counting its evaluations
-    once.
+    once. ``remedy``: measure remedies when the verdict is NOT READY (``remedy_others``: the other controllers
+    too, tuned briefly).
     """
     stream = stream or sys.stderr
     checkpoint = None if checkpoint is None else Path(checkpoint)
     state = load_checkpoint(checkpoint, job) if resume and checkpoint is not None else None
     _warm_up(job, stream)
-    objective = _objective(job)
+    objective = job_objective(job)
     tuner = make_tuner(job.tuner, seed=job.seed, **(tuner_options or {}))
     bar, tick = _progress_bar(job.budget, progress)
     t0 = time.perf_counter()
@@ -276,6 +260,7 @@ def tune(
     best_run = job.problem.evaluate(best[None, :], seeds=seeds, record=True)
     default = np.asarray(job.problem.controller.default, dtype=float)
     default_run = job.problem.evaluate(default[None, :], seeds=seeds, record=True)
+    verdict = judge(job, best)
     return TuneOutcome(
         job=job,
         best_params=best,
@@ -285,10 +270,29 @@ def tune(
         history=np.asarray(result.history, dtype=float),
         evaluations=int(result.evaluations),
         wall_time=wall,
-        verdict=judge(job, best),
+        verdict=verdict,
         diagnosis=diagnose(job, best, best_run),
         revision=provenance()["git_revision"] or provenance()["packages"]["wmrtrack"],
+        warnings=tuple(bound_warnings(job, best)),
+        remedies=remedies(job, best, verdict, others=remedy_others) if remedy else (),
     )
+
+
+def tune_auto(job: TuningJob, *, progress: bool = True, stream=None) -> TuneOutcome:
+    """``controller: auto``: tune each of :data:`~wmr_gym.problem_file.AUTO_CANDIDATES` with an equal share of the
+    budget, keep the one that passes with the best margin (:func:`~tuners.experiments.tune_remedies.choose`), and
+    say why. No checkpoint is kept (a Ctrl-C ends it with nothing written)."""
+    share = max(1, job.budget // len(AUTO_CANDIDATES))
+    outcomes, candidates = {}, []
+    for name in AUTO_CANDIDATES:
+        outcome = tune(replace(retarget(job, name), budget=share), progress=progress, stream=stream, remedy=False)
+        outcomes[name] = outcome
+        candidates.append(Candidate(name, outcome.best_params, float(outcome.best_run.cost[0]), outcome.verdict))
+    chosen, lines = choose(candidates)
+    best = outcomes[chosen.controller]
+    lines.insert(0, f"controller: auto tuned {len(AUTO_CANDIDATES)} controllers, {share} evaluations each")
+    extra = remedies(best.job, best.best_params, best.verdict, others=False)
+    return replace(best, choice=tuple(lines), remedies=extra)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -348,8 +352,9 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, TuningJob]:
 def _announce(job: TuningJob) -> None:
     spec = job.problem.controller
     robots = f", {job.robust_scenarios} robots per evaluation" if job.robust_scenarios else ""
+    what = f"controller: auto ({', '.join(AUTO_CANDIDATES)})" if job.auto else f"{spec.name} ({spec.dim} parameters)"
     print(
-        f"tuning {spec.name} ({spec.dim} parameters) on the {job.problem.plant.model} plant, a path of "
+        f"tuning {what} on the {job.problem.plant.model} plant, a path of "
         f"{job.problem.task.duration:.1f} s, with {job.tuner} for {job.budget} evaluations{robots}",
         flush=True,
     )
@@ -364,10 +369,16 @@ def _summarise(outcome: TuneOutcome) -> None:
         f"{s.peak_torque[0]:.3g} N m on the nominal robot"
     )
     print("gains: " + ", ".join(f"{n}={v:.6g}" for n, v in zip(spec.param_names, outcome.best_params, strict=True)))
+    for line in outcome.choice:
+        print(f"auto: {line}")
+    for line in outcome.warnings:
+        print(f"warning: {line}")
     for line in outcome.diagnosis:
         print(f"feasibility: {line}")
     for line in outcome.verdict.lines():
         print(line)
+    for line in outcome.remedies:
+        print(f"  {line}")
 
 
 def run(args: argparse.Namespace, job: TuningJob) -> int:
@@ -382,20 +393,27 @@ def run(args: argparse.Namespace, job: TuningJob) -> int:
     try:
         _announce(job)
         checkpoint = folder.partial / "checkpoint.json"
+        if job.auto and args.resume:
+            print("error: --resume: controller: auto keeps no checkpoint; run it again", file=sys.stderr)
+            return 2
         try:
-            outcome = tune(
-                job,
-                progress=not args.no_progress,
-                checkpoint=checkpoint,
-                resume=args.resume,
-                checkpoint_every=args.checkpoint_every,
-            )
+            if job.auto:
+                outcome = tune_auto(job, progress=not args.no_progress)
+            else:
+                outcome = tune(
+                    job,
+                    progress=not args.no_progress,
+                    checkpoint=checkpoint,
+                    resume=args.resume,
+                    checkpoint_every=args.checkpoint_every,
+                )
         except Interrupted as stop:
-            print(
-                f"interrupted after {stop.evaluations} evaluations; checkpoint {stop.checkpoint}; go on with "
-                f"--resume (the same file and flags)",
-                file=sys.stderr,
+            kept = (
+                f"checkpoint {stop.checkpoint}; go on with --resume (the same file and flags)"
+                if stop.checkpoint is not None
+                else "nothing was written"
             )
+            print(f"interrupted after {stop.evaluations} evaluations; {kept}", file=sys.stderr)
             return 130
         except ValueError as exc:
             print(f"error: {exc}", file=sys.stderr)

@@ -12,8 +12,11 @@ scored three ways, each a :class:`Check`:
 
 A run passes when it does not diverge, stays within the motors' torque (its commanded peak, when the
 plant does not saturate), holds a motor at its limit for at most ``verdict.max_saturation`` of the time
-(a loop that chatters between the limits tracks in simulation and wears out a gearbox), and tracks within
-``verdict.max_rms_error`` of RMS position error.
+(a loop that chatters between the limits tracks in simulation and wears out a gearbox), keeps its simulated
+wheel speeds within ``motors.max_speed`` (when the file gives it), and tracks within
+``verdict.max_rms_error`` of RMS position error. A check that cannot run (MuJoCo without its extra) is
+named on a ``SKIPPED`` line, never dropped in silence. :meth:`Verdict.margin` is the smallest margin left
+on any bar (1: none used, 0: at a bar, < 0: past one), by which ``controller: auto`` ranks candidates.
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ import numpy as np
 from wmr_gym import PlantOptions, SimResult, TuningProblem
 from wmr_gym.problem_file import TuningJob
 
-__all__ = ["Check", "Verdict", "judge", "perturbed_plants", "saturation"]
+__all__ = ["Check", "Verdict", "judge", "max_speed", "perturbed_plants", "saturation", "wheel_speed"]
 
 
 @dataclass(frozen=True)
@@ -39,6 +42,8 @@ class Check:
     worst_rms: float
     worst_peak_torque: float
     worst_saturation: float = 0.0
+    worst_wheel_speed: float = 0.0
+    margin: float = 1.0
     note: str = ""
 
     @property
@@ -54,6 +59,8 @@ class Check:
         extra = f", {self.diverged} diverged" if self.diverged and self.runs > 1 else ""
         if self.worst_saturation > 0:
             extra += f", {worst}at the torque limit {self.worst_saturation:.0%} of the time"
+        if self.worst_wheel_speed > 0:
+            extra += f", {worst}wheel speed {self.worst_wheel_speed:.3g} rad/s"
         return head + tail + extra + (f" ({self.note})" if self.note else "")
 
 
@@ -62,16 +69,22 @@ class Verdict:
     """The checks and the conclusion."""
 
     checks: tuple[Check, ...]
+    skipped: tuple[str, ...] = ()
 
     @property
     def ok(self) -> bool:
         return all(c.ok for c in self.checks)
 
+    @property
+    def margin(self) -> float:
+        """The smallest margin of any check (module docstring)."""
+        return min(c.margin for c in self.checks)
+
     def lines(self) -> list[str]:
-        out = [c.line() for c in self.checks]
+        out = [c.line() for c in self.checks] + list(self.skipped)
         failed = [c.name for c in self.checks if not c.ok]
         if failed:
-            out.append(f"verdict    NOT READY: {', '.join(failed)} failed; see report.md for the remedies")
+            out.append(f"verdict    NOT READY: {', '.join(failed)} failed; the measured remedies follow, and are in report.md")
         else:
             out.append("verdict    READY for a first trial on the robot (start slow, with a hand on the stop)")
         return out
@@ -86,12 +99,39 @@ def saturation(result: SimResult, torque_limit: float | None) -> np.ndarray:
     return at_limit.mean(axis=1)
 
 
+def wheel_speed(result: SimResult) -> np.ndarray:
+    """Per run, the largest |wheel speed| of the traces, rad/s (needs traces)."""
+    return np.abs(result.traces.wheel_speeds).max(axis=(1, 2))
+
+
+def _margins(job: TuningJob, result: SimResult, rms, sat, wheels) -> np.ndarray:
+    """Per run, the smallest fraction left of a bar: RMS error, saturation, torque (constrained), wheel speed."""
+    v, limit, speed = job.verdict, job.max_torque, max_speed(job)
+    left = [1.0 - rms / v.max_rms_error]
+    if v.max_saturation > 0 and limit is not None:
+        left.append(1.0 - sat / v.max_saturation)
+    if limit is not None and job.constraints is not None:
+        left.append(1.0 - result.peak_torque / limit)
+    if speed is not None:
+        left.append(1.0 - wheels / speed)
+    m = np.min(np.stack(left), axis=0)
+    return np.where(result.diverged | ~np.isfinite(m), -np.inf, m)
+
+
+def max_speed(job: TuningJob) -> float | None:
+    """The motors' wheel-speed limit, rad/s (None: not given)."""
+    return job.settings.get("motors", {}).get("max_speed")
+
+
 def _check(name: str, result: SimResult, job: TuningJob, note: str = "") -> Check:
-    v, limit = job.verdict, job.max_torque
+    v, limit, speed = job.verdict, job.max_torque, max_speed(job)
     rms, sat = result.rms_position_error, saturation(result, limit)
+    wheels = wheel_speed(result)
     ok = ~result.diverged & (rms <= v.max_rms_error) & (sat <= v.max_saturation)
     if limit is not None:
         ok &= result.peak_torque <= limit * (1 + 1e-9)
+    if speed is not None:
+        ok &= wheels <= speed
     return Check(
         name=name,
         runs=len(result),
@@ -100,6 +140,8 @@ def _check(name: str, result: SimResult, job: TuningJob, note: str = "") -> Chec
         worst_rms=float(rms.max()),
         worst_peak_torque=float(result.peak_torque.max()),
         worst_saturation=float(sat.max()),
+        worst_wheel_speed=float(wheels.max()) if speed is not None else 0.0,
+        margin=float(_margins(job, result, rms, sat, wheels).min()),
         note=note,
     )
 
@@ -124,8 +166,11 @@ def judge(job: TuningJob, params: np.ndarray, *, mujoco: bool | None = None) -> 
     problem = job.problem
     x = np.asarray(params, dtype=float)[None, :]
     checks = [_check("nominal", problem.evaluate(x, seeds=_seeds(problem, 1, job.seed), record=True), job)]
+    skipped = []
     if mujoco is None:
         mujoco = job.verdict.mujoco and problem.plant.model != "mujoco" and _have_mujoco()
+        if job.verdict.mujoco and problem.plant.model != "mujoco" and not mujoco:
+            skipped.append("mujoco     SKIPPED (install the mujoco extra: pip install -e '.[mujoco]')")
     if mujoco:
         plant = replace(problem.plant, model="mujoco", model_params={"wheel_inertia": _wheel_inertia(problem)})
         result = problem.run(problem.build(x), plant=plant, seeds=_seeds(problem, 1, job.seed), record=True)
@@ -139,7 +184,7 @@ def judge(job: TuningJob, params: np.ndarray, *, mujoco: bool | None = None) -> 
         v = job.verdict
         note = f"mass +-{v.mass:.0%}, inertia +-{v.inertia:.0%}, friction +-{v.friction:.0%}"
         checks.append(_check("perturbed", result, job, note))
-    return Verdict(tuple(checks))
+    return Verdict(tuple(checks), tuple(skipped))
 
 
 def _wheel_inertia(problem: TuningProblem) -> float:

@@ -105,9 +105,28 @@ def _figures(outcome, out: Path) -> list[Path]:
     files.append(save(fig, ax, out / "torques.png", xlabel="t (s)", ylabel="N m", title="Wheel torques vs limit"))
     hist = outcome.history
     fig, ax = new_axes()
-    ax.semilogy(hist[:, 0], hist[:, 1])
-    files.append(save(fig, ax, out / "convergence.png", xlabel="episodes", ylabel="best cost", title="Convergence"))
+    ax.semilogy(hist[:, 0], hist[:, 1], label=objective_label(outcome.job))
+    files.append(
+        save(fig, ax, out / "convergence.png", xlabel="evaluations", ylabel="best tuned cost", title="Convergence")
+    )
     return files
+
+
+def objective_label(job) -> str:
+    """What the tuner minimised (the convergence's cost), against the nominal robot's cost the tables report."""
+    if job.noisy:
+        return "tuned cost: the noisy twin (new noise each evaluation)"
+    if job.robust_scenarios:
+        return f"tuned cost: the {job.risk} over {job.robust_scenarios} perturbed robots"
+    return "tuned cost: the nominal robot"
+
+
+def _sections(outcome) -> list[str]:
+    lines = []
+    for title, items in (("Choice", outcome.choice), ("Warnings", outcome.warnings), ("Remedies", outcome.remedies)):
+        if items:
+            lines += [f"## {title}", "", *[f"- {x}" for x in items], ""]
+    return lines
 
 
 def _report_markdown(outcome) -> str:
@@ -120,7 +139,9 @@ def _report_markdown(outcome) -> str:
         f"{f', {job.robust_scenarios} robots each' if job.robust_scenarios else ''}), seed {job.seed}, "
         f"{outcome.wall_time:.1f} s. Plant `{doc['plant']['model']}`, motors {doc['limits'] or 'unlimited'}.",
         "",
-        "| gains | cost | RMS position error (cm) | peak torque (N m) | diverged |",
+        f"The cost columns are the nominal robot's; the convergence figure shows the {objective_label(job)}.",
+        "",
+        "| gains | cost (nominal robot) | RMS position error (cm) | peak torque (N m) | diverged |",
         "|---|---:|---:|---:|---|",
     ]
     for label, run in (("tuned", outcome.best_run), ("default", outcome.default_run)):
@@ -132,6 +153,7 @@ def _report_markdown(outcome) -> str:
             f"{'yes' if s['diverged'] else 'no'} |"
         )
     lines += ["", "## Verdict", "", "```", *outcome.verdict.lines(), "```", ""]
+    lines += _sections(outcome)
     if outcome.diagnosis:
         lines += ["## Feasibility", "", *[f"- {d}" for d in outcome.diagnosis], ""]
     lines += ["## Parameters", "", "| name | value |", "|---|---:|"]
