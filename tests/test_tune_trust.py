@@ -415,3 +415,48 @@ def test_gains_on_a_bound_are_named_and_the_search_key_moves_the_box(tmp_path):
         load_job(_job(tmp_path, search={"kpp": [0.1, 1.0]}))
     with pytest.raises(ValueError, match=r"search.kp: give \[low, high\] with low < high"):
         load_job(_job(tmp_path, search={"kp": [2.0, 1.0]}))
+
+
+# --- paths as robot people write them ---------------------------------------------------------------------------
+
+LAWN = [[0, 0], [0.8, 0], [0.8, 0.2], [0, 0.2], [0, 0.4], [0.8, 0.4], [0.8, 0.6], [0, 0.6]]
+
+
+def test_corner_waypoints_get_round_corners_that_stay_in_the_field(tmp_path):
+    spline = load_job(_job(tmp_path, path={"waypoints": LAWN, "speed": 0.3}))
+    assert spline.stray_m > 0.3 and any("strays up to" in w and "corner_radius" in w for w in spline.warnings)
+    rounded = load_job(_job(tmp_path, path={"waypoints": LAWN, "speed": 0.15, "corner_radius": "auto"}))
+    task = rounded.problem.task
+    xy = task.reference(np.linspace(0, task.duration, 20001))[:, :2]
+    assert xy.min(axis=0).tolist() >= [-1e-3, -1e-3] and xy.max(axis=0).tolist() <= [0.801, 0.601]
+    assert rounded.stray_m < 0.05 and not any("strays" in w for w in rounded.warnings)
+    with pytest.raises(ValueError, match="corner_radius: rounds the corners of x,y points"):
+        load_job(_job(tmp_path, path={"waypoints": [[0, 0, 0], [1, 0, 5], [1, 1, 9]], "corner_radius": 0.1}))
+
+
+@pytest.mark.parametrize(
+    ("label", "path", "robot", "message"),
+    [
+        ("millimetres", {"waypoints": [[0, 0], [3000, 0], [3000, 2000]], "speed": 0.4}, {}, "are its units metres"),
+        ("never cruises", {"waypoints": [[0, 0], [0.5, 0], [1, 0.3]], "speed": 10.0}, {}, "too short to reach 10 m/s"),
+        ("t column", {"waypoints": [[0, 0, 2], [1, 0, 6], [1, 1, 10]], "speed": 0.4}, {}, "speed: not used"),
+        ("t offset", {"waypoints": [[0, 0, 2], [1, 0, 6], [1, 1, 10]]}, {}, "t column starts at 2 s"),
+        ("a tonne", {"waypoints": [[0, 0], [1, 0], [1, 1]], "speed": 0.3}, {"mass": 1200.0}, "over a tonne"),
+    ],
+)
+def test_likely_mistakes_in_a_valid_file_get_a_warning_before_tuning(tmp_path, capsys, label, path, robot, message):
+    changes = {"path": path, "robot": robot, "motors": {"max_torque": 5000.0}} if robot else {"path": path}
+    f = _job(tmp_path, **changes)
+    job = load_job(f)
+    assert any(message in w for w in job.warnings), job.warnings
+
+
+@pytest.mark.slow
+def test_a_long_tune_says_how_long_it_will_take(tmp_path):
+    p = _tune(str(_job(tmp_path, budget=200_000)), "--out", str(tmp_path / "o"), cwd=tmp_path)
+    line, t0 = "", time.monotonic()
+    while "min left" not in line and time.monotonic() - t0 < 120:
+        line = p.stderr.readline()
+    p.send_signal(signal.SIGINT)
+    _finish(p)
+    assert "min left" in line and "evaluations in" in line

@@ -42,7 +42,7 @@ from wmr_gym.controllers.registry import available_controllers, controller_spec
 from wmr_gym.input_files import load_yaml, read_text, resolve_inside
 from wmr_gym.plants.registry import available_plants, plant_spec
 from wmr_gym.problem import TuningProblem, make_problem
-from wmr_gym.tasks.paths import DEFAULT_ACCEL, PathTask, read_path_csv
+from wmr_gym.tasks.paths import DEFAULT_ACCEL, PathTask, read_path_csv, round_corners, stray
 from wmr_gym.tasks.trajectories import Task, available_tasks, make_task
 
 __all__ = [
@@ -60,6 +60,7 @@ __all__ = [
     "load_job",
     "load_problem",
     "parse_job",
+    "path_warnings",
 ]
 
 #: The version of the problem file's schema; a file may state it as ``version: 1``.
@@ -119,6 +120,10 @@ class PathSection(_Strict):
     smoothing: float = Field(0.0, ge=0, allow_inf_nan=False, description="m: 0 passes through every point")
     hold: float = Field(0.0, ge=0, allow_inf_nan=False, description="s at rest at the end, scored (the horizon)")
     start: list[_Finite] | None = Field(None, description="[x, y, theta] of the robot at t = 0; default the path's")
+    corner_radius: float | Literal["auto"] | None = Field(
+        None, description="m: round each corner with an arc of this radius (auto: speed^2 / accel); none: a spline"
+    )
+    tolerance: float = Field(0.05, gt=0, allow_inf_nan=False, description="m the reference may stray from the points")
 
     @model_validator(mode="after")
     def _one_source(self):
@@ -245,7 +250,9 @@ class TuningJob:
     (:class:`RobustSection`: 0 scenarios tune on the nominal robot); ``noisy`` the noisy twin
     (``noise.redraw``: new noise at every evaluation); ``path_sha256`` the hash of the path file (None
     without one); ``source`` the problem file; ``settings`` the validated file as a dict (for the gains file);
-    ``auto`` whether the file asked for ``controller: auto`` (then ``problem`` holds the first candidate).
+    ``auto`` whether the file asked for ``controller: auto`` (then ``problem`` holds the first candidate);
+    ``warnings`` what the file's values suggest is wrong though valid (:func:`path_warnings`); ``stray_m`` the
+    largest distance between the reference and the given points (None for a built-in task).
     """
 
     problem: TuningProblem
@@ -264,6 +271,8 @@ class TuningJob:
     path_sha256: str | None
     settings: dict
     auto: bool = False
+    warnings: tuple[str, ...] = ()
+    stray_m: float | None = None
 
 
 def _first_error(exc: ValidationError, where: str) -> str:
@@ -290,11 +299,12 @@ def _first_error(exc: ValidationError, where: str) -> str:
     return f"{where}: {loc}: {message}" if loc else f"{where}: {message}"
 
 
-def _task_of(path: PathSection, base: Path, where: str, allow_outside: bool) -> tuple[Task, Path | None]:
+def _task_of(path: PathSection, base: Path, where: str, allow_outside: bool):
+    """(task, the path file or None, the given points or None) of the path section."""
     if path.task is not None:
         if path.task not in available_tasks():
             raise ValueError(f"{where}: path.task: {_known_message(path.task, available_tasks(), 'task')}")
-        return make_task(path.task), None
+        return make_task(path.task), None, None
     if path.csv is not None:
         file = resolve_inside(path.csv, base, key="path.csv", where=where, allow_outside=allow_outside)
         points = read_path_csv(file, quote=file.is_relative_to(Path(base).resolve()))
@@ -303,13 +313,59 @@ def _task_of(path: PathSection, base: Path, where: str, allow_outside: bool) -> 
         points, source, label = np.asarray(path.waypoints, dtype=float), None, f"{where}: path.waypoints"
     if points.ndim == 2 and points.shape[1] == 2 and path.speed is None:
         raise ValueError(f"{where}: path.speed is needed when the path has no t column")
+    given = points
+    if path.corner_radius is not None:
+        if points.ndim != 2 or points.shape[1] != 2:
+            raise ValueError(f"{where}: path.corner_radius: rounds the corners of x,y points, not of timed ones")
+        radius = path.speed**2 / path.accel if path.corner_radius == "auto" else float(path.corner_radius)
+        if not radius > 0:
+            raise ValueError(f"{where}: path.corner_radius: must be > 0, got {path.corner_radius!r}")
+        points = round_corners(_check_given(points, label), radius)
     task = PathTask(points, speed=path.speed, accel=path.accel, smoothing=path.smoothing, hold=path.hold, where=label)
     if task.duration > MAX_DURATION:
         raise ValueError(
             f"{where}: path: the reference lasts {task.duration:.4g} s, more than the {MAX_DURATION:g} s a problem may "
             "have; are the units metres and m/s?"
         )
-    return task, source
+    return task, source, given
+
+
+def _check_given(points: np.ndarray, where: str) -> np.ndarray:
+    """The given points as a PathTask would take them (finite, consecutive duplicates dropped)."""
+    return PathTask(points, speed=1.0, where=where).points
+
+
+def path_warnings(
+    f: ProblemFile, task: Task, given: np.ndarray | None, where: str
+) -> tuple[tuple[str, ...], float | None]:
+    """What a valid file's values suggest is wrong, one line each, and the reference's largest distance from the
+    given points (m; None for a built-in task)."""
+    out = []
+    stray_m = None if given is None or not isinstance(task, PathTask) else stray(task, given)
+    if stray_m is not None and stray_m > f.path.tolerance and f.path.corner_radius is None:
+        out.append(
+            f"{where}: path: the smoothed reference strays up to {100 * stray_m:.1f} cm from the given points (more "
+            f"than path.tolerance, {100 * f.path.tolerance:g} cm): the spline swings at the corners; give "
+            "path.corner_radius (m, or auto) to round the corners instead"
+        )
+    if isinstance(task, PathTask):
+        if task.length > 1000.0 or task.duration > 3600.0:
+            out.append(
+                f"{where}: path: {task.length:,.0f} m long and {task.duration / 3600:.2f} h to drive: are its units "
+                "metres and m/s?"
+            )
+        if task.speed is not None and task.peak_speed < task.speed * (1 - 1e-9):
+            out.append(
+                f"{where}: path.speed: the path is too short to reach {task.speed:g} m/s at path.accel "
+                f"{task.accel:g} m/s^2; it peaks at {task.peak_speed:.3g} m/s"
+            )
+        if task.speed is None and f.path.speed is not None:
+            out.append(f"{where}: path.speed: not used, the path's t column sets its timing")
+        if given is not None and given.shape[1] == 3 and given[0, 2] != 0:
+            out.append(f"{where}: path: the t column starts at {given[0, 2]:g} s; the reference starts there at t = 0")
+    if f.robot.mass > 1000.0:
+        out.append(f"{where}: robot.mass: {f.robot.mass:g} kg, over a tonne: is the unit kg?")
+    return tuple(out), stray_m
 
 
 def _known_message(value, names, what) -> str:
@@ -436,8 +492,9 @@ def parse_job(
         f = ProblemFile.model_validate(data)
     except ValidationError as exc:
         raise ValueError(_first_error(exc, where)) from None
-    task, path_file = _task_of(f.path, Path(base), where, allow_outside_paths)
+    task, path_file, given = _task_of(f.path, Path(base), where, allow_outside_paths)
     problem = _problem_of(f, task, where)
+    warnings, stray_m = path_warnings(f, task, given, where)
     constraints = None
     if f.motors.max_torque is not None and f.motors.handling != "saturate":
         constraints = {"peak_torque": f.motors.max_torque}
@@ -460,6 +517,8 @@ def parse_job(
         path_sha256=digest,
         settings=f.model_dump(),
         auto=f.controller == AUTO,
+        warnings=warnings,
+        stray_m=stray_m,
     )
 
 

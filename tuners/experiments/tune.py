@@ -189,6 +189,24 @@ def load_checkpoint(path: Path, job: TuningJob) -> dict:
     return doc
 
 
+class _Eta:
+    """Prints once, after the first few seconds of evaluations, how long the whole budget will take."""
+
+    AFTER_SECONDS = 3.0
+
+    def __init__(self, start: int, budget: int) -> None:
+        self.start, self.budget, self.t0, self.said = start, budget, time.monotonic(), False
+
+    def update(self, told: int) -> None:
+        elapsed = time.monotonic() - self.t0
+        if self.said or elapsed < self.AFTER_SECONDS or told <= self.start:
+            return
+        self.said = True
+        rate = (told - self.start) / elapsed
+        left = (self.budget - told) / rate
+        print(f"{told - self.start} evaluations in {elapsed:.0f} s: about {left / 60:.1f} min left", file=sys.stderr)
+
+
 def _drive(job: TuningJob, tuner, objective, tick, checkpoint: Path | None, resume: dict | None, every: float):
     """Ask and tell to the budget, checkpointing every ``every`` seconds; the tuner's result."""
     if resume is not None:
@@ -199,6 +217,7 @@ def _drive(job: TuningJob, tuner, objective, tick, checkpoint: Path | None, resu
         tuner.start(objective.bounds, job.budget, progress=tick, objective=objective)
     last = time.monotonic()
     told = tuner.state_dict()["evaluations"]
+    eta = _Eta(told, job.budget)
     # the objective's state at each count of evaluations told: a Ctrl-C between evaluating a batch and telling it
     # saves the state from before the batch, which the resumed run evaluates again with the same noise
     states = {told: _objective_state(objective)}
@@ -209,6 +228,7 @@ def _drive(job: TuningJob, tuner, objective, tick, checkpoint: Path | None, resu
             states = {told: states[told], told + len(x): _objective_state(objective)}
             tuner.tell(x, costs)
             told += len(x)
+            eta.update(told)
             if checkpoint is not None and time.monotonic() - last >= every:
                 save_checkpoint(checkpoint, job, tuner, states)
                 last = time.monotonic()
@@ -358,6 +378,8 @@ def _announce(job: TuningJob) -> None:
         f"{job.problem.task.duration:.1f} s, with {job.tuner} for {job.budget} evaluations{robots}",
         flush=True,
     )
+    for line in job.warnings:
+        print(f"warning: {line}", flush=True)
 
 
 def _summarise(outcome: TuneOutcome) -> None:

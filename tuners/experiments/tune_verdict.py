@@ -84,7 +84,9 @@ class Verdict:
         out = [c.line() for c in self.checks] + list(self.skipped)
         failed = [c.name for c in self.checks if not c.ok]
         if failed:
-            out.append(f"verdict    NOT READY: {', '.join(failed)} failed; the measured remedies follow, and are in report.md")
+            out.append(
+                f"verdict    NOT READY: {', '.join(failed)} failed; the measured remedies follow, and are in report.md"
+            )
         else:
             out.append("verdict    READY for a first trial on the robot (start slow, with a hand on the stop)")
         return out

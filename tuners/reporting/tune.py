@@ -123,7 +123,8 @@ def objective_label(job) -> str:
 
 def _sections(outcome) -> list[str]:
     lines = []
-    for title, items in (("Choice", outcome.choice), ("Warnings", outcome.warnings), ("Remedies", outcome.remedies)):
+    warnings = (*outcome.job.warnings, *outcome.warnings)
+    for title, items in (("Choice", outcome.choice), ("Warnings", warnings), ("Remedies", outcome.remedies)):
         if items:
             lines += [f"## {title}", "", *[f"- {x}" for x in items], ""]
     return lines
@@ -141,6 +142,11 @@ def _report_markdown(outcome) -> str:
         "",
         f"The cost columns are the nominal robot's; the convergence figure shows the {objective_label(job)}.",
         "",
+        *(
+            [f"The reference strays at most {100 * job.stray_m:.2f} cm from the given points.", ""]
+            if job.stray_m is not None
+            else []
+        ),
         "| gains | cost (nominal robot) | RMS position error (cm) | peak torque (N m) | diverged |",
         "|---|---:|---:|---:|---|",
     ]

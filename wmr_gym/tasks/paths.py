@@ -43,6 +43,9 @@ __all__ = [
     "MAX_GRID",
     "PathTask",
     "read_path_csv",
+    "round_corners",
+    "distance_to_polyline",
+    "stray",
     "random_path",
     "path_split",
     "SPLITS",
@@ -343,3 +346,69 @@ def path_split(split: str, count: int | None = None, **options) -> list[PathTask
         raise ValueError(f"unknown split {split!r}; valid: {list(SPLITS)}")
     seeds = SPLITS[split] if count is None else SPLITS[split][:count]
     return [random_path(s, **options) for s in seeds]
+
+
+# --- corners and how far a reference strays from its points -----------------------------------------------------
+
+
+def round_corners(points, radius: float, spacing: float = 0.01) -> np.ndarray:
+    """The polyline through ``points`` (n, 2) with each interior corner replaced by a circular arc of ``radius``
+    (m), tangent to both legs, sampled every ``spacing`` m: what a robot's owner means by corner waypoints (a
+    lawn-mower's rows). The arc's radius is cut where a leg is too short for it (to half the shorter leg's
+    tangent length), so two corners never overlap; a straight "corner" is passed through. The path never leaves
+    the polyline's convex hull."""
+    p = np.asarray(points, dtype=float)[:, :2]
+    if not (math.isfinite(radius) and radius > 0):
+        raise ValueError(f"corner_radius must be a finite number > 0, got {radius!r}")
+    legs = np.diff(p, axis=0)
+    length = np.hypot(*legs.T)
+    unit = legs / length[:, None]
+    pieces = [p[:1]]
+    start = p[0]
+    for i in range(1, len(p) - 1):
+        u, w = unit[i - 1], unit[i]
+        turn = math.atan2(u[0] * w[1] - u[1] * w[0], float(u @ w))
+        if abs(turn) < 1e-9:
+            continue
+        half = abs(turn) / 2
+        r = min(radius, 0.5 * min(length[i - 1], length[i]) / math.tan(half)) if half < math.pi / 2 else 0.0
+        tangent = r * math.tan(half)
+        a, b = p[i] - u * tangent, p[i] + w * tangent
+        pieces.append(_segment(start, a, spacing))
+        normal = np.array([-u[1], u[0]]) * math.copysign(1.0, turn)
+        centre = a + normal * r
+        phi0 = math.atan2(*(a - centre)[::-1])
+        n = max(2, int(math.ceil(r * abs(turn) / spacing)) + 1)
+        phi = phi0 + np.linspace(0.0, turn, n)
+        pieces.append(centre + r * np.stack([np.cos(phi), np.sin(phi)], axis=1))
+        start = b
+    pieces.append(_segment(start, p[-1], spacing))
+    out = np.concatenate(pieces)
+    keep = np.concatenate([[True], np.hypot(*np.diff(out, axis=0).T) > 1e-6])
+    return out[keep]
+
+
+def _segment(a: np.ndarray, b: np.ndarray, spacing: float) -> np.ndarray:
+    n = max(2, int(math.ceil(np.hypot(*(b - a)) / spacing)) + 1)
+    return a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
+
+
+def distance_to_polyline(xy: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """For each point of ``xy`` (m, 2), its distance (m) to the polyline through ``points`` (n, 2)."""
+    p = np.asarray(points, dtype=float)[:, :2]
+    a, ab = p[:-1], np.diff(p, axis=0)
+    ab2 = np.maximum((ab * ab).sum(axis=1), 1e-300)
+    xy = np.asarray(xy, dtype=float)
+    out = np.empty(len(xy))
+    rows = max(1, 2_000_000 // max(len(a), 1))  # a chunk of samples against every segment: bounded memory
+    for i in range(0, len(xy), rows):
+        q = xy[i : i + rows, None, :]
+        t = np.clip(((q - a) * ab).sum(axis=2) / ab2, 0.0, 1.0)
+        out[i : i + rows] = np.hypot(*(a + t[..., None] * ab - q).transpose(2, 0, 1)).min(axis=1)
+    return out
+
+
+def stray(task: PathTask, points, samples: int = 4001) -> float:
+    """The largest distance (m) between the task's reference and the polyline through the given ``points``."""
+    t = np.linspace(0.0, task.duration, samples)
+    return float(distance_to_polyline(task.reference(t)[:, :2], points).max())
