@@ -49,7 +49,7 @@ conventions:
 limits: {max_torque: 5.0, handling: saturate}
 path: {file: path.csv, sha256: e39608d8052af0c46c62847d264f5841f53ac8e60e14326027a1d81623010e33, duration_s: 21.202487511869244}
 tuner: {name: cma, budget: 300, seed: 0, evaluations: 300}
-revision: 987c0f28e19fc7c90fd74f1b6cedff11e5d8281d
+revision: e2349f9d65dd4bae51d176a680c8812adb6588d7
 result: {cost: 3.3787245320643564e-07, rms_position_error_m: 0.00011752261373449921, peak_torque_Nm: 0.3857303615012488,
   peak_force_N: 0.24862793220311996, peak_speed_mps: 0.4002203267014701, diverged: false}
 verdict:

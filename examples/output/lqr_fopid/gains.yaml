@@ -55,7 +55,7 @@ lqr_gain:
 limits: {max_torque: 5.0, handling: saturate}
 path: {file: path.csv, sha256: e39608d8052af0c46c62847d264f5841f53ac8e60e14326027a1d81623010e33, duration_s: 21.202487511869244}
 tuner: {name: cma, budget: 300, seed: 0, evaluations: 300}
-revision: 987c0f28e19fc7c90fd74f1b6cedff11e5d8281d
+revision: e2349f9d65dd4bae51d176a680c8812adb6588d7
 result: {cost: 4.1559157585796815e-05, rms_position_error_m: 0.005661929522039831, peak_torque_Nm: 0.3697409506892013,
   peak_force_N: 2.2504439047525517, peak_speed_mps: 0.40009918524965454, diverged: false}
 verdict:
