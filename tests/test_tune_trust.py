@@ -460,3 +460,14 @@ def test_a_long_tune_says_how_long_it_will_take(tmp_path):
     p.send_signal(signal.SIGINT)
     _finish(p)
     assert "min left" in line and "evaluations in" in line
+
+
+def test_a_problem_file_too_large_to_parse_quickly_is_refused_before_it_is_parsed(tmp_path):
+    f = tmp_path / "job.yaml"
+    with open(f, "wb") as fh:
+        fh.write(b"robot: {mass: 1}\n")
+        fh.truncate(9 * 2**20)
+    t0 = time.monotonic()
+    with pytest.raises(ValueError, match="the problem file has 9,437,184 bytes, more than the 8 MiB"):
+        load_job(f)
+    assert time.monotonic() - t0 < 1.0

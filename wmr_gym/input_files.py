@@ -26,10 +26,21 @@ from pathlib import Path
 import yaml
 from yaml.constructor import ConstructorError, SafeConstructor
 
-__all__ = ["MAX_FILE_BYTES", "SNIPPET_CHARS", "load_yaml", "read_text", "resolve_inside", "snippet"]
+__all__ = [
+    "MAX_FILE_BYTES",
+    "MAX_PROBLEM_BYTES",
+    "SNIPPET_CHARS",
+    "load_yaml",
+    "read_text",
+    "resolve_inside",
+    "snippet",
+]
 
 #: The largest file read (bytes): a path of 100,000 points is about 3 MB of CSV.
 MAX_FILE_BYTES = 64 * 2**20
+#: The largest problem file (bytes): 100,000 waypoints are about 3 MB of YAML, which libyaml parses in about
+#: 3 s; a larger file is refused before it is parsed.
+MAX_PROBLEM_BYTES = 8 * 2**20
 #: The most characters of a file's content that a message quotes.
 SNIPPET_CHARS = 40
 
@@ -60,7 +71,7 @@ def resolve_inside(name: str, base: Path, *, key: str, where: str, allow_outside
     return file
 
 
-def _check_file(path: Path, what: str) -> int:
+def _check_file(path: Path, what: str, limit: int) -> int:
     """The size of the regular file ``path``; ValueError naming it if it is not one, is too large or unreadable."""
     try:
         st = os.stat(path)
@@ -71,25 +82,23 @@ def _check_file(path: Path, what: str) -> int:
     if not stat.S_ISREG(st.st_mode):
         kind = "a folder" if stat.S_ISDIR(st.st_mode) else "a device, FIFO or socket"
         raise ValueError(f"{path}: the {what} is {kind}, not a regular file; give a file")
-    if st.st_size > MAX_FILE_BYTES:
-        raise ValueError(
-            f"{path}: the {what} has {st.st_size:,} bytes, more than the {MAX_FILE_BYTES // 2**20} MiB this reads"
-        )
+    if st.st_size > limit:
+        raise ValueError(f"{path}: the {what} has {st.st_size:,} bytes, more than the {limit // 2**20} MiB this reads")
     return st.st_size
 
 
-def read_text(path: str | Path, what: str) -> str:
+def read_text(path: str | Path, what: str, limit: int = MAX_FILE_BYTES) -> str:
     """The UTF-8 text of the regular file ``path`` (a leading byte-order mark dropped), checked before it is read
-    (module docstring). ``what`` names the file in messages ("problem file", "path file")."""
+    (module docstring), of at most ``limit`` bytes. ``what`` names the file in messages ("problem file")."""
     path = Path(path)
-    _check_file(path, what)
+    _check_file(path, what, limit)
     try:
         with open(path, "rb") as fh:
-            data = fh.read(MAX_FILE_BYTES + 1)  # a file that grew since the check is still read no further
+            data = fh.read(limit + 1)  # a file that grew since the check is still read no further
     except OSError as exc:
         raise ValueError(f"{path}: cannot read the {what} ({exc.strerror or exc})") from None
-    if len(data) > MAX_FILE_BYTES:
-        raise ValueError(f"{path}: the {what} is larger than the {MAX_FILE_BYTES // 2**20} MiB this reads")
+    if len(data) > limit:
+        raise ValueError(f"{path}: the {what} is larger than the {limit // 2**20} MiB this reads")
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:

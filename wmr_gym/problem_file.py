@@ -39,7 +39,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from wmr_gym.config import PlantOptions, RobotParams, SimConfig
 from wmr_gym.controllers.registry import available_controllers, controller_spec
-from wmr_gym.input_files import load_yaml, read_text, resolve_inside
+from wmr_gym.input_files import MAX_PROBLEM_BYTES, load_yaml, read_text, resolve_inside
 from wmr_gym.plants.registry import available_plants, plant_spec
 from wmr_gym.problem import TuningProblem, make_problem
 from wmr_gym.tasks.paths import DEFAULT_ACCEL, PathTask, read_path_csv, round_corners, stray
@@ -530,7 +530,7 @@ def load_job(path: str | Path, *, allow_outside_paths: bool = False) -> TuningJo
     file's folder unless ``allow_outside_paths``.
     """
     path = Path(path)
-    data = load_yaml(read_text(path, "problem file"), str(path))
+    data = load_yaml(read_text(path, "problem file", MAX_PROBLEM_BYTES), str(path))
     return parse_job(
         data,
         base=path.resolve().parent,
