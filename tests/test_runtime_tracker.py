@@ -26,6 +26,8 @@ ROOT = Path(__file__).resolve().parents[1]
 ROBOT = {"wheel_radius": 0.08, "track_width": 0.4, "mass": 12.0, "inertia": 0.4, "friction": 0.05}
 WHEEL_INERTIA = 0.002
 POINTS = [[0, 0], [0.8, 0], [1.4, 0.5], [1.6, 1.2]]
+#: A torque limit (N m) at which every runtime controller's motors saturate on this path, none diverging.
+SATURATING = 0.3
 #: The controllers a robot can run: every tunable one but the NMPC (CasADi; its own test below).
 RUNTIME_CONTROLLERS = ("lqr_fopid", "bsc_fopid", "pid_lqr", "kanayama_lqr", "integral_backstepping", "stanley", "rpp")
 
@@ -66,9 +68,10 @@ def _drive(trk, problem) -> tuple[np.ndarray, np.ndarray]:
 
 
 @pytest.mark.parametrize("controller", RUNTIME_CONTROLLERS)
-@pytest.mark.parametrize("saturated", [True, False], ids=["5Nm", "unlimited"])
+@pytest.mark.parametrize("saturated", [True, False], ids=["saturating", "unlimited"])
 def test_the_tracker_reproduces_the_simulated_closed_loop(tmp_path, controller, saturated):
-    problem = _problem(controller, torque_limit=5.0 if saturated else None)
+    # 0.3 N m: the motors of this 12 kg robot sit at their limit for much of the path
+    problem = _problem(controller, torque_limit=SATURATING if saturated else None)
     params = np.asarray(problem.controller.default, dtype=float)
     trk = load_tracker(_write(tmp_path, problem, params))
     poses, torques = _drive(trk, problem)
@@ -96,7 +99,7 @@ def _kwargs(problem) -> dict:
 @pytest.mark.parametrize("controller", ["lqr_fopid", "bsc_fopid", "stanley"])
 def test_the_tracker_reproduces_the_closed_loop_on_mujoco(tmp_path, controller):
     pytest.importorskip("mujoco")
-    problem = _problem(controller, plant="mujoco")
+    problem = _problem(controller, plant="mujoco", torque_limit=SATURATING)
     params = np.asarray(problem.controller.default, dtype=float)
     poses, torques = _drive(load_tracker(_write(tmp_path, problem, params)), problem)
     tr = problem.evaluate(params[None], record=True).traces

@@ -471,3 +471,12 @@ def test_a_problem_file_too_large_to_parse_quickly_is_refused_before_it_is_parse
     with pytest.raises(ValueError, match="the problem file has 9,437,184 bytes, more than the 8 MiB"):
         load_job(f)
     assert time.monotonic() - t0 < 1.0
+
+
+def test_a_stated_tolerance_holds(tmp_path):
+    with pytest.raises(
+        ValueError, match=r"path.tolerance: the reference strays up to 4\d.\d cm .* than the 5 cm stated"
+    ):
+        load_job(_job(tmp_path, path={"waypoints": LAWN, "speed": 0.3, "tolerance": 0.05}))
+    job = load_job(_job(tmp_path, path={"waypoints": LAWN, "speed": 0.15, "corner_radius": "auto", "tolerance": 0.05}))
+    assert job.stray_m < 0.05

@@ -336,12 +336,18 @@ def _check_given(points: np.ndarray, where: str) -> np.ndarray:
 
 
 def path_warnings(
-    f: ProblemFile, task: Task, given: np.ndarray | None, where: str
+    f: ProblemFile, task: Task, given: np.ndarray | None, where: str, *, stated: bool = False
 ) -> tuple[tuple[str, ...], float | None]:
     """What a valid file's values suggest is wrong, one line each, and the reference's largest distance from the
-    given points (m; None for a built-in task)."""
+    given points (m; None for a built-in task). ``stated``: the file gives ``path.tolerance`` itself, which then
+    holds: a reference that strays further is a ValueError, not a warning."""
     out = []
     stray_m = None if given is None or not isinstance(task, PathTask) else stray(task, given)
+    if stray_m is not None and stray_m > f.path.tolerance and stated:
+        raise ValueError(
+            f"{where}: path.tolerance: the reference strays up to {100 * stray_m:.1f} cm from the given points, more "
+            f"than the {100 * f.path.tolerance:g} cm stated; give path.corner_radius, add points, or raise it"
+        )
     if stray_m is not None and stray_m > f.path.tolerance and f.path.corner_radius is None:
         out.append(
             f"{where}: path: the smoothed reference strays up to {100 * stray_m:.1f} cm from the given points (more "
@@ -494,7 +500,8 @@ def parse_job(
         raise ValueError(_first_error(exc, where)) from None
     task, path_file, given = _task_of(f.path, Path(base), where, allow_outside_paths)
     problem = _problem_of(f, task, where)
-    warnings, stray_m = path_warnings(f, task, given, where)
+    stated = isinstance(data.get("path"), dict) and "tolerance" in data["path"]
+    warnings, stray_m = path_warnings(f, task, given, where, stated=stated)
     constraints = None
     if f.motors.max_torque is not None and f.motors.handling != "saturate":
         constraints = {"peak_torque": f.motors.max_torque}
