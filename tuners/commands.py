@@ -21,6 +21,7 @@ COMMANDS: dict[str, str] = {
     **{name: f"tuners.experiments.{name}" for name in _EXPERIMENT_COMMANDS},
     "reproduce": "baselines.reproduce",
     "bench": "wmr_gym.bench",
+    "export": "wmr_gym.runtime.c_export",
 }
 _HELP = {
     "tune": "tune one robot from a problem file: gains.yaml, a ROS 2 file, a report, a verdict",
@@ -35,6 +36,7 @@ _HELP = {
     "which": "which controller for my robot: cost, robustness and compute, at 5 N m",
     "reproduce": "the paper's tables and figures, with its baselines",
     "bench": "the simulator's speed, and its accuracy against solve_ivp",
+    "export": "export tuned gains as C99 code a robot runs (wmrtrack export c GAINS --out DIR)",
 }
 
 

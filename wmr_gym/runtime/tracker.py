@@ -54,6 +54,8 @@ class Tracker:
         The control period, s.
     duration : float
         The reference's duration, s (past it the reference holds its last pose at rest).
+    n_steps : int
+        The control periods of the reference (its samples at t = k dt).
     command : str
         ``"wheel_torque"``: :meth:`step` returns [tau_L, tau_R] in N m.
     velocity_command : ndarray (2,) or None
@@ -72,8 +74,8 @@ class Tracker:
         self.gains = gains
         self.dt = float(self.problem.sim.dt)
         self.duration = float(self.problem.task.duration)
-        self._n_steps = sample_times(self.duration, self.dt).size
-        self._refs = reference_samples(self.problem.task, self.dt, self._n_steps)
+        self.n_steps = sample_times(self.duration, self.dt).size
+        self._refs = reference_samples(self.problem.task, self.dt, self.n_steps)
         self._controller = self.problem.build(gains.params[None, :])
         limit = self.problem.plant.torque_limit
         self.torque_limit = np.inf if limit is None else float(limit)
@@ -88,7 +90,7 @@ class Tracker:
         t = float(t)
         k = t / self.dt
         i = int(round(k))
-        if abs(k - i) < 1e-9 and 0 <= i < self._n_steps:
+        if abs(k - i) < 1e-9 and 0 <= i < self.n_steps:
             return self._refs[i].copy()
         return np.asarray(self.problem.task.reference(np.array([t])), dtype=float)[0]
 
@@ -96,7 +98,7 @@ class Tracker:
         """Start the reference again (t = 0) from ``pose`` (x, y, theta), default the reference's start pose."""
         start = self.problem.task.start_pose if pose is None else _vector(pose, 3, "pose")
         self._controller.reset(
-            dt=self.dt, horizon=self._n_steps * self.dt, pose=np.asarray(start, float)[None], x=np.zeros((1, 4))
+            dt=self.dt, horizon=self.n_steps * self.dt, pose=np.asarray(start, float)[None], x=np.zeros((1, 4))
         )
         if hasattr(self._controller, "preview"):  # a controller that plans ahead reads the whole reference
             self._controller.preview(self._refs)
