@@ -162,3 +162,14 @@ def test_the_command_line_exports_and_refuses_with_exit_2(tmp_path):
         cwd=ROOT,
     )
     assert run.returncode == 2 and "no C version" in run.stderr
+
+
+def test_the_c_controller_of_the_two_motor_design_commands_the_trackers_torques(tmp_path):
+    from wmr_gym import ControllerConfig
+
+    config = ControllerConfig(lqr_model="no_slip", wheel_inertia=0.002, design_period=0.02)
+    problem = _problem("lqr_fopid", torque_limit=SATURATING, controller_config=config)
+    gains = _write(tmp_path, problem, problem.controller.default)
+    export_c(gains, tmp_path / "c")
+    assert load_tracker(gains).problem.controller_config == config  # the gains file carries the design
+    assert _lockstep(load_tracker(gains), CController(_compile(tmp_path / "c")), problem) <= 1e-9

@@ -216,3 +216,16 @@ def test_the_mppi_tracker_reproduces_the_numpy_loop(tmp_path):
     tr = make_problem(**{**_kwargs(problem), "backend": "numpy"}).evaluate(params[None], record=True).traces
     np.testing.assert_array_equal(poses, tr.pose[0])
     np.testing.assert_array_equal(torques, tr.torques[0])
+
+
+@pytest.mark.parametrize("plant", ["physical", "mujoco"])
+def test_the_tracker_reproduces_the_loop_of_the_two_motor_design(tmp_path, plant):
+    if plant == "mujoco":
+        pytest.importorskip("mujoco")
+    config = wmr_gym.ControllerConfig(lqr_model="no_slip", wheel_inertia=WHEEL_INERTIA, design_period=0.02)
+    problem = _problem("lqr_fopid", plant=plant, torque_limit=SATURATING, controller_config=config)
+    params = np.asarray(problem.controller.default, dtype=float)
+    poses, torques = _drive(load_tracker(_write(tmp_path, problem, params)), problem)
+    tr = make_problem(**{**_kwargs(problem), "backend": "numpy"}).evaluate(params[None], record=True).traces
+    np.testing.assert_array_equal(poses, tr.pose[0])
+    np.testing.assert_array_equal(torques, tr.torques[0])

@@ -357,24 +357,28 @@ def test_controller_auto_tunes_the_candidates_and_says_which_it_kept_and_why(tmp
 
 
 def test_the_verdict_checks_the_simulated_wheel_speeds_against_the_motors(tmp_path):
-    from tuners.experiments.tune_verdict import judge, wheel_speed
+    from tuners.experiments.tune_verdict import judge, saturation, wheel_speed
 
-    job = load_job(_job(tmp_path))
+    eq22 = {"lqr_model": "eq22"}  # the design whose loop overshoots the path's wheel speeds (a test of the verdict)
+    job = load_job(_job(tmp_path, **eq22))
     ref = job.problem.task.reference(np.linspace(0, job.problem.task.duration, 2001))
     need = float(((np.abs(ref[:, 3]) + 0.2 * np.abs(ref[:, 4])) / 0.08).max())  # what the path itself asks
     box = np.asarray(job.problem.bounds)
-    points = np.random.default_rng(0).uniform(box[:, 0], box[:, 1], (40, box.shape[0]))
+    points = np.random.default_rng(0).uniform(box[:, 0], box[:, 1], (200, box.shape[0]))
     runs = job.problem.evaluate(points, record=True)
     peaks = wheel_speed(runs)
-    fast = np.flatnonzero(~runs.diverged & (peaks > 1.1 * need))
+    calm = saturation(runs, 5.0) <= 0.05  # within every other bar: the wheel speed is the one that binds
+    fast = np.flatnonzero(~runs.diverged & calm & (peaks > 1.1 * need))
     assert fast.size, "no gains of the sample drive a wheel past the path's own need"
     x, peak = points[fast[0]], float(peaks[fast[0]])
     loose_rms = {"max_rms_error": 0.5, "perturbed": 2, "mujoco": False}  # the wheel speed is the bar that binds
-    tight = load_job(_job(tmp_path, motors={"max_torque": 5.0, "max_speed": 0.5 * (need + peak)}, verdict=loose_rms))
+    motors = {"max_torque": 5.0, "max_speed": 0.5 * (need + peak)}
+    tight = load_job(_job(tmp_path, motors=motors, verdict=loose_rms, **eq22))
     verdict = judge(tight, x, mujoco=False)  # the path passes the file's check; the simulated wheels do not
     assert not verdict.checks[0].ok and "wheel speed" in verdict.checks[0].line()
     assert verdict.checks[0].margin < 0
-    loose = judge(load_job(_job(tmp_path, motors={"max_torque": 5.0, "max_speed": 1.01 * peak}, verdict=loose_rms)), x)
+    motors = {"max_torque": 5.0, "max_speed": 1.01 * peak}
+    loose = judge(load_job(_job(tmp_path, motors=motors, verdict=loose_rms, **eq22)), x)
     assert loose.checks[0].ok and loose.checks[0].worst_wheel_speed == pytest.approx(peak)
     assert 0 < loose.checks[0].margin < 0.02
 

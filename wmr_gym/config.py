@@ -12,7 +12,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-__all__ = ["RobotParams", "PlantOptions", "ControllerConfig", "SimConfig", "check_config_kwargs"]
+__all__ = ["LQR_MODELS", "RobotParams", "PlantOptions", "ControllerConfig", "SimConfig", "check_config_kwargs"]
 
 
 def _require(cond: bool, message: str) -> None:
@@ -161,6 +161,10 @@ class PlantOptions:
         )
 
 
+#: The models an LQR law may design with (:attr:`ControllerConfig.lqr_model`).
+LQR_MODELS = ("eq22", "no_slip")
+
+
 @dataclass(frozen=True)
 class ControllerConfig:
     """Fixed (untuned) settings of the hybrid controller (docs/design.md §4).
@@ -178,14 +182,43 @@ class ControllerConfig:
         Time constant, s, of the first-order ("dirty") derivative that estimates
         xdot_ref from the sampled x_ref. 0.1 s removes the torque spikes of a raw
         finite difference at each arc end.
+    lqr_model : str
+        The model the LQR laws design with (:data:`LQR_MODELS`). ``"eq22"``: the paper's, four inputs (two
+        body forces and two wheel torques) and one inertia for the body and the wheels. ``"no_slip"``: the
+        robot a real base is, two wheel torques and the wheels rolling without slip, with the body's own
+        inertia and ``wheel_inertia`` (the physical and MuJoCo plants' model; docs/design.md §24).
+    wheel_inertia : float
+        kg m^2 per wheel with its motor, for ``lqr_model="no_slip"``.
+    design_period : float
+        s. For ``lqr_model="no_slip"``: > 0, the discrete-time LQR of the model sampled with this zero-order
+        hold (the control period; stable in sample whatever the weights); 0, the continuous-time one.
     """
 
     lookahead: float = 0.1
     feedforward: bool = True
     derivative_filter: float = 0.1
+    lqr_model: str = "eq22"
+    wheel_inertia: float = 0.0
+    design_period: float = 0.0
 
     def __post_init__(self) -> None:
         _positive(self, "lookahead", "derivative_filter")
+        _require(
+            self.lqr_model in LQR_MODELS,
+            f"ControllerConfig.lqr_model must be one of {list(LQR_MODELS)}, got {self.lqr_model!r}",
+        )
+        _require(
+            isinstance(self.wheel_inertia, (int, float))
+            and math.isfinite(self.wheel_inertia)
+            and self.wheel_inertia >= 0,
+            f"ControllerConfig.wheel_inertia must be a finite number >= 0, got {self.wheel_inertia!r}",
+        )
+        _require(
+            isinstance(self.design_period, (int, float))
+            and math.isfinite(self.design_period)
+            and self.design_period >= 0,
+            f"ControllerConfig.design_period must be a finite number >= 0, got {self.design_period!r}",
+        )
 
 
 @dataclass(frozen=True)

@@ -37,7 +37,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from wmr_gym.config import PlantOptions, RobotParams, SimConfig
+from wmr_gym.config import ControllerConfig, PlantOptions, RobotParams, SimConfig
 from wmr_gym.controllers.registry import available_controllers, controller_spec
 from wmr_gym.input_files import MAX_PROBLEM_BYTES, load_yaml, read_text, resolve_inside
 from wmr_gym.plants.registry import available_plants, plant_spec
@@ -191,6 +191,9 @@ class ProblemFile(_Strict):
     robust: RobustSection = RobustSection()
     cost: CostSection = CostSection()
     node: str = Field("wmr_tracker", description="the ROS 2 node's name")
+    lqr_model: Literal["auto", "eq22", "no_slip"] = Field(
+        "auto", description="what the LQR laws design with; auto: the robot's own two-motor model on such a plant"
+    )
     search: dict[str, list[float]] | None = Field(
         None, description="the search box per parameter, {name: [low, high]} (default: the controller's box)"
     )
@@ -410,6 +413,17 @@ def _robot_of(r: RobotSection) -> RobotParams:
     )
 
 
+def _controller_config_of(f: ProblemFile) -> ControllerConfig:
+    """The LQR laws design on the robot's own model (two wheel torques, no slip), sampled at the control period,
+    on a plant that takes only wheel torques, unless the file asks for eq. 22 (``lqr_model``); on the paper's
+    plant, eq. 22."""
+    model = f.lqr_model
+    if model == "auto":
+        torques_only = not ({"F_L", "F_R"} & set(plant_spec(f.plant).inputs))
+        model = "no_slip" if torques_only else "eq22"
+    return ControllerConfig(lqr_model=model, wheel_inertia=f.robot.wheel_inertia, design_period=f.dt)
+
+
 def _plant_of(f: ProblemFile) -> PlantOptions:
     """The simulated robot: the plant model with the wheel inertia, the motors' saturation, the noise."""
     model_params = {"wheel_inertia": f.robot.wheel_inertia} if plant_spec(f.plant).params_type is not None else None
@@ -466,6 +480,7 @@ def _problem_of(f: ProblemFile, task: Task, where: str) -> TuningProblem:
         controller=controller,
         robot=robot,
         plant=_plant_of(f),
+        controller_config=_controller_config_of(f),
         sim=SimConfig(dt=f.dt, effort_weight=f.cost.effort_weight),
         initial_offset=offset,
         bounds=_bounds_of(f, controller, where),

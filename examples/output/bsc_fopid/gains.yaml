@@ -8,6 +8,9 @@ controller_settings:
   lookahead: 0.1
   feedforward: true
   derivative_filter: 0.1
+  lqr_model: no_slip
+  wheel_inertia: 0.002
+  design_period: 0.02
   fractional_memory: {method: 'sum of exponentials of the Caputo kernel (wmr_gym.fractional), reset at
       t = 0', memory_horizon_s: 128.0, modes: 22}
 robot: {wheel_radius: 0.08, track_width: 0.4, mass: 12.0, inertia: 0.4, friction: 0.05, wheel_inertia: 0.002}
@@ -49,7 +52,7 @@ conventions:
 limits: {max_torque: 5.0, handling: saturate}
 path: {file: path.csv, sha256: e39608d8052af0c46c62847d264f5841f53ac8e60e14326027a1d81623010e33, duration_s: 21.202487511869244}
 tuner: {name: cma, budget: 300, seed: 0, evaluations: 300}
-revision: e2349f9d65dd4bae51d176a680c8812adb6588d7
+revision: 2e4b65d5caaeca1a21c65aed73059019ce1ea6e6
 result: {cost: 3.3787245320643564e-07, rms_position_error_m: 0.00011752261373449921, peak_torque_Nm: 0.3857303615012488,
   peak_force_N: 0.24862793220311996, peak_speed_mps: 0.4002203267014701, diverged: false}
 verdict:

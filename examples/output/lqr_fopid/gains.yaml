@@ -1,12 +1,15 @@
 format: wmrtrack-gains/2
 controller: lqr_fopid
-parameters: {kp: 1.4920831411559539, ki: 0.16336612475517717, kd: 0.7443891519486153, lambda: 0.01180626945046693,
-  mu: 0.10819144904952592, q1: 17.155156798122572, q2: 13.460653331604847, q3: 17.405276954659104, q4: 18.50263285108223,
-  r_force: 13.325731629998351, r_torque: 3.334124288874309}
+parameters: {kp: 1.4880079517163096, ki: 0.21075259958460932, kd: 0.7430573707083562, lambda: 0.020731458116255968,
+  mu: 0.059436367234607324, q1: 14.325688917078766, q2: 10.94506635039368, q3: 19.877056528658468, q4: 11.533518399167704,
+  r_force: 3.4559386134228274, r_torque: 0.22977697897094518}
 controller_settings:
   lookahead: 0.1
   feedforward: true
   derivative_filter: 0.1
+  lqr_model: no_slip
+  wheel_inertia: 0.002
+  design_period: 0.02
   fractional_memory: {method: 'sum of exponentials of the Caputo kernel (wmr_gym.fractional), reset at
       t = 0', memory_horizon_s: 128.0, modes: 22}
 robot: {wheel_radius: 0.08, track_width: 0.4, mass: 12.0, inertia: 0.4, friction: 0.05, wheel_inertia: 0.002}
@@ -48,19 +51,19 @@ conventions:
 lqr_gain:
   state: [V, omega, omega_L, omega_R]
   K:
-  - [0.801713800361, -0.7102474943, -0.041728037598, -0.001968499433]
-  - [0.801712475193, 0.710243584046, -0.00195927595, -0.043135622363]
-  - [0.061298228241, -0.04942769866, 2.23382786365, -0.00014359933]
-  - [0.061381659057, 0.04962592454, -0.00014359933, 2.304680617747]
+  - [0.0, 0.0, 0.0, 0.0]
+  - [0.0, 0.0, 0.0, 0.0]
+  - [23.575231963906, -4.027685403787, 0.0, 0.0]
+  - [23.575231963906, 4.027685403787, 0.0, 0.0]
 limits: {max_torque: 5.0, handling: saturate}
 path: {file: path.csv, sha256: e39608d8052af0c46c62847d264f5841f53ac8e60e14326027a1d81623010e33, duration_s: 21.202487511869244}
 tuner: {name: cma, budget: 300, seed: 0, evaluations: 300}
-revision: e2349f9d65dd4bae51d176a680c8812adb6588d7
-result: {cost: 4.1559157585796815e-05, rms_position_error_m: 0.005661929522039831, peak_torque_Nm: 0.3697409506892013,
-  peak_force_N: 2.2504439047525517, peak_speed_mps: 0.40009918524965454, diverged: false}
+revision: 2e4b65d5caaeca1a21c65aed73059019ce1ea6e6
+result: {cost: 3.1649045421611183e-07, rms_position_error_m: 0.00011439596731937363, peak_torque_Nm: 0.38559029608741213,
+  peak_force_N: 0.0, peak_speed_mps: 0.40000261904833145, diverged: false}
 verdict:
   ready: true
-  checks: ['nominal    PASS  1/1 pass; RMS error 0.57 cm, peak torque 0.37 N m', 'mujoco     PASS  1/1
-      pass; RMS error 0.57 cm, peak torque 0.37 N m', 'perturbed  PASS  20/20 pass; worst RMS error 0.60
-      cm, worst peak torque 0.462 N m (mass +-20%, inertia +-30%, friction +-50%)', 'verdict    READY
+  checks: ['nominal    PASS  1/1 pass; RMS error 0.01 cm, peak torque 0.386 N m', 'mujoco     PASS  1/1
+      pass; RMS error 0.01 cm, peak torque 0.386 N m', 'perturbed  PASS  20/20 pass; worst RMS error 0.21
+      cm, worst peak torque 0.482 N m (mass +-20%, inertia +-30%, friction +-50%)', 'verdict    READY
       for a first trial on the robot (start slow, with a hand on the stop)']
