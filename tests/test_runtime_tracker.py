@@ -229,3 +229,14 @@ def test_the_tracker_reproduces_the_loop_of_the_two_motor_design(tmp_path, plant
     tr = make_problem(**{**_kwargs(problem), "backend": "numpy"}).evaluate(params[None], record=True).traces
     np.testing.assert_array_equal(poses, tr.pose[0])
     np.testing.assert_array_equal(torques, tr.torques[0])
+
+
+@pytest.mark.slow
+def test_the_nmpc_tracker_reproduces_the_simulated_loop(tmp_path):
+    pytest.importorskip("casadi")
+    problem = _problem("nmpc", points=[[0, 0], [0.4, 0], [0.7, 0.2]])
+    params = np.asarray(problem.controller.default, dtype=float)
+    poses, torques = _drive(load_tracker(_write(tmp_path, problem, params)), problem)
+    tr = problem.evaluate(params[None], record=True).traces
+    np.testing.assert_allclose(poses, tr.pose[0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(torques, tr.torques[0], rtol=0, atol=1e-12)
