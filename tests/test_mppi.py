@@ -83,7 +83,34 @@ def test_the_compiled_step_equals_the_numpy_law(step):
             step(packed.params[0], state, err, ref, out)
         else:
             step(packed.params[0], state, err, ref, out, 2)
-        np.testing.assert_allclose(out, expected, rtol=1e-12, atol=1e-14)
+        np.testing.assert_array_equal(out, expected)  # the same draws, order of sums and libm: the same bits
+
+
+def test_the_compiled_step_is_the_numpy_laws_to_the_bit_at_random_points_of_the_whole_box():
+    """Fed the same measurements (a closed loop's, recorded), the two give the same command at every step,
+    anywhere in the box: the same noise, rollouts, libm exp and log, and order of the samples' sums."""
+    from wmr_gym.tracking_errors import robot_frame_errors
+
+    settings = MPPISettings(samples=64, horizon=12)
+    spec = mppi_spec(settings)
+    box = np.asarray(spec.bounds)
+    points = np.random.default_rng(7).uniform(box[:, 0], box[:, 1], (8, box.shape[0]))
+    task = wmr_gym.PathTask([[0, 0], [0.6, 0], [1.0, 0.4]], speed=0.3)
+    problem = wmr_gym.make_problem(task, controller=spec, plant={"model": "physical", "torque_limit": 5.0})
+    runs = problem.evaluate(points, record=True)
+    refs, dt = runs.traces.reference, problem.sim.dt
+    for i, x in enumerate(points):
+        law = MPPIKinematics(x[None, :6], settings)
+        law.preview(refs)
+        law.reset(dt=dt, horizon=refs.shape[0] * dt, n_runs=1)
+        packed = law.kernel(dt=dt, horizon=refs.shape[0] * dt, n_runs=1)
+        state = packed.state[0].copy()
+        for k in range(refs.shape[0]):
+            err = robot_frame_errors(runs.traces.errors[i, k][None], runs.traces.pose[i, k, 2:3])[0]
+            expected = law(err[None], refs[k])[0]
+            out = np.empty(2)
+            mppi_step(packed.params[0], state, err, refs[k], out)
+            assert np.array_equal(out, expected), (i, k, out - expected)
 
 
 def test_the_compiled_loop_equals_the_numpy_loop_at_the_defaults():

@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-__all__ = ["atan", "exp"]
+__all__ = ["atan", "exp", "log"]
 
 
 def _elementwise(f, x) -> np.ndarray:
@@ -35,3 +35,8 @@ def atan(x) -> np.ndarray:
 def exp(x) -> np.ndarray:
     """``math.exp`` of every element of ``x`` (an array of its shape)."""
     return _elementwise(math.exp, x)
+
+
+def log(x) -> np.ndarray:
+    """``math.log`` of every element of ``x`` (an array of its shape)."""
+    return _elementwise(math.log, x)

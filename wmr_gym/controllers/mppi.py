@@ -20,7 +20,9 @@ steps of ``model_dt``. At every control sample it
 The plan is shifted one model step every ``model_dt`` (every ``stride`` control samples) and starts
 from the reference's own speeds. The noise is counter-based (SplitMix64 of the seed, the control
 sample, the sample and the step, then Box-Muller), so a run is reproducible from
-:attr:`MPPISettings.seed` alone and the numpy law and the compiled kernel draw the same numbers.
+:attr:`MPPISettings.seed` alone and the numpy law and the compiled kernel draw the same numbers. The numpy
+law computes what the kernel does to the bit: libm's log and exp (:mod:`wmr_gym.libm`; numpy's own differ on
+some CPUs), the kernel's association of each product, and the samples' sums in the samples' order.
 
 The tunable parameters are :data:`MPPI_PARAMS` (Nav2's defaults where Nav2 has one); the samples, the
 horizon, the model step and the limits are :class:`MPPISettings` (frozen). Nav2's ``model_dt`` of
@@ -36,6 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import wmr_gym.libm as libm
 from wmr_gym.controllers.base import CascadeController, KinematicLaw, LawKernel
 from wmr_gym.jit import compile_function, kernel
 
@@ -48,6 +51,7 @@ __all__ = [
     "MPPIController",
     "mppi_step",
     "mppi_step_parallel",
+    "normal_parts",
     "standard_normals",
 ]
 
@@ -114,16 +118,25 @@ def _splitmix_np(x: np.ndarray) -> np.ndarray:
         return z ^ (z >> _SH31)
 
 
-def standard_normals(seed: int, k: int, samples: int, horizon: int) -> np.ndarray:
-    """The (samples, horizon, 2) standard normals of control sample ``k`` (numpy; the kernel draws the same)."""
+def normal_parts(seed: int, k: int, samples: int, horizon: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The Box-Muller parts of control sample ``k``'s normals: the radius r and cos, sin of the angle, each
+    (samples, horizon), with libm's log (:mod:`wmr_gym.libm`), as the kernel computes them (a normal is r cos or
+    r sin; the law scales r first, as the kernel does, so that both round alike)."""
     key = _splitmix_np(np.array([seed], dtype=np.uint64))[0] ^ _splitmix_np(np.array([k], dtype=np.uint64))[0]
     idx = np.arange(samples * horizon, dtype=np.uint64) * np.uint64(2)
     with np.errstate(over="ignore"):
         u1 = ((_splitmix_np(key + idx) >> _SH11).astype(np.float64) + 0.5) * _TWO53
         u2 = ((_splitmix_np(key + idx + np.uint64(1)) >> _SH11).astype(np.float64) + 0.5) * _TWO53
-    r = np.sqrt(-2.0 * np.log(u1))
-    out = np.stack([r * np.cos(2.0 * np.pi * u2), r * np.sin(2.0 * np.pi * u2)], axis=-1)
-    return out.reshape(samples, horizon, 2)
+    r = np.sqrt(-2.0 * libm.log(u1))
+    angle = (2.0 * np.pi) * u2
+    shape = (samples, horizon)
+    return r.reshape(shape), np.cos(angle).reshape(shape), np.sin(angle).reshape(shape)
+
+
+def standard_normals(seed: int, k: int, samples: int, horizon: int) -> np.ndarray:
+    """The (samples, horizon, 2) standard normals of control sample ``k`` (numpy; the kernel draws the same)."""
+    r, c, s = normal_parts(seed, k, samples, horizon)
+    return np.stack([r * c, r * s], axis=-1)
 
 
 @kernel
@@ -310,15 +323,15 @@ def _numpy_step(p: np.ndarray, s: np.ndarray, err: np.ndarray, ref: np.ndarray, 
     y = np.full(st.samples, ref[1] - (sn * err[0] + c * err[1]))
     th = np.full(st.samples, th)
     plan = s[_S_PLAN:].reshape(horizon, 2)
-    normals = standard_normals(st.seed, k, st.samples, horizon)
+    radius, cosine, sine = normal_parts(st.seed, k, st.samples, horizon)
     eps = np.empty((st.samples, horizon, 2))
     v_prev, w_prev = np.full(st.samples, s[_S_V]), np.full(st.samples, s[_S_W])
     dv, dw = st.ax_max * mdt, st.az_max * mdt
     total = np.zeros(st.samples)
     for j in range(horizon):
-        v = np.minimum(np.minimum(np.maximum(np.maximum(plan[j, 0] + sv * normals[:, j, 0], st.vx_min),
+        v = np.minimum(np.minimum(np.maximum(np.maximum(plan[j, 0] + sv * radius[:, j] * cosine[:, j], st.vx_min),
                                              v_prev - dv), st.vx_max), v_prev + dv)  # fmt: skip
-        w = np.minimum(np.minimum(np.maximum(np.maximum(plan[j, 1] + sw * normals[:, j, 1], -st.wz_max),
+        w = np.minimum(np.minimum(np.maximum(np.maximum(plan[j, 1] + sw * radius[:, j] * sine[:, j], -st.wz_max),
                                              w_prev - dw), st.wz_max), w_prev + dw)  # fmt: skip
         eps[:, j, 0], eps[:, j, 1] = v - plan[j, 0], w - plan[j, 1]
         x = x + v * np.cos(th) * mdt
@@ -330,8 +343,9 @@ def _numpy_step(p: np.ndarray, s: np.ndarray, err: np.ndarray, ref: np.ndarray, 
         total = total + (wp * ((x - target[0]) ** 2 + (y - target[1]) ** 2) + wh * dth * dth)
         total = total + gamma * (plan[j, 0] * eps[:, j, 0] / (sv * sv) + plan[j, 1] * eps[:, j, 1] / (sw * sw))
         v_prev, w_prev = v, w
-    weights = np.exp(-(total - total.min()) / temperature)
-    plan += (weights[:, None, None] * eps).sum(axis=0) / weights.sum()
+    # libm's exp and sums in the samples' order (a running sum's last term), as the kernel's loop adds them
+    weights = libm.exp(-(total - total.min()) / temperature)
+    plan += np.cumsum(weights[:, None, None] * eps, axis=0)[-1] / np.cumsum(weights)[-1]
     command = np.array([min(max(plan[0, 0], st.vx_min), st.vx_max), min(max(plan[0, 1], -st.wz_max), st.wz_max)])
     s[_S_V], s[_S_W] = command
     s[_S_K] = k + 1
