@@ -57,3 +57,17 @@ def test_quick_writes_the_table_the_report_and_the_paths(tmp_path):
     assert "| lqr_fopid | physical_limited |" in report
     assert (out / "paths_s_shape.png").stat().st_size > 10_000
     assert transfer.main(["--quick", "--out", str(out), "--no-progress", "--resume"]) == 0  # all stored: reports
+
+
+def test_the_auto_design_follows_each_plant_and_leaves_the_default_grid_alone():
+    from tuners.experiments.transfer import TransferConfig, design_for, transfer_cells
+
+    assert design_for({}, "auto") is None and design_for({"model": "physical"}, "eq22") is None
+    physical = design_for({"model": "physical"}, "auto")
+    assert physical["lqr_model"] == "no_slip" and physical["design_period"] == 0.02
+    assert physical["wheel_inertia"] == 2.5e-4  # the physical plant's own default wheel
+    default = transfer_cells(TransferConfig(seeds=(0,)))
+    auto = transfer_cells(TransferConfig(seeds=(0,), lqr_model="auto"))
+    assert all("controller_config" not in c.spec.problem for c in default)  # the committed grid's keys stand
+    moved = {c.tuned_on for c in auto if "controller_config" in c.spec.problem}
+    assert moved == {"physical", "physical_limited"}

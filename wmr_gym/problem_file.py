@@ -31,6 +31,7 @@ import difflib
 import hashlib
 import re
 from dataclasses import dataclass
+from dataclasses import replace as replace_config
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -38,6 +39,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from wmr_gym.config import ControllerConfig, PlantOptions, RobotParams, SimConfig
+from wmr_gym.controllers.lqr_tracking import lqr_config_for_plant
 from wmr_gym.controllers.registry import available_controllers, controller_spec
 from wmr_gym.input_files import MAX_PROBLEM_BYTES, load_yaml, read_text, resolve_inside
 from wmr_gym.plants.registry import available_plants, plant_spec
@@ -416,12 +418,13 @@ def _robot_of(r: RobotSection) -> RobotParams:
 def _controller_config_of(f: ProblemFile) -> ControllerConfig:
     """The LQR laws design on the robot's own model (two wheel torques, no slip), sampled at the control period,
     on a plant that takes only wheel torques, unless the file asks for eq. 22 (``lqr_model``); on the paper's
-    plant, eq. 22."""
-    model = f.lqr_model
-    if model == "auto":
-        torques_only = not ({"F_L", "F_R"} & set(plant_spec(f.plant).inputs))
-        model = "no_slip" if torques_only else "eq22"
-    return ControllerConfig(lqr_model=model, wheel_inertia=f.robot.wheel_inertia, design_period=f.dt)
+    plant, eq. 22 (:func:`~wmr_gym.controllers.lqr_tracking.lqr_config_for_plant`)."""
+    if f.lqr_model == "eq22":
+        return ControllerConfig(wheel_inertia=f.robot.wheel_inertia)
+    config = lqr_config_for_plant(_plant_of(f), f.dt)
+    if f.lqr_model == "no_slip" and config.lqr_model != "no_slip":
+        raise ValueError(f"lqr_model: no_slip needs a plant driven by wheel torques alone, not {f.plant!r}")
+    return replace_config(config, wheel_inertia=f.robot.wheel_inertia)
 
 
 def _plant_of(f: ProblemFile) -> PlantOptions:

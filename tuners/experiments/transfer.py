@@ -46,6 +46,8 @@ __all__ = [
     "scoring_plant",
     "TransferConfig",
     "TransferCell",
+    "LQR_MODEL_CHOICES",
+    "design_for",
     "transfer_cells",
     "score_on_plants",
     "run_transfer_cell",
@@ -90,6 +92,25 @@ class TransferConfig:
     budget: int = 1000
     tuned_on: tuple[str, ...] = TUNING_PLANTS
     scored_on: tuple[str, ...] = tuple(SCORING_PLANTS)
+    lqr_model: str = "eq22"
+
+
+#: ``--lqr-model``: ``eq22``, the paper's design on every plant (the committed table); ``auto``, the design each
+#: plant calls for (:func:`wmr_gym.controllers.lqr_tracking.lqr_config_for_plant`).
+LQR_MODEL_CHOICES = ("eq22", "auto")
+
+
+def design_for(plant: dict[str, Any], lqr_model: str) -> dict[str, Any] | None:
+    """The ``controller_config`` of a plant under ``lqr_model`` (None: the default, eq. 22)."""
+    if lqr_model == "eq22":
+        return None
+    from dataclasses import asdict
+
+    from wmr_gym import PlantOptions, SimConfig
+    from wmr_gym.controllers.lqr_tracking import lqr_config_for_plant
+
+    config = lqr_config_for_plant(PlantOptions(**plant), SimConfig().dt)
+    return None if config.lqr_model == "eq22" else asdict(config)
 
 
 def _of_spec(name: str) -> property:
@@ -105,6 +126,7 @@ class TransferCell:
     tuned_on: str
     scored_on: tuple[str, ...]
     spec: CellSpec
+    lqr_model: str = "eq22"
 
     key = _of_spec("key")
     tuner = _of_spec("tuner")
@@ -121,10 +143,13 @@ def transfer_cells(config: TransferConfig) -> list[TransferCell]:
                 problem: dict[str, Any] = {"controller": controller}
                 if TUNING_OPTIONS[tuned_on]:
                     problem["plant"] = TUNING_OPTIONS[tuned_on]
+                design = design_for(TUNING_OPTIONS[tuned_on], config.lqr_model)
+                if design is not None:
+                    problem["controller_config"] = design
                 for tuner in config.tuners:
                     for seed in config.seeds:
                         spec = CellSpec(tuner, task, seed, config.budget, {}, problem)
-                        cells.append(TransferCell(controller, tuned_on, config.scored_on, spec))
+                        cells.append(TransferCell(controller, tuned_on, config.scored_on, spec, config.lqr_model))
     return cells
 
 
@@ -134,17 +159,23 @@ def scoring_plant(scored_on: str, tuned_on: str = "eq22") -> dict[str, Any]:
     return {**SCORING_PLANTS[scored_on], **({} if limit is None else {"torque_limit": limit})}
 
 
-def _problem(task: str, controller: str, plant: str, tuned_on: str):
+def _problem(task: str, controller: str, plant: str, tuned_on: str, lqr_model: str = "eq22"):
     from wmr_gym import make_problem
 
-    return make_problem(task, controller=controller, plant=scoring_plant(plant, tuned_on) or None)
+    options = scoring_plant(plant, tuned_on)
+    return make_problem(
+        task, controller=controller, plant=options or None, controller_config=design_for(options, lqr_model)
+    )
 
 
-def score_on_plants(task: str, controller: str, gains, plants, tuned_on: str = "eq22") -> dict[str, dict[str, Any]]:
-    """The gains' cost, divergence, peak torque and MSE triple on each scoring plant (one episode each)."""
+def score_on_plants(
+    task: str, controller: str, gains, plants, tuned_on: str = "eq22", lqr_model: str = "eq22"
+) -> dict[str, dict[str, Any]]:
+    """The gains' cost, divergence, peak torque and MSE triple on each scoring plant (one episode each), the LQR
+    laws designed as ``lqr_model`` says for each plant."""
     out = {}
     for plant in plants:
-        problem = _problem(task, controller, plant, tuned_on)
+        problem = _problem(task, controller, plant, tuned_on, lqr_model)
         r = problem.run(problem.build(np.asarray(gains, dtype=float)[None]))
         diverged = bool(r.diverged[0])
         out[plant] = {
@@ -160,7 +191,7 @@ def score_on_plants(task: str, controller: str, gains, plants, tuned_on: str = "
 def run_transfer_cell(cell: TransferCell, progress=None) -> LeaderboardRow:
     """Tune on the cell's plant, then score the best gains on every scoring plant (outside the budget)."""
     row = run_cell(cell.spec, progress)
-    scores = score_on_plants(cell.task, cell.controller, row.best_x, cell.scored_on, cell.tuned_on)
+    scores = score_on_plants(cell.task, cell.controller, row.best_x, cell.scored_on, cell.tuned_on, cell.lqr_model)
     return replace(row, extra={**row.extra, "transfer": {"tuned_on": cell.tuned_on, "scores": scores}})
 
 
@@ -214,6 +245,12 @@ class Transfer(Experiment):
         p.add_argument("--budget", type=int, default=1000, help="episodes per tuning")
         p.add_argument("--tuned-on", default=",".join(TUNING_PLANTS), help=f"of {', '.join(TUNING_PLANTS)}")
         p.add_argument("--scored-on", default=",".join(SCORING_PLANTS), help=f"of {', '.join(SCORING_PLANTS)}")
+        p.add_argument(
+            "--lqr-model",
+            choices=LQR_MODEL_CHOICES,
+            default="eq22",
+            help="the LQR laws' design: eq22 on every plant, or auto (the two-motor robot on plants of wheel torques)",
+        )
         p.add_argument("--quick", action="store_true", help="1 controller, 1 tuner, 1 seed, 30 episodes")
 
     def configure(self, parser: argparse.ArgumentParser, args: argparse.Namespace) -> TransferConfig:
@@ -245,7 +282,7 @@ class Transfer(Experiment):
             except ImportError as exc:
                 parser.error(f"{exc}; or leave the mujoco plants out of --scored-on")
         config = TransferConfig(chosen["--controllers"], chosen["--tasks"], chosen["--tuners"], seeds, args.budget,
-                                chosen["--tuned-on"], chosen["--scored-on"])  # fmt: skip
+                                chosen["--tuned-on"], chosen["--scored-on"], args.lqr_model)  # fmt: skip
         if args.quick:
             config = replace(config, controllers=config.controllers[:1], tuners=config.tuners[:1],
                              seeds=config.seeds[:1], budget=30)  # fmt: skip

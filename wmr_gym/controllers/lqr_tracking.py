@@ -3,11 +3,12 @@ two-motor robot (:attr:`~wmr_gym.config.ControllerConfig.lqr_model`, docs/design
 
 from __future__ import annotations
 
+from dataclasses import replace
 from functools import lru_cache
 
 import numpy as np
 
-from wmr_gym.config import ControllerConfig, RobotParams
+from wmr_gym.config import ControllerConfig, PlantOptions, RobotParams
 from wmr_gym.controllers.base import DynamicLaw, LawKernel
 from wmr_gym.jit import fixed, kernel
 from wmr_gym.lqr import lqr_gain_tangents, lqr_gains
@@ -36,6 +37,23 @@ class NoSlipInverse(InverseDynamics):
         self.a_diag = np.array([a[0], a[1], 0.0, 0.0])
         self.b_inv_t = np.zeros((4, 4))
         self.b_inv_t[0:2, 2:4] = np.linalg.inv(b2).T
+
+
+def lqr_config_for_plant(plant: PlantOptions, dt: float, config: ControllerConfig | None = None) -> ControllerConfig:
+    """``config`` (default :class:`ControllerConfig`) with the design its plant calls for: on a plant driven by
+    the wheel torques alone (``physical``, ``mujoco``, a registered plant like them), the two-motor model with the
+    plant's wheel inertia, sampled at ``dt``; on a plant that takes the body forces (eq. 22's), eq. 22."""
+    from wmr_gym.plants.registry import plant_spec
+
+    config = config or ControllerConfig()
+    spec = plant_spec(plant.model)
+    if {"F_L", "F_R"} & set(spec.inputs):
+        return replace(config, lqr_model="eq22")
+    params = (
+        plant.model_params if plant.model_params is not None else (spec.params_type() if spec.params_type else None)
+    )
+    inertia = float(getattr(params, "wheel_inertia", 0.0))
+    return replace(config, lqr_model="no_slip", wheel_inertia=inertia, design_period=float(dt))
 
 
 @lru_cache(maxsize=256)
