@@ -45,6 +45,8 @@ nav:
       - Which controller for my robot: results/which/report.md
       - Transfer: results/transfer/report.md
       - Transfer, how to read: results/transfer/README.md
+      - Transfer, two-motor design: results/transfer_two_motor/report.md
+      - Transfer, two-motor design, how made: results/transfer_two_motor/README.md
       - NMPC reproduction: results/nmpc/reproduce_report.md
       - Reproduction, compute per step: results/nmpc/reproduce_compute.md
       - NMPC mismatch: results/nmpc/mismatch.md
