@@ -253,7 +253,7 @@ WMR_LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("simulator", ("wmr_gym.simulator",)),
     ("problem", ("wmr_gym.problem", "wmr_gym.constraints", "wmr_gym.oracle", "wmr_gym.rendering")),
     ("gradients", ("wmr_gym.gradients",)),
-    ("runtime", ("wmr_gym.runtime",)),
+    ("runtime", ("wmr_gym.runtime", "wmr_gym.ros")),
     ("api", ("wmr_gym.objective", "wmr_gym.envs", "wmr_gym.problem_file", "wmr_gym.bench", "wmr_gym")),
 )
 #: What the generic loops may know of the parts: their base classes, never a specific controller or plant
