@@ -8,10 +8,12 @@ was killed outright). The folder is fsync'ed after the rename, so the new name s
 from __future__ import annotations
 
 import contextlib
+import io
 import os
+from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["atomic_write", "fsync_dir"]
+__all__ = ["atomic_open", "atomic_write", "fsync_dir"]
 
 
 def fsync_dir(folder: str | os.PathLike) -> None:
@@ -45,3 +47,12 @@ def atomic_write(path: str | os.PathLike, data: str | bytes) -> Path:
         raise
     fsync_dir(path.parent)
     return path
+
+
+@contextlib.contextmanager
+def atomic_open(path: str | os.PathLike, newline: str | None = "") -> Iterator[io.StringIO]:
+    """A text buffer whose content :func:`atomic_write` writes to ``path`` when the block ends without an error
+    (for ``csv.writer``: ``newline=""`` as for a file opened for csv); nothing is written if it raises."""
+    buf = io.StringIO(newline=newline)
+    yield buf
+    atomic_write(path, buf.getvalue())

@@ -41,6 +41,7 @@ from tuners.harness import experiment as driver
 from tuners.harness.cli import parse_seeds
 from tuners.harness.experiment import Experiment, Finished
 from tuners.harness.rows import LeaderboardRow, cell_key, make_row
+from wmr_gym.atomic import atomic_open, atomic_write
 
 __all__ = ["OURS", "PEERS", "BBOBCell", "run_bbob_cell", "parse_args", "main"]
 
@@ -247,7 +248,7 @@ def _report(rows: list[LeaderboardRow], wall: float) -> str:
 
 def write_results(rows: list[LeaderboardRow], path: Path) -> None:
     """results.csv: one line per run."""
-    with open(path, "w", newline="", encoding="utf-8") as fh:
+    with atomic_open(path) as fh:
         w = csv.writer(fh)
         w.writerow(["algorithm", "fid", "dim", "instance", "run", "budget", "evaluations", "precision", "seconds"])
         for r in rows:
@@ -291,7 +292,7 @@ class BBOB(Experiment):
         write_results(rows, out / "results.csv")
         export_ioh(rows, out / "ioh", problem_of=lambda r: (f"bbob_f{r.options['fid']}", r.options["instance"]))
         report = _report(rows, finished.wall_time)
-        (out / "report.md").write_text(report, encoding="utf-8")
+        atomic_write(out / "report.md", report)
         print(report)
         print(f"done in {finished.wall_time:.1f} s; {out}/report.md, results.csv, ioh/")
 

@@ -45,6 +45,7 @@ from tuners.harness.rows import LeaderboardRow
 from tuners.reporting.anytime import anytime_markdown, plot_anytime
 from tuners.reporting.scores import aggregate_markdown, plot_profiles
 from tuners.reporting.summary import plot_convergence, to_csv, to_markdown, to_text
+from wmr_gym.atomic import atomic_write
 
 #: The default comparison: the paper's family, PPO, the reference optimisers. Not the gradient tuners, whose
 #: complex twins compile for minutes on a first run (``--tuners gradient,difftune`` adds them). A default
@@ -400,8 +401,8 @@ def write_report(rows: list[LeaderboardRow], out: Path) -> str:
     summaries = summarise(rows)
     md = ["# Leaderboard\n", to_markdown(summaries), "## Anytime performance\n", anytime_markdown(rows)]
     md += ["## Across tasks\n", aggregate_markdown(rows)]
-    (out / "summary.md").write_text("\n".join(md), encoding="utf-8")
-    (out / "summary.csv").write_text(to_csv(summaries), encoding="utf-8")
+    atomic_write(out / "summary.md", "\n".join(md))
+    atomic_write(out / "summary.csv", to_csv(summaries))
     for task, budget in sorted({(r.task, r.budget) for r in rows}):
         plot_convergence(rows, task, budget, out / f"convergence_{task}_{budget}.png")
         plot_anytime(rows, task, budget, out)

@@ -36,6 +36,7 @@ from tuners.harness import experiment as driver
 from tuners.harness.experiment import Experiment, Finished
 from tuners.harness.provenance import provenance
 from tuners.harness.rows import LeaderboardRow, cell_key, make_row
+from wmr_gym.atomic import atomic_open, atomic_write
 
 
 def train_policy(
@@ -208,11 +209,11 @@ def tables(args, cells: list[ContextualCell], stored: dict[str, LeaderboardRow])
 def _write(out: Path, rows, per_context, m) -> None:
     out.mkdir(parents=True, exist_ok=True)
     keys = list(rows[0])
-    with open(out / "results.csv", "w", newline="") as fh:
+    with atomic_open(out / "results.csv") as fh:
         w = csv.DictWriter(fh, fieldnames=keys)
         w.writeheader()
         w.writerows(rows)
-    with open(out / "per_context.csv", "w", newline="") as fh:
+    with atomic_open(out / "per_context.csv") as fh:
         w = csv.writer(fh)
         w.writerow(["method", "context", "family", "cost"])
         w.writerows(per_context)
@@ -224,7 +225,7 @@ def _write(out: Path, rows, per_context, m) -> None:
             f"| {r['method']} | {r['tuning_episodes']} | {r['episodes_per_new_task']} | {r['total_episodes']} | "
             f"{r['mean_cost']:.4e} | {r['median_cost']:.4e} |"
         )
-    (out / "results.md").write_text("\n".join(md) + "\n")
+    atomic_write(out / "results.md", "\n".join(md) + "\n")
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 

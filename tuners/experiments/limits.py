@@ -34,6 +34,7 @@ from tuners.harness.cli import names, parse_limits, parse_seeds, unique
 from tuners.harness.experiment import Experiment, Finished
 from tuners.harness.rows import LeaderboardRow
 from wmr_gym import available_controllers, available_tasks
+from wmr_gym.atomic import atomic_open, atomic_write
 from wmr_gym.constraints import HANDLINGS
 from wmr_gym.tasks.trajectories import PAPER_TASKS
 
@@ -232,7 +233,7 @@ CSV_HEADER = (
 
 
 def write_csv(entries: list[LimitEntry], path: Path) -> None:
-    with path.open("w", newline="") as fh:
+    with atomic_open(path) as fh:
         w = csv.writer(fh)
         w.writerow(CSV_HEADER)
         for e in entries:
@@ -348,7 +349,7 @@ class Limits(Experiment):
 
         compute = compute_rows((*plan.controllers, *("nmpc",) * with_nmpc), plan.tasks[0])
         text = report_markdown(entries, plan, compute)
-        (finished.out / "report.md").write_text(text)
+        atomic_write(finished.out / "report.md", text)
         print(text)
         print(f"{len(cells)} cells in {finished.wall_time:.1f} s; table in {finished.out / 'limits.csv'}",
               file=sys.stderr)  # fmt: skip

@@ -41,6 +41,7 @@ from tuners.harness.experiment import Experiment, Finished
 from tuners.harness.provenance import provenance
 from tuners.harness.rows import LeaderboardRow, cell_key, make_row
 from wmr_gym import PAPER_GAINS, available_controllers, available_tasks, make_objective
+from wmr_gym.atomic import atomic_open, atomic_write
 
 __all__ = ["FRONTS", "ParetoConfig", "ParetoCell", "Front", "run_nsga2", "fronts_of", "hypervolume", "main"]
 
@@ -244,7 +245,7 @@ def fronts_of(config: ParetoConfig, rows: dict[str, LeaderboardRow]) -> tuple[li
 
 
 def write_fronts(fronts: list[Front], path: Path, param_names: tuple[str, ...]) -> None:
-    with path.open("w", newline="") as fh:
+    with atomic_open(path) as fh:
         w = csv.writer(fh)
         w.writerow(["task", "seed", "front", "source", *POINT_FIELDS, *param_names])
         for f in fronts:
@@ -253,7 +254,7 @@ def write_fronts(fronts: list[Front], path: Path, param_names: tuple[str, ...]) 
 
 
 def write_hypervolumes(fronts: list[Front], config: ParetoConfig, path: Path) -> None:
-    with path.open("w", newline="") as fh:
+    with atomic_open(path) as fh:
         w = csv.writer(fh)
         w.writerow(["task", "seed", "front", "source", "points", "hypervolume", "ref_log10_cost", "ref_second"])
         for f in fronts:
@@ -409,7 +410,7 @@ class Pareto(Experiment):
         for task in plan.tasks:
             plot_task(task, fronts, markers(task, plan, rows), out / f"pareto_{task}.png")
         text = report_markdown(fronts, notes, plan)
-        (out / "report.md").write_text(text)
+        atomic_write(out / "report.md", text)
         print(text)
         print(f"{len(cells)} runs in {finished.wall_time:.1f} s; fronts in {out / 'fronts.csv'}", file=sys.stderr)
 

@@ -25,6 +25,7 @@ from tuners.harness.cli import parse_seeds
 from tuners.harness.experiment import Experiment, Finished
 from tuners.harness.provenance import provenance
 from tuners.harness.rows import LeaderboardRow, cell_key, make_row
+from wmr_gym.atomic import atomic_open, atomic_write
 from wmr_gym.objective import cvar
 from wmr_gym.tasks.scenarios import UNSEEN_SCENARIO_SEED
 
@@ -181,10 +182,10 @@ class Robust(Experiment):
         nominal, _, test = _objectives(cells[0])
         paper_train = make_robust_objective(args.task, scenarios=args.scenarios, k=args.k, sim={"dt": args.dt})
         csv_rows = table(rows, scores(np.asarray(PAPER_GAINS), nominal, paper_train, test))
-        with open(finished.out / "robust.csv", "w", newline="") as fh:
+        with atomic_open(finished.out / "robust.csv") as fh:
             csv.writer(fh).writerows([HEADER, *csv_rows])
         text = report(csv_rows, args)
-        (finished.out / "robust.md").write_text(text)
+        atomic_write(finished.out / "robust.md", text)
         print(text)
         print(f"done in {finished.wall_time:.1f} s")
 

@@ -52,6 +52,7 @@ from tuners.harness.problems import PROBLEMS, REPORTED, StudyProblem
 from tuners.harness.problems import problem as problem_named
 from tuners.harness.provenance import provenance
 from tuners.harness.rows import LeaderboardRow, cell_key, jsonable, make_row
+from wmr_gym.atomic import atomic_write
 
 __all__ = ["Preset", "PRESETS", "TASKS", "StudyCell", "study_cells", "run_study_cell", "search_cells", "main"]
 
@@ -309,7 +310,7 @@ def compute_cards(tasks, out: Path, starts: int) -> list:
         card = landscape_card(name, evaluate, dim, starts=starts)
         stored[name] = {"ident": ident, "card": card.to_dict()}
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(stored, indent=1, sort_keys=True) + "\n")
+        atomic_write(path, json.dumps(stored, indent=1, sort_keys=True) + "\n")
     return load_cards(out)
 
 

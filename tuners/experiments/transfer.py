@@ -37,6 +37,7 @@ from tuners.harness.experiment import Experiment, Finished
 from tuners.harness.rows import LeaderboardRow
 from tuners.reporting.transfer import plot_paths, transfer_markdown, write_transfer_csv
 from wmr_gym import available_controllers, available_tasks
+from wmr_gym.atomic import atomic_write
 
 __all__ = [
     "SCORING_PLANTS",
@@ -302,7 +303,7 @@ class Transfer(Experiment):
             "(N m) of the runs that did not."
         )
         text = transfer_markdown(entries, scored_on=plan.scored_on, header=header)
-        (finished.out / "report.md").write_text(text)
+        atomic_write(finished.out / "report.md", text)
         for task in plan.tasks:
             reference, paths = _paths(cells, finished.rows, task, plan.controllers[0])
             if paths:

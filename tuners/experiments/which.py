@@ -36,6 +36,7 @@ from tuners.harness.cells import CellSpec, run_cell
 from tuners.harness.cli import parse_seeds
 from tuners.harness.experiment import Experiment, Finished
 from wmr_gym import make_objective, make_scenarios
+from wmr_gym.atomic import atomic_write
 from wmr_gym.bench import kernel_step_seconds, per_step_compute
 from wmr_gym.tasks.scenarios import ScenarioDistribution
 
@@ -196,9 +197,9 @@ class Which(Experiment):
         threads = mppi_threads(args.tasks[0]) if args.with_mppi else []
         from tuners.reporting.which import to_csv, to_markdown
 
-        (out / "which.csv").write_text(to_csv(rows))
+        atomic_write(out / "which.csv", to_csv(rows))
         text = to_markdown(rows, budget=cells[0].budget, seeds=args.seed_list, threads=threads)
-        (out / "report.md").write_text(text)
+        atomic_write(out / "report.md", text)
         print(text)
 
 

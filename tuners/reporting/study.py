@@ -42,6 +42,7 @@ from tuners.analysis.study import (
 from tuners.reporting.anytime import plot_anytime
 from tuners.reporting.plotting import new_axes, save
 from tuners.reporting.scores import plot_profiles
+from wmr_gym.atomic import atomic_open, atomic_write
 
 __all__ = ["write_study_report", "write_search_report", "card_lines"]
 
@@ -220,7 +221,7 @@ def _problem_lines(tasks, cards, ctx: StudyContext) -> list[str]:
 
 
 def write_csv(stats: dict, path: Path) -> None:
-    with path.open("w", newline="") as fh:
+    with atomic_open(path) as fh:
         w = csv.writer(fh)
         w.writerow(["task", "method", "budget", "runs", "iqm", "iqm_low", "iqm_high", "median", "tuner_seconds",
                     "sim_seconds", "unseen_mean_median", "diverged_share"])  # fmt: skip
@@ -399,7 +400,7 @@ def write_study_report(
     lines += [*_generalisation_lines(stats, ctx), ""]
     lines += _left_out_lines(preset, named or preset) + _skipped_lines(skipped)
     text = "\n".join(lines) + "\n"
-    (out / "report.md").write_text(text)
+    atomic_write(out / "report.md", text)
     _write_tables_and_figures(rows, stats, head, out, ctx)
     return text
 
@@ -464,7 +465,7 @@ def write_search_report(winners: dict, out: Path, ctx: StudyContext) -> str:
             lines.append(f"| {m} | {options or 'defaults'} | {cost:.4e} | {'winner' if options == won else ''} |")
     lines += ["", "FROZEN = {", *(f"    {m!r}: {won!r}," for m, (won, _) in winners.items()), "}"]
     text = "\n".join(lines) + "\n"
-    (out / "search.md").write_text(text)
+    atomic_write(out / "search.md", text)
     return text
 
 

@@ -10,6 +10,7 @@ import numpy as np
 
 from tuners.analysis.transfer import TransferEntry
 from tuners.reporting.plotting import new_axes, save
+from wmr_gym.atomic import atomic_open
 
 __all__ = ["transfer_markdown", "write_transfer_csv", "plot_paths", "CSV_HEADER"]
 
@@ -27,7 +28,7 @@ CSV_HEADER = (
 
 
 def write_transfer_csv(entries: Sequence[TransferEntry], path: Path) -> None:
-    with Path(path).open("w", newline="") as fh:
+    with atomic_open(path) as fh:
         w = csv.writer(fh)
         w.writerow(CSV_HEADER)
         for e in entries:

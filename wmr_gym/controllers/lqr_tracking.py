@@ -64,19 +64,21 @@ def design_inverse(robot: RobotParams, config: ControllerConfig) -> InverseDynam
     return InverseDynamics.of(robot)
 
 
-def _design_weights(q: np.ndarray, r: np.ndarray, robot: RobotParams, config: ControllerConfig):
-    """The LQR's (Q, R) diagonals on the design model's states and inputs.
+def _fold(q: np.ndarray, robot: RobotParams) -> np.ndarray:
+    """Weights (..., 4) on [V, omega, omega_L, omega_R] as weights (..., 2) on [V, omega]: the wheel speeds' q3, q4
+    fold onto the body speeds through omega_L,R = (V -+ b omega) / r, their cross term 2 b (q4 - q3) V omega / r^2
+    dropped (a diagonal Q). Linear, so it maps directions of the weights too."""
+    radius, half = robot.wheel_radius, 0.5 * robot.track_width
+    wheels = q[..., 2] + q[..., 3]
+    return np.stack([q[..., 0] + wheels / radius**2, q[..., 1] + wheels * half * half / radius**2], axis=-1)
 
-    On eq. 22, the given ones. On the no-slip robot (states V, omega; inputs the two torques), the wheel speeds'
-    weights q3, q4 fold onto the body speeds through omega_L,R = (V -+ b omega) / r, their cross term
-    2 b (q4 - q3) V omega / r^2 dropped (a diagonal Q), and R keeps the torques' r3, r4.
-    """
+
+def _design_weights(q: np.ndarray, r: np.ndarray, robot: RobotParams, config: ControllerConfig):
+    """The LQR's (Q, R) diagonals on the design model's states and inputs: eq. 22's, the given ones; the no-slip
+    robot's (states V, omega; inputs the two torques), :func:`_fold` of Q and the torques' r3, r4."""
     if config.lqr_model != "no_slip":
         return q, r
-    radius, half = robot.wheel_radius, 0.5 * robot.track_width
-    wheels = q[:, 2] + q[:, 3]
-    q2 = np.stack([q[:, 0] + wheels / radius**2, q[:, 1] + wheels * half * half / radius**2], axis=1)
-    return q2, r[:, 2:4]
+    return _fold(q, robot), r[..., 2:4]
 
 
 def _embed(k: np.ndarray) -> np.ndarray:
@@ -156,7 +158,7 @@ class LQRDynamics(DynamicLaw):
     def gain_tangents(self, dq: np.ndarray, dr: np.ndarray) -> np.ndarray:
         """dK (n, D, 16), row-major like :attr:`K_COLUMNS`, for D directions dQ = diag(dq), dR = diag(dr) (n, D, 4)."""
         if self.no_slip:
-            dq, dr = _design_tangents(dq, dr, self.robot)
+            dq, dr = _fold(dq, self.robot), dr[..., 2:4]
         if self.discrete:
             dk = dlqr_gain_tangents(self._ad, self._bd, self._q_design, self._r_design, self._k_design, dq, dr)
         else:
@@ -232,14 +234,6 @@ def dlqr_gain_tangents(ad, bd, q_diag, r_diag, k, dq, dr) -> np.ndarray:
             dp = solve_discrete_lyapunov(acl.T, rhs)
             out[i, d] = s_inv @ (bd.T @ dp @ acl - np.diag(dr[i, d]) @ kk)
     return out
-
-
-def _design_tangents(dq: np.ndarray, dr: np.ndarray, robot: RobotParams) -> tuple[np.ndarray, np.ndarray]:
-    """Directions (n, D, 4) of the given weights as directions of the no-slip design's (n, D, 2) (linear maps)."""
-    radius, half = robot.wheel_radius, 0.5 * robot.track_width
-    wheels = dq[..., 2] + dq[..., 3]
-    dq2 = np.stack([dq[..., 0] + wheels / radius**2, dq[..., 1] + wheels * half * half / radius**2], axis=-1)
-    return dq2, dr[..., 2:4]
 
 
 @lru_cache(maxsize=64)

@@ -48,6 +48,7 @@ import textwrap
 import threading
 from pathlib import Path
 
+from wmr_gym.atomic import atomic_write
 from wmr_gym.jit import HAVE_NUMBA, fixed
 
 __all__ = ["complex_loop", "complexify_source"]
@@ -344,13 +345,11 @@ def _load(text: str, names: str = "a controller and a plant"):
         folder.mkdir(parents=True, exist_ok=True)
         path = folder / f"twins_{digest}.py"
         if not path.exists():
-            tmp = path.with_suffix(f".{os.getpid()}.tmp")
-            tmp.write_text(text, encoding="utf-8")
-            os.replace(tmp, path)
+            atomic_write(path, text)
     except OSError:  # a read-only home: a private temporary folder (compiled again in each process)
         folder = Path(tempfile.mkdtemp(prefix="wmrtrack-twins-"))
         path = folder / f"twins_{digest}.py"
-        path.write_text(text, encoding="utf-8")
+        atomic_write(path, text)
     _announce_if_cold(folder, digest, names)
     name = f"wmrtrack_twins_{digest}"
     spec = importlib.util.spec_from_file_location(name, path)
