@@ -155,7 +155,11 @@ def remedies(job: TuningJob, params: np.ndarray, verdict: Verdict, *, others: bo
             lines.append(f"a slower path does not pass with these gains (tried {', '.join(tried)}); tune it slower")
     budget = max(20, int(BRIEF_FRACTION * job.budget))
     for name in [c for c in AUTO_CANDIDATES if c != job.problem.controller.name] if others else []:
-        other = tune_briefly(retarget(job, name), budget)
+        try:
+            other = tune_briefly(retarget(job, name), budget)
+        except (ValueError, RuntimeError) as exc:  # a tuner that cannot run this controller (no gradient, say)
+            lines.append(f"remedy: controller: {name} could not be tuned with {job.tuner}: {exc}")
+            continue
         state = "READY" if other.verdict.ok else "NOT READY"
         worst = max(c.worst_rms for c in other.verdict.checks)
         lines.append(

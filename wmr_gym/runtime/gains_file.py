@@ -137,8 +137,8 @@ def _fractional_settings(problem: TuningProblem) -> dict | None:
     """The sum-of-exponentials memory of a fractional-order law, as the controller built it for this problem."""
     from wmr_gym.fractional import mode_constants
 
-    if "fopid" not in problem.controller.name:
-        return None
+    if not any(name.startswith("lambda") for name in problem.controller.param_names):
+        return None  # no fractional order among its parameters
     horizon = sample_times(problem.task.duration, problem.sim.dt).size * problem.sim.dt
     rho = mode_constants(problem.sim.dt, max(horizon, 128.0, problem.sim.dt))[0]
     return {
