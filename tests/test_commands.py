@@ -9,7 +9,7 @@ from tuners.experiments import COMMANDS as EXPERIMENT_COMMANDS
 
 
 def test_every_command_and_the_paper_reproduction_are_subcommands():
-    assert set(EXPERIMENT_COMMANDS) | {"reproduce", "bench", "export"} == set(COMMANDS)
+    assert set(EXPERIMENT_COMMANDS) | {"reproduce", "bench", "export", "score"} == set(COMMANDS)
 
 
 @pytest.mark.parametrize("name", sorted(COMMANDS))

@@ -24,13 +24,15 @@ ALLOWED: dict[str, tuple[str, ...]] = {
     "tuners.integrations": ("tuners.contract",),
     "tuners.harness": ("tuners.contract", "wmr_gym"),
     "tuners.analysis": ("tuners.harness.rows", "tuners.contract.serial"),
-    # wmr_gym.atomic: files written whole; wmr_gym.runtime.gains_file: the gains file's format, written once
+    # wmr_gym.atomic: files written whole; wmr_gym.runtime.gains_file and wmr_gym.ros: the formats of the gains
+    # file, the node's and Nav2's parameter files and the rosbag2 runs, each written once
     "tuners.reporting": (
         "tuners.analysis",
         "tuners.harness.rows",
         "tuners.contract.serial",
         "wmr_gym.atomic",
         "wmr_gym.runtime.gains_file",
+        "wmr_gym.ros",
     ),
     "tuners.experiments": (
         "tuners.contract",

@@ -102,7 +102,7 @@ def test_a_run_written_as_a_bag_reads_back_to_the_simulators_rms_error(tmp_path)
 
 def test_a_bag_without_odometry_or_with_another_type_on_it_is_refused(tmp_path):
     bag = write_run(tmp_path / "run", _run().traces)
-    with pytest.raises(ValueError, match=r"no topic '/odometry'; the bag has /joint_states, /odom, "):
+    with pytest.raises(ValueError, match=r"no topic '/odometry'; the bag has /control_input, /joint_states, /odom, "):
         read_odometry(bag, "/odometry")
     with pytest.raises(ValueError, match="/reference_pose carries geometry_msgs/msg/PoseStamped"):
         read_odometry(bag, "/reference_pose")

@@ -17,6 +17,8 @@ import wmr_gym
 from tuners.experiments.tune import diagnose, main
 from tuners.experiments.tune_verdict import judge
 from wmr_gym import load_job, load_problem
+from wmr_gym.ros.node_core import NodeParameters
+from wmr_gym.runtime.score import score_run
 from wmr_gym.tasks.paths import PathTask, path_split, random_path, read_path_csv
 from wmr_gym.tasks.trajectories import ParametricTask
 
@@ -246,8 +248,14 @@ def test_tune_writes_gains_the_robot_stack_reads(tmp_path, capsys):
     assert gains["path"]["sha256"] == load_job(f).path_sha256
     assert gains["tuner"]["evaluations"] <= 24
     ros = yaml.safe_load((out / "wmr_tracker.ros2.yaml").read_text())["wmr_tracker"]["ros__parameters"]
-    assert [ros[f"gains.{n}"] for n in spec.param_names] == list(gains["parameters"].values())
-    assert ros["lqr_gain"] == [x for row in gains["lqr_gain"]["K"] for x in row]
+    assert ros == NodeParameters(gains_file="gains.yaml").as_dict()  # the node's file, naming the gains beside it
+    assert wmr_gym.load_tracker(out / ros["gains_file"]).dt == gains["dt"]
+    # the nominal verdict run as a rosbag2, which scores to the report's figures
+    score = score_run(out / "bags" / "nominal", out / "gains.yaml")
+    assert score.cost == pytest.approx(gains["result"]["cost"], abs=1e-9)
+    assert score.rms_position_error_m == pytest.approx(gains["result"]["rms_position_error_m"], abs=1e-9)
+    assert "wmrtrack score bags/nominal --gains gains.yaml" in (out / "report.md").read_text()
+    assert not (out / "wmr_tracker.nav2.yaml").exists()  # lqr_fopid has no Nav2 counterpart
     # the stored gains reproduce the stored cost on the file's own problem
     x = np.array(list(gains["parameters"].values()))[None]
     assert load_problem(f).evaluate(x).cost[0] == pytest.approx(gains["result"]["cost"], rel=1e-12)
@@ -306,3 +314,17 @@ def test_a_hold_at_the_end_lengthens_the_episode_at_rest():
     assert (end[:, 3:] == 0).all()
     with pytest.raises(ValueError, match="hold must be a finite number >= 0"):
         PathTask(POINTS, speed=0.4, hold=-1.0)
+
+
+@pytest.mark.parametrize("distro, speed", [("jazzy", "desired_linear_vel"), ("rolling", "max_linear_vel")])
+def test_tune_of_rpp_nav2_writes_the_nav2_file_of_the_distro_asked_for(tmp_path, distro, speed):
+    loose = {"perturbed": 0, "mujoco": False, "max_rms_error": 100.0, "max_saturation": 1.0}
+    f = _write(tmp_path, lambda d: d.update(controller="rpp_nav2", budget=6, verdict=loose))
+    out = tmp_path / "out"
+    assert main([str(f), "--out", str(out), "--no-progress", "--nav2-distro", distro]) == 0
+    nav2 = yaml.safe_load((out / "wmr_tracker.nav2.yaml").read_text())
+    plugin = nav2["controller_server"]["ros__parameters"]["FollowPath"]
+    gains = yaml.safe_load((out / "gains.yaml").read_text())
+    assert plugin[speed] == gains["parameters"]["desired_linear_vel"]
+    base = (out / "wmr_tracker.base.yaml").read_text()
+    assert base.startswith("# Parameters of rpp_nav2 with no Nav2 counterpart") and "kp_v" in base

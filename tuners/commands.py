@@ -22,6 +22,7 @@ COMMANDS: dict[str, str] = {
     "reproduce": "baselines.reproduce",
     "bench": "wmr_gym.bench",
     "export": "wmr_gym.runtime.c_export",
+    "score": "wmr_gym.runtime.score",
 }
 _HELP = {
     "tune": "tune one robot from a problem file: gains.yaml, a ROS 2 file, a report, a verdict",
@@ -37,6 +38,7 @@ _HELP = {
     "reproduce": "the paper's tables and figures, with its baselines",
     "bench": "the simulator's speed, and its accuracy against solve_ivp",
     "export": "export tuned gains as C99 code a robot runs (wmrtrack export c GAINS --out DIR)",
+    "score": "score a run recorded on the robot (rosbag2 or CSV) against its gains file, with the simulator's cost",
 }
 
 

@@ -31,6 +31,7 @@ from wmr_gym import Objective, SimResult, controller_spec, load_job
 from wmr_gym.atomic import atomic_write
 from wmr_gym.jit import announce_compile
 from wmr_gym.problem_file import AUTO_CANDIDATES, MAX_BUDGET, TuningJob
+from wmr_gym.ros.nav2 import DISTROS
 
 __all__ = ["Interrupted", "TuneOutcome", "tune", "diagnose", "load_checkpoint", "save_checkpoint", "parse_args", "main"]
 
@@ -333,6 +334,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="S",
         help="seconds between checkpoints (0: after every batch); a SIGKILL loses at most this much work",
     )
+    p.add_argument(
+        "--nav2-distro",
+        choices=DISTROS,
+        default="jazzy",
+        help="the Nav2 distro of <node>.nav2.yaml (rpp_nav2, mppi): humble and jazzy read desired_linear_vel, "
+        "rolling max_linear_vel",
+    )
     p.add_argument("--tuner", default=None, help="override the file's tuner")
     p.add_argument("--budget", type=int, default=None, help="override the file's budget (episodes)")
     p.add_argument("--seed", type=int, default=None, help="override the file's seed")
@@ -441,7 +449,7 @@ def run(args: argparse.Namespace, job: TuningJob) -> int:
             print(f"error: {exc}", file=sys.stderr)
             return 2
         _summarise(outcome)
-        files = write_outputs(outcome, folder.staging)
+        files = write_outputs(outcome, folder.staging, nav2_distro=args.nav2_distro)
         folder.commit()
         print(f"wrote {', '.join(f.name for f in files)} to {args.out}/")
         return 0

@@ -21,7 +21,7 @@ on any bar (1: none used, 0: at a bar, < 0: past one), by which ``controller: au
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -70,6 +70,8 @@ class Verdict:
 
     checks: tuple[Check, ...]
     skipped: tuple[str, ...] = ()
+    #: The recorded runs of the one-robot checks (``nominal``, ``mujoco``), which ``tune`` writes as rosbag2.
+    runs: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def ok(self) -> bool:
@@ -167,7 +169,8 @@ def judge(job: TuningJob, params: np.ndarray, *, mujoco: bool | None = None) -> 
     check (None: when installed, asked for, and the problem's plant is not MuJoCo already)."""
     problem = job.problem
     x = np.asarray(params, dtype=float)[None, :]
-    checks = [_check("nominal", problem.evaluate(x, seeds=_seeds(problem, 1, job.seed), record=True), job)]
+    runs = {"nominal": problem.evaluate(x, seeds=_seeds(problem, 1, job.seed), record=True)}
+    checks = [_check("nominal", runs["nominal"], job)]
     skipped = []
     if mujoco is None:
         mujoco = job.verdict.mujoco and problem.plant.model != "mujoco" and _have_mujoco()
@@ -175,8 +178,8 @@ def judge(job: TuningJob, params: np.ndarray, *, mujoco: bool | None = None) -> 
             skipped.append("mujoco     SKIPPED (install the mujoco extra: pip install -e '.[mujoco]')")
     if mujoco:
         plant = replace(problem.plant, model="mujoco", model_params={"wheel_inertia": _wheel_inertia(problem)})
-        result = problem.run(problem.build(x), plant=plant, seeds=_seeds(problem, 1, job.seed), record=True)
-        checks.append(_check("mujoco", result, job))
+        runs["mujoco"] = problem.run(problem.build(x), plant=plant, seeds=_seeds(problem, 1, job.seed), record=True)
+        checks.append(_check("mujoco", runs["mujoco"], job))
     n = job.verdict.perturbed
     if n:
         rng = np.random.default_rng([job.seed, 1])  # the verdict's own stream, apart from the tuner's
@@ -186,7 +189,7 @@ def judge(job: TuningJob, params: np.ndarray, *, mujoco: bool | None = None) -> 
         v = job.verdict
         note = f"mass +-{v.mass:.0%}, inertia +-{v.inertia:.0%}, friction +-{v.friction:.0%}"
         checks.append(_check("perturbed", result, job, note))
-    return Verdict(tuple(checks), tuple(skipped))
+    return Verdict(tuple(checks), tuple(skipped), runs)
 
 
 def _wheel_inertia(problem: TuningProblem) -> float:

@@ -7,20 +7,22 @@ scored on what decides a deployment. The robot is the example's (``examples/robo
 gains are then scored:
 
 * the tracking cost, the RMS position error and the peak torque on the nominal robot;
-* divergences, and the worst RMS error, over 32 robust scenarios: the robust preset's mass, inertia,
-  friction, sensor noise, disturbance and start offsets, at the same 5 N m motors;
+* divergences, and the worst RMS error, over ``--robust-k`` robust scenarios (32 by default; the committed
+  table ran 16): the robust preset's mass, inertia, friction, sensor noise, disturbance and start offsets, at
+  the same 5 N m motors;
 * the compute per control step of one robot's controller, p50, p95 and p99, against the 20 ms control
   period: its numpy law in Python, the NMPC's CasADi solve, MPPI's compiled kernel on one thread (and, in
   a section of its own, on one and two threads).
 
-MPPI runs at Nav2's settings and the default weights (1,000 samples x 56 steps: an episode costs seconds,
-so it is not tuned here). The NMPC (the ``mpc`` extra, on by default when CasADi is installed) runs at its
-default weights and predicts with the plant's own model, the no-slip rows of the physical plant, with the
-5 N m as hard bounds (:func:`wmr_gym.controllers.nmpc.settings_for_plant`). Its robust count is the first
-``--nmpc-robust-k`` (default: all ``--robust-k``) of the same scenarios, on the tasks of ``--nmpc-tasks``
-(default: all). The report goes to ``--out`` (``report.md``, ``which.csv``; ``scores.jsonl`` keeps each
-scored row, so a rerun with ``--resume`` scores only what is new; an NMPC row's key names its model, so a
-row scored with another model is not read back).
+MPPI (the MPPI sampler, own cost: Nav2's sampler settings, our tracking cost) runs at its default weights (1,000
+samples x 56 steps: an episode costs seconds, so it is not tuned here). The NMPC (the ``mpc`` extra, on by
+default when CasADi is installed) runs at its default weights and predicts with the plant's own model, the
+no-slip rows of the physical plant, with the 5 N m as hard bounds
+(:func:`wmr_gym.controllers.nmpc.settings_for_plant`). Its robust count is the first ``--nmpc-robust-k``
+(default: all ``--robust-k``) of the same scenarios, on the tasks of ``--nmpc-tasks`` (default: all). The report
+goes to ``--out`` (``report.md``, ``which.csv``; ``scores.jsonl`` keeps each scored row, so a rerun with
+``--resume`` scores only what is new; an NMPC row's key names its model, so a row scored with another model is
+not read back).
 """
 
 from __future__ import annotations
@@ -48,7 +50,7 @@ SCORES_NAME = "scores.jsonl"
 ROBOT = {"mass": 12.0, "inertia": 0.4, "wheel_radius": 0.08, "track_width": 0.4}
 PLANT = {"model": "physical", "model_params": {"wheel_inertia": 0.002}, "torque_limit": 5.0}
 #: The tuned trackers; MPPI joins at its defaults, and the NMPC at its default weights when casadi is installed.
-CONTROLLERS = ("lqr_fopid", "bsc_fopid", "rpp", "stanley")
+CONTROLLERS = ("lqr_fopid", "bsc_fopid", "rpp", "rpp_nav2", "stanley")
 TASKS = ("s_shape", "figure8")
 ROBUST_K = 32
 
@@ -186,14 +188,16 @@ class Which(Experiment):
                     continue
                 median = sorted(mine, key=lambda r: r.best_cost)[len(mine) // 2]
                 tuned = f"tuned (median of {len(mine)} seed{'s' * (len(mine) > 1)})"
-                wanted.append((c, task, np.asarray(median.best_gains, dtype=float), args.robust_k, tuned))
+                costs = [r.best_cost for r in mine]
+                spread = f"{max(costs) / min(costs):.3g}x" if min(costs) > 0 else "inf"
+                wanted.append((c, task, np.asarray(median.best_gains, dtype=float), args.robust_k, tuned, spread))
         defaults = (("mppi", args.robust_k, args.tasks),) * args.with_mppi
         defaults += (("nmpc", args.nmpc_robust_k, args.nmpc_tasks),) * args.with_nmpc
         for name, k, tasks in defaults:
-            wanted += [(name, task, np.asarray(controller_spec(name).default, dtype=float), k, "default")
+            wanted += [(name, task, np.asarray(controller_spec(name).default, dtype=float), k, "default", "")
                        for task in tasks]  # fmt: skip
         got = scored(out / SCORES_NAME, [w[:4] for w in wanted])
-        rows = [{**row, "gains": w[4]} for row, w in zip(got, wanted, strict=True)]
+        rows = [{**row, "gains": w[4], "seed_spread": w[5]} for row, w in zip(got, wanted, strict=True)]
         threads = mppi_threads(args.tasks[0]) if args.with_mppi else []
         from tuners.reporting.which import to_csv, to_markdown
 

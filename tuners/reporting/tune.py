@@ -6,14 +6,20 @@
   ``lqr_gain`` (4 x 4, u = u_ff - K (x - x_ref) on [V, omega, omega_L, omega_R]) when the controller has one,
   the motors' limits, the path file and its SHA-256, the code's revision, and the tuned run's cost, RMS error
   and peaks.
-* ``<node>.ros2.yaml``: the same parameters as a ROS 2 parameter file (``<node>: ros__parameters: ...``),
-  which ``ros2 run ... --ros-args --params-file`` reads.
+* ``<node>.ros2.yaml``: the parameter file of the ROS 2 node ``wmrtrack_controller``
+  (:class:`wmr_gym.ros.node_core.NodeParameters` under ``<node>: ros__parameters:``), naming ``gains.yaml``;
+* ``<node>.nav2.yaml`` and ``<node>.base.yaml`` for a controller with a Nav2 counterpart (``rpp_nav2``,
+  ``mppi``: :func:`wmr_gym.ros.nav2.nav2_files`), for the Nav2 distro asked for;
+* ``bags/nominal/`` (and ``bags/mujoco/`` when the verdict ran MuJoCo): each verdict run as a rosbag2 in MCAP
+  (:func:`wmr_gym.ros.bag.write_run`), for Foxglove, PlotJuggler or rviz2, and for ``wmrtrack score``; with the
+  ``ros`` extra (rosbags) missing, report.md says they were skipped;
 * ``report.md`` with ``tracking.png`` (path against reference), ``errors.png`` and ``torques.png``
   (against the limit), ``convergence.png`` and ``convergence.csv`` (best cost per evaluation).
 """
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +27,8 @@ import yaml
 
 from tuners.reporting.plotting import new_axes, save
 from wmr_gym.atomic import atomic_write
+from wmr_gym.ros.nav2 import NAV2_CONTROLLERS, nav2_files
+from wmr_gym.ros.node_core import NodeParameters
 from wmr_gym.runtime.gains_file import GAINS_FORMAT
 from wmr_gym.runtime.gains_file import gains_document as runtime_gains_document
 
@@ -64,15 +72,36 @@ def gains_document(outcome) -> dict:
 
 
 def ros2_document(outcome) -> dict:
-    """A ROS 2 parameter file: the gains under ``<node>: ros__parameters:`` (flat names, as ROS 2 wants)."""
+    """The node's parameter file: :class:`~wmr_gym.ros.node_core.NodeParameters` naming ``gains.yaml`` beside it
+    (the node reads the gains, the period and the reference from there), under ``<node>: ros__parameters:``."""
+    return {outcome.job.node: {"ros__parameters": NodeParameters(gains_file="gains.yaml").as_dict()}}
+
+
+def _header(text: str) -> str:
+    return "".join(f"# {line}\n" for line in textwrap.wrap(text, 110))
+
+
+def _nav2(outcome, out: Path, distro: str) -> list[Path]:
     doc = gains_document(outcome)
-    params: dict = {"controller": doc["controller"]}
-    params.update({f"gains.{k}": v for k, v in doc["parameters"].items()})
-    if "lqr_gain" in doc:
-        params["lqr_gain"] = [x for row in doc["lqr_gain"]["K"] for x in row]  # row-major, 16 doubles
-    params.update({f"limits.{k}": v for k, v in doc["limits"].items() if k != "handling"})
-    params["control_period"] = doc["dt"]
-    return {outcome.job.node: {"ros__parameters": params}}
+    if doc["controller"] not in NAV2_CONTROLLERS:
+        return []
+    files = []
+    for suffix, (header, body) in nav2_files(doc, outcome.job.node, distro).items():
+        text = _header(header) + yaml.safe_dump(body, sort_keys=False, default_flow_style=None, width=100)
+        files.append(atomic_write(out / f"{outcome.job.node}.{suffix}.yaml", text))
+    return files
+
+
+def _bags(outcome, out: Path) -> tuple[list[Path], str | None]:
+    """Each verdict run as a rosbag2 folder under ``bags/``; (the folders, a note when rosbags is missing)."""
+    from wmr_gym.ros.bag import write_run
+
+    try:
+        import rosbags  # noqa: F401
+    except ImportError:
+        return [], "bags SKIPPED (install the ros extra: pip install -e '.[ros]')"
+    (out / "bags").mkdir(exist_ok=True)
+    return [write_run(out / "bags" / name, run.traces) for name, run in outcome.verdict.runs.items()], None
 
 
 def _dump(doc: dict, path: Path) -> Path:
@@ -130,7 +159,7 @@ def _sections(outcome) -> list[str]:
     return lines
 
 
-def _report_markdown(outcome) -> str:
+def _report_markdown(outcome, bags=(), bag_note=None) -> str:
     doc = gains_document(outcome)
     job = outcome.job
     lines = [
@@ -167,6 +196,12 @@ def _report_markdown(outcome) -> str:
     lines += ["", "## Figures", ""]
     for name in ("tracking", "errors", "torques", "convergence"):
         lines.append(f"![{name}]({name}.png)")
+    lines += ["", "## Runs as rosbag2", ""]
+    if bag_note:
+        lines.append(bag_note)
+    for bag in bags:
+        score = f"wmrtrack score bags/{bag.name} --gains gains.yaml"
+        lines.append(f"- `bags/{bag.name}/` (MCAP): the {bag.name} verdict run; `{score}` scores it")
     return "\n".join(lines) + "\n"
 
 
@@ -175,7 +210,7 @@ def convergence_csv(history: np.ndarray) -> str:
     return "episodes,best_cost\n" + "".join(f"{int(e)},{float(c)!r}\n" for e, c in np.asarray(history))
 
 
-def write_outputs(outcome, out: str | Path) -> list[Path]:
+def write_outputs(outcome, out: str | Path, *, nav2_distro: str = "jazzy") -> list[Path]:
     """Write every file of the module docstring into the folder ``out`` (created), each one atomically; the
     paths written. ``wmrtrack tune`` writes into a staging folder that it renames into place when all are
     written (:class:`tuners.harness.outdir.OutputFolder`)."""
@@ -183,7 +218,10 @@ def write_outputs(outcome, out: str | Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     files = [_dump(gains_document(outcome), out / "gains.yaml")]
     files.append(_dump(ros2_document(outcome), out / f"{outcome.job.node}.ros2.yaml"))
+    files += _nav2(outcome, out, nav2_distro)
+    bags, note = _bags(outcome, out)
+    files += bags
     files.append(atomic_write(out / "convergence.csv", convergence_csv(outcome.history)))
     files += _figures(outcome, out)
-    files.append(atomic_write(out / "report.md", _report_markdown(outcome)))
+    files.append(atomic_write(out / "report.md", _report_markdown(outcome, bags, note)))
     return files

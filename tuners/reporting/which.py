@@ -10,6 +10,7 @@ COLUMNS = (
     ("gains", "gains", "{}"),
     ("task", "task", "{}"),
     ("cost", "cost", "{:.3g}"),
+    ("seed_spread", "tuned cost max/min over seeds", "{}"),
     ("rms_cm", "RMS error (cm)", "{:.3g}"),
     ("peak_torque", "peak torque (N m)", "{:.3g}"),
     ("robust_diverged", "robust: diverged", "{}"),
@@ -29,17 +30,29 @@ def to_markdown(rows: list[dict], *, budget: int, seeds: list[int], threads: lis
     models = "/".join(sorted({MODEL_NAMES.get(r.get("predicts"), "eq. 22") for r in mine}))
     nmpc = (f" The NMPC runs at its default weights, predicting with {models}, its torques bounded at the motors',"
             f" on the first {nmpc_k} of the robust scenarios." if mine else "")  # fmt: skip
+    robust = "/".join(str(k) for k in sorted({r["robust_k"] for r in rows if r["controller"] != "nmpc"})) or "none"
     head = [
         "# Which controller for my robot",
         "",
         "The example robot (12 kg, 0.4 kg m^2, 8 cm wheels, 0.4 m track) on the physical plant, motors "
         f"saturating at 5 N m. Tuned by CMA-ES, {budget} episodes, seeds {', '.join(map(str, seeds))}; the "
         "median seed's gains scored."
-        + (" MPPI's default row runs at Nav2's settings and its default weights." if mppi_default else "")
+        + (
+            " MPPI's default row is the MPPI sampler, own cost: Nav2's sampler settings (batch_size, time_steps, "
+            "temperature, gamma, vx_std, wz_std, the limits) but model_dt 0.04 s, and our tracking cost, not "
+            "Nav2's critics, at its default weights."
+            if mppi_default
+            else ""
+        )
         + nmpc
-        + " Robust: the robust preset's scenarios (mass, inertia, friction, sensor noise, disturbance, start "
-        "offsets) at the same motors. Compute: one robot's controller per 20 ms control step, as the column "
-        "says (`python -m tuners.which`).",
+        + f" Robust: {robust} of the robust preset's scenarios (mass, inertia, friction, sensor noise, "
+        "disturbance, start offsets) at the same motors. Compute: one robot's controller per 20 ms control "
+        "step, as the column says (`python -m tuners.which`).",
+        "",
+        "The cost is the mean squared error of e_x and e_y (m^2) plus that of e_theta (rad^2), weighted 1:1:1: "
+        "a heading error of 1 degree (3.0e-4 rad^2) weighs as much as a position error of 1.75 cm. The seed "
+        "column is the largest tuned cost of the seeds over the smallest: how far one tuning run can land from "
+        "another.",
         "",
         "| " + " | ".join(h for _, h, _ in COLUMNS) + " |",
         "|" + "|".join("---" if k in TEXT else "---:" for k, _, _ in COLUMNS) + "|",

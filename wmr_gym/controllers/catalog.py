@@ -13,7 +13,8 @@ integral_backstepping 11  integral action on Kanayama's errors (after [11]) + LQ
 bsc_fopid          13     backstepping kinematics + a FOPID per velocity channel (after [5])
 pid_lqr            9      the hybrid with lambda = mu = 0 (D^0 = identity)
 pid_lqr_integer    9      the hybrid with lambda = mu = 1 (a true PID)
-rpp                15     Nav2's Regulated Pure Pursuit + BSC-FOPID's velocity loop
+rpp                15     Nav2's Regulated Pure Pursuit on the clock + BSC-FOPID's velocity loop
+rpp_nav2           16     Nav2's Regulated Pure Pursuit as Nav2 runs it, on the path + the velocity loop
 stanley            14     Stanley (Thrun et al. 2006) for a differential drive + the velocity loop
 mppi               16     Nav2's MPPI (sampling MPC, compiled) + the velocity loop
 nmpc               6      a nonlinear MPC on the problem's plant model (CasADi, the ``mpc`` extra; numpy only)
@@ -39,6 +40,7 @@ from wmr_gym.controllers.mppi import (
     MPPISettings,
 )
 from wmr_gym.controllers.pursuit import RPP_DEFAULT, RPP_PARAMS, RegulatedPurePursuit
+from wmr_gym.controllers.pursuit_nav2 import NAV2_RPP_BOUNDS, NAV2_RPP_DEFAULT, NAV2_RPP_PARAMS, Nav2RPPController
 from wmr_gym.controllers.registry import ControllerSpec, register_controller
 from wmr_gym.controllers.stanley import STANLEY_DEFAULT, STANLEY_PARAMS, StanleyKinematics
 from wmr_gym.gains import DEFAULT_GAIN_BOUNDS, GAIN_NAMES, HYBRID_PARAM_NAMES, PAPER_HYBRID_PARAMS, expand_gains
@@ -84,6 +86,11 @@ def _integral_backstepping(p, robot, config):
 
 def _rpp(p, robot, config):
     return CascadeController(RegulatedPurePursuit(p[:, :5]), FOPIDVelocityDynamics(p[:, 5:], robot), p.shape[0])
+
+
+def _rpp_nav2(p, robot, config):
+    k = len(NAV2_RPP_PARAMS)
+    return Nav2RPPController(p[:, :k], FOPIDVelocityDynamics(p[:, k:], robot))
 
 
 def _stanley(p, robot, config):
@@ -184,6 +191,18 @@ _SPECS = (
         default=RPP_DEFAULT + _VEL_DEFAULT,
         domain=(_POSITIVE, _POSITIVE, _POSITIVE, _POSITIVE, _ANY) + _VEL_DOMAIN,
         build=_rpp,
+    ),
+    ControllerSpec(
+        name="rpp_nav2",
+        label="Regulated Pure Pursuit as Nav2 runs it (on the path) + velocity FOPIDs",
+        description="Nav2's RPP step for step on the reference's path (carrot on the path, measured-speed "
+        "lookahead, min-speed floor, rotate to heading, approach scaling), on BSC-FOPID's velocity loop.",
+        param_names=NAV2_RPP_PARAMS + _VEL_NAMES,
+        bounds=NAV2_RPP_BOUNDS + _VEL_BOUNDS,
+        default=NAV2_RPP_DEFAULT + _VEL_DEFAULT,
+        domain=(_POSITIVE,) * 5 + (_ANY,) + _VEL_DOMAIN,
+        build=_rpp_nav2,
+        gradient=False,
     ),
     ControllerSpec(
         name="stanley",

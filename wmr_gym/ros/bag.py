@@ -7,6 +7,8 @@ from 0, one message a control period on each topic:
 * ``/reference_pose`` (``geometry_msgs/PoseStamped``, the reference sample of the same stamp);
 * ``/reference_path`` (``nav_msgs/Path``, once, at t = 0: every reference sample);
 * ``/wheel_efforts`` (``std_msgs/Float64MultiArray``, [tau_L, tau_R] as applied, N m);
+* ``/control_input`` (``std_msgs/Float64MultiArray``, the model's whole input [F_L, F_R, tau_L, tau_R] as applied,
+  eq. 22's four, which the simulator's effort term weighs);
 * ``/joint_states`` (``sensor_msgs/JointState``, the wheels' speeds and efforts, by joint name);
 * ``/tf`` (``tf2_msgs/TFMessage``, odom -> base_link).
 
@@ -20,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from wmr_gym.ros.messages import measurement_of_odometry, quaternion_of_yaw, stamp_of_seconds
+from wmr_gym.ros.messages import measurement_of_odometry, quaternion_of_yaw, seconds_of_stamp, stamp_of_seconds
 
-__all__ = ["TOPICS", "read_odometry", "typestore", "write_run"]
+__all__ = ["TOPICS", "first_stamp", "read_efforts", "read_odometry", "typestore", "write_run"]
 
 #: The topics :func:`write_run` writes, with their types.
 TOPICS = {
@@ -30,6 +32,7 @@ TOPICS = {
     "/reference_pose": "geometry_msgs/msg/PoseStamped",
     "/reference_path": "nav_msgs/msg/Path",
     "/wheel_efforts": "std_msgs/msg/Float64MultiArray",
+    "/control_input": "std_msgs/msg/Float64MultiArray",
     "/joint_states": "sensor_msgs/msg/JointState",
     "/tf": "tf2_msgs/msg/TFMessage",
 }
@@ -117,6 +120,7 @@ def write_run(
     m = _Messages(store, frame, child, joints)
     ref = traces.reference if traces.reference.ndim == 2 else traces.reference[0]
     pose, state, torques = traces.pose[0], traces.state[0], traces.torques[0]
+    inputs = np.concatenate([traces.forces[0], torques], axis=1)
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         conn = {topic: writer.add_connection(topic, msgtype, typestore=store) for topic, msgtype in TOPICS.items()}
 
@@ -136,28 +140,66 @@ def write_run(
             put("/odom", t, m.odometry(stamp, pose[k], state[k, :2]))
             put("/reference_pose", t, m.stamped(stamp, ref[k, :3]))
             put("/wheel_efforts", t, m.efforts(torques[k]))
+            put("/control_input", t, m.efforts(inputs[k]))
             put("/joint_states", t, m.joint_states(stamp, state[k, 2:4], torques[k]))
             put("/tf", t, m.tf(stamp, pose[k]))
     return path
 
 
-def read_odometry(path: str | Path, topic: str = "/odom") -> tuple[np.ndarray, np.ndarray]:
-    """(stamps (n,), poses (n, 3)) of a bag's ``nav_msgs/Odometry`` topic, in the order recorded; ValueError for
-    a bag without the topic (naming those it has) or with another type on it."""
+def _connections(reader, path, topic: str, msgtype: str):
+    conns = [c for c in reader.connections if c.topic == topic]
+    if not conns:
+        have = ", ".join(sorted({c.topic for c in reader.connections})) or "none"
+        raise ValueError(f"{path}: no topic {topic!r}; the bag has {have}")
+    wrong = [c.msgtype for c in conns if c.msgtype != msgtype]
+    if wrong:
+        raise ValueError(f"{path}: {topic} carries {wrong[0]}, not {msgtype}")
+    return conns
+
+
+def read_odometry(path: str | Path, topic: str = "/odom", *, twist: bool = False):
+    """(stamps (n,), poses (n, 3)) of a bag's ``nav_msgs/Odometry`` topic, in the order recorded, and the body
+    speeds (n, 2) [V, omega] too with ``twist``; ValueError for a bag without the topic (naming those it has) or
+    with another type on it."""
     from rosbags.highlevel import AnyReader
 
     store = typestore()
+    stamps, poses, speeds = [], [], []
     with AnyReader([Path(path)], default_typestore=store) as reader:
-        conns = [c for c in reader.connections if c.topic == topic]
-        if not conns:
-            have = ", ".join(sorted({c.topic for c in reader.connections})) or "none"
-            raise ValueError(f"{path}: no topic {topic!r}; the bag has {have}")
-        wrong = [c.msgtype for c in conns if c.msgtype != "nav_msgs/msg/Odometry"]
-        if wrong:
-            raise ValueError(f"{path}: {topic} carries {wrong[0]}, not nav_msgs/msg/Odometry")
-        stamps, poses = [], []
+        conns = _connections(reader, path, topic, "nav_msgs/msg/Odometry")
         for conn, _, raw in reader.messages(connections=conns):
-            t, pose, _ = measurement_of_odometry(reader.deserialize(raw, conn.msgtype))
+            t, pose, velocity = measurement_of_odometry(reader.deserialize(raw, conn.msgtype))
             stamps.append(t)
             poses.append(pose)
-    return np.array(stamps), np.array(poses).reshape(-1, 3)
+            speeds.append(velocity)
+    out = (np.array(stamps), np.array(poses).reshape(-1, 3))
+    return (*out, np.array(speeds).reshape(-1, 2)) if twist else out
+
+
+def first_stamp(path: str | Path, topic: str = "/reference_pose") -> float | None:
+    """The header stamp (s) of a bag's first ``geometry_msgs/PoseStamped`` on ``topic``; None without the topic."""
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([Path(path)], default_typestore=typestore()) as reader:
+        if topic not in {c.topic for c in reader.connections}:
+            return None
+        conns = _connections(reader, path, topic, "geometry_msgs/msg/PoseStamped")
+        for c, _, raw in reader.messages(connections=conns):
+            return seconds_of_stamp(reader.deserialize(raw, c.msgtype).header.stamp)
+    return None
+
+
+def read_efforts(path: str | Path, topic: str = "/wheel_efforts", width: int = 2):
+    """(times (m,), rows (m, ``width``)) of a bag's ``std_msgs/Float64MultiArray`` topic (the wheel efforts
+    [tau_L, tau_R]; ``/control_input`` with width 4), the times those the bag logged; None without the topic."""
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([Path(path)], default_typestore=typestore()) as reader:
+        if topic not in {c.topic for c in reader.connections}:
+            return None
+        conns = _connections(reader, path, topic, "std_msgs/msg/Float64MultiArray")
+        times, rows = [], []
+        for c, t, raw in reader.messages(connections=conns):
+            times.append(t * 1e-9)
+            rows.append(np.asarray(reader.deserialize(raw, c.msgtype).data, dtype=float)[:width])
+    return np.array(times), np.array(rows).reshape(-1, width)

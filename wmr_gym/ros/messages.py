@@ -24,6 +24,7 @@ import numpy as np
 __all__ = [
     "effort_message",
     "measurement_of_odometry",
+    "pose_stamped",
     "quaternion_of_yaw",
     "stamp_of_seconds",
     "seconds_of_stamp",
@@ -87,6 +88,18 @@ def effort_message(torque, types):
     whose joints are listed left, right."""
     layout = types["std_msgs/msg/MultiArrayLayout"](dim=[], data_offset=0)
     return types["std_msgs/msg/Float64MultiArray"](layout=layout, data=np.asarray(torque, dtype=np.float64))
+
+
+def pose_stamped(t: float, pose, frame: str, types):
+    """A ``geometry_msgs/PoseStamped`` of [x, y, theta] at ``t`` s in ``frame``."""
+    qx, qy, qz, qw = quaternion_of_yaw(float(pose[2]))
+    return types["geometry_msgs/msg/PoseStamped"](
+        header=types["std_msgs/msg/Header"](stamp=stamp_of_seconds(t, types), frame_id=frame),
+        pose=types["geometry_msgs/msg/Pose"](
+            position=types["geometry_msgs/msg/Point"](x=float(pose[0]), y=float(pose[1]), z=0.0),
+            orientation=types["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw),
+        ),
+    )
 
 
 def twist_message(v: float, omega: float, types):

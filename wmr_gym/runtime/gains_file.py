@@ -10,7 +10,8 @@ Format ``wmrtrack-gains/2`` (:data:`GAINS_FORMAT`), written by ``wmrtrack tune``
   discretisation (the sum-of-exponentials memory: its horizon and number of modes);
 * ``robot``: the model the controller designs with (mass, body and wheel inertia, wheel radius, track,
   friction), and ``plant``: the plant it was tuned on, with the motors' torque limit;
-* ``dt``: the control period;
+* ``dt``: the control period, and ``cost_weights``: the cost's MSE weights and effort weight (a file without
+  them scores with :class:`~wmr_gym.config.SimConfig`'s);
 * ``reference``: how to rebuild the reference (a built-in task's name, or the path's points, speed, accel,
   smoothing and hold), the SHA-256 of that definition (:func:`reference_sha256`), its start pose, its duration
   and the reference at five times (``check_samples``): the reader refuses an edited definition, and a rebuilt
@@ -156,6 +157,7 @@ def gains_document(problem: TuningProblem, params, *, wheel_inertia: float | Non
     robot["wheel_inertia"] = wheel_inertia
     settings = asdict(problem.controller_config)
     fractional = _fractional_settings(problem)
+    sim = problem.sim
     if fractional is not None:
         settings["fractional_memory"] = fractional
     return {
@@ -166,6 +168,7 @@ def gains_document(problem: TuningProblem, params, *, wheel_inertia: float | Non
         "robot": robot,
         "plant": {"model": problem.plant.model, "torque_limit": problem.plant.torque_limit},
         "dt": float(problem.sim.dt),
+        "cost_weights": {"mse_weights": list(sim.mse_weights), "effort_weight": float(sim.effort_weight)},
         "reference": reference_document(problem.task, problem.initial_offset),
         "conventions": CONVENTIONS,
     }
@@ -264,6 +267,6 @@ def problem_of(gains: GainsFile, task: Task | None = None) -> TuningProblem:
         robot=RobotParams(**robot),
         plant=PlantOptions(model=plant["model"], model_params=model_params, torque_limit=plant["torque_limit"]),
         controller_config=ControllerConfig(**settings),
-        sim=SimConfig(dt=dt),
+        sim=SimConfig(dt=dt, **doc.get("cost_weights", {})),
         initial_offset=offset,
     )

@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from wmr_gym.controllers.base import CascadeController
 from wmr_gym.runtime.gains_file import GainsFile, problem_of, read_gains, task_of
 from wmr_gym.simulator import reference_samples, sample_times
 
@@ -64,6 +65,9 @@ class Tracker:
         Calls more than 1.5 periods after the previous one since :meth:`reset`.
     fault : bool
         True once the controller gave a non-finite output (then the command is zero).
+    has_velocity_loop : bool
+        True for a cascade controller: its kinematic loop's (V_c, omega_c) is :attr:`velocity_command`, which a
+        robot base with its own velocity loop can take instead of torques.
     """
 
     command = "wheel_torque"
@@ -77,6 +81,7 @@ class Tracker:
         self.n_steps = sample_times(self.duration, self.dt).size
         self._refs = reference_samples(self.problem.task, self.dt, self.n_steps)
         self._controller = self.problem.build(gains.params[None, :])
+        self.has_velocity_loop = isinstance(self._controller, CascadeController)
         limit = self.problem.plant.torque_limit
         self.torque_limit = np.inf if limit is None else float(limit)
         self._last_t: float | None = None

@@ -1,0 +1,16 @@
+# The node's parameters (wmr_gym.ros.node_core.NodeParameters); wmrtrack tune writes this file as
+# <node>.ros2.yaml beside gains.yaml. Give gains_file as an absolute path, or run the node from its folder.
+wmr_tracker:
+  ros__parameters:
+    gains_file: gains.yaml
+    output: effort
+    odom_topic: /odom
+    joint_states_topic: /joint_states
+    reference_topic: ''
+    effort_topic: /effort_controller/commands
+    cmd_vel_topic: /cmd_vel
+    reference_pose_topic: /reference_pose
+    reference_speed: 0.0
+    left_wheel_joint: left_wheel_joint
+    right_wheel_joint: right_wheel_joint
+    odom_timeout: 0.1

@@ -1,0 +1,1 @@
+"""Independent implementations the tests hold the project's code to (each file names its source)."""
