@@ -245,3 +245,15 @@ def test_the_step_reads_the_caputo_factors_only_from_a_tail_row_that_fits():
     shifted = np.zeros((61, 2 + table.shape[1]))
     shifted[:, 2:] = table
     np.testing.assert_array_equal(_two_channel_steps(h, horizon, shifted, 2), computed)  # read at its offset
+
+
+def test_a_memorys_output_does_not_depend_on_the_batch_it_is_in():
+    """numpy adds a single column pairwise and two or more in order: a run alone must read as in a batch."""
+    from wmr_gym.fractional import FractionalMemory
+
+    rng = np.random.default_rng(1)
+    lam, mu = rng.random(11), rng.random(11)
+    batch, alone = FractionalMemory(lam, mu, 1, 0.02, 10.0), FractionalMemory(lam[3:4], mu[3:4], 1, 0.02, 10.0)
+    for e in rng.normal(size=(40, 11, 1)):
+        (bi, bd), (ai, ad) = batch(e), alone(e[3:4])
+        assert bi[3, 0] == ai[0, 0] and bd[3, 0] == ad[0, 0]

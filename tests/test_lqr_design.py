@@ -95,7 +95,7 @@ def _small_problem(config: ControllerConfig, backend=None):
 
 
 def test_on_a_light_robot_the_sampled_design_tracks_where_eq22_chatters_at_the_limit():
-    from tuners.experiments.tune_verdict import saturation
+    from wmr_gym.runtime.verdict import saturation
 
     sampled = ControllerConfig(lqr_model="no_slip", wheel_inertia=2e-5, design_period=0.02)
     runs = {}

@@ -183,3 +183,15 @@ def test_rpp_nav2_at_the_circles_speed_tracks_it_within_8_cm():
     params[0] = 0.15  # the circle's speed
     run = problem.evaluate(params[None])
     assert not run.diverged[0] and run.rms_position_error[0] < 0.08
+
+
+def test_a_runs_cost_does_not_depend_on_the_batch_it_is_in():
+    """The law runs in numpy: a closed loop amplifies a last-bit difference between a batch and a single run into
+    percent (a tuner's re-simulation check fails), so every run must compute the same bits alone."""
+    spec = controller_spec("rpp_nav2")
+    problem = make_problem(controller="rpp_nav2", task="s_shape", plant={"model": "physical", "torque_limit": 5.0})
+    lo, hi = np.array(spec.bounds).T
+    x = lo + (hi - lo) * np.random.default_rng(0).random((6, len(lo)))
+    batch = problem.evaluate(x).cost
+    alone = [problem.evaluate(x[i : i + 1]).cost[0] for i in range(len(x))]
+    assert batch.tolist() == alone

@@ -357,7 +357,7 @@ def test_controller_auto_tunes_the_candidates_and_says_which_it_kept_and_why(tmp
 
 
 def test_the_verdict_checks_the_simulated_wheel_speeds_against_the_motors(tmp_path):
-    from tuners.experiments.tune_verdict import judge, saturation, wheel_speed
+    from wmr_gym.runtime.verdict import judge, saturation, wheel_speed
 
     eq22 = {"lqr_model": "eq22"}  # the design whose loop overshoots the path's wheel speeds (a test of the verdict)
     job = load_job(_job(tmp_path, **eq22))
@@ -394,7 +394,7 @@ def test_a_missing_mujoco_extra_is_named_not_dropped(tmp_path):
         "builtins.__import__ = block\n"
         "import numpy as np\n"
         "from wmr_gym import load_job\n"
-        "from tuners.experiments.tune_verdict import judge\n"
+        "from wmr_gym.runtime.verdict import judge\n"
         f"job = load_job({str(_job(tmp_path, verdict={'perturbed': 1, 'mujoco': True}))!r})\n"
         "print('\\n'.join(judge(job, np.asarray(job.problem.controller.default)).lines()))\n"
     )

@@ -15,10 +15,10 @@ import yaml
 
 import wmr_gym
 from tuners.experiments.tune import diagnose, main
-from tuners.experiments.tune_verdict import judge
 from wmr_gym import load_job, load_problem
 from wmr_gym.ros.node_core import NodeParameters
 from wmr_gym.runtime.score import score_run
+from wmr_gym.runtime.verdict import judge
 from wmr_gym.tasks.paths import PathTask, path_split, random_path, read_path_csv
 from wmr_gym.tasks.trajectories import ParametricTask
 

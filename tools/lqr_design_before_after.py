@@ -16,8 +16,8 @@ from dataclasses import replace
 from pathlib import Path
 
 from tuners.experiments.tune import tune
-from tuners.experiments.tune_verdict import saturation, wheel_speed
 from wmr_gym import ControllerConfig, load_job
+from wmr_gym.runtime.verdict import saturation, wheel_speed
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -23,8 +23,8 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from test_runtime_tracker import RUNTIME_CONTROLLERS, SATURATING, _drive, _kwargs, _problem, _write  # noqa: E402
 
-from tuners.experiments.tune_verdict import saturation  # noqa: E402
 from wmr_gym import load_tracker, make_problem  # noqa: E402
+from wmr_gym.runtime.verdict import saturation  # noqa: E402
 
 
 def worst(controller: str, plant: str, limit: float | None, folder: Path) -> dict[str, float]:

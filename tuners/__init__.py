@@ -67,7 +67,7 @@ LAZY: dict[str, tuple[str, str]] = {
     "Experiment": ("tuners.harness.experiment", "Experiment"),
     "run_experiment_main": ("tuners.harness.experiment", "main"),
     "tune": ("tuners.experiments.tune", "tune"),
-    "judge": ("tuners.experiments.tune_verdict", "judge"),
+    "judge": ("wmr_gym.runtime.verdict", "judge"),
 }
 __all__ += list(LAZY)
 

@@ -447,6 +447,15 @@ def fractional_step2(p, po, s, so, e_a, e_b, aux, ao):
     return int_a, der_a, int_b, der_b
 
 
+def _ordered_sum(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """sum_j a[j] * b[j] over the first axis, j = 0, 1, ... in order, whatever the other axis's length (numpy's
+    ``sum(axis=0)`` adds a single column pairwise, in another order than it adds two or more)."""
+    acc = a[0] * b[0]
+    for j in range(1, a.shape[0]):
+        acc = acc + a[j] * b[j]
+    return acc
+
+
 class FractionalMemory:
     """Batched D^-lambda (integral) and Caputo D^mu (derivative) of C signals.
 
@@ -515,14 +524,15 @@ class FractionalMemory:
             return np.where(self._identity, flat, 0.0).reshape(self.n_channels, -1).T, np.zeros_like(e)
         prev = self._prev
         modes = self._modes
-        # sums over the modes j = 0..J-1 in order (not BLAS): batch-independent, equal to the compiled loop
-        integral = (modes * self._w_hist_int).sum(axis=0)
+        # sums over the modes j = 0..J-1 in order (not BLAS, nor numpy's pairwise sum, which it takes for a
+        # single column): batch-independent, equal to the compiled loop
+        integral = _ordered_sum(modes, self._w_hist_int)
         integral += self._c_int * (flat + self._lam * prev)
         # Caputo history from the same modes: V_j = e(t) - e(0) exp(-rho_j t) - rho_j U_j.
-        derivative = (modes * self._w_hist_der).sum(axis=0)
+        derivative = _ordered_sum(modes, self._w_hist_der)
         derivative += self._sum_der * prev + self._c_der * (flat - prev)
         if np.any(self._e0):
-            tail0 = (self._w_der.T * tail_factors(self._rho, self._k * self.h)[:, None]).sum(axis=0)  # (n,)
+            tail0 = _ordered_sum(self._w_der.T, tail_factors(self._rho, self._k * self.h)[:, None])  # (n,)
             derivative -= np.tile(tail0, self.n_channels) * self._e0
         modes *= self._decay
         modes += self._m1 * prev

@@ -23,7 +23,6 @@ import numpy as np
 from tuners.contract.registry import make_tuner, resolve_tuner
 from tuners.contract.serial import jsonable
 from tuners.experiments.tune_remedies import Candidate, bound_warnings, choose, job_objective, remedies, retarget
-from tuners.experiments.tune_verdict import Verdict, judge
 from tuners.harness.cli import HelpFormatter, out_problem
 from tuners.harness.outdir import FolderBusy, FolderNotEmpty, OutputFolder
 from tuners.harness.provenance import provenance
@@ -32,6 +31,7 @@ from wmr_gym.atomic import atomic_write
 from wmr_gym.jit import announce_compile
 from wmr_gym.problem_file import AUTO_CANDIDATES, MAX_BUDGET, TuningJob
 from wmr_gym.ros.nav2 import DISTROS
+from wmr_gym.runtime.verdict import Verdict, judge
 
 __all__ = ["Interrupted", "TuneOutcome", "tune", "diagnose", "load_checkpoint", "save_checkpoint", "parse_args", "main"]
 

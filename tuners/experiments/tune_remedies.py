@@ -16,10 +16,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from tuners.contract.registry import make_tuner
-from tuners.experiments.tune_verdict import Verdict, judge, max_speed
 from wmr_gym import Objective, PathTask, PlantOptions, controller_spec
 from wmr_gym.objective import NoisyObjective, RobustObjective
 from wmr_gym.problem_file import AUTO_CANDIDATES, TuningJob
+from wmr_gym.runtime.verdict import Verdict, judge, max_speed
 from wmr_gym.tasks.scenarios import ScenarioDistribution
 
 __all__ = ["Candidate", "bound_warnings", "choose", "job_objective", "remedies", "retarget", "slower"]

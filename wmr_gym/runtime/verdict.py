@@ -22,11 +22,16 @@ on any bar (1: none used, 0: at a bar, < 0: past one), by which ``controller: au
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from wmr_gym import PlantOptions, SimResult, TuningProblem
-from wmr_gym.problem_file import TuningJob
+from wmr_gym.config import PlantOptions
+from wmr_gym.problem import TuningProblem
+from wmr_gym.simulator import SimResult
+
+if TYPE_CHECKING:  # the job's type only: wmr_gym.problem_file sits above the runtime layer
+    from wmr_gym.problem_file import TuningJob
 
 __all__ = ["Check", "Verdict", "judge", "max_speed", "perturbed_plants", "saturation", "wheel_speed"]
 
