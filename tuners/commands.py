@@ -35,6 +35,8 @@ _HELP = {
     "bbob": "the tuners on the BBOB benchmark functions",
     "transfer": "gains tuned on one plant, run on the others",
     "which": "which controller for my robot: cost, robustness and compute, at 5 N m",
+    "refine": "refine tuned gains on the robot in tens of trials: init, ask, tell, best, status",
+    "refine_bench": "refinement methods on stand-in MuJoCo robots: cost after 5, 10, 20 trials, gap closed",
     "reproduce": "the paper's tables and figures, with its baselines",
     "bench": "the simulator's speed, and its accuracy against solve_ivp",
     "export": "export tuned gains as C99 code a robot runs (wmrtrack export c GAINS --out DIR)",

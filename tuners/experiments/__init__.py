@@ -6,6 +6,9 @@ and never another experiment. ``python -m tuners.<name>`` runs each.
 """
 
 #: Every experiment's name: its module here and its entry point ``python -m tuners.<name>``.
-EXPERIMENTS = ("compare", "study", "limits", "pareto", "robust", "contextual", "bbob", "transfer", "which")
-#: Every command of the package: the experiments and ``tune`` (``python -m tuners.<name>``, ``wmrtrack <name>``).
-COMMANDS = (*EXPERIMENTS, "tune")
+EXPERIMENTS = (
+    "compare", "study", "limits", "pareto", "robust", "contextual", "bbob", "transfer", "which", "refine_bench",
+)  # fmt: skip
+#: Every command of the package: the experiments, ``tune`` (one robot's job) and ``refine`` (on the robot)
+#: (``python -m tuners.<name>``, ``wmrtrack <name>``).
+COMMANDS = (*EXPERIMENTS, "tune", "refine")

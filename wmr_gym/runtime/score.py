@@ -41,6 +41,7 @@ __all__ = [
     "Run",
     "RunScore",
     "read_run",
+    "resample_poses",
     "run_start",
     "score_run",
     "score_trace",
@@ -118,7 +119,9 @@ def _read_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return data[:, 0], data[:, 1:]
 
 
-def _resample(stamps: np.ndarray, poses: np.ndarray, times: np.ndarray) -> np.ndarray:
+def resample_poses(stamps: np.ndarray, poses: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """Poses (n, 3) at ``stamps`` interpolated at ``times`` (m,), the heading unwrapped; past either end, the pose
+    at that end."""
     theta = np.unwrap(poses[:, 2])
     return np.stack([np.interp(times, stamps, poses[:, 0]), np.interp(times, stamps, poses[:, 1]),
                      np.interp(times, stamps, theta)], axis=1)  # fmt: skip
@@ -161,7 +164,7 @@ def score_trace(stamps, poses, refs: np.ndarray, dt: float, weights, *, start: f
             f"the run covers {coverage:.0%} of the reference ({max(0.0, stamps[-1] - start):.2f} s of its "
             f"{refs.shape[0] * dt:.2f} s from the start at {start:.3f} s); a run must cover {MIN_COVERAGE:.0%} of it"
         )
-    err = world_errors(refs, _resample(stamps, poses, times))
+    err = world_errors(refs, resample_poses(stamps, poses, times))
     mse = np.mean(err * err, axis=0)
     cost = float(mse @ np.asarray(weights, dtype=float))
     peak = None if effort is None or not len(effort) else float(np.abs(np.asarray(effort, dtype=float)).max())
