@@ -26,6 +26,8 @@ markdown_extensions:
 nav:
   - Home: index.md
   - Tune your robot: tune-your-robot.md
+  - On a ROS 2 robot: ros2.md
+  - Refine on the robot: refine.md
   - User guide: guide.md
   - Tuners: tuners.md
   - Experiments: experiments.md
@@ -43,6 +45,8 @@ nav:
       - Hardware budgets: results/hardware/README.md
       - auto against the winners: results/auto.md
       - Which controller for my robot: results/which/report.md
+      - Which controller, rpp against rpp_nav2: results/which_rpp/report.md
+      - Refinement on stand-in robots: results/refine/report.md
       - Transfer: results/transfer/report.md
       - Transfer, how to read: results/transfer/README.md
       - Transfer, two-motor design: results/transfer_two_motor/report.md

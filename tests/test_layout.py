@@ -227,7 +227,7 @@ def test_a_cycle_is_named(tmp_path):
     assert import_cycles(files, tmp_path) == [["tuners.harness.a_mod", "tuners.harness.b_mod", "tuners.harness.a_mod"]]
 
 
-# --- the layers of wmr_gym (docs/layout.md) -----------------------------------------------------------------------
+# --- the layers of wmr_gym (docs/architecture.md) ----------------------------------------------------------------
 
 #: wmr_gym's layers, lowest first: a module imports only its own layer and the layers below.
 WMR_LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (

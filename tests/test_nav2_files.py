@@ -91,3 +91,10 @@ def test_the_written_files_parse_as_yaml_with_their_comment(tmp_path):
     header, doc = nav2_files(_gains("rpp_nav2"), "robot")["nav2"]
     text = "".join(f"# {line}\n" for line in header.split("\n")) + yaml.safe_dump(doc)
     assert yaml.safe_load(text) == doc
+
+
+def test_a_minimum_lookahead_above_the_maximum_is_written_equal_to_it_the_law_meaning_the_same():
+    gains = _gains("rpp_nav2")
+    gains["parameters"].update(min_lookahead_dist=0.75, max_lookahead_dist=0.5)
+    plugin = nav2_files(gains, "robot")["nav2"][1]["controller_server"]["ros__parameters"]["FollowPath"]
+    assert plugin["min_lookahead_dist"] == plugin["max_lookahead_dist"] == 0.5

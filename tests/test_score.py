@@ -116,3 +116,13 @@ def test_the_command_prints_one_json_line_with_the_figures(recorded):
     assert "RMS position error" in text and "peak wheel effort" in text
     missing = subprocess.run([*cmd[:4], str(out / "nope"), *cmd[5:]], capture_output=True, text=True)
     assert missing.returncode == 2 and "no such run" in missing.stderr
+
+
+def test_the_reference_reads_back_from_the_bag_at_the_odometrys_stamps(recorded):
+    from wmr_gym.ros.bag import read_odometry, read_reference
+
+    out, run = recorded
+    t_ref, ref = read_reference(out / "bag")
+    t_odom, _ = read_odometry(out / "bag")
+    assert np.array_equal(t_ref, t_odom)
+    assert np.allclose(ref[:, :2], run.traces.reference[: len(ref), :2], atol=1e-12)

@@ -11,10 +11,10 @@ Names are case-insensitive (``make_tuner("IGWO")``); a misspelt one is refused w
 Every tuner maps ``objective(X (n, d)) -> (n,)`` costs over ``bounds (d, 2)`` within
 ``budget`` evaluations; see :class:`tuners.contract.base.Tuner`.
 
-This package's root is its public API: users import from here (``from tuners import read_rows``), never
-from the rooms below, whose paths may move (docs/layout.md). The tuners and their contract load with the
-package; the names of the harness, the analysis and the reporting (:data:`LAZY`) load on first use, so that
-``import tuners`` stays light and the root imports no room above the algorithms.
+This package's root is its public API: users import from here (``from tuners import read_rows``), never from the
+rooms below, whose paths may move (docs/architecture.md, "The rooms and their rules"). The tuners and their
+contract load with the package; the names of the harness, the analysis and the reporting (:data:`LAZY`) load on
+first use, so that ``import tuners`` stays light and the root imports no room above the algorithms.
 """
 
 from tuners.algorithms.auto import AutoTuner
@@ -58,7 +58,6 @@ LAZY: dict[str, tuple[str, str]] = {
     "read_cells": ("tuners.harness.committed_cells", "read_cells"),
     "LeaderboardRow": ("tuners.harness.rows", "LeaderboardRow"),
     "summarise": ("tuners.analysis.summary", "summarise"),
-    "headline": ("tuners.analysis.study", "headline"),
     "to_markdown": ("tuners.reporting.summary", "to_markdown"),
     "SB3VecEnvAdapter": ("tuners.algorithms.one_step_env", "SB3VecEnvAdapter"),
     "ShapedReward": ("tuners.algorithms.rewards", "ShapedReward"),
@@ -67,7 +66,6 @@ LAZY: dict[str, tuple[str, str]] = {
     "Experiment": ("tuners.harness.experiment", "Experiment"),
     "run_experiment_main": ("tuners.harness.experiment", "main"),
     "tune": ("tuners.experiments.tune", "tune"),
-    "judge": ("wmr_gym.runtime.verdict", "judge"),
 }
 __all__ += list(LAZY)
 

@@ -28,7 +28,6 @@ from wmr_gym.jit import kernel
 from wmr_gym.objective import NoisyObjective, Objective, RobustObjective, make_objective, make_robust_objective
 from wmr_gym.plants import PlantSpec, PlantStep, available_plants, plant_spec, register_plant
 from wmr_gym.problem import PROBLEM_VERSION, TuningProblem, make_problem
-from wmr_gym.problem_file import TuningJob, load_job, load_problem
 from wmr_gym.runtime import Tracker, load_tracker
 from wmr_gym.simulator import SimResult, Traces, plant_step, simulate
 from wmr_gym.tasks.paths import PathTask, path_split, random_path
@@ -36,6 +35,28 @@ from wmr_gym.tasks.scenarios import ScenarioDistribution, make_scenarios
 from wmr_gym.tasks.trajectories import Task, available_tasks, make_task, register_task
 
 __version__ = "0.1.0"
+
+#: Root names imported on first use: name -> module (pydantic's validation of problem files alone takes a fifth
+#: of a second to import; the NMPC's settings, the verdict and the scoring of a run are not needed to simulate).
+_LAZY = {
+    "TuningJob": "wmr_gym.problem_file",
+    "load_job": "wmr_gym.problem_file",
+    "load_problem": "wmr_gym.problem_file",
+    "NMPCSettings": "wmr_gym.controllers.nmpc",
+    "judge": "wmr_gym.runtime.verdict",
+    "score_run": "wmr_gym.runtime.score",
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'wmr_gym' has no attribute {name!r}")
+
 
 __all__ = [
     "PROBLEM_VERSION",
@@ -59,6 +80,9 @@ __all__ = [
     "controller_spec",
     "register_controller",
     "MPPISettings",
+    "NMPCSettings",
+    "judge",
+    "score_run",
     "mppi_spec",
     "GAIN_NAMES",
     "DEFAULT_GAIN_BOUNDS",

@@ -26,7 +26,6 @@ from __future__ import annotations
 import contextlib
 import contextvars
 
-import control
 import numpy as np
 
 from wmr_gym.jit import call_compiled, kernel
@@ -53,7 +52,10 @@ COMPILED_MAX_ROWS = 8
 
 
 def lqr_gain(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """K (m, n) from ``control.lqr`` for one (Q, R); Q, R full matrices."""
+    """K (m, n) from ``control.lqr`` for one (Q, R); Q, R full matrices (python-control, imported here: it
+    takes seconds to import and only this oracle needs it)."""
+    import control
+
     k, _, _ = control.lqr(a, b, q, r)
     return np.asarray(k, dtype=float)
 

@@ -193,14 +193,43 @@ class NoisyObjective(Objective):
 
 
 def make_objective(task="s_shape", *, seed: int = 0, constraints=None, noisy: bool = False, **options) -> Objective:
-    """``make_objective(task=..., **options)`` with the options of ``gym.make("WMRTrack-v0")``.
+    """The batched cost of gain vectors on one task: what every tuner minimises.
 
-    Options: controller (a registered name, default ``"lqr_fopid"``), robot, plant,
-    controller_config, sim (dataclass or dict), bounds (k, 2), initial_offset (3,),
-    task_kwargs, backend (``"compiled"`` or ``"numpy"``); ``seed`` fixes the noise of
-    a noisy plant; ``constraints`` (``{metric: limit}``, see :class:`Objective`).
-    ``noisy=True`` gives the noisy twin (:class:`NoisyObjective`): the plant's noise and
-    disturbance redrawn at every evaluation, as on hardware.
+    Parameters
+    ----------
+    task : str or Task
+        A registered task (``wmr_gym.available_tasks()``) or a :class:`~wmr_gym.tasks.trajectories.Task`.
+    seed : int
+        Fixes the noise of a noisy plant (and the first draw of the noisy twin).
+    constraints : dict, optional
+        ``{metric: limit}`` (``"peak_torque"``, ...): the cost of a run past a limit is penalised
+        (:class:`Objective`).
+    noisy : bool
+        True gives the noisy twin (:class:`NoisyObjective`): the plant's noise and disturbance redrawn at every
+        evaluation, as on hardware.
+    **options
+        :func:`~wmr_gym.make_problem`'s keywords, the same as ``gym.make("WMRTrack-v0")``'s: ``controller``,
+        ``robot``, ``plant``, ``controller_config``, ``sim``, ``bounds``, ``initial_offset``, ``task_kwargs``,
+        ``backend`` (``"compiled"`` or ``"numpy"``), ``log_scale``.
+
+    Returns
+    -------
+    Objective
+        ``objective(X (n, k)) -> costs (n,)``, with ``.bounds`` (k, 2) and ``.problem``.
+
+    Raises
+    ------
+    ValueError
+        For an unknown task, controller, plant or option field (the message lists the valid ones).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> objective = make_objective("circle", controller="bsc_fopid", backend="numpy")
+    >>> objective.bounds.shape
+    (13, 2)
+    >>> objective(np.asarray(objective.problem.controller.default)[None]).shape
+    (1,)
     """
     cls = NoisyObjective if noisy else Objective
     return cls(make_problem(task, **options), seed=seed, constraints=constraints)

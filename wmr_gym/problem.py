@@ -171,30 +171,36 @@ def _as_spec(controller) -> ControllerSpec:
     return controller_spec(controller)
 
 
-def make_problem(
-    task: str | Task = "s_shape",
-    *,
-    controller=None,
-    robot=None,
-    plant=None,
-    controller_config=None,
-    sim=None,
-    bounds=None,
-    initial_offset=None,
-    task_kwargs: dict | None = None,
-    backend: str | None = None,
-    log_scale=None,
-) -> TuningProblem:
+def make_problem(task: str | Task = "s_shape", *, controller=None, robot=None, plant=None, controller_config=None,
+                 sim=None, bounds=None, initial_offset=None, task_kwargs: dict | None = None,
+                 backend: str | None = None, log_scale=None) -> TuningProblem:  # fmt: skip
     """Build a :class:`TuningProblem` from names and dicts (or config objects).
 
-    ``controller`` is a registered name (``wmr_gym.available_controllers()``,
-    default ``"lqr_fopid"``) or a :class:`ControllerSpec`. ``robot``, ``plant``,
-    ``controller_config`` and ``sim`` each take the dataclass
-    (:class:`RobotParams`, :class:`PlantOptions`, :class:`ControllerConfig`,
-    :class:`SimConfig`) or a dict of its fields (``plant`` also a plant model's name,
-    :func:`wmr_gym.available_plants`: ``plant="physical"``); a bad field raises ValueError
-    listing the valid ones. ``bounds`` (k, 2) defaults to the spec's box;
-    ``log_scale`` (parameter names) to the spec's log-scale parameters.
+    Parameters
+    ----------
+    task : str or Task
+        A registered task's name or a :class:`~wmr_gym.tasks.trajectories.Task`.
+    controller : str or ControllerSpec, optional
+        A registered name (``wmr_gym.available_controllers()``, default ``"lqr_fopid"``) or a spec; a dict of
+        fields stands for any config dataclass below, and a bad field is a ValueError listing the valid ones.
+    robot, plant, controller_config, sim : dataclass or dict, optional
+        :class:`RobotParams`, :class:`PlantOptions` (or a plant's name), :class:`ControllerConfig`, :class:`SimConfig`.
+    bounds, initial_offset, task_kwargs, backend, log_scale : optional
+        The box (k, 2), the start's offset (3,), the task's keywords, ``"compiled"``/``"numpy"``, log-scale names.
+
+    Returns
+    -------
+    TuningProblem
+
+    Raises
+    ------
+    ValueError
+        For an unknown name or a bad field (the message lists the valid ones).
+
+    Examples
+    --------
+    >>> make_problem("circle", plant="physical").controller.dim
+    11
     """
     spec = _as_spec(controller)
     t = make_task(task, **(task_kwargs or {}))

@@ -548,11 +548,33 @@ def parse_job(
 
 
 def load_job(path: str | Path, *, allow_outside_paths: bool = False) -> TuningJob:
-    """Read and check a problem file (module docstring); ValueError with a one-line message on bad input.
+    """Read and check a problem file (module docstring).
 
     The file and the path file it names are read by :mod:`wmr_gym.input_files`: regular files within the size
-    limit, UTF-8 (a byte-order mark is accepted), YAML without duplicate keys, and a path file inside the problem
-    file's folder unless ``allow_outside_paths``.
+    limit, UTF-8 (a byte-order mark is accepted), YAML without duplicate keys.
+
+    Parameters
+    ----------
+    path : str or Path
+        The problem file.
+    allow_outside_paths : bool
+        Let the file name a path file outside its own folder.
+
+    Returns
+    -------
+    TuningJob
+        The problem, the tuner, its budget and seed, the motors' limits and the verdict's settings.
+
+    Raises
+    ------
+    ValueError
+        One line naming the file, the line and the key, for any bad input, before any work.
+
+    Examples
+    --------
+    >>> job = load_job("examples/robot.yaml")
+    >>> job.tuner, job.budget, job.max_torque
+    ('cma', 300, 5.0)
     """
     path = Path(path)
     data = load_yaml(read_text(path, "problem file", MAX_PROBLEM_BYTES), str(path))
@@ -566,5 +588,25 @@ def load_job(path: str | Path, *, allow_outside_paths: bool = False) -> TuningJo
 
 
 def load_problem(path: str | Path) -> TuningProblem:
-    """The :class:`~wmr_gym.problem.TuningProblem` a problem file describes (what ``wmrtrack tune`` tunes)."""
+    """The :class:`~wmr_gym.problem.TuningProblem` a problem file describes (what ``wmrtrack tune`` tunes).
+
+    Parameters
+    ----------
+    path : str or Path
+        The problem file (YAML, ``docs/tune-your-robot.md``).
+
+    Returns
+    -------
+    TuningProblem
+
+    Raises
+    ------
+    ValueError
+        As :func:`load_job`.
+
+    Examples
+    --------
+    >>> load_problem("examples/robot.yaml").controller.name
+    'lqr_fopid'
+    """
     return load_job(path).problem

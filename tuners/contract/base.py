@@ -105,6 +105,28 @@ class Tuner(ABC):
     objective raises :class:`BudgetExhausted`. Randomness comes only from
     ``self.rng``, a Generator made from ``seed`` at each :meth:`minimize` call, so
     the same seed gives the same result and no global RNG is touched.
+
+    Parameters
+    ----------
+    seed : int
+        Every random choice flows from it.
+    **options
+        The tuner's options (its ``defaults``; an unknown one is a ValueError).
+
+    Examples
+    --------
+    The whole run at once, or ask and tell one batch at a time:
+
+    >>> import numpy as np
+    >>> from tuners import make_tuner
+    >>> bounds = np.array([[-1.0, 1.0]] * 2)
+    >>> tuner = make_tuner("random", seed=0)
+    >>> tuner.start(bounds, 16)
+    >>> while not tuner.done:
+    ...     x = tuner.ask()
+    ...     tuner.tell(x, (x**2).sum(axis=1))
+    >>> tuner.result().evaluations
+    16
     """
 
     name: str = "tuner"

@@ -40,7 +40,27 @@ _REGISTRY: dict[str, Callable[..., Tuner]] = {}
 
 
 def register_tuner(name: str, factory: Callable[..., Tuner], *, overwrite: bool = False) -> None:
-    """Register ``factory(seed=..., **options) -> Tuner`` under ``name``."""
+    """Register a tuner under ``name``, for ``make_tuner``, ``compare`` and the leaderboard.
+
+    Parameters
+    ----------
+    name : str
+    factory : callable
+        ``factory(seed=..., **options) -> Tuner``.
+    overwrite : bool
+        Replace a tuner of the same name (else that is a ValueError).
+
+    Raises
+    ------
+    ValueError
+        For a name already registered (without ``overwrite``).
+
+    Examples
+    --------
+    >>> register_tuner("my_random", lambda seed=0, **options: make_tuner("random", seed=seed, **options))
+    >>> make_tuner("my_random", seed=1).name
+    'random'
+    """
     if not isinstance(name, str) or not name:
         raise ValueError("a tuner name must be a non-empty string")
     if name in _REGISTRY and not overwrite:
@@ -83,7 +103,35 @@ def tuner_version(name: str) -> int:
 
 
 def make_tuner(name: str, seed: int = 0, **options) -> Tuner:
-    """Build the tuner registered under ``name`` with ``seed`` and its options."""
+    """Build the tuner registered under ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A registered tuner (``tuners.available_tuners()``).
+    seed : int
+        Every random choice of the tuner flows from it.
+    **options
+        The tuner's own options (its ``defaults``).
+
+    Returns
+    -------
+    Tuner
+
+    Raises
+    ------
+    ValueError
+        For an unknown name (with the closest registered one) or an unknown option.
+    ImportError
+        For a tuner whose extra is not installed (naming the extra).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> tuner = make_tuner("random", seed=0)
+    >>> tuner.minimize(lambda x: (x**2).sum(axis=1), np.array([[-1.0, 1.0]] * 2), budget=32).evaluations
+    32
+    """
     return tuner_class(name)(seed=seed, **options)
 
 

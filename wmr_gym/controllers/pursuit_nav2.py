@@ -27,7 +27,7 @@ collision check) and with the planner's path taken as the reference's positions 
 
 Its ``cmd_vel`` goes to the base's velocity loop (BSC-FOPID's, as for ``rpp``). The law never reads the clock:
 scored on a timed reference, its error against each timed sample counts falling behind or running ahead of the
-clock as well as leaving the path (``docs/design.md``, "A path-following law against a clock").
+clock as well as leaving the path (``docs/ros2.md``, "rpp_nav2: the law Nav2 runs, on the path").
 
 The law is numpy only (no compiled kernel), vectorised over the runs; a plan of T samples costs O(n T) a step.
 """

@@ -248,7 +248,28 @@ _REGISTRY: dict[str, ControllerSpec] = {}
 
 
 def register_controller(spec: ControllerSpec, *, overwrite: bool = False) -> None:
-    """Add a controller to the registry (``overwrite=True`` to replace one)."""
+    """Add a controller to the registry, for every problem, env and tuner to use by name.
+
+    Parameters
+    ----------
+    spec : ControllerSpec
+        Its name, parameters, box, defaults and ``build(params, robot, config) -> Controller``.
+    overwrite : bool
+        Replace a controller of the same name (else that is a ValueError).
+
+    Raises
+    ------
+    ValueError
+        For a name already registered (without ``overwrite``) or a spec whose default fails to build.
+
+    Examples
+    --------
+    >>> from dataclasses import replace
+    >>> from wmr_gym import available_controllers, controller_spec
+    >>> register_controller(replace(controller_spec("bsc_fopid"), name="my_bsc"), overwrite=True)
+    >>> "my_bsc" in available_controllers()
+    True
+    """
     if not isinstance(spec, ControllerSpec):
         raise TypeError(f"register_controller takes a ControllerSpec, got {type(spec).__name__}")
     if spec.name in _REGISTRY and not overwrite:

@@ -181,6 +181,18 @@ class WMRTrackEnv(gym.Env):
 
     ``gym.make_vec("WMRTrack-v0", num_envs=N)`` returns :class:`WMRTrackVectorEnv`,
     which simulates N gain vectors in one batched pass.
+
+    ## Examples
+
+    One episode is one closed loop of the gains the action maps to:
+
+    >>> import gymnasium as gym
+    >>> import wmr_gym
+    >>> env = gym.make("WMRTrack-v0", task="circle", backend="numpy")
+    >>> obs, info = env.reset(seed=0)
+    >>> obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    >>> terminated, reward <= 0.0
+    (True, True)
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 1}

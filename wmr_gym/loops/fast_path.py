@@ -5,7 +5,7 @@ numba cannot inline a call through a first-class function, and the paper's law p
 plant step by name, inlined, and every other law or plant through its pointer. The loop itself names no
 controller and no plant: a controller's module (or a plant's) registers its kernels here when it is
 imported, and :mod:`wmr_gym.loops.compiled` reads them when it compiles. This module sits below both
-(docs/layout.md): it imports nothing of the package.
+(docs/architecture.md, "The layers of wmr_gym"): it imports nothing of the package.
 """
 
 from __future__ import annotations

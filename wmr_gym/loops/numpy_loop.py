@@ -6,7 +6,8 @@ backend when numba is missing (``backend="numpy"``).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections.abc import Callable
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -16,10 +17,26 @@ from wmr_gym.loops.compiled import LoopOutputs
 from wmr_gym.loops.layout import RECORD_FIELDS
 from wmr_gym.tracking_errors import world_errors
 
-if TYPE_CHECKING:
-    from wmr_gym.simulator import Batch
+__all__ = ["BatchLike", "numpy_loop"]
 
-__all__ = ["numpy_loop"]
+
+class BatchLike(Protocol):
+    """What the loop reads of a batch (:class:`wmr_gym.simulator.Batch` has it; the loop imports no simulator)."""
+
+    n: int
+    t: np.ndarray
+    dt: float
+    refs: np.ndarray
+    run_steps: np.ndarray
+    noise: np.ndarray | None
+    ragged: bool
+    pose0: np.ndarray
+    x0: np.ndarray
+    advance: Any
+    duration: Any
+    task_index: np.ndarray
+    unique_refs: Any
+    actuate: Callable[[np.ndarray], np.ndarray]
 
 
 def _accumulate(sq, effort, peak_u, peak_x, err, u, x, live) -> None:
@@ -54,7 +71,7 @@ def _leaving(u, err, x, max_control: float, bound2: float, runaway) -> np.ndarra
     return bad
 
 
-def numpy_loop(controller: Controller, batch: Batch, sim: SimConfig, *, record: bool = False) -> LoopOutputs:
+def numpy_loop(controller: Controller, batch: BatchLike, sim: SimConfig, *, record: bool = False) -> LoopOutputs:
     """The reference loop: one vectorised pass over the runs per control sample."""
     n, t, refs, run_steps, noise = batch.n, batch.t, batch.refs, batch.run_steps, batch.noise
     n_steps, ragged = t.size, batch.ragged

@@ -35,10 +35,33 @@ COMMANDS: tuple[str, ...] = ("F_L", "F_R", "tau_L", "tau_R")
 
 
 def register_plant(spec: PlantSpec) -> PlantSpec:
-    """Register a plant model under ``spec.name`` (a second registration of a name is a ValueError).
+    """Register a plant model under ``spec.name``.
 
     Every controller commands :data:`COMMANDS`; a plant whose inputs are not among them could not be
     driven by any controller here, so it is refused with the commands it may take.
+
+    Parameters
+    ----------
+    spec : PlantSpec
+        Its name, state, inputs and ``make(robot, plant, dt) -> PlantStep``.
+
+    Returns
+    -------
+    PlantSpec
+        The spec, registered.
+
+    Raises
+    ------
+    ValueError
+        For a name already registered, or inputs no controller commands.
+
+    Examples
+    --------
+    >>> from dataclasses import replace
+    >>> from wmr_gym import available_plants, plant_spec
+    >>> _ = register_plant(replace(plant_spec("physical"), name="my_physical"))
+    >>> "my_physical" in available_plants()
+    True
     """
     if not isinstance(spec, PlantSpec):
         raise TypeError(f"register_plant takes a PlantSpec, got {type(spec).__name__}")

@@ -24,7 +24,7 @@ import numpy as np
 
 from wmr_gym.ros.messages import measurement_of_odometry, quaternion_of_yaw, seconds_of_stamp, stamp_of_seconds
 
-__all__ = ["TOPICS", "first_stamp", "read_efforts", "read_odometry", "typestore", "write_run"]
+__all__ = ["TOPICS", "first_stamp", "read_efforts", "read_reference", "read_odometry", "typestore", "write_run"]
 
 #: The topics :func:`write_run` writes, with their types.
 TOPICS = {
@@ -174,6 +174,23 @@ def read_odometry(path: str | Path, topic: str = "/odom", *, twist: bool = False
             speeds.append(velocity)
     out = (np.array(stamps), np.array(poses).reshape(-1, 3))
     return (*out, np.array(speeds).reshape(-1, 2)) if twist else out
+
+
+def read_reference(path: str | Path, topic: str = "/reference_pose") -> tuple[np.ndarray, np.ndarray]:
+    """(stamps (n,), poses (n, 3)) of a bag's ``geometry_msgs/PoseStamped`` topic (the reference it tracked)."""
+    from rosbags.highlevel import AnyReader
+
+    from wmr_gym.ros.messages import yaw_of_quaternion
+
+    stamps, poses = [], []
+    with AnyReader([Path(path)], default_typestore=typestore()) as reader:
+        conns = _connections(reader, path, topic, "geometry_msgs/msg/PoseStamped")
+        for c, _, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, c.msgtype)
+            q = msg.pose.orientation
+            stamps.append(seconds_of_stamp(msg.header.stamp))
+            poses.append([msg.pose.position.x, msg.pose.position.y, yaw_of_quaternion(q.x, q.y, q.z, q.w)])
+    return np.array(stamps), np.array(poses).reshape(-1, 3)
 
 
 def first_stamp(path: str | Path, topic: str = "/reference_pose") -> float | None:

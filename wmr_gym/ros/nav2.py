@@ -17,8 +17,8 @@ against it. ``desired_linear_vel`` is humble's and jazzy's name; rolling reads `
 ``batch_size``, the limits, ``temperature``, ``gamma``, the noise) at the values the gains were tuned at. Its
 cost is not Nav2's critics: the file names no critics, and says so ("MPPI sampler, own cost").
 
-The clock-following ``rpp`` has no Nav2 counterpart: its carrot follows the clock (``docs/design.md``, "A
-path-following law against a clock"), so its gains would not mean in Nav2 what they meant here.
+The clock-following ``rpp`` has no Nav2 counterpart: its carrot follows the clock (``docs/ros2.md``, "rpp_nav2:
+the law Nav2 runs, on the path"), so its gains would not mean in Nav2 what they meant here.
 """
 
 from __future__ import annotations
@@ -64,6 +64,9 @@ def _rpp_plugin(gains: dict, distro: str) -> tuple[dict, dict]:
     listing = rpp_parameter_list(distro)
     declared = listing["parameters"]
     values = {k: gains["parameters"][k] for k in NAV2_RPP_PARAMS}
+    # the law clamps as min(max(v t, lo), hi): with lo > hi the lookahead is hi always, which Nav2's std::clamp
+    # (undefined for lo > hi) reads the same only with lo = hi
+    values["min_lookahead_dist"] = min(values["min_lookahead_dist"], values["max_lookahead_dist"])
     if distro == "rolling":
         values["max_linear_vel"] = values.pop("desired_linear_vel")
     settings = Nav2RPPSettings()

@@ -184,8 +184,39 @@ def score_trace(stamps, poses, refs: np.ndarray, dt: float, weights, *, start: f
 
 
 def score_run(run: str | Path, gains: str | Path, *, odom_topic: str = "/odom", start: float | None = None) -> RunScore:
-    """The :class:`RunScore` of a recorded run (module docstring) against ``gains``'s reference; ``start``: the
-    run's time of the reference's 0 (None: :func:`run_start`)."""
+    """The :class:`RunScore` of a recorded run (module docstring) against ``gains``'s reference.
+
+    Parameters
+    ----------
+    run : str or Path
+        A rosbag2 folder or a CSV ``t,x,y,theta``.
+    gains : str or Path
+        The gains file the run used.
+    odom_topic : str
+        The bag's ``nav_msgs/Odometry`` topic.
+    start : float, optional
+        The run's time (s) of the reference's 0 (None: :func:`run_start`).
+
+    Returns
+    -------
+    RunScore
+
+    Raises
+    ------
+    ValueError
+        For a run that covers under 90 % of the reference, a bag without the topic or with another type on it,
+        a CSV without the header ``t,x,y,theta``, or a robot that never moves.
+
+    Examples
+    --------
+    >>> import numpy as np, tempfile, pathlib
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> rows = ["t,x,y,theta"] + [f"{t},{0.1 * t},0,0" for t in np.arange(0, 30, 0.02)]
+    >>> _ = (folder / "run.csv").write_text(chr(10).join(rows))
+    >>> s = score_run(folder / "run.csv", "examples/output/lqr_fopid/gains.yaml")
+    >>> s.coverage, s.rms_position_error_m > 0
+    (1.0, True)
+    """
     problem = problem_of(read_gains(gains))
     dt = float(problem.sim.dt)
     n = sample_times(float(problem.task.duration), dt).size

@@ -159,7 +159,10 @@ def load_tracker(gains_path: str | Path, path=None) -> Tracker:
 
     Examples
     --------
-    >>> trk = load_tracker("examples/output/lqr_fopid/gains.yaml")  # doctest: +SKIP
-    >>> u = trk.step(0.0, pose=trk.reference(0.0)[:3], velocity=(0, 0), wheel_speeds=(0, 0))  # doctest: +SKIP
+    >>> trk = load_tracker("examples/output/lqr_fopid/gains.yaml")
+    >>> trk.dt
+    0.02
+    >>> trk.step(0.0, pose=trk.reference(0.0)[:3], velocity=(0, 0), wheel_speeds=(0, 0)).shape
+    (2,)
     """
     return Tracker(read_gains(gains_path), path)

@@ -170,8 +170,30 @@ def perturbed_plants(job: TuningJob, rng: np.random.Generator) -> list[PlantOpti
 
 
 def judge(job: TuningJob, params: np.ndarray, *, mujoco: bool | None = None) -> Verdict:
-    """The checks of parameter vector ``params`` (k,) on ``job`` (module docstring). ``mujoco``: run the MuJoCo
-    check (None: when installed, asked for, and the problem's plant is not MuJoCo already)."""
+    """The checks of a parameter vector on a job (module docstring).
+
+    Parameters
+    ----------
+    job : TuningJob
+        What :func:`wmr_gym.load_job` returns (or any object with its ``problem``, ``verdict``, ``seed``,
+        ``max_torque``, ``constraints`` and ``settings``).
+    params : array (k,)
+        The controller's parameters.
+    mujoco : bool, optional
+        Run the MuJoCo check (None: when installed, asked for, and the problem's plant is not MuJoCo already).
+
+    Returns
+    -------
+    Verdict
+        ``.ok``, ``.checks``, ``.lines()``, ``.margin``, and the recorded one-robot ``.runs``.
+
+    Examples
+    --------
+    >>> from wmr_gym import load_job
+    >>> job = load_job("examples/robot.yaml")
+    >>> judge(job, job.problem.controller.default, mujoco=False).checks[0].name
+    'nominal'
+    """
     problem = job.problem
     x = np.asarray(params, dtype=float)[None, :]
     runs = {"nominal": problem.evaluate(x, seeds=_seeds(problem, 1, job.seed), record=True)}

@@ -32,7 +32,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-from scipy.interpolate import CubicSpline, splev, splprep
 
 from wmr_gym.input_files import read_text, snippet
 from wmr_gym.tasks.trajectories import Task
@@ -147,6 +146,8 @@ class PathTask(Task):
     # --- the shape: s -> (x, y, theta, kappa) -------------------------------------------------------------
 
     def _shape(self, xy: np.ndarray, smoothing: float, where: str) -> None:
+        from scipy.interpolate import splev, splprep  # scipy.interpolate takes 0.3 s to import: only paths need it
+
         chord = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
         k = min(3, len(xy) - 1)
         s_factor = len(xy) * smoothing**2
@@ -169,6 +170,8 @@ class PathTask(Task):
 
     def _geometry(self, s: np.ndarray):
         """x, y, theta, kappa at arc lengths s (clipped to the path)."""
+        from scipy.interpolate import splev  # scipy.interpolate takes 0.3 s to import: only paths need it
+
         u = np.interp(np.clip(s, 0.0, self.length), self._s_grid, self._u_of_s_grid)
         x, y = splev(u, self._tck)
         dx, dy = splev(u, self._tck, der=1)
@@ -191,6 +194,8 @@ class PathTask(Task):
         self._s_of_t = None
 
     def _timed(self, t: np.ndarray, where: str) -> None:
+        from scipy.interpolate import CubicSpline  # scipy.interpolate takes 0.3 s to import: only paths need it
+
         bad = np.flatnonzero(np.diff(t) <= 0)
         if bad.size:
             raise ValueError(f"{where}: times must increase; point {bad[0] + 2} has t = {float(t[bad[0] + 1])!r}")
