@@ -42,6 +42,15 @@ from wmr_gym.loops.layout import (
     ACC_SQ,
     ACC_T_DIV,
     ACC_WIDTH,
+    INT_LOOP,
+    INT_RUN_STEPS,
+    INT_TASK,
+    INT_WIDTH,
+    REAL_DURATION,
+    REAL_POSE0,
+    REAL_RUNAWAY,
+    REAL_WIDTH,
+    REAL_X0,
     REC_COMMAND,
     REC_ERRORS,
     REC_INPUTS,
@@ -50,6 +59,12 @@ from wmr_gym.loops.layout import (
     REC_WIDTH,
     RECORD_FIELDS,
     REF_WIDTH,
+    SCAL_BOUND2,
+    SCAL_DT,
+    SCAL_MAX_CONTROL,
+    SCAL_PAPER_LAWS,
+    SCAL_PAPER_PLANT,
+    SCAL_WIDTH,
 )
 
 if HAVE_NUMBA:
@@ -135,16 +150,14 @@ def _wrap(a):
 
 @kernel
 def _run_one(i, kin, dyn, adv, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, scal, plant, act, noise, acc, rec):
-    """Run i, all its samples: ints[i] = [task, run_steps, samples to simulate],
-    reals[i] = [duration, pose0 (3), x0 (4), the runaway rule's bounds on |V| and |omega| (2)],
-    scal = [dt, max_control, max_position_error^2, paper plant,
-    paper laws]: the fourth is 1 when the plant is the paper's, whose step is then called directly (inlined,
-    the loop's code as it was before plants were pluggable) rather than through ``adv``, the first-class
-    plant step that another plant model gives (a call through a function pointer, which numba cannot
-    inline); the fifth is 1 when the laws are the paper's pair (FOPID kinematics, LQR dynamics), called
-    directly too (8-11 % of an episode, the same arithmetic)."""
-    dt, max_control, bound2, paper_plant, paper_laws = scal[0], scal[1], scal[2], scal[3] != 0.0, scal[4] != 0.0
-    task, run_steps, n_loop = ints[i, 0], ints[i, 1], ints[i, 2]
+    """Run i, all its samples. ``ints``, ``reals`` and ``scal`` are laid out as :mod:`wmr_gym.loops.layout`'s
+    ``INT_*``, ``REAL_*`` and ``SCAL_*`` say. With ``SCAL_PAPER_PLANT`` set, the paper's plant step is called
+    directly (inlined) rather than through ``adv``, the first-class step another plant model gives; with
+    ``SCAL_PAPER_LAWS`` set, the paper's law pair (FOPID kinematics, LQR dynamics) is called directly too
+    (8-11 % of an episode, the same arithmetic)."""
+    dt, max_control, bound2 = scal[SCAL_DT], scal[SCAL_MAX_CONTROL], scal[SCAL_BOUND2]
+    paper_plant, paper_laws = scal[SCAL_PAPER_PLANT] != 0.0, scal[SCAL_PAPER_LAWS] != 0.0
+    task, run_steps, n_loop = ints[i, INT_TASK], ints[i, INT_RUN_STEPS], ints[i, INT_LOOP]
     noisy = noise.shape[1] > 0
     recording = rec.shape[1] > 0
     pk, sk, pd, sd = kin_p[i], kin_s[i], dyn_p[i], dyn_s[i]
@@ -158,11 +171,11 @@ def _run_one(i, kin, dyn, adv, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, sc
     u = np.empty(4)
     bu = np.empty(4)
     for j in range(3):
-        pose[j] = reals[i, 1 + j]
+        pose[j] = reals[i, REAL_POSE0 + j]
     for j in range(4):
-        x[j] = reals[i, 4 + j]
+        x[j] = reals[i, REAL_X0 + j]
     alive = True
-    t_div = reals[i, 0]
+    t_div = reals[i, REAL_DURATION]
     for k in range(n_loop):
         ref = refs[task, k]
         ex = ref[0] - pose[0]
@@ -196,7 +209,7 @@ def _run_one(i, kin, dyn, adv, kin_p, kin_s, dyn_p, dyn_s, refs, ints, reals, sc
         scored = k < run_steps
         if alive and scored:
             bad = not (ex * ex + ey * ey <= bound2)
-            if not (abs(x[0]) <= reals[i, 8] and abs(x[1]) <= reals[i, 9]):  # the runaway rule
+            if not (abs(x[0]) <= reals[i, REAL_RUNAWAY] and abs(x[1]) <= reals[i, REAL_RUNAWAY + 1]):  # runaway
                 bad = True
             for j in range(4):
                 if not (abs(u[j]) <= max_control):
@@ -369,8 +382,8 @@ def loop_scalars(scal: np.ndarray, advance, kin_step=None, dyn_step=None) -> np.
     if paper_plant and not paper_laws:
         return scal
     out = scal.copy()
-    out[3] = 1.0 if paper_plant else 0.0  # another plant model: its step through ``adv``
-    out[4] = 1.0 if paper_laws else 0.0
+    out[SCAL_PAPER_PLANT] = 1.0 if paper_plant else 0.0  # another plant model: its step through ``adv``
+    out[SCAL_PAPER_LAWS] = 1.0 if paper_laws else 0.0
     return out
 
 
@@ -394,16 +407,18 @@ def _pack(inputs: LoopInputs) -> tuple:
     run_steps = np.asarray(inputs.run_steps)
     if run_steps.shape != (n,) or np.any(run_steps < 1) or np.any(run_steps > n_steps):
         raise ValueError(f"compiled loop: run_steps must be ({n},) in [1, {n_steps}]")
-    ints = np.empty((n, 3), dtype=np.int64)
-    ints[:, 0] = task_index
-    ints[:, 1] = run_steps
-    ints[:, 2] = run_steps
-    reals = np.empty((n, 10))
-    reals[:, 0] = _check("duration", inputs.duration, (n,))
-    reals[:, 1:4] = _check("pose0", inputs.pose0, (n, 3))
-    reals[:, 4:8] = _check("x0", inputs.x0, (n, 4))
-    reals[:, 8:10] = _check("runaway", inputs.runaway, (n, 2))
-    scal = np.array([inputs.dt, inputs.max_control, inputs.max_position_error**2, 1.0, 0.0], dtype=np.float64)
+    ints = np.empty((n, INT_WIDTH), dtype=np.int64)
+    ints[:, INT_TASK] = task_index
+    ints[:, INT_RUN_STEPS] = run_steps
+    ints[:, INT_LOOP] = run_steps
+    reals = np.empty((n, REAL_WIDTH))
+    reals[:, REAL_DURATION] = _check("duration", inputs.duration, (n,))
+    reals[:, REAL_POSE0 : REAL_POSE0 + 3] = _check("pose0", inputs.pose0, (n, 3))
+    reals[:, REAL_X0 : REAL_X0 + 4] = _check("x0", inputs.x0, (n, 4))
+    reals[:, REAL_RUNAWAY : REAL_RUNAWAY + 2] = _check("runaway", inputs.runaway, (n, 2))
+    scal = np.zeros(SCAL_WIDTH)
+    scal[[SCAL_DT, SCAL_MAX_CONTROL, SCAL_BOUND2]] = inputs.dt, inputs.max_control, inputs.max_position_error**2
+    scal[SCAL_PAPER_PLANT] = 1.0
     plant = np.ascontiguousarray(inputs.plant, dtype=np.float64)
     if plant.ndim != 2 or plant.shape[0] != n:
         raise ValueError(f"compiled loop: plant must have shape ({n}, P), got {plant.shape}")
@@ -450,7 +465,7 @@ def run_loop(kin: LawKernel, dyn: LawKernel, inputs: LoopInputs, *, record: bool
     scal = loop_scalars(scal, advance, kin.step, dyn.step)
     if record:
         ints = ints.copy()
-        ints[:, 2] = n_steps  # simulate every sample (past a run's own end too) for the traces
+        ints[:, INT_LOOP] = n_steps  # simulate every sample (past a run's own end too) for the traces
     acc = np.zeros((n, ACC_WIDTH))
     rec = np.zeros((n, n_steps if record else 0, REC_WIDTH))
     kin_s, dyn_s = kin.state.copy(), dyn.state.copy()

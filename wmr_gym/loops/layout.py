@@ -38,6 +38,17 @@ ACC_ALIVE = 10
 ACC_T_DIV = 11
 ACC_WIDTH = 12
 
+#: The compiled loop's per-run integers: the run's task (its row of the reference table), its own samples, and
+#: the samples to simulate (all of them when recording, so every trace has the batch's length).
+INT_TASK, INT_RUN_STEPS, INT_LOOP, INT_WIDTH = 0, 1, 2, 3
+#: The compiled loop's per-run reals: the duration, the start pose (3), the start state (4), and the runaway
+#: rule's bounds on |V| and |omega| (2).
+REAL_DURATION, REAL_POSE0, REAL_X0, REAL_RUNAWAY, REAL_WIDTH = 0, 1, 4, 8, 10
+#: The compiled loop's scalars: dt, the inputs' bound, the squared position-error bound, and two switches (1.0
+#: or 0.0): the plant is the paper's, the law pair is the paper's (each then called directly, not through a
+#: function pointer, which numba cannot inline).
+SCAL_DT, SCAL_MAX_CONTROL, SCAL_BOUND2, SCAL_PAPER_PLANT, SCAL_PAPER_LAWS, SCAL_WIDTH = 0, 1, 2, 3, 4, 5
+
 #: Trace columns of a recorded run, in order, with their widths.
 RECORD_FIELDS: tuple[tuple[str, int], ...] = (("pose", 3), ("errors", 3), ("state", 4), ("command", 2), ("inputs", 4))
 REC_WIDTH = sum(w for _, w in RECORD_FIELDS)
