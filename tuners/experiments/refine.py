@@ -11,7 +11,7 @@ Each step is one command, so a person runs the robot in between::
 
 STATE is one JSON file (format :data:`STATE_FORMAT`), written atomically: an interrupted ``ask`` or ``tell``
 leaves it as it was, and a state of another version or a corrupt one is refused and never rewritten. The
-proposals come from :mod:`tuners.experiments.refine_methods` (``sim_residual`` by default: the measured winner
+proposals come from :mod:`tuners.experiments.refine_methods` (``reident`` by default: the measured winner
 of ``tuners.refine_bench``, ``docs/results/refine/``). Every proposal of the simulation-informed methods passes
 the simulation's verdict (:func:`wmr_gym.runtime.verdict.judge`) on the file's robot and perturbed robots
 first. A trial is unsafe when the robot reports it (``--unsafe``), when its run leaves the reference by more
@@ -39,7 +39,7 @@ from wmr_gym.runtime.gains_file import gains_document, problem_of, read_gains
 __all__ = ["DEFAULT_METHOD", "STATE_FORMAT", "RefineJob", "context_of", "init", "ask", "tell", "best", "main"]
 
 STATE_FORMAT = "wmrtrack-refine/1"
-DEFAULT_METHOD = "sim_residual"
+DEFAULT_METHOD = "reident"
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,8 @@ made it, and an interrupted ``ask`` leaves nothing to undo. The parameters are s
   factors and a one-period delay from the recorded poses of the latest 5 trials (of 64 Sobol factor vectors and
   both delays, the one whose simulated poses, under each trial's gains, lie closest to the recorded ones),
   re-tunes the gains on the identified model by CMA-ES (64 simulations from the best trial) and proposes
-  them if they pass the verdict and do not diverge on that model, else the best trial's gains.
+  them if they pass the verdict and do not diverge on that model, else the best trial's gains. With no
+  recorded run to identify from (costs told by hand), it proposes as ``sim_residual`` does.
 
 Safety: ``sim_residual`` and ``reident`` propose only gains the simulation's verdict passes (no divergence,
 the motor limits, the saturation bound, on the file's robot and perturbed robots); ``cma`` and ``bo_scratch``
@@ -202,8 +203,10 @@ def _cma(ctx: Context, trials: Sequence[Trial], seed: int) -> np.ndarray:
 
 def _reident(ctx: Context, trials: Sequence[Trial], seed: int) -> np.ndarray:
     recorded = [t for t in trials if t.poses is not None and np.isfinite(t.cost)][-IDENTIFY_FROM:]
-    if not recorded or ctx.simulate is None or ctx.retune is None:
-        return ctx.x_sim if not trials else _incumbent(trials).x
+    if not trials:
+        return ctx.x_sim
+    if not recorded or ctx.simulate is None or ctx.retune is None:  # costs told with no run: nothing to identify
+        return _sim_residual(ctx, trials, seed)
     lo, hi = np.array([0.7, 0.5, 0.5]), np.array([1.3, 4.0, 3.0])  # mass, friction, wheel inertia factors
     grid = lo + _sobol(64, 3, seed) * (hi - lo)
     grid[:, 2] = np.round(grid[:, 2] * 2) / 2  # the wheels' inertia on 0.5 steps: a simulated batch a value

@@ -60,6 +60,7 @@ def write_report(table: dict, out: Path, *, robots: int, trials: int, reference:
         ns = sorted(v["median_gap"])
         ax.plot(ns, [v["median_gap"][n] for n in ns], marker="o", label=m)
     ax.axhline(0.5, color="k", ls=":", lw=1)
-    save(fig, ax, out / "refine.png", xlabel="trials on the robot", ylabel="gap closed (median robot)",
+    ax.set_ylim(-2.0, 1.5)  # the gap below -2 (a method far worse than the simulation's gains) is off the scale
+    save(fig, ax, out / "refine.png", xlabel="trials on the robot", ylabel="gap closed (median robot; dotted: half)",
          title="Refinement on stand-in robots")  # fmt: skip
     return text
