@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import wmr_gym  # noqa: F401  (registers WMRTrack-v0)
+import wmr_gym  # registers WMRTrack-v0
 from wmr_gym.envs import WMRTrackEnv, WMRTrackVectorEnv
 from wmr_gym.gains import DEFAULT_GAIN_BOUNDS, gains_to_action
 
@@ -89,6 +89,10 @@ def test_bad_options_raise_listing_the_valid_choices():
         gym.make("WMRTrack-v0", robot={"mas": 3.0})
     with pytest.raises(TypeError, match="reward_mode"):  # the reward is -cost; shaping is a wrapper's job
         gym.make("WMRTrack-v0", reward_mode="log_cost")
+    with pytest.raises(TypeError, match="did you mean 'controller'.*valid: controller, robot"):
+        gym.make("WMRTrack-v0", controler="bsc_fopid")
+    with pytest.raises(TypeError, match="did you mean 'backend'"):
+        wmr_gym.make_objective("circle", backnd="numpy")
     with pytest.raises(ValueError, match="lambda"):
         gym.make("WMRTrack-v0", bounds=np.r_[DEFAULT_GAIN_BOUNDS[:3], [(0, 2.0)], DEFAULT_GAIN_BOUNDS[4:]])
 

@@ -27,7 +27,7 @@ from wmr_gym.gains import DEFAULT_GAIN_BOUNDS, GAIN_NAMES, PAPER_GAINS, PAPER_HY
 from wmr_gym.jit import kernel
 from wmr_gym.objective import NoisyObjective, Objective, RobustObjective, make_objective, make_robust_objective
 from wmr_gym.plants import PlantSpec, PlantStep, available_plants, plant_spec, register_plant
-from wmr_gym.problem import PROBLEM_VERSION, TuningProblem, make_problem
+from wmr_gym.problem import PROBLEM_OPTIONS, PROBLEM_VERSION, ProblemOptions, TuningProblem, make_problem
 from wmr_gym.runtime import Tracker, load_tracker
 from wmr_gym.simulator import SimResult, Traces, plant_step, simulate
 from wmr_gym.tasks.paths import PathTask, path_split, random_path
@@ -60,6 +60,8 @@ def __getattr__(name: str):
 
 __all__ = [
     "PROBLEM_VERSION",
+    "PROBLEM_OPTIONS",
+    "ProblemOptions",
     "Tracker",
     "load_tracker",
     "plant_step",

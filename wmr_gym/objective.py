@@ -7,14 +7,18 @@ k is the tuned controller's parameter count (11 for the default hybrid, see
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from wmr_gym.constraints import Assessment, Constraints, assess_result, make_constraints
 from wmr_gym.controllers.registry import check_differentiable
-from wmr_gym.problem import TuningProblem, make_problem
+from wmr_gym.problem import ProblemOptions, TuningProblem, check_problem_options, make_problem
 from wmr_gym.simulator import SimResult
 from wmr_gym.tasks.scenarios import Scenario, ScenarioDistribution, make_scenarios
+
+if TYPE_CHECKING:  # **options: Unpack[ProblemOptions] types the keywords (typing_extensions: Python 3.10 too)
+    from typing_extensions import Unpack
 
 __all__ = ["Objective", "NoisyObjective", "RobustObjective", "cvar", "make_objective", "make_robust_objective"]
 
@@ -192,7 +196,9 @@ class NoisyObjective(Objective):
         return "Noisy" + super().__repr__()
 
 
-def make_objective(task="s_shape", *, seed: int = 0, constraints=None, noisy: bool = False, **options) -> Objective:
+def make_objective(
+    task="s_shape", *, seed: int = 0, constraints=None, noisy: bool = False, **options: Unpack[ProblemOptions]
+) -> Objective:
     """The batched cost of gain vectors on one task: what every tuner minimises.
 
     Parameters
@@ -208,9 +214,8 @@ def make_objective(task="s_shape", *, seed: int = 0, constraints=None, noisy: bo
         True gives the noisy twin (:class:`NoisyObjective`): the plant's noise and disturbance redrawn at every
         evaluation, as on hardware.
     **options
-        :func:`~wmr_gym.make_problem`'s keywords, the same as ``gym.make("WMRTrack-v0")``'s: ``controller``,
-        ``robot``, ``plant``, ``controller_config``, ``sim``, ``bounds``, ``initial_offset``, ``task_kwargs``,
-        ``backend`` (``"compiled"`` or ``"numpy"``), ``log_scale``.
+        :class:`~wmr_gym.problem.ProblemOptions`: ``controller``, ``robot``, ``plant``, ``controller_config``,
+        ``sim``, ``bounds``, ``initial_offset``, ``task_kwargs``, ``backend``, ``log_scale``.
 
     Returns
     -------
@@ -232,6 +237,7 @@ def make_objective(task="s_shape", *, seed: int = 0, constraints=None, noisy: bo
     (1,)
     """
     cls = NoisyObjective if noisy else Objective
+    check_problem_options(options, "make_objective")
     return cls(make_problem(task, **options), seed=seed, constraints=constraints)
 
 
@@ -329,9 +335,11 @@ class RobustObjective:
 
 
 def make_robust_objective(
-    task="s_shape", *, scenarios="robust", k: int = 8, risk: str = "mean", alpha: float = 0.2, seed: int = 0, **options
-) -> RobustObjective:
+    task="s_shape", *, scenarios="robust", k: int = 8, risk: str = "mean", alpha: float = 0.2, seed: int = 0,
+    **options: Unpack[ProblemOptions],
+) -> RobustObjective:  # fmt: skip
     """A :class:`RobustObjective` with the options of :func:`make_objective`."""
+    check_problem_options(options, "make_robust_objective")
     return RobustObjective(
         make_problem(task, **options), make_scenarios(scenarios), k, risk=risk, alpha=alpha, seed=seed
     )

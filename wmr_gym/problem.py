@@ -9,8 +9,11 @@ controller to a :class:`SimResult`.
 
 from __future__ import annotations
 
+import difflib
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any, TypedDict
 
 import numpy as np
 
@@ -22,7 +25,52 @@ from wmr_gym.search_space import SearchSpace
 from wmr_gym.simulator import SimResult, simulate
 from wmr_gym.tasks.trajectories import Task, make_task
 
-__all__ = ["PROBLEM_VERSION", "SimClock", "TuningProblem", "make_problem"]
+__all__ = ["PROBLEM_OPTIONS", "PROBLEM_VERSION", "ProblemOptions", "SimClock", "TuningProblem", "check_problem_options",
+           "make_problem"]  # fmt: skip
+
+
+class ProblemOptions(TypedDict, total=False):
+    """The options of a tuning problem, written once: :func:`make_problem`'s keywords, which
+    :func:`wmr_gym.make_objective`, :func:`wmr_gym.make_robust_objective` and ``gym.make("WMRTrack-v0")`` take
+    too (their ``**options``).
+
+    * ``controller``: a registered controller's name (``wmr_gym.available_controllers()``, default
+      ``"lqr_fopid"``) or a :class:`~wmr_gym.controllers.registry.ControllerSpec`;
+    * ``robot``, ``controller_config``, ``sim``: :class:`RobotParams`, :class:`ControllerConfig`,
+      :class:`SimConfig`, or a dict of their fields;
+    * ``plant``: :class:`PlantOptions`, a dict of its fields, or a plant model's name;
+    * ``bounds``: the search box (k, 2) (default: the spec's);
+    * ``initial_offset``: the robot's start pose relative to the reference's (3,);
+    * ``task_kwargs``: the task constructor's keywords;
+    * ``backend``: ``"compiled"`` or ``"numpy"``;
+    * ``log_scale``: the parameters searched on a log scale (default: the spec's).
+    """
+
+    controller: str | ControllerSpec
+    robot: RobotParams | dict
+    plant: PlantOptions | dict | str
+    controller_config: ControllerConfig | dict
+    sim: SimConfig | dict
+    bounds: Any
+    initial_offset: Any
+    task_kwargs: dict
+    backend: str
+    log_scale: tuple[str, ...]
+
+
+#: The names of :class:`ProblemOptions`, in order.
+PROBLEM_OPTIONS: tuple[str, ...] = tuple(ProblemOptions.__annotations__)
+
+
+def check_problem_options(options: Mapping[str, Any], where: str = "options") -> None:
+    """TypeError (as for any unexpected keyword) for a name that is not one of :data:`PROBLEM_OPTIONS`, naming the
+    closest one and the valid ones."""
+    for name in options:
+        if name not in PROBLEM_OPTIONS:
+            close = difflib.get_close_matches(name, PROBLEM_OPTIONS, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise TypeError(f"{where}: unknown problem option {name!r}{hint}; valid: {', '.join(PROBLEM_OPTIONS)}")
+
 
 #: The version of what an episode computes (model, laws, cost). A change that moves any cost bumps it, so a
 #: results store never mixes rows of two versions under one cell key (``tuners.harness.rows.cell_key``).

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
@@ -10,10 +10,13 @@ from gymnasium import spaces
 
 from wmr_gym.constraints import Assessment, assess_result, make_constraints
 from wmr_gym.envs.episodes import EpisodeSource
-from wmr_gym.problem import TuningProblem, make_problem
+from wmr_gym.problem import ProblemOptions, TuningProblem, check_problem_options, make_problem
 from wmr_gym.simulator import SimResult
 from wmr_gym.tasks.contexts import CONTEXT_FEATURES
 from wmr_gym.tasks.trajectories import FEATURE_NAMES
+
+if TYPE_CHECKING:  # **options: Unpack[ProblemOptions] types the keywords
+    from typing_extensions import Unpack
 
 __all__ = ["WMRTrackEnv", "check_action", "constraint_info", "step_info"]
 
@@ -201,38 +204,18 @@ class WMRTrackEnv(gym.Env):
         self,
         task="s_shape",
         *,
-        controller=None,
-        robot=None,
-        plant=None,
-        controller_config=None,
-        sim=None,
-        bounds=None,
-        initial_offset=None,
-        task_kwargs=None,
         render_mode: str | None = None,
         problem: TuningProblem | None = None,
         scenarios=None,
         contexts=None,
         split: str = "train",
-        backend: str | None = None,
         constraints=None,
-        log_scale=None,
         gradient: bool = False,
+        **options: Unpack[ProblemOptions],
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; valid: {self.metadata['render_modes']}")
-        options = {
-            "controller": controller,
-            "robot": robot,
-            "plant": plant,
-            "controller_config": controller_config,
-            "sim": sim,
-            "bounds": bounds,
-            "initial_offset": initial_offset,
-            "task_kwargs": task_kwargs,
-            "backend": backend,
-            "log_scale": log_scale,
-        }
+        check_problem_options(options, "WMRTrack-v0")
         if problem is not None:
             if not isinstance(problem, TuningProblem):
                 raise ValueError(f"problem must be a TuningProblem, got {type(problem).__name__}")
