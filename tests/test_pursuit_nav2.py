@@ -195,3 +195,12 @@ def test_a_runs_cost_does_not_depend_on_the_batch_it_is_in():
     batch = problem.evaluate(x).cost
     alone = [problem.evaluate(x[i : i + 1]).cost[0] for i in range(len(x))]
     assert batch.tolist() == alone
+
+
+def test_the_spec_is_one_param_record_per_parameter_and_gives_them_back():
+    from wmr_gym.controllers.pursuit_nav2 import NAV2_RPP_PARAMETERS
+
+    spec = controller_spec("rpp_nav2")
+    assert spec.params[: len(NAV2_RPP_PARAMETERS)] == NAV2_RPP_PARAMETERS
+    assert [p.name for p in spec.params] == list(spec.param_names)
+    assert all(p.doc for p in spec.params)  # every parameter says what it is

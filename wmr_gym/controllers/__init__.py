@@ -10,6 +10,7 @@ from wmr_gym.controllers.lqr_tracking import LQRDynamics
 from wmr_gym.controllers.registry import (
     DEFAULT_CONTROLLER,
     ControllerSpec,
+    Param,
     available_controllers,
     controller_spec,
     register_controller,
@@ -28,6 +29,7 @@ __all__ = [
     "BacksteppingKinematics",
     "FOPIDVelocityDynamics",
     "ControllerSpec",
+    "Param",
     "DEFAULT_CONTROLLER",
     "available_controllers",
     "controller_spec",

@@ -40,8 +40,8 @@ from wmr_gym.controllers.mppi import (
     MPPISettings,
 )
 from wmr_gym.controllers.pursuit import RPP_DEFAULT, RPP_PARAMS, RegulatedPurePursuit
-from wmr_gym.controllers.pursuit_nav2 import NAV2_RPP_BOUNDS, NAV2_RPP_DEFAULT, NAV2_RPP_PARAMS, Nav2RPPController
-from wmr_gym.controllers.registry import ControllerSpec, register_controller
+from wmr_gym.controllers.pursuit_nav2 import NAV2_RPP_PARAMETERS, NAV2_RPP_PARAMS, Nav2RPPController
+from wmr_gym.controllers.registry import ControllerSpec, Param, register_controller
 from wmr_gym.controllers.stanley import STANLEY_DEFAULT, STANLEY_PARAMS, StanleyKinematics
 from wmr_gym.gains import DEFAULT_GAIN_BOUNDS, GAIN_NAMES, HYBRID_PARAM_NAMES, PAPER_HYBRID_PARAMS, expand_gains
 from wmr_gym.loops.fast_path import register_direct_calls
@@ -98,6 +98,11 @@ def _stanley(p, robot, config):
 
 
 #: The velocity loop of the deployed trackers: BSC-FOPID's, one FOPID per velocity channel (a robot base).
+_VEL_PARAMS = tuple(
+    Param(f"{n}_{ch}", lo, hi, d, dom, doc=f"the {what} channel's FOPID")
+    for ch, what in (("v", "speed"), ("w", "turn rate"))
+    for n, (lo, hi), d, dom in _FOPID_CH
+)
 _VEL_NAMES = tuple(f"{n}_v" for n, *_ in _FOPID_CH) + tuple(f"{n}_w" for n, *_ in _FOPID_CH)
 _VEL_BOUNDS = tuple(b for _, b, _, _ in _FOPID_CH) * 2
 _VEL_DEFAULT = tuple(d for _, _, d, _ in _FOPID_CH) * 2
@@ -192,16 +197,16 @@ _SPECS = (
         domain=(_POSITIVE, _POSITIVE, _POSITIVE, _POSITIVE, _ANY) + _VEL_DOMAIN,
         build=_rpp,
     ),
-    ControllerSpec(
-        name="rpp_nav2",
-        label="Regulated Pure Pursuit as Nav2 runs it (on the path) + velocity FOPIDs",
-        description="Nav2's RPP step for step on the reference's path (carrot on the path, measured-speed "
-        "lookahead, min-speed floor, rotate to heading, approach scaling), on BSC-FOPID's velocity loop.",
-        param_names=NAV2_RPP_PARAMS + _VEL_NAMES,
-        bounds=NAV2_RPP_BOUNDS + _VEL_BOUNDS,
-        default=NAV2_RPP_DEFAULT + _VEL_DEFAULT,
-        domain=(_POSITIVE,) * 5 + (_ANY,) + _VEL_DOMAIN,
-        build=_rpp_nav2,
+    ControllerSpec.from_params(
+        "rpp_nav2",
+        "Regulated Pure Pursuit as Nav2 runs it (on the path) + velocity FOPIDs",
+        "Nav2's RPP step for step on the reference's path (carrot on the path, measured-speed lookahead, "
+        "min-speed floor, rotate to heading, approach scaling), on BSC-FOPID's velocity loop.",
+        (
+            *NAV2_RPP_PARAMETERS,
+            *_VEL_PARAMS,
+        ),
+        _rpp_nav2,
         gradient=False,
     ),
     ControllerSpec(

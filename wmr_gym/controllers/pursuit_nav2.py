@@ -39,8 +39,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from wmr_gym.controllers.base import CascadeController, DynamicLaw
+from wmr_gym.controllers.registry import Param
 
 __all__ = [
+    "NAV2_RPP_PARAMETERS",
     "NAV2_RPP_PARAMS",
     "NAV2_RPP_DEFAULT",
     "NAV2_RPP_BOUNDS",
@@ -51,17 +53,19 @@ __all__ = [
     "curvature",
 ]
 
-#: The tuned parameters, under Nav2's names, with Nav2's defaults.
-NAV2_RPP_PARAMS = (
-    "desired_linear_vel",
-    "lookahead_time",
-    "min_lookahead_dist",
-    "max_lookahead_dist",
-    "regulated_linear_scaling_min_radius",
-    "regulated_linear_scaling_min_speed",
+_POSITIVE, _NONNEGATIVE = "(0, inf)", "[0, inf)"
+#: The tuned parameters, under Nav2's names, with Nav2's defaults and the search box.
+NAV2_RPP_PARAMETERS = (
+    Param("desired_linear_vel", 0.05, 3.0, 0.5, _POSITIVE, doc="m/s: the speed Nav2 drives at"),
+    Param("lookahead_time", 0.1, 5.0, 1.5, _POSITIVE, doc="s: the lookahead is |v| times this"),
+    Param("min_lookahead_dist", 0.05, 1.0, 0.3, _POSITIVE, doc="m: the lookahead's lower clamp"),
+    Param("max_lookahead_dist", 0.2, 3.0, 0.9, _POSITIVE, doc="m: the lookahead's upper clamp"),
+    Param("regulated_linear_scaling_min_radius", 0.1, 3.0, 0.9, _POSITIVE, doc="m: slower on tighter arcs"),
+    Param("regulated_linear_scaling_min_speed", 0.0, 1.0, 0.25, _NONNEGATIVE, doc="m/s: the regulation's floor"),
 )
-NAV2_RPP_DEFAULT = (0.5, 1.5, 0.3, 0.9, 0.9, 0.25)
-NAV2_RPP_BOUNDS = ((0.05, 3.0), (0.1, 5.0), (0.05, 1.0), (0.2, 3.0), (0.1, 3.0), (0.0, 1.0))
+NAV2_RPP_PARAMS = tuple(p.name for p in NAV2_RPP_PARAMETERS)
+NAV2_RPP_DEFAULT = tuple(p.default for p in NAV2_RPP_PARAMETERS)
+NAV2_RPP_BOUNDS = tuple((p.low, p.high) for p in NAV2_RPP_PARAMETERS)
 
 
 @dataclass(frozen=True)

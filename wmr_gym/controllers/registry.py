@@ -21,7 +21,7 @@ from __future__ import annotations
 import functools
 import math
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,6 +32,7 @@ from wmr_gym.search_space import SearchSpace, make_search_space
 
 __all__ = [
     "ControllerSpec",
+    "Param",
     "Interval",
     "register_controller",
     "controller_spec",
@@ -77,6 +78,21 @@ class Interval:
 
 
 @dataclass(frozen=True)
+class Param:
+    """One parameter of a controller, in one record: its name, its default search box, its default value, the
+    domain the simulator accepts it in (an interval string, ``"[0, 1]"``), whether it is searched on a log scale
+    by default, and what it is."""
+
+    name: str
+    low: float
+    high: float
+    default: float
+    domain: str = "(-inf, inf)"
+    log: bool = False
+    doc: str = ""
+
+
+@dataclass(frozen=True)
 class ControllerSpec:
     """A tunable controller of the simulator.
 
@@ -108,6 +124,9 @@ class ControllerSpec:
         True for a controller that predicts with the plant it drives (the NMPC): ``build`` then takes the
         problem's :class:`~wmr_gym.config.PlantOptions` as a fourth argument (its model and motor limits,
         the nominal robot's; never a scenario's draws).
+    docs : tuple of str
+        What each parameter is (empty, or one a parameter). :meth:`from_params` builds a spec from
+        :class:`Param` records, and :attr:`params` gives them back.
     """
 
     name: str
@@ -122,11 +141,14 @@ class ControllerSpec:
     log_scale: tuple[str, ...] = ()
     gradient: bool = True
     plant_aware: bool = False
+    docs: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         k = len(self.param_names)
         if len(set(self.param_names)) != k:
             raise ValueError(f"controller {self.name!r}: parameter names repeat: {self.param_names}")
+        if self.docs and len(self.docs) != k:
+            raise ValueError(f"controller {self.name!r}: docs needs {k} entries, one per parameter")
         for field_name in ("bounds", "default", "domain"):
             if len(getattr(self, field_name)) != k:
                 raise ValueError(f"controller {self.name!r}: {field_name} needs {k} entries, one per parameter")
@@ -146,6 +168,35 @@ class ControllerSpec:
             self.search_space(self.bounds, self.log_scale)
         except ValueError as exc:
             raise ValueError(f"controller {self.name!r}: {exc}") from None
+
+    @classmethod
+    def from_params(cls, name: str, label: str, description: str, params: Sequence[Param], build: Builder,
+                    **options) -> ControllerSpec:  # fmt: skip
+        """The spec of ``params`` (one :class:`Param` a parameter), the other fields as keywords."""
+        ps = tuple(params)
+        return cls(
+            name=name,
+            label=label,
+            description=description,
+            param_names=tuple(p.name for p in ps),
+            bounds=tuple((float(p.low), float(p.high)) for p in ps),
+            default=tuple(float(p.default) for p in ps),
+            domain=tuple(p.domain for p in ps),
+            build=build,
+            log_scale=tuple(p.name for p in ps if p.log),
+            docs=tuple(p.doc for p in ps),
+            **options,
+        )
+
+    @property
+    def params(self) -> tuple[Param, ...]:
+        """The parameters as :class:`Param` records (the same content as the parallel tuples)."""
+        docs = self.docs or ("",) * self.dim
+        return tuple(
+            Param(n, lo, hi, d, dom, n in self.log_scale, doc)
+            for n, (lo, hi), d, dom, doc in zip(self.param_names, self.bounds, self.default, self.domain, docs,
+                                                strict=True)  # fmt: skip
+        )
 
     @property
     def dim(self) -> int:
