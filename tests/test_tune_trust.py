@@ -47,10 +47,28 @@ def _job(tmp_path: Path, **changes) -> Path:
     return f
 
 
-def _tune(*args: str, cwd: Path, **kwargs) -> subprocess.Popen:
+def _default_sigint() -> None:
+    """A child that takes Ctrl-C, as a terminal's does, even when the suite runs where SIGINT is ignored (a
+    background job of a non-interactive shell ignores it, and its children inherit that)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def _tune(*args: str, cwd: Path, preexec_fn=None, **kwargs) -> subprocess.Popen:
     cmd = [sys.executable, "-m", "tuners.tune", *args, "--no-progress"]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kwargs)
+
+    def setup() -> None:
+        _default_sigint()
+        if preexec_fn is not None:
+            preexec_fn()
+
+    return subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=setup, **kwargs)  # fmt: skip
+
+
+def _files(folder: Path) -> dict[str, bytes]:
+    """Every file under ``folder`` (the run's bags are folders), by its path relative to it."""
+    return {str(q.relative_to(folder)): q.read_bytes() for q in sorted(folder.rglob("*")) if q.is_file()}
 
 
 def _finish(p: subprocess.Popen, timeout: float = 600) -> tuple[int, str, str]:
@@ -135,7 +153,7 @@ def _first_run(tmp_path: Path) -> tuple[Path, Path, dict[str, bytes]]:
     f = _job(tmp_path)
     out = tmp_path / "out"
     assert _finish(_tune(str(f), "--out", str(out), cwd=tmp_path))[0] == 0
-    return f, out, {p.name: p.read_bytes() for p in out.iterdir()}
+    return f, out, _files(out)
 
 
 @pytest.mark.slow
@@ -150,7 +168,7 @@ def test_sigkill_at_any_moment_leaves_the_earlier_run_or_the_new_one_never_a_mix
         time.sleep(delay)  # killed while judging, writing or renaming, by the delay
         p.send_signal(signal.SIGKILL)
         p.wait()
-        now = {q.name: q.read_bytes() for q in out.iterdir()}
+        now = _files(out)
         if now == before:
             outcomes.add("old")
         else:
@@ -174,7 +192,7 @@ def test_a_full_disk_keeps_the_earlier_run_whole(tmp_path):
         _tune(str(f), "--out", str(out), "--force", "--seed", "2", cwd=tmp_path, preexec_fn=small_disk)
     )
     assert code == 1 and "the folder is as it was" in err and "Traceback" not in err
-    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert _files(out) == before
     assert _leftovers(tmp_path) == []
 
 
