@@ -66,7 +66,6 @@ _FOPID_CH = (
     ("lambda", (0.0, 1.0), 0.5, _ORDER),
     ("mu", (0.0, 1.0), 0.5, _ORDER),
 )
-_PID = tuple(zip(GAIN_NAMES[:3], map(tuple, _B[:3]), _P[:3], strict=True))
 
 
 def _lqr(p: np.ndarray, robot, config) -> LQRDynamics:
@@ -103,10 +102,6 @@ _VEL_PARAMS = tuple(
     for ch, what in (("v", "speed"), ("w", "turn rate"))
     for n, (lo, hi), d, dom in _FOPID_CH
 )
-_VEL_NAMES = tuple(f"{n}_v" for n, *_ in _FOPID_CH) + tuple(f"{n}_w" for n, *_ in _FOPID_CH)
-_VEL_BOUNDS = tuple(b for _, b, _, _ in _FOPID_CH) * 2
-_VEL_DEFAULT = tuple(d for _, _, d, _ in _FOPID_CH) * 2
-_VEL_DOMAIN = tuple(dom for *_, dom in _FOPID_CH) * 2
 
 
 def _bsc_fopid(p, robot, config):
@@ -122,102 +117,109 @@ def _orders_fixed(order: float):
     return build
 
 
+def _params(names, bounds, defaults, domains, docs=None, log=False) -> tuple[Param, ...]:
+    """Param records of parallel sequences (the paper's gain tables are laid out that way)."""
+    docs = docs or ("",) * len(names)
+    return tuple(Param(n, float(b[0]), float(b[1]), float(d), dom, log, doc)
+                 for n, b, d, dom, doc in zip(names, bounds, defaults, domains, docs, strict=True))  # fmt: skip
+
+
+_PID_PARAMS = _params(GAIN_NAMES[:3], _B[:3], _P[:3], (_ANY,) * 3, ("FOPID proportional gain", "FOPID integral gain",
+                                                                     "FOPID derivative gain"))  # fmt: skip
+_ORDER_PARAMS = _params(GAIN_NAMES[3:5], _B[3:5], _P[3:5], (_ORDER,) * 2,
+                        ("fractional order of the integral", "fractional order of the derivative"))  # fmt: skip
+_LQR_PARAMS = _params(_LQR_NAMES, _LQR_BOUNDS, _LQR_DEFAULT, _LQR_DOMAIN,
+                      ("LQR state weight on V", "LQR state weight on omega", "LQR state weight on omega_L",
+                       "LQR state weight on omega_R", "LQR input weight on the forces",
+                       "LQR input weight on the torques"))  # fmt: skip
+_BS_PARAMS = _params(_BS_NAMES, _BS_BOUNDS, _BS_DEFAULT, (_ANY,) * 3,
+                     ("backstepping gain on e1", "backstepping gain on e2", "backstepping gain on e3"))  # fmt: skip
+_RPP_PARAMS = _params(RPP_PARAMS, ((0.1, 5.0), (0.05, 1.0), (0.2, 3.0), (0.1, 3.0), (0.0, 5.0)), RPP_DEFAULT,
+                      (_POSITIVE, _POSITIVE, _POSITIVE, _POSITIVE, _ANY),
+                      ("s: lookahead per m/s of the reference", "m: the lookahead's lower clamp",
+                       "m: the lookahead's upper clamp", "m: slower on tighter arcs",
+                       "1/s: speed gain on the along-track error"))  # fmt: skip
+_STANLEY_PARAMS = _params(STANLEY_PARAMS, ((0.0, 10.0), (0.01, 5.0), (0.0, 10.0), (0.0, 5.0)), STANLEY_DEFAULT,
+                          (_ANY, _POSITIVE, _ANY, _ANY))  # fmt: skip
+
+
 def _ablation(name: str, label: str, description: str, order: float) -> ControllerSpec:
-    return ControllerSpec(
-        name=name,
-        label=label,
-        description=description,
-        param_names=GAIN_NAMES[:3] + _LQR_NAMES,
-        bounds=tuple(b for _, b, _ in _PID) + _LQR_BOUNDS,
-        default=tuple(d for _, _, d in _PID) + _LQR_DEFAULT,
-        domain=(_ANY,) * 3 + _LQR_DOMAIN,
-        build=_orders_fixed(order),
-    )
+    return ControllerSpec.from_params(name, label, description, _PID_PARAMS + _LQR_PARAMS, _orders_fixed(order))
 
 
 _SPECS = (
-    ControllerSpec(
-        name="lqr_fopid",
-        label="LQR-FOPID (the paper's hybrid)",
-        description="FOPID kinematic loop + LQR dynamic loop with feed-forward; the 11-dim gain vector.",
-        param_names=GAIN_NAMES,
-        bounds=DEFAULT_GAIN_BOUNDS,
-        default=tuple(_P[:9]) + _LQR_DEFAULT[4:],
-        domain=_HYBRID_DOMAIN,
-        build=lambda p, robot, config: HybridController.from_gains(p, robot, config),
+    ControllerSpec.from_params(
+        "lqr_fopid",
+        "LQR-FOPID (the paper's hybrid)",
+        "FOPID kinematic loop + LQR dynamic loop with feed-forward; the 11-dim gain vector.",
+        _PID_PARAMS + _ORDER_PARAMS + _LQR_PARAMS,
+        lambda p, robot, config: HybridController.from_gains(p, robot, config),
     ),
-    ControllerSpec(
-        name="paper_gains",
-        label="LQR-FOPID, paper's published optimum",
-        description="The 13 published values (mu, not printed, taken as 0), run exactly; not tuned.",
-        param_names=HYBRID_PARAM_NAMES,
-        bounds=tuple(map(tuple, _B[:9])) + (tuple(_B[9]),) * 2 + (tuple(_B[10]),) * 2,
-        default=tuple(float(v) for v in _P),
-        domain=_HYBRID_DOMAIN[:9] + (_POSITIVE,) * 4,
-        build=lambda p, robot, config: HybridController(p, robot, config),
+    ControllerSpec.from_params(
+        "paper_gains",
+        "LQR-FOPID, paper's published optimum",
+        "The 13 published values (mu, not printed, taken as 0), run exactly; not tuned.",
+        _params(
+            HYBRID_PARAM_NAMES,
+            tuple(map(tuple, _B[:9])) + (tuple(_B[9]),) * 2 + (tuple(_B[10]),) * 2,
+            _P,
+            _HYBRID_DOMAIN[:9] + (_POSITIVE,) * 4,
+        ),  # fmt: skip
+        lambda p, robot, config: HybridController(p, robot, config),
         tunable=False,
     ),
-    ControllerSpec(
-        name="kanayama_lqr",
-        label="Kanayama backstepping + LQR",
-        description="Kanayama et al. 1990 on the kinematic loop, the same LQR dynamic loop as the hybrid.",
-        param_names=_BS_NAMES + _LQR_NAMES,
-        bounds=_BS_BOUNDS + _LQR_BOUNDS,
-        default=_BS_DEFAULT + _LQR_DEFAULT,
-        domain=(_ANY,) * 3 + _LQR_DOMAIN,
-        build=_kanayama,
+    ControllerSpec.from_params(
+        "kanayama_lqr",
+        "Kanayama backstepping + LQR",
+        "Kanayama et al. 1990 on the kinematic loop, the same LQR dynamic loop as the hybrid.",
+        _BS_PARAMS + _LQR_PARAMS,
+        _kanayama,
     ),
-    ControllerSpec(
-        name="integral_backstepping",
-        label="integral backstepping + LQR (after [11])",
-        description="Integral action on Kanayama's errors (standing for Rabbani and Memon 2021), same LQR loop.",
-        param_names=_BS_NAMES + ("ki1", "ki2") + _LQR_NAMES,
-        bounds=_BS_BOUNDS + ((0.0, 2.0), (0.0, 2.0)) + _LQR_BOUNDS,
-        default=_BS_DEFAULT + (0.2, 0.2) + _LQR_DEFAULT,
-        domain=(_ANY,) * 5 + _LQR_DOMAIN,
-        build=_integral_backstepping,
+    ControllerSpec.from_params(
+        "integral_backstepping",
+        "integral backstepping + LQR (after [11])",
+        "Integral action on Kanayama's errors (standing for Rabbani and Memon 2021), same LQR loop.",
+        _BS_PARAMS
+        + _params(
+            ("ki1", "ki2"),
+            ((0.0, 2.0), (0.0, 2.0)),
+            (0.2, 0.2),
+            (_ANY,) * 2,
+            ("integral gain on e1", "integral gain on e2"),
+        )  # fmt: skip
+        + _LQR_PARAMS,
+        _integral_backstepping,
     ),
-    ControllerSpec(
-        name="bsc_fopid",
-        label="BSC-FOPID (after [5])",
-        description="Backstepping kinematic loop, one FOPID per velocity channel on the dynamic loop (Xu et al. 2022).",
-        param_names=_BS_NAMES + tuple(f"{n}_v" for n, *_ in _FOPID_CH) + tuple(f"{n}_w" for n, *_ in _FOPID_CH),
-        bounds=_BS_BOUNDS + tuple(b for _, b, _, _ in _FOPID_CH) * 2,
-        default=_BS_DEFAULT + tuple(d for _, _, d, _ in _FOPID_CH) * 2,
-        domain=(_ANY,) * 3 + tuple(dom for *_, dom in _FOPID_CH) * 2,
-        build=_bsc_fopid,
+    ControllerSpec.from_params(
+        "bsc_fopid",
+        "BSC-FOPID (after [5])",
+        "Backstepping kinematic loop, one FOPID per velocity channel on the dynamic loop (Xu et al. 2022).",
+        _BS_PARAMS + _VEL_PARAMS,
+        _bsc_fopid,
     ),
-    ControllerSpec(
-        name="rpp",
-        label="Regulated Pure Pursuit (Nav2) + velocity FOPIDs",
-        description="Nav2's RPP (lookahead scaled by speed, curvature regulation) on BSC-FOPID's velocity loop.",
-        param_names=RPP_PARAMS + _VEL_NAMES,
-        bounds=((0.1, 5.0), (0.05, 1.0), (0.2, 3.0), (0.1, 3.0), (0.0, 5.0)) + _VEL_BOUNDS,
-        default=RPP_DEFAULT + _VEL_DEFAULT,
-        domain=(_POSITIVE, _POSITIVE, _POSITIVE, _POSITIVE, _ANY) + _VEL_DOMAIN,
-        build=_rpp,
+    ControllerSpec.from_params(
+        "rpp",
+        "Regulated Pure Pursuit on the clock + velocity FOPIDs",
+        "Nav2's RPP (lookahead scaled by speed, curvature regulation) on the reference's clock, on BSC-FOPID's "
+        "velocity loop.",
+        _RPP_PARAMS + _VEL_PARAMS,
+        _rpp,
     ),
     ControllerSpec.from_params(
         "rpp_nav2",
         "Regulated Pure Pursuit as Nav2 runs it (on the path) + velocity FOPIDs",
         "Nav2's RPP step for step on the reference's path (carrot on the path, measured-speed lookahead, "
         "min-speed floor, rotate to heading, approach scaling), on BSC-FOPID's velocity loop.",
-        (
-            *NAV2_RPP_PARAMETERS,
-            *_VEL_PARAMS,
-        ),
+        (*NAV2_RPP_PARAMETERS, *_VEL_PARAMS),
         _rpp_nav2,
         gradient=False,
     ),
-    ControllerSpec(
-        name="stanley",
-        label="Stanley (differential drive) + velocity FOPIDs",
-        description="Thrun et al. 2006's steering law as a heading target, on BSC-FOPID's velocity loop.",
-        param_names=STANLEY_PARAMS + _VEL_NAMES,
-        bounds=((0.0, 10.0), (0.01, 5.0), (0.0, 10.0), (0.0, 5.0)) + _VEL_BOUNDS,
-        default=STANLEY_DEFAULT + _VEL_DEFAULT,
-        domain=(_ANY, _POSITIVE, _ANY, _ANY) + _VEL_DOMAIN,
-        build=_stanley,
+    ControllerSpec.from_params(
+        "stanley",
+        "Stanley (differential drive) + velocity FOPIDs",
+        "Thrun et al. 2006's steering law as a heading target, on BSC-FOPID's velocity loop.",
+        _STANLEY_PARAMS + _VEL_PARAMS,
+        _stanley,
     ),
     _ablation(
         "pid_lqr",
@@ -244,17 +246,15 @@ def mppi_spec(settings: MPPISettings | None = None, name: str = "mppi") -> Contr
         kin = MPPIKinematics(p[:, :k], st)
         return MPPIController(kin, FOPIDVelocityDynamics(p[:, k:], robot), p.shape[0])
 
-    return ControllerSpec(
-        name=name,
-        label="MPPI (Nav2) + velocity FOPIDs",
-        description=f"Nav2's sampling MPC ({st.samples:,} samples x {st.horizon} steps) on BSC-FOPID's velocity "
-        "loop; compiled.",
-        param_names=MPPI_PARAMS + _VEL_NAMES,
-        bounds=MPPI_BOUNDS + _VEL_BOUNDS,
-        default=MPPI_DEFAULT + _VEL_DEFAULT,
-        domain=(_POSITIVE, _WEIGHT, _POSITIVE, _POSITIVE, _WEIGHT, _WEIGHT) + _VEL_DOMAIN,
-        build=build,
-        log_scale=MPPI_PARAMS,
+    mppi = _params(MPPI_PARAMS, MPPI_BOUNDS, MPPI_DEFAULT, (_POSITIVE, _WEIGHT, _POSITIVE, _POSITIVE, _WEIGHT, _WEIGHT),
+                   log=True)  # fmt: skip
+    return ControllerSpec.from_params(
+        name,
+        "MPPI sampler (Nav2's), own cost + velocity FOPIDs",
+        f"Nav2's MPPI sampler ({st.samples:,} samples x {st.horizon} steps) on its own tracking cost (not Nav2's "
+        "critics), on BSC-FOPID's velocity loop; compiled.",
+        mppi + _VEL_PARAMS,
+        build,
         gradient=False,
     )
 
@@ -268,17 +268,13 @@ def _nmpc(p, robot, config, plant):
 def _nmpc_spec() -> ControllerSpec:
     from wmr_gym.controllers.nmpc import NMPC_BOUNDS, NMPC_DEFAULT, NMPC_PARAMS
 
-    return ControllerSpec(
-        name="nmpc",
-        label="nonlinear MPC (CasADi)",
-        description="Multiple-shooting NMPC on the problem's own plant model and motor limits, 10 samples ahead; "
-        "its weights are tuned.",
-        param_names=NMPC_PARAMS,
-        bounds=NMPC_BOUNDS,
-        default=NMPC_DEFAULT,
-        domain=("[0, inf)",) * len(NMPC_PARAMS),
-        build=_nmpc,
-        log_scale=NMPC_PARAMS,
+    return ControllerSpec.from_params(
+        "nmpc",
+        "nonlinear MPC (CasADi)",
+        "Multiple-shooting NMPC on the problem's own plant model and motor limits, 10 samples ahead; its weights "
+        "are tuned.",
+        _params(NMPC_PARAMS, NMPC_BOUNDS, NMPC_DEFAULT, (_WEIGHT,) * len(NMPC_PARAMS), log=True),
+        _nmpc,
         plant_aware=True,
     )
 
