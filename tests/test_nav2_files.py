@@ -98,3 +98,20 @@ def test_a_minimum_lookahead_above_the_maximum_is_written_equal_to_it_the_law_me
     gains["parameters"].update(min_lookahead_dist=0.75, max_lookahead_dist=0.5)
     plugin = nav2_files(gains, "robot")["nav2"][1]["controller_server"]["ros__parameters"]["FollowPath"]
     assert plugin["min_lookahead_dist"] == plugin["max_lookahead_dist"] == 0.5
+
+
+def test_export_nav2_writes_the_files_of_a_gains_file_and_refuses_one_with_no_counterpart(tmp_path):
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    cmd = [sys.executable, "-m", "tuners.commands", "export", "nav2"]
+    done = subprocess.run([*cmd, str(root / "examples/output/rpp_nav2/gains.yaml"), "--out", str(tmp_path),
+                           "--distro", "humble"], capture_output=True, text=True, cwd=root)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    plugin = yaml.safe_load((tmp_path / "wmr_tracker.nav2.yaml").read_text())["controller_server"]["ros__parameters"]
+    assert set(plugin["FollowPath"]) - {"plugin"} <= set(rpp_parameter_list("humble")["parameters"])
+    refused = subprocess.run([*cmd, str(root / "examples/output/lqr_fopid/gains.yaml"), "--out", str(tmp_path / "x")],
+                             capture_output=True, text=True, cwd=root)  # fmt: skip
+    assert refused.returncode == 2 and "those with one: rpp_nav2, mppi" in refused.stderr
+    assert not (tmp_path / "x").exists()

@@ -30,11 +30,11 @@ def _markdown(table: dict, robots: int, trials: int, reference: int) -> str:
     for m, v in sorted(methods.items(), key=lambda kv: -(kv[1]["median_gap"].get(cps[-1], float("nan")) or 0)):
         gaps = " | ".join(_fmt(v["median_gap"].get(n, float("nan")), ".2f") for n in cps)
         lines.append(f"| {m} | {gaps} | {v['unsafe']} | {v['runs']} | {_fmt(v['compute_s'])} |")
-    lines += ["", "Cost after the last checkpoint, per robot (median over seeds):", ""]
+    lines += ["", f"Cost per robot after {' / '.join(map(str, cps))} trials (median over seeds):", ""]
     names = sorted(methods)
     lines += ["| robot | sim's gains | reference | " + " | ".join(names) + " |", "|---|" + "---:|" * (len(names) + 2)]
     for robot, row in table["robots"].items():
-        cells = [_fmt(row.get(m, {}).get(cps[-1], (float("nan"),))[0]) for m in names]
+        cells = [" / ".join(_fmt(row.get(m, {}).get(n, (float("nan"),))[0]) for n in cps) for m in names]
         head = f"| {robot} | {_fmt(row['sim_cost'])} | {_fmt(row['reference_cost'])} | "
         lines.append(head + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

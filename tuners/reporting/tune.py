@@ -19,7 +19,6 @@
 
 from __future__ import annotations
 
-import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +26,7 @@ import yaml
 
 from tuners.reporting.plotting import new_axes, save
 from wmr_gym.atomic import atomic_write
-from wmr_gym.ros.nav2 import NAV2_CONTROLLERS, nav2_files
+from wmr_gym.ros.nav2 import NAV2_CONTROLLERS, nav2_texts
 from wmr_gym.ros.node_core import NodeParameters
 from wmr_gym.runtime.gains_file import GAINS_FORMAT
 from wmr_gym.runtime.gains_file import gains_document as runtime_gains_document
@@ -77,19 +76,12 @@ def ros2_document(outcome) -> dict:
     return {outcome.job.node: {"ros__parameters": NodeParameters(gains_file="gains.yaml").as_dict()}}
 
 
-def _header(text: str) -> str:
-    return "".join(f"# {line}\n" for line in textwrap.wrap(text, 110))
-
-
 def _nav2(outcome, out: Path, distro: str) -> list[Path]:
     doc = gains_document(outcome)
     if doc["controller"] not in NAV2_CONTROLLERS:
         return []
-    files = []
-    for suffix, (header, body) in nav2_files(doc, outcome.job.node, distro).items():
-        text = _header(header) + yaml.safe_dump(body, sort_keys=False, default_flow_style=None, width=100)
-        files.append(atomic_write(out / f"{outcome.job.node}.{suffix}.yaml", text))
-    return files
+    texts = nav2_texts(doc, outcome.job.node, distro)
+    return [atomic_write(out / f"{outcome.job.node}.{suffix}.yaml", text) for suffix, text in texts.items()]
 
 
 def _bags(outcome, out: Path) -> tuple[list[Path], str | None]:

@@ -27,7 +27,7 @@ import json
 from functools import cache
 from pathlib import Path
 
-__all__ = ["DISTROS", "NAV2_CONTROLLERS", "nav2_files", "rpp_parameter_list"]
+__all__ = ["DISTROS", "NAV2_CONTROLLERS", "nav2_files", "nav2_texts", "rpp_parameter_list"]
 
 DISTROS = ("humble", "jazzy", "rolling")
 RPP_PLUGIN = "nav2_regulated_pure_pursuit_controller::RegulatedPurePursuitController"
@@ -154,3 +154,16 @@ def nav2_files(gains: dict, node: str, distro: str = "jazzy", mppi_settings=None
         f"The velocity gains are {_VELOCITY_LOOP}, at the period dt, fed by Nav2's cmd_vel."
     )
     return {"nav2": (header, nav2), "base": (base_header, _base(gains, node, tuple(own)))}
+
+
+def nav2_texts(gains: dict, node: str, distro: str = "jazzy", mppi_settings=None) -> dict[str, str]:
+    """{suffix: the file's text} of :func:`nav2_files`: each header as a YAML comment, then the document."""
+    import textwrap
+
+    import yaml
+
+    out = {}
+    for suffix, (header, body) in nav2_files(gains, node, distro, mppi_settings).items():
+        comment = "".join(f"# {line}\n" for line in textwrap.wrap(header, 110))
+        out[suffix] = comment + yaml.safe_dump(body, sort_keys=False, default_flow_style=None, width=100)
+    return out

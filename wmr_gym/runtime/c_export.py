@@ -121,16 +121,35 @@ def export_c(gains_path: str | Path, out: str | Path, *, precision: str = "doubl
     return files
 
 
+def export_nav2(gains: str | Path, out: str | Path, *, distro: str = "jazzy", node: str = "wmr_tracker") -> list[Path]:
+    """Write ``<node>.nav2.yaml`` and ``<node>.base.yaml`` of a gains file (:func:`wmr_gym.ros.nav2.nav2_files`);
+    ValueError for a controller with no Nav2 counterpart (naming those with one)."""
+    from wmr_gym.atomic import atomic_write
+    from wmr_gym.ros.nav2 import nav2_texts
+    from wmr_gym.runtime.gains_file import read_gains
+
+    texts = nav2_texts(read_gains(gains).doc, node, distro)
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    return [atomic_write(folder / f"{node}.{suffix}.yaml", text) for suffix, text in texts.items()]
+
+
 def main(argv=None) -> int:
-    """``wmrtrack export c GAINS --out DIR [--float] [--reference h|csv|none]``."""
+    """``wmrtrack export c GAINS --out DIR [--float] [--reference h|csv|none]``, or ``export nav2 GAINS --out DIR``."""
     p = argparse.ArgumentParser(prog="wmrtrack export", description="Export tuned gains as code a robot runs.")
-    p.add_argument("target", choices=["c"], help="what to write: c (C99, no heap, math.h only)")
+    p.add_argument("target", choices=["c", "nav2"], help="c: C99 (no heap, math.h only); nav2: Nav2's parameter files")
     p.add_argument("gains", help="the gains.yaml that wmrtrack tune wrote")
-    p.add_argument("--out", required=True, help="folder for wmr_controller.h, wmr_controller.c, the reference")
-    p.add_argument("--float", action="store_true", help="single precision (default: double)")
-    p.add_argument("--reference", choices=["h", "csv", "none"], default="h", help="the sampled reference's form")
+    p.add_argument("--out", required=True, help="the folder to write into")
+    p.add_argument("--float", action="store_true", help="c: single precision (default: double)")
+    p.add_argument("--reference", choices=["h", "csv", "none"], default="h", help="c: the sampled reference's form")
+    p.add_argument("--distro", choices=["humble", "jazzy", "rolling"], default="jazzy", help="nav2: the distro")
+    p.add_argument("--node", default="wmr_tracker", help="nav2: the files' node name")
     args = p.parse_args(argv)
     try:
+        if args.target == "nav2":
+            files = export_nav2(args.gains, args.out, distro=args.distro, node=args.node)
+            print(f"wrote {', '.join(f.name for f in files)} to {args.out}/")
+            return 0
         files = export_c(
             args.gains,
             args.out,
