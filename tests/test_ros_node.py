@@ -180,3 +180,14 @@ def test_the_package_is_an_ament_python_package_whose_config_is_the_file_tune_wr
     ast.parse((PACKAGE / "launch" / "tracker.launch.py").read_text())
     config = yaml.safe_load((PACKAGE / "config" / "tracker.yaml").read_text())
     assert config == {"wmr_tracker": {"ros__parameters": NodeParameters().as_dict()}}
+
+
+def test_a_clock_that_goes_back_commands_zero_once_and_starts_the_reference_again(gains_file):
+    loop, logs = _loop(gains_file)
+    loop.on_joint_states(_joints())
+    loop.on_odometry(_odom(5.0))
+    loop.tick(5.0)
+    loop.on_odometry(_odom(5.02))
+    loop.tick(5.02)
+    assert list(loop.tick(4.0).data) == [0.0, 0.0] and len(logs) == 1 and "back" in logs[0]
+    assert loop.reference_message(5.03) is None  # the reference starts again at the next fresh tick

@@ -230,7 +230,13 @@ class TrackerLoop:
                 self.tracker.reset(pose=self._odom[1])
                 self._start = now
             _, pose, velocity = self._odom
-            u = self.tracker.step(now - self._start, pose, velocity, self._wheels)
+            try:
+                u = self.tracker.step(now - self._start, pose, velocity, self._wheels)
+            except ValueError as exc:  # the node's clock went back (a simulation restarted, say): start again
+                self._say("clock went back", True, f"{exc}; commanding zero and starting the reference again")
+                self._start = None
+                return self._message(np.zeros(2))
+            self._say("clock went back", False, "")
             if self.params.output == "twist":
                 u = np.asarray(self.tracker.velocity_command, dtype=float)
             self._say("controller fault", bool(self.tracker.fault), "the controller's output is not finite: zero")
