@@ -15,7 +15,8 @@ only in how r1 and r2 are drawn.
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -71,6 +72,17 @@ class GWO(PopulationTuner):
         return {"iterations": total}
 
 
+@dataclass(frozen=True)
+class IGWOOptions:
+    """IGWO's options: the pack's size, one draw for r1 and r2 (eq. 36's r1 = r2) or two, and eq. 36's weights of
+    the random and the adaptive parts of r."""
+
+    population: int = 20
+    shared_draw: bool = True
+    random_weight: float = 0.835
+    adaptive_weight: float = 0.165
+
+
 class IGWO(GWO):
     """The paper's improved GWO (Hussein 2023, section 4, eq. 36).
 
@@ -88,17 +100,11 @@ class IGWO(GWO):
     Nadimi-Shahraki, Taghian and Mirjalili (Expert Syst. Appl. 166, 2021), which
     are different algorithms of the same name.
 
-    Options: ``population`` (20), ``shared_draw`` (True), ``random_weight``
-    (0.835), ``adaptive_weight`` (0.165).
+    Its options are :class:`IGWOOptions`.
     """
 
     name = "igwo"
-    defaults: ClassVar[dict[str, Any]] = {
-        "population": 20,
-        "shared_draw": True,
-        "random_weight": 0.835,
-        "adaptive_weight": 0.165,
-    }
+    Options = IGWOOptions
 
     def _check_options(self, options: dict[str, Any]) -> None:
         super()._check_options(options)

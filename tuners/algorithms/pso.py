@@ -2,13 +2,26 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from tuners.contract.base import BudgetedObjective, PopulationTuner, check_float_option, uniform_population
 
 __all__ = ["PSO"]
+
+
+@dataclass(frozen=True)
+class PSOOptions:
+    """PSO's options: the swarm's size, the constriction coefficients (Clerc and Kennedy 2002's 0.7298 and
+    1.49618), and the largest velocity as a fraction of each dimension's width."""
+
+    population: int = 20
+    inertia: float = 0.7298
+    cognitive: float = 1.49618
+    social: float = 1.49618
+    vmax_fraction: float = 0.5
 
 
 class PSO(PopulationTuner):
@@ -24,18 +37,11 @@ class PSO(PopulationTuner):
     Initial velocities are uniform in +-0.1 box width. Warm start: the rows of
     ``x0`` are the first particles of the initial swarm.
 
-    Options: ``population`` (20), ``inertia`` (0.7298), ``cognitive`` (1.49618),
-    ``social`` (1.49618), ``vmax_fraction`` (0.5).
+    Its options are :class:`PSOOptions`.
     """
 
     name = "pso"
-    defaults: ClassVar[dict[str, Any]] = {
-        "population": 20,
-        "inertia": 0.7298,
-        "cognitive": 1.49618,
-        "social": 1.49618,
-        "vmax_fraction": 0.5,
-    }
+    Options = PSOOptions
 
     def _check_options(self, options: dict[str, Any]) -> None:
         super()._check_options(options)

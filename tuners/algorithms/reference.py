@@ -7,7 +7,8 @@ differential evolution at equal budget, or random search, says so.
 from __future__ import annotations
 
 import warnings
-from typing import Any, ClassVar
+from dataclasses import dataclass
+from typing import Any
 
 import cma
 import numpy as np
@@ -26,6 +27,30 @@ from tuners.contract.rng import preserved_global_rngs
 __all__ = ["CMAES", "DifferentialEvolution", "RandomSearch", "SobolSearch"]
 
 
+@dataclass(frozen=True)
+class CMAESOptions:
+    """CMA-ES's options: the population and the initial step size as a fraction of the box."""
+
+    population: int = 20
+    sigma0: float = 0.3
+
+
+@dataclass(frozen=True)
+class DEOptions:
+    """DE's options: the population (at least 5), the dithered mutation factor's range and the crossover rate."""
+
+    population: int = 20
+    mutation: tuple[float, float] = (0.5, 1.0)
+    recombination: float = 0.7
+
+
+@dataclass(frozen=True)
+class SobolOptions:
+    """Sobol search's options: the points per batch (a power of 2 keeps the sequence balanced)."""
+
+    population: int = 32
+
+
 class CMAES(PopulationTuner):
     """CMA-ES (Hansen), from the ``cma`` package, in the box scaled to [0, 1]^d.
 
@@ -39,12 +64,12 @@ class CMAES(PopulationTuner):
     most ``population``), with the same ``sigma0``, and the rows themselves are
     its first candidates (cma's ``inject``).
 
-    Options: ``population`` (20), ``sigma0`` (0.3).
+    Its options are :class:`CMAESOptions`.
     """
 
     name = "cma"
 
-    defaults: ClassVar[dict[str, Any]] = {"population": 20, "sigma0": 0.3}
+    Options = CMAESOptions
 
     def _check_options(self, options: dict[str, Any]) -> None:
         check_int_option(options, "population", 2)
@@ -93,7 +118,7 @@ class DifferentialEvolution(PopulationTuner):
     """
 
     name = "de"
-    defaults: ClassVar[dict[str, Any]] = {"population": 20, "mutation": (0.5, 1.0), "recombination": 0.7}
+    Options = DEOptions
 
     def _check_options(self, options: dict[str, Any]) -> None:
         check_int_option(options, "population", 5)
@@ -140,7 +165,7 @@ class SobolSearch(PopulationTuner):
     """Scrambled Sobol' sequence (``scipy.stats.qmc.Sobol``), in batches of ``population`` (32); ``x0`` rows first."""
 
     name = "sobol"
-    defaults: ClassVar[dict[str, Any]] = {"population": 32}
+    Options = SobolOptions
 
     def _minimize(self, f: BudgetedObjective, bounds: np.ndarray) -> dict[str, Any]:
         sampler = qmc.Sobol(bounds.shape[0], scramble=True, rng=self.rng)

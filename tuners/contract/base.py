@@ -17,10 +17,12 @@ enforced in one place for all tuners, not trusted to each algorithm:
 
 from __future__ import annotations
 
+import types
+import typing
 import warnings
 from abc import ABC, abstractmethod
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import MISSING, dataclass, field, fields
 from typing import Any, ClassVar
 
 import numpy as np
@@ -130,8 +132,22 @@ class Tuner(ABC):
     """
 
     name: str = "tuner"
-    #: The options a tuner takes and their defaults; ``make_tuner`` rejects others.
+    #: The options a tuner takes and their defaults; ``make_tuner`` rejects others. A tuner that declares
+    #: :attr:`Options` has them derived from it.
     defaults: ClassVar[dict[str, Any]] = {}
+    #: A frozen dataclass of the tuner's options: each a typed field with its default, written once. The options
+    #: a run is given are checked against the fields' types (a ValueError naming the option) and kept typed in
+    #: :attr:`settings`; :attr:`options` stays the plain mapping that the store's keys are made of.
+    Options: ClassVar[type | None] = None
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if cls.__dict__.get("Options") is not None:
+            cls.defaults = {f.name: f.default if f.default is not MISSING else f.default_factory()
+                            for f in fields(cls.Options)}  # fmt: skip
+        elif "defaults" in cls.__dict__:  # a tuner that lists its options as a mapping: no typed fields
+            cls.Options = None
+
     #: The method's version: bump it when a change to the algorithm, or to what it calls (the exact gradients of
     #: the gradient tuners), moves its results. A stored row records the version that produced it and a cell's
     #: key names a version above 1, so the rows of an older version are stale and a resumed grid runs them again
@@ -148,6 +164,7 @@ class Tuner(ABC):
             )
         self.seed = int(seed)
         self.options = {**self.defaults, **options}
+        self.settings = None if self.Options is None else _typed_options(self.Options, self.options, self.name)
         self._check_options(self.options)
         self.rng = np.random.default_rng(self.seed)
 
@@ -353,6 +370,39 @@ def check_float_option(options: dict[str, Any], name: str, low: float, high: flo
         raise ValueError(f"option {name!r} must be a number in [{low}, {high}], got {v!r}")
 
 
+def _accepts(hint, value) -> bool:
+    """Whether ``value`` has the type ``hint`` (a class, a tuple, or a union of them); bools are not numbers."""
+    if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
+        return any(_accepts(h, value) for h in typing.get_args(hint))
+    if hint is type(None):
+        return value is None
+    origin = typing.get_origin(hint) or hint
+    if origin is float:
+        return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+    if origin is int:
+        return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+    if origin is tuple:
+        return isinstance(value, (tuple, list))
+    return isinstance(value, origin) if isinstance(origin, type) else True
+
+
+def _typed_options(options_type: type, values: dict[str, Any], tuner: str):
+    """``options_type(**values)``, each value checked against its field's type first."""
+    hints = typing.get_type_hints(options_type)
+    for name, value in values.items():
+        if not _accepts(hints[name], value):
+            want = getattr(hints[name], "__name__", None) or str(hints[name])
+            raise ValueError(f"option {name!r} of tuner {tuner!r} must be {want}, got {value!r}")
+    return options_type(**values)
+
+
+@dataclass(frozen=True)
+class PopulationOptions:
+    """A population tuner's one option: the points it evaluates per iteration."""
+
+    population: int = 20
+
+
 class PopulationTuner(Tuner):
     """A tuner that evaluates a population of ``population`` points per iteration.
 
@@ -360,7 +410,7 @@ class PopulationTuner(Tuner):
     of the initial population; the random draws are the same as without x0.
     """
 
-    defaults: ClassVar[dict[str, Any]] = {"population": 20}
+    Options = PopulationOptions
 
     def _x0_limit(self) -> int | None:
         return self.population
