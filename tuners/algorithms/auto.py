@@ -30,7 +30,8 @@ study's wide problems at 300 to 3,000): the misses are measured in ``docs/result
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -73,11 +74,18 @@ def choose(budget: int, *, exact_gradient: bool, bo_installed: bool | None = Non
     return "de", f"no exact gradient, budget {budget} in [{DE_FROM}, {LONG_RUN}]"
 
 
+@dataclass(frozen=True)
+class AutoOptions:
+    """The portfolio's one option: each delegate's own options, by the delegate's name."""
+
+    delegate_options: dict = field(default_factory=dict)
+
+
 class AutoTuner(Tuner):
     """The portfolio of the module docstring: one delegate per run, chosen by the budget and the gradient."""
 
     name = "auto"
-    defaults: ClassVar[dict[str, Any]] = {"delegate_options": {}}
+    Options = AutoOptions
 
     def _check_options(self, options: dict[str, Any]) -> None:
         given = options["delegate_options"]

@@ -32,7 +32,8 @@ from __future__ import annotations
 
 import time
 import warnings
-from typing import Any, ClassVar
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -52,18 +53,24 @@ def require_botorch():
     return torch
 
 
+@dataclass(frozen=True)
+class BOOptions:
+    """BO's options: the points per batch, the Sobol start (None: chosen from the dimension), the GP's largest
+    training set, and the acquisition's optimiser (restarts, raw samples, Monte Carlo samples)."""
+
+    population: int = 1
+    initial: int | None = None
+    max_points: int = 160
+    restarts: int = 2
+    raw_samples: int = 64
+    mc_samples: int = 32
+
+
 class BayesianOptimization(PopulationTuner):
     """GP Bayesian optimisation with noisy expected improvement (module docstring)."""
 
     name = "bo"
-    defaults: ClassVar[dict[str, Any]] = {
-        "population": 1,
-        "initial": None,
-        "max_points": 160,
-        "restarts": 2,
-        "raw_samples": 64,
-        "mc_samples": 32,
-    }
+    Options = BOOptions
 
     def __init__(self, seed: int = 0, **options: Any) -> None:
         require_botorch()

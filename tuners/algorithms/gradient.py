@@ -15,6 +15,7 @@ non-finite cost inside a finite-difference stencil ends that descent, and the ne
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
@@ -113,6 +114,16 @@ class GradientTuner(Tuner):
             raise ValueError(f"option 'restarts' must be an integer >= 0 (or -1: as many as fit), got {r!r}")
 
 
+@dataclass(frozen=True)
+class LBFGSBOptions:
+    """L-BFGS-B's options: scipy's tolerances, its iterations per start, and the restarts (-1: until the budget)."""
+
+    ftol: float = 1e-12
+    gtol: float = 1e-10
+    maxiter: int = 200
+    restarts: int = -1
+
+
 class LBFGSBTuner(GradientTuner):
     """L-BFGS-B (scipy's) in the unit box with exact gradients, restarted from uniform points until the budget ends.
 
@@ -123,7 +134,7 @@ class LBFGSBTuner(GradientTuner):
     """
 
     name = "gradient"
-    defaults: ClassVar[dict[str, Any]] = {"ftol": 1e-12, "gtol": 1e-10, "maxiter": 200, "restarts": -1}
+    Options = LBFGSBOptions
 
     def _check_options(self, options: dict[str, Any]) -> None:
         super()._check_options(options)
@@ -144,6 +155,17 @@ class LBFGSBTuner(GradientTuner):
         return calls[0]
 
 
+@dataclass(frozen=True)
+class DiffTuneOptions:
+    """DiffTune's options: the step size, the largest step (a fraction of the box), the steps without progress
+    before a restart, and the restarts (-1: until the budget)."""
+
+    lr: float = 0.05
+    max_step: float = 0.1
+    patience: int = 10
+    restarts: int = -1
+
+
 class DiffTuneTuner(GradientTuner):
     """DiffTune's projected gradient descent (Cheng et al., arXiv 2209.10021) in the unit box, with step clipping.
 
@@ -155,7 +177,7 @@ class DiffTuneTuner(GradientTuner):
     """
 
     name = "difftune"
-    defaults: ClassVar[dict[str, Any]] = {"lr": 0.05, "max_step": 0.1, "patience": 10, "restarts": -1}
+    Options = DiffTuneOptions
 
     def _check_options(self, options: dict[str, Any]) -> None:
         super()._check_options(options)

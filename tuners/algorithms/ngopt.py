@@ -23,7 +23,8 @@ import builtins
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Any, ClassVar
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -102,6 +103,14 @@ def metamodel_float_shim(enabled: bool | None = None) -> Iterator[None]:
                 del metamodel.float
 
 
+@dataclass(frozen=True)
+class NGOptOptions:
+    """NGOpt's options: the points per batch and Nevergrad's optimizer (by its registry name)."""
+
+    population: int = 20
+    optimizer: str = "NGOpt"
+
+
 class NGOptTuner(PopulationTuner):
     """Nevergrad's ``NGOpt`` under the budget rule, ``population`` candidates per batch.
 
@@ -112,7 +121,7 @@ class NGOptTuner(PopulationTuner):
     """
 
     name = "ngopt"
-    defaults: ClassVar[dict[str, Any]] = {"population": 20, "optimizer": "NGOpt"}
+    Options = NGOptOptions
 
     def _check_options(self, options: dict[str, Any]) -> None:
         super()._check_options(options)

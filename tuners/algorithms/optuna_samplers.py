@@ -11,7 +11,8 @@ quietened while the tuner runs and restored afterwards.
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -72,6 +73,15 @@ class OptunaTuner(PopulationTuner):
         return {"generations": generations}
 
 
+@dataclass(frozen=True)
+class TPEOptions:
+    """TPE's options: the points per batch, Optuna's random start, and the multivariate TPE."""
+
+    population: int = 20
+    n_startup_trials: int = 10
+    multivariate: bool = False
+
+
 class TPETuner(OptunaTuner):
     """Optuna's tree-structured Parzen estimator (``TPESampler``), batched with the constant liar.
 
@@ -84,7 +94,7 @@ class TPETuner(OptunaTuner):
     """
 
     name = "tpe"
-    defaults: ClassVar[dict[str, Any]] = {"population": 20, "n_startup_trials": 10, "multivariate": False}
+    Options = TPEOptions
 
     def _check_options(self, options: dict[str, Any]) -> None:
         super()._check_options(options)

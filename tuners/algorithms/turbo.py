@@ -24,11 +24,11 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 
-from tuners.algorithms.bo import BayesianOptimization, require_botorch
+from tuners.algorithms.bo import BayesianOptimization, BOOptions, require_botorch
 from tuners.contract.base import check_int_option
 from tuners.contract.budget import BudgetedObjective
 
@@ -69,18 +69,23 @@ class TrustRegion:
         return np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
 
 
+@dataclass(frozen=True)
+class TuRBOOptions(BOOptions):
+    """TuRBO-1's options: ``bo``'s, and the trust region's side (start, least, most, as fractions of the box)
+    with the successes and failures in a row that grow or shrink it (None: TuRBO's rule of the dimension)."""
+
+    length_init: float = 0.8
+    length_min: float = 0.5**7
+    length_max: float = 1.6
+    success_tolerance: int = 3
+    failure_tolerance: int | None = None
+
+
 class TrustRegionBO(BayesianOptimization):
     """TuRBO-1 on ``bo``'s GP and noisy expected improvement (module docstring)."""
 
     name = "turbo"
-    defaults: ClassVar[dict[str, Any]] = {
-        **BayesianOptimization.defaults,
-        "length_init": 0.8,
-        "length_min": 0.5**7,
-        "length_max": 1.6,
-        "success_tolerance": 3,
-        "failure_tolerance": None,
-    }
+    Options = TuRBOOptions
 
     def _check_options(self, options: dict[str, Any]) -> None:
         super()._check_options(options)
