@@ -59,6 +59,11 @@ def test_tell_refuses_a_trial_never_asked_or_told_twice(state, tmp_path):
     (tmp_path / "forged.yaml").write_text(yaml.safe_dump(forged))
     with pytest.raises(ValueError, match="trial 7 was never asked"):
         tell(state, tmp_path / "forged.yaml", cost=1.0)
+    edited = yaml.safe_load((tmp_path / "trial.yaml").read_text())
+    edited["parameters"]["kp"] *= 2
+    (tmp_path / "edited.yaml").write_text(yaml.safe_dump(edited))
+    with pytest.raises(ValueError, match="not trial 1's"):
+        tell(state, tmp_path / "edited.yaml", cost=1.0)
     tell(state, tmp_path / "trial.yaml", cost=1.0)
     with pytest.raises(ValueError, match="told already"):
         tell(state, tmp_path / "trial.yaml", cost=1.0)

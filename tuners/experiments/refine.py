@@ -254,6 +254,8 @@ def tell(state: str | Path, trial_file: str | Path, run: str | Path | None = Non
     trial = match[0]
     if trial["status"] == "told":
         raise ValueError(f"trial {trial['id']} was told already (cost {trial['cost']:.6g})")
+    if not np.allclose(read_gains(trial_file).params, trial["x"], rtol=0, atol=1e-12):
+        raise ValueError(f"{trial_file}: its gains are not trial {trial['id']}'s (edited?); ask again for the trial")
     if (run is None) == (cost is None):
         raise ValueError("tell needs a RUN or --cost C, not both")
     if cost is not None:
