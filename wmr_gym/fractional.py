@@ -448,12 +448,10 @@ def fractional_step2(p, po, s, so, e_a, e_b, aux, ao):
 
 
 def _ordered_sum(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """sum_j a[j] * b[j] over the first axis, j = 0, 1, ... in order, whatever the other axis's length (numpy's
-    ``sum(axis=0)`` adds a single column pairwise, in another order than it adds two or more)."""
-    acc = a[0] * b[0]
-    for j in range(1, a.shape[0]):
-        acc = acc + a[j] * b[j]
-    return acc
+    """sum_j a[j] * b[j] over the first axis, j = 0, 1, ... in order, whatever the other axis's length: the last
+    row of a running sum, which is defined in order (numpy's ``sum(axis=0)`` picks its order by the shape: a
+    single column pairwise)."""
+    return np.add.accumulate(a * b, axis=0)[-1]
 
 
 class FractionalMemory:

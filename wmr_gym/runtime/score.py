@@ -210,9 +210,10 @@ def score_run(run: str | Path, gains: str | Path, *, odom_topic: str = "/odom", 
     Examples
     --------
     >>> import numpy as np, tempfile, pathlib
+    >>> from wmr_gym.atomic import atomic_write
     >>> folder = pathlib.Path(tempfile.mkdtemp())
     >>> rows = ["t,x,y,theta"] + [f"{t},{0.1 * t},0,0" for t in np.arange(0, 30, 0.02)]
-    >>> _ = (folder / "run.csv").write_text(chr(10).join(rows))
+    >>> _ = atomic_write(folder / "run.csv", chr(10).join(rows))
     >>> s = score_run(folder / "run.csv", "examples/output/lqr_fopid/gains.yaml")
     >>> s.coverage, s.rms_position_error_m > 0
     (1.0, True)
