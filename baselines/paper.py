@@ -1,6 +1,7 @@
 """The paper's reported numbers that the reproduction report sets beside ours (Hussein, FME Transactions 2023).
 
-Read off the paper (section 5, Fig. 4-9 and Table 3; docs/design.md §5 and §10 say how we read them):
+Read off the paper (section 5, Fig. 4-9 and Table 3; how they are read: docs/design.md#reference-trajectories
+and docs/design.md#baselines):
 
 * S-shape, ours (section 5): MSE (e_x, e_y, e_theta) = 6.589e-4 m^2, 8.421e-5 m^2,
   4.01e-3 rad^2; peak start-up errors 0.008 m, 7e-4 m, 0.025 rad; "all errors go to

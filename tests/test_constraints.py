@@ -9,7 +9,8 @@ from tuners.harness.cells import CellSpec, run_cell
 from wmr_gym import make_objective
 from wmr_gym.constraints import CONSTRAINT_METRICS, Constraints, make_constraints
 
-CTRL = "bsc_fopid"  # its peak torque can be brought under tens of N m (the LQR loops' cannot: docs/design.md §14)
+# its peak torque can be brought under tens of N m (the LQR loops' cannot: docs/design.md#constraints-and-pareto-fronts)
+CTRL = "bsc_fopid"
 
 
 def batch(objective, n=64, seed=0):

@@ -92,7 +92,7 @@ def test_no_slip_step_matches_the_ode_it_integrates():
 
 
 def test_the_body_forces_do_not_drive_the_physical_plant():
-    """The rule of docs/design.md §20: the motors carry the wheel torques; F_L, F_R are dropped."""
+    """The rule of docs/design.md#plants: the motors carry the wheel torques; F_L, F_R are dropped."""
     step = plant_step(RobotParams(), PlantOptions(model="physical"), DT)
     pose, x = np.zeros((2, 3)), np.zeros((2, 4))
     u = np.array([[100.0, -50.0, 0.3, 0.2], [0.0, 0.0, 0.3, 0.2]])

@@ -54,7 +54,7 @@ def test_figure8_matches_its_formula_and_derivatives():
     np.testing.assert_allclose(ref[:, 0], np.sin(2 * np.pi * t / 40), atol=1e-12)
     np.testing.assert_allclose(ref[:, 1], 0.5 * np.sin(4 * np.pi * t / 40), atol=1e-12)
     # |p'|^2 = (pi/20)^2 (cos^2 u + cos^2 2u): min at cos^2 u = 3/8, max at u = 0.
-    # (docs/design.md §5 says 0.16 to 0.22 m/s; the formula gives 0.104 to 0.222.)
+    # (docs/design.md#reference-trajectories says 0.16 to 0.22 m/s; the formula gives 0.104 to 0.222.)
     assert ref[:, 3].min() == pytest.approx(math.pi / 20 * math.sqrt(7 / 16), rel=1e-5)
     assert ref[:, 3].max() == pytest.approx(math.pi / 20 * math.sqrt(2), rel=1e-9)
     # omega_d is the derivative of the (unwrapped) heading

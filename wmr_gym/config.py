@@ -1,4 +1,4 @@
-"""Frozen configuration objects of the simulator (docs/design.md §3, §4 and §6).
+"""Frozen configuration objects of the simulator (docs/design.md#the-robot, #the-hybrid-controller, #cost-and-metrics).
 
 Every number the simulation depends on is a field of one of these dataclasses;
 they are passed in, never read from module globals. Each validates its fields on
@@ -167,7 +167,7 @@ LQR_MODELS = ("eq22", "no_slip")
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """Fixed (untuned) settings of the hybrid controller (docs/design.md §4).
+    """Fixed (untuned) settings of the hybrid controller (docs/design.md#the-hybrid-controller).
 
     Attributes
     ----------
@@ -177,7 +177,7 @@ class ControllerConfig:
         returns); 0.1 m, i.e. a 1 cm cross-track error asks for ~0.1 rad of heading.
     feedforward : bool
         Use u_ff = B^-1 (xdot_ref - A x_ref) in the LQR tracking law; without it
-        the loop loses the S-shape (docs/design.md §4).
+        the loop loses the S-shape (docs/design.md#the-hybrid-controller).
     derivative_filter : float
         Time constant, s, of the first-order ("dirty") derivative that estimates
         xdot_ref from the sampled x_ref. 0.1 s removes the torque spikes of a raw
@@ -186,7 +186,7 @@ class ControllerConfig:
         The model the LQR laws design with (:data:`LQR_MODELS`). ``"eq22"``: the paper's, four inputs (two
         body forces and two wheel torques) and one inertia for the body and the wheels. ``"no_slip"``: the
         robot a real base is, two wheel torques and the wheels rolling without slip, with the body's own
-        inertia and ``wheel_inertia`` (the physical and MuJoCo plants' model; docs/design.md §24).
+        inertia and ``wheel_inertia`` (the physical and MuJoCo plants' model; docs/design.md#the-lqr-on-two-motors).
     wheel_inertia : float
         kg m^2 per wheel with its motor, for ``lqr_model="no_slip"``.
     design_period : float
@@ -223,7 +223,7 @@ class ControllerConfig:
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Time discretisation, cost and divergence rule (docs/design.md §6).
+    """Time discretisation, cost and divergence rule (docs/design.md#cost-and-metrics).
 
     Attributes
     ----------
@@ -242,7 +242,7 @@ class SimConfig:
         A run whose |u| entries exceed this (N or N m) is declared diverged.
     runaway : bool
         Whether the runaway rule holds (on by default; problems defined before it, the study's,
-        turn it off: docs/design.md §6).
+        turn it off: docs/design.md#cost-and-metrics).
     runaway_ratio, runaway_speed, runaway_turn_rate : float
         The runaway rule (:meth:`runaway_bounds`): a run whose body speed |V| exceeds
         ``runaway_ratio`` times its reference's peak speed plus ``runaway_speed`` (m/s), or whose

@@ -1,4 +1,5 @@
-"""Limits on what a run may demand of the robot, and how tuners see a violation (docs/design.md §14).
+"""Limits on what a run may demand of the robot, and how tuners see a violation
+(docs/design.md#constraints-and-pareto-fronts).
 
 A constraint bounds one per-run metric of :class:`wmr_gym.SimResult` (the peak
 wheel torque, say): ``{"peak_torque": 10.0}`` asks for ``peak_torque <= 10 N m``.

@@ -1,4 +1,4 @@
-"""Tracking cost and metrics (docs/design.md §6).
+"""Tracking cost and metrics (docs/design.md#cost-and-metrics).
 
 MSE over the episode's control samples, per component: mean(e_x^2), mean(e_y^2),
 mean(e_theta^2) (m^2, m^2, rad^2; the paper labels them m and rad). The cost is

@@ -1,4 +1,4 @@
-"""The 11-dimensional gain vector of the hybrid controller (docs/design.md §4).
+"""The 11-dimensional gain vector of the hybrid controller (docs/design.md#the-hybrid-controller).
 
 The paper tunes "N = 11 parameters" but prints 5 FOPID values and 8 diagonal LQR
 weights; we keep 11 and use the robot's left/right symmetry for R:

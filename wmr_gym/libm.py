@@ -8,7 +8,8 @@ AVX-512: there ``np.exp`` differs from libm in the last bit for about one argume
 ``np.sin``, ``np.cos`` and ``np.arctan2`` agreed on every one). A
 closed loop whose torques saturate amplifies a last-bit difference to percent in the cost, so the
 numpy loop computes the transcendental functions of its per-step data here, with the same libm,
-and the two paths agree bit for bit on any machine (``docs/design.md`` §8). The cost is a Python
+and the two paths agree bit for bit on any machine
+(``docs/decisions/0006-the-numpy-loop-calls-libm.md``). The cost is a Python
 call per element, which the reference path can afford; functions of constants (the memory's
 modes, the plant's factors) are computed once for both paths and need none of this.
 """

@@ -1,6 +1,6 @@
 """The robot model: kinematics (paper eq. 6) and dynamics (paper eq. 22).
 
-State order (docs/design.md §3): the dynamic state is
+State order (docs/design.md#the-robot): the dynamic state is
 ``x = [V, omega, omega_L, omega_R]`` and the input ``u = [F_L, F_R, tau_L, tau_R]``.
 Eq. (9) prints x3, x4 as [omega_R, omega_L], but eqs. (11), (18), (19) and (23) all
 pair x3 with the left wheel; we follow the equations. The pose is

@@ -37,8 +37,9 @@ class Objective:
 
     With ``constraints`` (:class:`wmr_gym.constraints.Constraints` or
     ``{metric: limit}``, e.g. ``{"peak_torque": 10.0}``) a call returns each run's
-    *fitness* (Deb's feasibility rules by default, or a penalty; docs/design.md
-    §14) and :meth:`assess` gives the tracking cost and the violations beside it.
+    *fitness* (Deb's feasibility rules by default, or a penalty;
+    docs/design.md#constraints-and-pareto-fronts) and :meth:`assess` gives the tracking cost and the
+    violations beside it.
     Without, fitness and cost are one.
 
     Attributes
@@ -96,7 +97,8 @@ class Objective:
     def value_and_grad(self, gains: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """What ``__call__`` returns (n,) and its exact gradient (n, k), in the same physical coordinates.
 
-        The complex-step rollout of :mod:`wmr_gym.gradients.rollout` (docs/design.md §18). Under constraints,
+        The complex-step rollout of :mod:`wmr_gym.gradients.rollout` (docs/design.md#exact-gradients).
+        Under constraints,
         the fitness and its gradient (:func:`~wmr_gym.gradients.rollout.fitness_gradient`). A run that
         diverges gets a zero gradient (``diverged`` of :meth:`grad_info`). Only for a controller with
         ``spec.differentiable``.

@@ -1,4 +1,4 @@
-"""Tracking errors (paper eq. 25) and their robot-frame rotation (docs/design.md §4)."""
+"""Tracking errors (paper eq. 25) and their robot-frame rotation (docs/design.md#the-hybrid-controller)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Gradient tuners: L-BFGS-B with restarts (``gradient``) and DiffTune's projected gradient descent (``difftune``).
 
-The third family beside the metaheuristics and RL (docs/design.md §18). Both work in
+The third family beside the metaheuristics and RL (docs/design.md#exact-gradients). Both work in
 the box scaled to [0, 1]^d and take the gradient of the objective the run is scored
 by when it offers one (``value_and_grad``, the protocol of
 :meth:`~tuners.contract.budget.BudgetedObjective.value_and_grad`): one value and
@@ -47,7 +47,7 @@ class GradientTuner(Tuner):
     """What both gradient tuners share: the unit box, the exact gradient or its fallback, restarts."""
 
     #: 2: the value read off the complex twins' real parts, first-order twins (the exact gradients as of
-    #: docs/design.md §18's "12.9x a plain rollout"); rows of version 1 are stale.
+    #: docs/decisions/0020-exact-gradients-by-the-complex-step.md); rows of version 1 are stale.
     version: ClassVar[int] = 2
 
     def _start_point(self, f: BudgetedObjective, bounds: np.ndarray, restart: int) -> np.ndarray:

@@ -2,7 +2,7 @@
 
 Tuning gains episode by episode is a contextual bandit with a constant context:
 one action, one reward, the episode ends. The settings follow from that
-(docs/design.md §15):
+(docs/design.md#the-rl-study):
 
 * ``gamma`` 0: no bootstrapping across episodes (every step is terminal anyway,
   so the critic learns the expected reward of an action, nothing more);

@@ -3,7 +3,7 @@
 A subclass (:class:`~tuners.algorithms.ppo.PPOTuner`, :class:`~tuners.algorithms.offpolicy.SACTuner`,
 :class:`~tuners.algorithms.offpolicy.TD3Tuner`) says how many episodes a vector step holds
 (:meth:`SB3Tuner._plan`) and builds its SB3 model (:meth:`SB3Tuner._model`); the
-base runs it on the objective as one-step episodes (docs/design.md §15):
+base runs it on the objective as one-step episodes (docs/design.md#the-rl-study):
 
 * the warm start ``x0`` is evaluated first (it counts in the budget and can be the
   best point); the policy is not seeded with it;

@@ -1,4 +1,4 @@
-"""Landscape cards: what a multistart bounded descent says of a problem (docs/design.md §16).
+"""Landscape cards: what a multistart bounded descent says of a problem (docs/design.md#problems-that-discriminate).
 
 From ``starts`` scrambled-Sobol points of the unit box, L-BFGS-B (scipy's, with
 bounds) descends on forward finite differences: one batch of d + 1 rollouts per

@@ -1,4 +1,7 @@
-"""The study's tables as numbers: headlines, crossovers, targets, compute, revisions (docs/design.md §15, §16)."""
+"""The study's tables as numbers: headlines, crossovers, targets, compute, revisions.
+
+The study's design: docs/design.md#the-rl-study and docs/design.md#problems-that-discriminate.
+"""
 
 from __future__ import annotations
 

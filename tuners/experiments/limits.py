@@ -2,7 +2,7 @@
 
 For every registered controller of the comparison, task, torque limit and seed it
 tunes the controller's parameters at an equal budget (IGWO by default) in three
-settings (docs/design.md §14):
+settings (docs/design.md#constraints-and-pareto-fronts):
 
 * ``feasibility``: the unsaturated plant, the peak wheel torque constrained to the
   limit, Deb's feasibility rules;

@@ -1,7 +1,7 @@
 """Tracking cost against peak torque and control effort: Pareto fronts, ``python -m tuners.pareto``.
 
 For each task (S-shape by default) and seed it finds two fronts of the chosen
-controller (the paper's hybrid by default), docs/design.md §14:
+controller (the paper's hybrid by default), docs/design.md#constraints-and-pareto-fronts:
 
 * **NSGA-II** (pymoo, the ``moo`` extra) on (log10 tracking cost, peak wheel
   torque) and on (log10 tracking cost, control effort), one batched simulation per

@@ -109,7 +109,8 @@ PRESETS: dict[str, Preset] = {
         (300, 1000, 3000, 10000, 30000),
         {300: 30, 1000: 30, 3000: 30, 10000: 10, 30000: 5},
         # TPE's own compute: ~28 s per 1,000 trials in 11-D, growing with the trials; the gradient tuners' episodes
-        # cost 8-20 plain ones of compute (a value and gradient: docs/design.md §18) and converge within hundreds
+        # cost 8-20 plain ones of compute (a value and gradient,
+        # docs/decisions/0020-exact-gradients-by-the-complex-step.md) and converge within hundreds
         caps={"tpe": 1000, "gradient": 3000, "difftune": 3000},
         only={30000: ("s_shape", "wide_s_shape")},
     ),

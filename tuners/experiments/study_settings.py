@@ -1,10 +1,10 @@
 """The methods of the RL-versus-metaheuristics study, their candidate settings, and the settings it froze.
 
 Every method's own hyperparameters were chosen by one small search
-(``python -m tuners.study --search``, docs/design.md §15), with the same search
+(``python -m tuners.study --search``, docs/design.md#the-rl-study), with the same search
 budget for each method: the 4 candidates below, 5 seeds each, 1,000 episodes a
 run, on a problem the study does not report (:data:`SEARCH`: the wide box on the
-circle, docs/design.md §16; the first search, :data:`SEARCH_PAPER`, ran on the
+circle, docs/design.md#problems-that-discriminate; the first search, :data:`SEARCH_PAPER`, ran on the
 paper's box on the circle at 0.3 m/s). The candidate with the lowest median final
 cost won; ties go to the earlier candidate (the default comes first). The winners
 are :data:`FROZEN`, fixed before the study ran; the first search's
@@ -29,7 +29,7 @@ __all__ = [
 ]
 
 #: The study's methods, metaheuristics and reference optimisers first, then the RL agents.
-#: The gradient tuners (docs/design.md §18) come last: they joined after the settings search.
+#: The gradient tuners (docs/design.md#exact-gradients) come last: they joined after the settings search.
 METHODS: tuple[str, ...] = (
     "igwo", "gwo", "pso", "cma", "de", "ngopt", "tpe", "random", "ppo", "sac", "td3", "gradient", "difftune",
 )  # fmt: skip

@@ -1,4 +1,4 @@
-"""Do tuned gains transfer to other plants? ``python -m tuners.transfer`` (docs/design.md §20).
+"""Do tuned gains transfer to other plants? ``python -m tuners.transfer`` (docs/design.md#plants).
 
 Every controller of the table is tuned on a plant (``--tuned-on``: the paper's eq. 22, the physical
 no-slip robot, and that robot with motors limited to :data:`MOTOR_LIMIT`, which then goes with the

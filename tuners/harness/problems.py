@@ -1,4 +1,4 @@
-"""The problems of the RL-versus-metaheuristics study, in three families (docs/design.md §16).
+"""The problems of the RL-versus-metaheuristics study, in three families (docs/design.md#problems-that-discriminate).
 
 * ``paper``: the paper's 11-gain hybrid in the paper's box, on the S-shape, the
   circle, the figure-8, and the S-shape's robust objective (the mean over 8

@@ -1,4 +1,4 @@
-"""The study's report: what ``python -m tuners.study`` writes (docs/design.md §15).
+"""The study's report: what ``python -m tuners.study`` writes (docs/design.md#the-rl-study).
 
 * the headline: per budget, the IQM of normalised scores across tasks with its
   stratified-bootstrap interval, method x budget (:mod:`tuners.analysis.scores`);
@@ -337,7 +337,8 @@ def _divergence_lines(stats: dict, ctx: StudyContext) -> list[str]:
         return []
     lines = ["## Final gains that diverge on the nominal task (share of runs)", ""]
     lines += [
-        "A diverged run costs the divergence penalty (docs/design.md §6), the same at every point that diverges at "
+        "A diverged run costs the divergence penalty (docs/design.md#cost-and-metrics), the same at every point that "
+        "diverges at "
         "the same sample: a plateau on which a population with no point off it gets no signal.",
         "",
     ]

@@ -1,4 +1,4 @@
-"""The FOPID kinematic loop of the hybrid controller (paper eq. 24, docs/design.md §4)."""
+"""The FOPID kinematic loop of the hybrid controller (paper eq. 24, docs/design.md#the-hybrid-controller)."""
 
 from __future__ import annotations
 

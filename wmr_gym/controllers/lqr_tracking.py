@@ -1,5 +1,5 @@
-"""The LQR dynamic loop with feed-forward (paper eqs. 26-29, docs/design.md §4), designed on eq. 22 or on the
-two-motor robot (:attr:`~wmr_gym.config.ControllerConfig.lqr_model`, docs/design.md §24)."""
+"""The LQR dynamic loop with feed-forward (paper eqs. 26-29, docs/design.md#the-hybrid-controller), designed on eq. 22
+or on the two-motor robot (:attr:`~wmr_gym.config.ControllerConfig.lqr_model`, docs/design.md#the-lqr-on-two-motors)."""
 
 from __future__ import annotations
 

@@ -21,7 +21,7 @@ exact discretisation F of one of two prediction models (:data:`MODELS`, ``NMPCSe
 Built through the registry (``controller="nmpc"``), the NMPC predicts with the model of the
 problem's plant and takes its motor limits as hard bounds (:func:`settings_for_plant`): eq. 22
 for a plant driven by the body forces too, the no-slip model for one whose motors carry only
-the wheel torques (``"physical"``, ``"mujoco"``; ``docs/design.md`` §20). Its parameters are the
+the wheel torques (``"physical"``, ``"mujoco"``; ``docs/design.md#plants``). Its parameters are the
 nominal robot's, not a scenario's. The reference over the horizon is the task's own
 samples (the loop hands them over before the first step: :meth:`NMPCController.preview`).
 The first input is applied; the next solve starts from the previous solution shifted by

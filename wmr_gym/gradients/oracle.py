@@ -1,4 +1,4 @@
-"""The gradient's oracle: fourth-order central differences of the plain cost (docs/design.md §18).
+"""The gradient's oracle: fourth-order central differences of the plain cost (docs/design.md#exact-gradients).
 
 The step ``rel * max(1, |x_j|)`` with ``rel = 1e-4`` balances the stencil's truncation
 error (O(h^4) times the fifth derivative) against rounding (~1e-16 cost / h): both sit

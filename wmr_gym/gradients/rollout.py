@@ -1,4 +1,4 @@
-"""Value and gradient of a batch of closed-loop runs: the complex-step rollout (docs/design.md §18).
+"""Value and gradient of a batch of closed-loop runs: the complex-step rollout (docs/design.md#exact-gradients).
 
 For n parameter vectors of dimension d, one call runs n x d complex rollouts of the
 compiled complex loop (:func:`wmr_gym.gradients.complex_step.complex_loop`; grouped by

@@ -1,12 +1,11 @@
 """The compiled loop's fast path: the kernels it calls directly instead of through a function pointer.
 
-numba cannot inline a call through a first-class function, and the paper's law pair and plant step are
-8-11 % of an episode (docs/design.md §8). So the loop calls one registered pair of laws and one registered
-plant step by name, inlined, and every other law or plant through its pointer. The loop itself names no
-controller and no plant: a controller's module (or a plant's) registers its kernels here when it is
-imported, and :mod:`wmr_gym.loops.compiled` reads them when it compiles. This module sits below both
-(docs/architecture.md, "The layers of wmr_gym"): it imports nothing of the package.
-"""
+numba cannot inline a call through a first-class function, and the paper's law pair and plant step are 8-11 % of an
+episode (docs/decisions/0008-direct-calls-for-the-paper-pair.md). So the loop calls one registered pair of laws and
+one registered plant step by name, inlined, and every other law or plant through its pointer. The loop itself names no
+controller and no plant: a controller's module (or a plant's) registers its kernels here when it is imported, and
+:mod:`wmr_gym.loops.compiled` reads them when it compiles. This module sits below both (docs/architecture.md, "The
+layers of wmr_gym"): it imports nothing of the package."""
 
 from __future__ import annotations
 
@@ -24,7 +23,7 @@ def register_direct_calls(**kernels: Callable) -> None:
     """Register the kernel the loop calls directly for each given role (``kin=``, ``dyn=``, ``adv=``).
 
     One kernel a role: registering another in a role already taken raises ValueError (the machine code
-    the disk cache keeps was compiled for the first; docs/design.md §8).
+    the disk cache keeps was compiled for the first; docs/decisions/0008-direct-calls-for-the-paper-pair.md).
     """
     for role, fn in kernels.items():
         if role not in ROLES:

@@ -1,4 +1,4 @@
-"""The layout both loops share: the per-run accumulator row and the trace columns (docs/design.md §8).
+"""The layout both loops share: the per-run accumulator row and the trace columns (docs/design.md#the-simulator).
 
 The compiled kernel writes these offsets (numba reads module constants as compile-time constants) and
 the Python side reads them back; the numpy loop builds the same traces from :data:`RECORD_FIELDS`.

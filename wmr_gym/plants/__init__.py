@@ -1,4 +1,4 @@
-"""The plants the closed loop can run on: registered specs (``docs/design.md`` §20).
+"""The plants the closed loop can run on: registered specs (``docs/design.md#plants``).
 
 * ``"paper"``: the paper's eq. 22, four independent inputs (the default);
 * ``"physical"``: the nonholonomic differential drive, two motors, wheels that roll without slip;

@@ -17,7 +17,7 @@ once a control period:
 Every plant takes the controllers' four commands ``u = [F_L, F_R, tau_L, tau_R]``
 (saturated and disturbed by the loop) and reports the measured dynamic state
 ``x = [V, omega, omega_L, omega_R]`` the controllers read; what it does with the
-commands is its own (``docs/design.md`` §20).
+commands is its own (``docs/design.md#plants``).
 """
 
 from __future__ import annotations
@@ -124,7 +124,7 @@ def arc_pose_step(pose, dist, dtheta):
 
     The position moves along the chord of the arc of the mean speed and turn rate:
     ``dist sinc(dtheta / 2) (cos, sin)(theta + dtheta / 2)``, exact for constant body
-    speeds and O(h^3) a step otherwise (``docs/design.md`` §3).
+    speeds and O(h^3) a step otherwise (``docs/design.md#the-robot``).
     """
     half = 0.5 * dtheta
     mid = pose[2] + half

@@ -15,7 +15,7 @@ Both rows are linear with a constant diagonal A, so the step is exact over the z
 hold (:func:`~wmr_gym.plants.base.integral_factors`) and the position takes the arc of the
 mean speed, as the paper's plant does. The wheel speeds follow the body (no state of their own).
 
-The controllers command four inputs; this plant has two motors. The rule (``docs/design.md`` §20):
+The controllers command four inputs; this plant has two motors. The rule (``docs/design.md#plants``):
 the motors apply the commanded wheel torques ``tau_L``, ``tau_R``, and the body forces ``F_L``,
 ``F_R`` are dropped. In eq. 22 tau_i is the torque on the wheel and F_i the force the wheel
 puts on the body; on a real robot the second follows from the first through the ground, so the

@@ -1,4 +1,4 @@
-"""Plants as registered specs, the way controllers are (``docs/design.md`` §20).
+"""Plants as registered specs, the way controllers are (``docs/design.md#plants``).
 
 >>> import wmr_gym
 >>> wmr_gym.available_plants()[:2]

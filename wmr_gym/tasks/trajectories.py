@@ -160,7 +160,7 @@ class ParametricTask(Task):
 
 V_S = 0.15  # m/s on every S-shape segment (paper section 5)
 W_S = 0.6  # rad/s on the S-shape arcs: radius 0.25 m
-#: docs/design.md §5 segment table: kind, start (x, y, theta), end (x, y). Table 2 of
+#: docs/design.md#reference-trajectories segment table: kind, start (x, y, theta), end (x, y). Table 2 of
 #: the paper prints S6 as [0 8 pi] (a typo for [0 0.8 pi]) and S9 as [0 1.6 0]
 #: (off by the arc radius; the arcs end at y = 1.55).
 S_SHAPE_TABLE = (
@@ -189,7 +189,7 @@ def _segments_from_table(table, v, w) -> list[Segment]:
 
 
 def s_shape(speed: float = V_S, radius: float = V_S / W_S) -> SegmentTask:
-    """The paper's S-shape (Table 2, docs/design.md §5): 9 segments, ~24.14 s.
+    """The paper's S-shape (Table 2, docs/design.md#reference-trajectories): 9 segments, ~24.14 s.
 
     ``speed`` (m/s) and the arc ``radius`` (m) default to the paper's 0.15 and
     0.25; other values give the same line lengths with other arcs (a family of
