@@ -11,8 +11,8 @@ from tuners import available_tuners, make_tuner
 TYPED = [n for n in available_tuners() if make_tuner(n).settings is not None]
 
 
-def test_every_tuner_but_the_rl_ones_declares_its_options_as_typed_fields():
-    assert set(available_tuners()) - set(TYPED) <= {"ppo", "sac", "td3"}  # the RL ones pass through to SB3
+def test_every_tuner_declares_its_options_as_typed_fields():
+    assert set(TYPED) == set(available_tuners())
 
 
 @pytest.mark.parametrize("name", TYPED)
@@ -28,3 +28,24 @@ def test_an_option_of_the_wrong_type_is_refused_naming_it(name):
         make_tuner(name, population="20")
     with pytest.raises(ValueError, match="must be int"):
         make_tuner(name, population=True)  # a bool is not a number
+
+
+@pytest.mark.parametrize(
+    ("name", "option", "value", "message"),
+    [
+        ("ppo", "n_envs", 2.5, "must be int"),
+        ("sac", "ent_coef", True, "must be str or float"),
+        ("td3", "policy_kwargs", [1], "must be dict or None"),
+        ("ppo", "callbacks", 3, "must be list or tuple or None"),
+        ("sac", "tensorboard_log", 3, "must be str or None"),
+    ],
+)
+def test_an_rl_tuners_options_are_typed_too(name, option, value, message):
+    with pytest.raises(ValueError, match=f"option '{option}' of tuner '{name}' {message}"):
+        make_tuner(name, **{option: value})
+
+
+def test_a_checked_range_still_applies_after_the_type():
+    with pytest.raises(ValueError, match="'ent_coef' must be 'auto' or a number > 0"):
+        make_tuner("sac", ent_coef="often")
+    assert make_tuner("sac", ent_coef=0.01).settings.ent_coef == 0.01

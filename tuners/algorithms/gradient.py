@@ -116,7 +116,8 @@ class GradientTuner(Tuner):
 
 @dataclass(frozen=True)
 class LBFGSBOptions:
-    """L-BFGS-B's options: scipy's tolerances, its iterations per start, and the restarts (-1: until the budget)."""
+    """L-BFGS-B's options: scipy's tolerances (``ftol`` is small because the costs are, ~1e-4), its iterations per
+    start, and the restarts (-1: as many as the budget allows; 0: one descent, the rest of the budget unspent)."""
 
     ftol: float = 1e-12
     gtol: float = 1e-10
@@ -129,8 +130,7 @@ class LBFGSBTuner(GradientTuner):
 
     Every start is a uniform point (the first one the warm start's first row, if given). A descent ends
     when scipy's L-BFGS-B converges (``ftol``, ``gtol``) or after ``maxiter`` iterations; the next starts
-    from a new point. Options: ``ftol`` (1e-12: the costs are small, ~1e-4), ``gtol`` (1e-10), ``maxiter``
-    (200), ``restarts`` (-1: as many as the budget allows; 0: one descent, the rest of the budget unspent).
+    from a new point. Its options are :class:`LBFGSBOptions`.
     """
 
     name = "gradient"
@@ -172,8 +172,7 @@ class DiffTuneTuner(GradientTuner):
     ``u <- clip(u - s, 0, 1)`` with ``s = lr * g / J`` (the gradient of log J, so that one learning rate
     fits costs of any scale), its norm clipped at ``max_step`` (DiffTune clips its steps so that one bad
     gradient cannot throw the gains away). A descent restarts from a uniform point after ``patience`` steps
-    without a relative improvement of 1e-6. Options: ``lr`` (0.05), ``max_step`` (0.1), ``patience`` (10),
-    ``restarts`` (-1: as many as the budget allows).
+    without a relative improvement of 1e-6. Its options are :class:`DiffTuneOptions`.
     """
 
     name = "difftune"

@@ -35,7 +35,7 @@ class GWO(PopulationTuner):
 
     Warm start: the rows of ``x0`` are the first wolves of the initial pack.
 
-    Options: ``population`` (20).
+    Its options are :class:`~tuners.contract.base.PopulationOptions`.
     """
 
     name = "gwo"

@@ -105,7 +105,8 @@ def metamodel_float_shim(enabled: bool | None = None) -> Iterator[None]:
 
 @dataclass(frozen=True)
 class NGOptOptions:
-    """NGOpt's options: the points per batch and Nevergrad's optimizer (by its registry name)."""
+    """NGOpt's options: the points per batch (also NGOpt's ``num_workers``) and Nevergrad's optimizer, any name of
+    ``ng.optimizers.registry`` (e.g. "NGOpt39" to pin a version of the wizard)."""
 
     population: int = 20
     optimizer: str = "NGOpt"
@@ -115,9 +116,7 @@ class NGOptTuner(PopulationTuner):
     """Nevergrad's ``NGOpt`` under the budget rule, ``population`` candidates per batch.
 
     Warm start: the rows of ``x0`` are suggested (``optimizer.suggest``), so they are
-    the first candidates asked. Options: ``population`` (20: the batch and NGOpt's
-    ``num_workers``), ``optimizer`` ("NGOpt": any name of ``ng.optimizers.registry``,
-    e.g. "NGOpt39" to pin a version of the wizard).
+    the first candidates asked. Its options are :class:`NGOptOptions`.
     """
 
     name = "ngopt"

@@ -27,30 +27,49 @@ report such cells instead of running them.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from tuners.algorithms.one_step_env import SB3VecEnvAdapter
-from tuners.algorithms.sb3_base import Plan, SB3Tuner, check_net_arch
+from tuners.algorithms.sb3_base import Plan, SB3Options, SB3Tuner, check_net_arch
 from tuners.contract.base import check_float_option, check_int_option
 
-__all__ = ["SACTuner", "TD3Tuner"]
+__all__ = ["SACTuner", "TD3Tuner", "OffPolicyOptions", "SACOptions", "TD3Options"]
+
+
+@dataclass(frozen=True)
+class OffPolicyOptions(SB3Options):
+    """What SAC and TD3 take: the replay schedule of the module docstring, and :class:`SB3Options`."""
+
+    n_envs: int = 8
+    learning_starts: int = 256
+    train_freq: int = 1
+    gradient_steps: int = 4
+    batch_size: int = 128
+    learning_rate: float = 1e-3
+    net_arch: tuple[int, ...] = (64, 64)
+    reward_shape: str = "log"
+
+
+@dataclass(frozen=True)
+class SACOptions(OffPolicyOptions):
+    """SAC's options: :class:`OffPolicyOptions` and its entropy coefficient, "auto" (SB3 tunes it) or a number."""
+
+    ent_coef: str | float = "auto"
+
+
+@dataclass(frozen=True)
+class TD3Options(OffPolicyOptions):
+    """TD3's options: :class:`OffPolicyOptions` and the sd of its Gaussian action noise (of the box's half-width)."""
+
+    action_noise: float = 0.3
 
 
 class OffPolicyTuner(SB3Tuner):
     """What SAC and TD3 share: the replay schedule of the module docstring."""
 
     algorithm: ClassVar[str]
-    defaults: ClassVar[dict[str, Any]] = {
-        "n_envs": 8,
-        "learning_starts": 256,
-        "train_freq": 1,
-        "gradient_steps": 4,
-        "batch_size": 128,
-        "learning_rate": 1e-3,
-        "net_arch": (64, 64),
-        "reward_shape": "log",
-        **SB3Tuner.passthrough,
-    }
+    Options = OffPolicyOptions
 
     def _check_options(self, options: dict[str, Any]) -> None:
         super()._check_options(options)
@@ -97,7 +116,7 @@ class SACTuner(OffPolicyTuner):
     """Soft actor-critic (SB3) on one-step episodes (module docstring for its settings)."""
 
     name = "sac"
-    defaults: ClassVar[dict[str, Any]] = {**OffPolicyTuner.defaults, "ent_coef": "auto"}
+    Options = SACOptions
 
     def _check_options(self, options: dict[str, Any]) -> None:
         super()._check_options(options)
@@ -115,7 +134,7 @@ class TD3Tuner(OffPolicyTuner):
     """Twin delayed DDPG (SB3) on one-step episodes (module docstring for its settings)."""
 
     name = "td3"
-    defaults: ClassVar[dict[str, Any]] = {**OffPolicyTuner.defaults, "action_noise": 0.3}
+    Options = TD3Options
 
     def _check_options(self, options: dict[str, Any]) -> None:
         super()._check_options(options)

@@ -75,7 +75,8 @@ class OptunaTuner(PopulationTuner):
 
 @dataclass(frozen=True)
 class TPEOptions:
-    """TPE's options: the points per batch, Optuna's random start, and the multivariate TPE."""
+    """TPE's options: the trials asked per batch, Optuna's random trials before TPE and the multivariate TPE
+    (Optuna's defaults)."""
 
     population: int = 20
     n_startup_trials: int = 10
@@ -88,9 +89,7 @@ class TPETuner(OptunaTuner):
     TPE's own computation grows with the trials told: about 28 s of tuner time per
     1,000 trials in 11 dimensions on this project's machine (IGWO: 0.01 s).
 
-    Options: ``population`` (20 trials asked per batch), ``n_startup_trials``
-    (10, Optuna's default: random trials before TPE), ``multivariate`` (False,
-    Optuna's default).
+    Its options are :class:`TPEOptions`.
     """
 
     name = "tpe"
@@ -116,7 +115,7 @@ class OptunaCmaEsTuner(OptunaTuner):
     batch is sampled at random (Optuna's independent sampler); CMA-ES runs from the
     second batch on.
 
-    Options: ``population`` (20, the CMA-ES population and the batch).
+    Its options are :class:`~tuners.contract.base.PopulationOptions` (the CMA-ES population is the batch).
     """
 
     name = "optuna_cmaes"

@@ -2,13 +2,38 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from dataclasses import dataclass
+from typing import Any
 
 from tuners.algorithms.one_step_env import SB3VecEnvAdapter
-from tuners.algorithms.sb3_base import Plan, SB3Tuner, check_net_arch
+from tuners.algorithms.sb3_base import Plan, SB3Options, SB3Tuner, check_net_arch
 from tuners.contract.base import check_float_option, check_int_option
 
-__all__ = ["PPOTuner"]
+__all__ = ["PPOTuner", "PPOOptions"]
+
+
+@dataclass(frozen=True)
+class PPOOptions(SB3Options):
+    """PPO's hyperparameters for one-step episodes, and :class:`SB3Options`.
+
+    ``n_envs`` 16 episodes a vector step and ``n_steps`` 4 make one rollout of 64 episodes (a generation);
+    ``n_epochs`` 10 over minibatches of ``batch_size`` 32. There is no ``gamma``: every step is terminal, so the
+    advantage is the reward minus a learned baseline. ``log_std_init`` -0.7 starts the policy's std at 0.5 of the
+    box's half-width, wide enough to explore and narrow enough to learn from 64 samples; ``net_arch`` is the
+    (constant-observation) policy's and value's MLP. ``reward_shape`` "rank" (centred ranks within each batch) is
+    scale-free and robust to diverged runs.
+    """
+
+    n_envs: int = 16
+    n_steps: int = 4
+    batch_size: int = 32
+    n_epochs: int = 10
+    learning_rate: float = 1e-3
+    clip_range: float = 0.2
+    ent_coef: float = 0.0
+    log_std_init: float = -0.7
+    net_arch: tuple[int, ...] = (32, 32)
+    reward_shape: str = "rank"
 
 
 class PPOTuner(SB3Tuner):
@@ -26,23 +51,7 @@ class PPOTuner(SB3Tuner):
     (``extra["policy_mean_x"]``, ``extra["policy_mean_cost"]``); ``best_x`` is the
     best point seen over all episodes.
 
-    Hyperparameters for one-step episodes (defaults): ``n_envs`` 16 episodes per
-    vector step and ``n_steps`` 4, so one rollout is 64 episodes (a generation);
-    ``n_epochs`` 10 over minibatches of ``batch_size`` 32; ``learning_rate`` 1e-3;
-    ``gamma`` is irrelevant (every step is terminal: the advantage is the reward
-    minus the value, a learned baseline); ``ent_coef`` 0; ``clip_range`` 0.2;
-    ``log_std_init`` -0.7 (initial std 0.5 of the half-width of the box, wide
-    enough to explore, narrow enough to learn from 64 samples); a small
-    [32, 32] MLP for the (constant-observation) policy and value;
-    ``reward_shape`` "rank" (centred ranks within each batch: scale-free, robust
-    to diverged runs). Rollouts are whole: a budget that leaves less than a whole
-    rollout after the last one stays unused (``evaluations`` tells).
-
-    Passed through to stable-baselines3: ``policy_kwargs`` (a dict merged over the
-    two above, e.g. ``{"activation_fn": torch.nn.ReLU}``), ``tensorboard_log`` (a
-    folder: SB3 logs the training there) and ``callbacks`` (a list of SB3
-    callbacks, run after the budget's own stop callback). These are not recorded in
-    a leaderboard cell's key beyond their repr.
+    Its options are :class:`PPOOptions`.
 
     Warm start: the rows of ``x0`` are evaluated first (they count in the budget
     and can be the best point); the policy itself is not seeded with them.
@@ -57,19 +66,7 @@ class PPOTuner(SB3Tuner):
     """
 
     name = "ppo"
-    defaults: ClassVar[dict[str, Any]] = {
-        "n_envs": 16,
-        "n_steps": 4,
-        "batch_size": 32,
-        "n_epochs": 10,
-        "learning_rate": 1e-3,
-        "clip_range": 0.2,
-        "ent_coef": 0.0,
-        "log_std_init": -0.7,
-        "net_arch": (32, 32),
-        "reward_shape": "rank",
-        **SB3Tuner.passthrough,
-    }
+    Options = PPOOptions
 
     def _check_options(self, options: dict[str, Any]) -> None:
         super()._check_options(options)

@@ -113,8 +113,7 @@ class DifferentialEvolution(PopulationTuner):
     ``updating="deferred"``); no polishing (it would spend evaluations outside the
     budget rule's batches) and no convergence stop (``tol = 0``).
 
-    Options: ``population`` (20, at least 5), ``mutation`` (0.5, 1.0) dithering,
-    ``recombination`` (0.7).
+    Its options are :class:`DEOptions`.
     """
 
     name = "de"

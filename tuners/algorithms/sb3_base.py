@@ -30,7 +30,23 @@ from tuners.algorithms.rewards import REWARD_SHAPES, ShapedReward
 from tuners.contract.base import BudgetedObjective, Tuner
 from tuners.contract.rng import preserved_global_rngs
 
-__all__ = ["SB3Tuner", "Plan", "check_net_arch"]
+__all__ = ["SB3Tuner", "SB3Options", "Plan", "check_net_arch"]
+
+
+@dataclass(frozen=True)
+class SB3Options:
+    """What every stable-baselines3 tuner takes beside its own hyperparameters.
+
+    ``reward_shape`` is one of :data:`~tuners.algorithms.rewards.REWARD_SHAPES`. The other three are passed through
+    to SB3 and recorded in a leaderboard cell's key only by their repr: ``policy_kwargs`` (a dict merged over the
+    tuner's own, e.g. ``{"activation_fn": torch.nn.ReLU}``), ``tensorboard_log`` (a folder: SB3 logs the training
+    there; needs tensorboard) and ``callbacks`` (SB3 callbacks, run after the budget's own stop callback).
+    """
+
+    reward_shape: str = "rank"
+    policy_kwargs: dict[str, Any] | None = None
+    tensorboard_log: str | None = None
+    callbacks: list | tuple | None = None
 
 
 @dataclass(frozen=True)
@@ -50,30 +66,16 @@ def check_net_arch(options: dict[str, Any]) -> None:
 
 
 class SB3Tuner(Tuner):
-    """Base of the stable-baselines3 tuners (module docstring).
+    """Base of the stable-baselines3 tuners (module docstring); its subclasses' options extend
+    :class:`SB3Options`."""
 
-    Options every subclass has: ``reward_shape`` (:data:`~tuners.algorithms.rewards.REWARD_SHAPES`),
-    and, passed through to SB3, ``policy_kwargs`` (a dict merged over the tuner's
-    own), ``tensorboard_log`` (a folder) and ``callbacks`` (a list of SB3
-    callbacks, run after the budget's own stop callback). These are not recorded
-    in a leaderboard cell's key beyond their repr.
-    """
-
-    passthrough: ClassVar[dict[str, Any]] = {"policy_kwargs": None, "tensorboard_log": None, "callbacks": None}
+    Options: ClassVar[type | None] = SB3Options
 
     def _check_options(self, options: dict[str, Any]) -> None:
         if options["reward_shape"] not in REWARD_SHAPES:
             raise ValueError(f"option 'reward_shape' must be one of {list(REWARD_SHAPES)}")
-        if options["policy_kwargs"] is not None and not isinstance(options["policy_kwargs"], dict):
-            raise ValueError(f"option 'policy_kwargs' must be a dict, got {options['policy_kwargs']!r}")
-        if options["tensorboard_log"] is not None:
-            if not isinstance(options["tensorboard_log"], str):
-                raise ValueError(f"option 'tensorboard_log' must be a folder name, got {options['tensorboard_log']!r}")
-            if importlib.util.find_spec("tensorboard") is None:
-                raise ValueError("option 'tensorboard_log' needs the tensorboard package: pip install tensorboard")
-        callbacks = options["callbacks"]
-        if callbacks is not None and not isinstance(callbacks, (list, tuple)):
-            raise ValueError("option 'callbacks' must be a list of stable-baselines3 callbacks")
+        if options["tensorboard_log"] is not None and importlib.util.find_spec("tensorboard") is None:
+            raise ValueError("option 'tensorboard_log' needs the tensorboard package: pip install tensorboard")
 
     def get_options(self) -> dict[str, Any]:
         """The options, with callbacks and classes in ``policy_kwargs`` named (so that they can be stored)."""

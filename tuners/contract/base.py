@@ -386,13 +386,22 @@ def _accepts(hint, value) -> bool:
     return isinstance(value, origin) if isinstance(origin, type) else True
 
 
+def _type_name(hint) -> str:
+    """A field type as a message says it: ``int``, ``dict or None``, ``str or float``."""
+    if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
+        return " or ".join(_type_name(h) for h in typing.get_args(hint))
+    if hint is type(None):
+        return "None"
+    origin = typing.get_origin(hint) or hint
+    return getattr(origin, "__name__", str(hint))
+
+
 def _typed_options(options_type: type, values: dict[str, Any], tuner: str):
     """``options_type(**values)``, each value checked against its field's type first."""
     hints = typing.get_type_hints(options_type)
     for name, value in values.items():
         if not _accepts(hints[name], value):
-            want = getattr(hints[name], "__name__", None) or str(hints[name])
-            raise ValueError(f"option {name!r} of tuner {tuner!r} must be {want}, got {value!r}")
+            raise ValueError(f"option {name!r} of tuner {tuner!r} must be {_type_name(hints[name])}, got {value!r}")
     return options_type(**values)
 
 
