@@ -160,3 +160,32 @@ def test_a_row_records_the_checkouts_git_revision():
     if head.returncode != 0:
         pytest.skip("not a git checkout")
     assert provenance()["git_revision"] == head.stdout.strip()
+
+
+def test_the_driver_writes_where_the_rows_came_from_beside_the_report(tmp_path):
+    assert _run(tmp_path, "--seeds", "2") == 0
+    page = (tmp_path / "provenance.md").read_text()
+    assert f"toy --out {tmp_path} --jobs 1 --no-progress --seeds 2" in page  # the command that wrote it
+    assert "2 rows, finished from" in page
+    assert "| unknown | 2 |" in page  # the toy's rows record no provenance, and the page says so
+    assert _run(tmp_path, "--seeds", "3", "--resume") == 0
+    assert "3 rows, finished from" in (tmp_path / "provenance.md").read_text()  # the whole store, not the last run
+
+
+def test_the_provenance_page_counts_rows_per_revision_machine_and_software():
+    from tuners.harness.provenance import provenance
+    from tuners.harness.provenance_page import provenance_page
+
+    here = provenance()
+    there = {**here, "git_revision": "0123456789abcdef", "git_dirty": True,
+             "machine": {**here["machine"], "cpu_model": "Other CPU", "cpus": 64, "cpu_flags": ["avx2"]}}  # fmt: skip
+    bounds = np.tile([-1.0, 1.0], (3, 1))
+    result = make_tuner("random", seed=0).minimize(sphere, bounds, 5)
+    rows = [make_row(result, tuner="random", task="sphere", seed=s, options={}, provenance=p)
+            for s, p in enumerate([here, here, there])]  # fmt: skip
+    page = provenance_page(rows, "python -m tuners.compare --seeds 0-2")
+    assert "| 0123456789+dirty | 1 |" in page
+    assert "| Other CPU, 64 CPUs (numeric flags avx2) | 1 |" in page
+    if here["git_revision"]:
+        assert f"| {here['git_revision'][:10]}{'+dirty' if here['git_dirty'] else ''} | 2 |" in page
+    assert "python -m tuners.compare --seeds 0-2" in page

@@ -40,6 +40,7 @@ from tuners.contract.registry import make_tuner
 from tuners.harness import experiment as driver
 from tuners.harness.cli import parse_seeds
 from tuners.harness.experiment import Experiment, Finished
+from tuners.harness.provenance import provenance
 from tuners.harness.rows import LeaderboardRow, cell_key, make_row
 from wmr_gym.atomic import atomic_open, atomic_write
 
@@ -156,7 +157,14 @@ def run_bbob_cell(cell: BBOBCell, progress=None) -> LeaderboardRow:
         best_x=rec.best_x, best_cost=history[-1][1], evaluations=rec.used, wall_time=time.perf_counter() - t0,
         budget=cell.budget, history=history,
     )  # fmt: skip
-    return make_row(found, tuner=cell.algorithm, task=f"f{cell.fid}_d{cell.dim}", seed=cell.seed, options=cell.options)
+    return make_row(
+        found,
+        tuner=cell.algorithm,
+        task=f"f{cell.fid}_d{cell.dim}",
+        seed=cell.seed,
+        options=cell.options,
+        provenance=provenance(),
+    )
 
 
 #: The most runs (and instances) a grid may ask for: its cells are listed before any runs.

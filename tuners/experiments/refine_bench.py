@@ -30,6 +30,7 @@ from tuners.experiments.refine import context_of, job_of
 from tuners.experiments.refine_methods import METHODS, Trial, propose
 from tuners.harness.experiment import Experiment, Finished
 from tuners.harness.experiment import main as driver_main
+from tuners.harness.provenance import provenance
 from tuners.harness.rows import LeaderboardRow, cell_key
 
 __all__ = ["EXPERIMENT", "REFERENCE", "STORE_NAME", "StandIn", "RefineCell", "stand_ins", "run_refine_cell", "main"]
@@ -186,7 +187,7 @@ def run_refine_cell(cell: RefineCell, progress=None) -> LeaderboardRow:
     return LeaderboardRow(tuner=cell.method, task=cell.task, seed=cell.seed, budget=cell.trials, best_cost=last,
                           evaluations=cell.trials, wall_time=time.perf_counter() - t0, best_x=out["best_x"],
                           history=[[int(k), v] for k, v in out["cost_at"].items()], options=cell.options,
-                          extra={"refine": out}, tuner_version=1)  # fmt: skip
+                          extra={"refine": out}, tuner_version=1, provenance=provenance())  # fmt: skip
 
 
 class RefineBench(Experiment):

@@ -16,7 +16,9 @@ Every experiment of :mod:`tuners.experiments` (``compare``, ``study``, ``limits`
 4. the grid in ``OUT/<store_name>`` (:func:`tuners.harness.cli.run_grid`): only
    the cells not stored yet run, each stored as it finishes, so every experiment
    resumes (``--resume``) and can be joined by a second process;
-5. the report (:meth:`Experiment.report`) from every stored row of the store.
+5. the report (:meth:`Experiment.report`) from every stored row of the store, and beside it
+   ``provenance.md`` (:mod:`tuners.harness.provenance_page`): the revisions, machines and software of those
+   rows, when they finished, and the command.
 
 Exit codes are :func:`~tuners.harness.cli.run_grid`'s: 0 done, 1 some cells
 failed (the rest stored and reported), 2 bad input or an unusable store, 3 a full
@@ -26,6 +28,8 @@ disk, 130 interrupted.
 from __future__ import annotations
 
 import argparse
+import shlex
+import sys
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
@@ -34,6 +38,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 from tuners.harness.cli import HelpFormatter, add_run_arguments, check_run_arguments, run_grid, warm_up_kernels
+from tuners.harness.provenance_page import write_provenance_page
 from tuners.harness.rows import LeaderboardRow
 from tuners.harness.runner import RunReport
 
@@ -105,8 +110,11 @@ def parse(experiment: Experiment, argv: Sequence[str] | None = None) -> tuple[ar
     return args, plan
 
 
-def run_experiment(experiment: Experiment, args: argparse.Namespace, plan: Any = None) -> int:
-    """Run the cells the flags ask for that are not stored yet, then report every stored row; the exit code."""
+def run_experiment(
+    experiment: Experiment, args: argparse.Namespace, plan: Any = None, command: str | None = None
+) -> int:
+    """Run the cells the flags ask for that are not stored yet, then report every stored row and write where they
+    came from (``OUT/provenance.md``, naming ``command``); the exit code."""
     t0 = time.perf_counter()
     out = Path(args.out)
     cells = list(experiment.cells(args, plan))
@@ -125,10 +133,12 @@ def run_experiment(experiment: Experiment, args: argparse.Namespace, plan: Any =
     finally:
         outcome.store.close()
     experiment.report(args, plan, cells, Finished(rows, outcome.report, time.perf_counter() - t0, out))
+    write_provenance_page(rows.values(), out, command)
     return outcome.code
 
 
 def main(experiment: Experiment, argv: Sequence[str] | None = None) -> int:
     """``python -m`` of an experiment: parse the flags, run, report."""
     args, plan = parse(experiment, argv)
-    return run_experiment(experiment, args, plan)
+    command = shlex.join([*experiment.prog.split(), *(sys.argv[1:] if argv is None else argv)])
+    return run_experiment(experiment, args, plan, command)
