@@ -74,6 +74,14 @@ nav:
       - Gradients, targets: results/gradients/targets.md
       - Gradients, plant sensitivity: results/gradients/plant_sensitivity.md
       - Gradients, compare: results/gradients/compare_summary.md
+      - "Provenance: study": results/study/provenance.md
+      - "Provenance: which": results/which/provenance.md
+      - "Provenance: rpp against rpp_nav2": results/which_rpp/provenance.md
+      - "Provenance: transfer": results/transfer/provenance.md
+      - "Provenance: transfer, two-motor": results/transfer_two_motor/provenance.md
+      - "Provenance: refinement": results/refine/provenance.md
+      - "Provenance: hardware budgets": results/hardware/provenance.md
+      - "Provenance: auto": results/auto/provenance.md
   - Speed: speed.md
   - Readings of the paper: readings.md
   - Architecture: architecture.md
