@@ -11,9 +11,10 @@ ROOT = Path(__file__).resolve().parents[1]
 #: module: the names whose docstrings hold Examples
 DOCUMENTED = {
     "wmr_gym": ("make_objective", "make_problem", "load_problem", "load_job", "load_tracker", "register_controller",
-                "register_plant", "score_run", "judge"),
+                "register_plant", "score_run", "judge", "controller_spec", "random_path", "make_scenarios",
+                "make_task"),
     "wmr_gym.envs.wmr_track": ("WMRTrackEnv",),
-    "tuners": ("make_tuner", "register_tuner", "Tuner"),
+    "tuners": ("make_tuner", "register_tuner", "Tuner", "resolve_tuner"),
 }  # fmt: skip
 
 CHILD = """

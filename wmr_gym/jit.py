@@ -116,7 +116,21 @@ def compile_function(f: Callable, *signature, **options):
 def kernel(fn: Callable | None = None, **options):
     """Mark a function as compiled code (:func:`compile_function`), compiled on first use.
 
-    Without numba the function is returned as it is (the numpy backend never calls it).
+    Without numba the function is returned as it is (the numpy backend never calls it). A law's step function
+    is decorated with it (``@kernel`` or ``@kernel(inline="always")``), and cached on disk in
+    :func:`kernel_cache_dir`.
+
+    Parameters
+    ----------
+    fn : callable, optional
+        The function; None when the decorator is called with options.
+    **options
+        numba's ``njit`` options (``inline="always"``, say), over :data:`KERNEL_OPTIONS`.
+
+    Returns
+    -------
+    callable
+        The compiled dispatcher, or a decorator that makes one when ``fn`` is None.
     """
 
     def wrap(f: Callable):

@@ -340,7 +340,39 @@ def make_robust_objective(
     task="s_shape", *, scenarios="robust", k: int = 8, risk: str = "mean", alpha: float = 0.2, seed: int = 0,
     **options: Unpack[ProblemOptions],
 ) -> RobustObjective:  # fmt: skip
-    """A :class:`RobustObjective` with the options of :func:`make_objective`."""
+    """The cost of gain vectors over ``k`` sampled robots: what robust tuning minimises.
+
+    Parameters
+    ----------
+    task : str or Task
+        As :func:`make_objective`'s.
+    scenarios : str, ScenarioDistribution or dict
+        The distribution the ``k`` scenarios are drawn from: a preset name (``"robust"``, ``"nominal"``; see
+        :data:`~wmr_gym.tasks.scenarios.SCENARIO_PRESETS`), a distribution, or a dict of its fields.
+    k : int
+        The scenarios, drawn once from ``seed``: every candidate of every call meets the same ``k``.
+    risk : {"mean", "cvar"}
+        The mean of the ``k`` costs, or the mean of the worst ``ceil(alpha k)``.
+    alpha : float
+        The CVaR's share, in (0, 1].
+    seed : int
+        Draws the scenarios.
+    **options
+        :class:`~wmr_gym.problem.ProblemOptions`, as :func:`make_objective` takes them; the plant's variation
+        goes in ``scenarios``, not in ``plant`` (a plant model is fine).
+
+    Returns
+    -------
+    RobustObjective
+        ``objective(X (n, d)) -> (n,)``, simulating n x k closed loops in one batch.
+
+    Raises
+    ------
+    ValueError
+        For a bad ``k``, ``risk`` or ``alpha``, an unknown preset, or a plant variation given as an option.
+    TypeError
+        For an unknown option (naming the closest valid one).
+    """
     check_problem_options(options, "make_robust_objective")
     return RobustObjective(
         make_problem(task, **options), make_scenarios(scenarios), k, risk=risk, alpha=alpha, seed=seed

@@ -201,7 +201,27 @@ def _shared_actuation(plant: PlantOptions) -> Actuation:
 
 
 def plant_step(robot: RobotParams, plant: PlantOptions | Sequence[PlantOptions], dt: float) -> PlantStep:
-    """The step of one batch's plant model (:func:`wmr_gym.plants.plant_step`)."""
+    """The step of one batch's plant model (:func:`wmr_gym.plants.plant_step`).
+
+    Parameters
+    ----------
+    robot : RobotParams
+        The nominal robot; each run's plant applies its own factors to it.
+    plant : PlantOptions or sequence of PlantOptions
+        One for the whole batch, or one per run, all of one model (``PlantOptions.model``).
+    dt : float
+        The control period (s): the step advances the plant over it with the input held.
+
+    Returns
+    -------
+    PlantStep
+        ``step(pose, x, u)`` in numpy, and the compiled kernel where the model has one.
+
+    Raises
+    ------
+    ValueError
+        For an unknown model, or runs of two models (or two ``model_params``) in one batch.
+    """
     return _plant_step(robot, plant, dt)
 
 

@@ -132,7 +132,19 @@ def _summary(task, budget, name, trs, target, rank, ref_costs) -> TunerSummary:
 
 
 def summarise(rows: list[LeaderboardRow]) -> list[TunerSummary]:
-    """One :class:`TunerSummary` per (task, budget, tuner), sorted by task, budget, mean rank."""
+    """The leaderboard's numbers: one :class:`TunerSummary` per (task, budget, tuner).
+
+    Parameters
+    ----------
+    rows : list of LeaderboardRow
+        A store's rows (:func:`~tuners.harness.store.read_rows`), of any tasks and budgets.
+
+    Returns
+    -------
+    list of TunerSummary
+        Sorted by task, budget and mean rank: medians and IQMs with bootstrap intervals, the unpaired test
+        against IGWO with Holm's correction, evaluations to targets.
+    """
     groups: dict[tuple[str, int], list[LeaderboardRow]] = defaultdict(list)
     for r in rows:
         groups[(r.task, r.budget)].append(r)

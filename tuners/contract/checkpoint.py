@@ -77,15 +77,52 @@ def load_state_dict(tuner, state: dict[str, Any], *, objective=None, progress=No
 
 
 def save(tuner, path: str | os.PathLike) -> Path:
-    """Write ``tuner.state_dict()`` to ``path`` as JSON, whole or not at all (temporary file, then rename)."""
+    """Write a tuner's state to a JSON file, whole or not at all.
+
+    Parameters
+    ----------
+    tuner : Tuner
+        A started tuner (:meth:`~tuners.Tuner.start`): its told batches are the state.
+    path : str or path-like
+        The file; its folder is made. A temporary file beside it is written, synced and renamed over it, and
+        removed if the write fails.
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(tuner.state_dict()), encoding="utf-8")
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write(json.dumps(tuner.state_dict()))
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     return path
 
 
 def load(tuner, path: str | os.PathLike, **kwargs) -> None:
-    """``tuner.load_state_dict`` of the JSON file ``path`` (``kwargs``: its ``objective`` and ``progress``)."""
+    """Restore a tuner from a checkpoint file, by replaying its told batches from the tuner's seed.
+
+    Parameters
+    ----------
+    tuner : Tuner
+        A new tuner made with the checkpoint's name, seed and options.
+    path : str or path-like
+        A file :func:`save` wrote.
+    **kwargs
+        ``objective`` (a known objective, for the RL tuners' native path) and ``progress``.
+
+    Raises
+    ------
+    ValueError
+        For a file that is not a checkpoint, of another format version, tuner or options, or whose replayed asks
+        differ from the recorded ones (a checkpoint of other code).
+    """
     tuner.load_state_dict(json.loads(Path(path).read_text(encoding="utf-8")), **kwargs)

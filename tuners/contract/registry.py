@@ -69,14 +69,43 @@ def register_tuner(name: str, factory: Callable[..., Tuner], *, overwrite: bool 
 
 
 def available_tuners() -> tuple[str, ...]:
-    """Names of the registered tuners, sorted."""
+    """Names of the registered tuners, sorted.
+
+    Returns
+    -------
+    tuple of str
+        Each a name :func:`make_tuner` takes (its extra installed or not: :func:`make_tuner` says which is missing).
+    """
     return tuple(sorted(_REGISTRY))
 
 
 def resolve_tuner(name: str, extra: tuple[str, ...] = ()) -> str:
-    """The registered name (or one of ``extra``, such as a comparison's variant labels) that ``name`` means:
-    itself, or the one that equals it but for case. ValueError otherwise, with the closest names
-    ("did you mean") and every valid one."""
+    """The registered name that ``name`` means: itself, or the one that equals it but for case.
+
+    Parameters
+    ----------
+    name : str
+        What a user typed.
+    extra : tuple of str
+        More valid names, such as a comparison's variant labels.
+
+    Returns
+    -------
+    str
+        The registered (or extra) name.
+
+    Raises
+    ------
+    ValueError
+        For no match, naming the closest names ("did you mean") and every valid one.
+
+    Examples
+    --------
+    >>> resolve_tuner("IGWO")
+    'igwo'
+    >>> resolve_tuner("igwo2", extra=("igwo2",))
+    'igwo2'
+    """
     valid = (*available_tuners(), *extra)
     if name in valid:
         return name
@@ -91,7 +120,23 @@ def resolve_tuner(name: str, extra: tuple[str, ...] = ()) -> str:
 
 
 def tuner_class(name: str) -> Callable[..., Tuner]:
-    """The factory registered under ``name`` (case-insensitive: :func:`resolve_tuner`); ValueError if none."""
+    """The factory registered under ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A registered tuner, case-insensitive (:func:`resolve_tuner`).
+
+    Returns
+    -------
+    callable
+        ``factory(seed=..., **options) -> Tuner``: the tuner's class for the built-ins.
+
+    Raises
+    ------
+    ValueError
+        For an unknown name (:func:`resolve_tuner`'s message).
+    """
     return _REGISTRY[resolve_tuner(name)]
 
 

@@ -257,10 +257,35 @@ def tune(
 ) -> TuneOutcome:
     """Run the job's tuner within its budget, then judge the best gains (module docstring).
 
-    ``checkpoint``: a file the run's state is saved to every ``checkpoint_every`` seconds (0: after every batch)
-    and on Ctrl-C (then :class:`Interrupted` is raised); ``resume``: go on from that file, counting its evaluations
-    once. ``remedy``: measure remedies when the verdict is NOT READY (``remedy_others``: the other controllers
-    too, tuned briefly).
+    Parameters
+    ----------
+    job : TuningJob
+        The robot, path, plant, controller, tuner, budget, seed and verdict ranges (:func:`wmr_gym.load_job`).
+    progress : bool
+        Show a progress bar of the evaluations.
+    tuner_options : dict, optional
+        Options of the job's tuner (:func:`~tuners.make_tuner`).
+    stream : file, optional
+        Where messages go (standard error if None).
+    checkpoint : str or Path, optional
+        A file the run's state is saved to every ``checkpoint_every`` seconds (0: every batch) and on Ctrl-C.
+    resume : bool
+        Go on from ``checkpoint``: the resumed run ends where the uninterrupted one ends.
+    checkpoint_every : float
+    remedy, remedy_others : bool
+        Measure remedies when the verdict is NOT READY (a slower path; the other candidates, tuned briefly).
+
+    Returns
+    -------
+    TuneOutcome
+        The best parameters, their recorded run, the default gains' run, the history and the verdict.
+
+    Raises
+    ------
+    Interrupted
+        On Ctrl-C (SIGINT), after the checkpoint is saved.
+    ValueError
+        With ``resume``, for a missing checkpoint, or one of another job or format version.
     """
     stream = stream or sys.stderr
     checkpoint = None if checkpoint is None else Path(checkpoint)
@@ -275,7 +300,11 @@ def tune(
     finally:
         if bar is not None:
             bar.close()
-    wall = time.perf_counter() - t0
+    return _outcome(job, result, time.perf_counter() - t0, remedy, remedy_others)
+
+
+def _outcome(job: TuningJob, result, wall: float, remedy: bool, remedy_others: bool) -> TuneOutcome:
+    """The tuned gains' recorded run beside the default gains', judged, diagnosed and (if asked) remedied."""
     best = np.asarray(result.best_x, dtype=float)
     seeds = [job.seed] if job.problem.plant.noisy else None
     best_run = job.problem.evaluate(best[None, :], seeds=seeds, record=True)

@@ -61,7 +61,27 @@ class CellSpec:
 
 
 def run_cell(spec: CellSpec, progress=None) -> LeaderboardRow:
-    """Tune, then re-simulate the best gains for their MSE triple (outside the budget)."""
+    """Run one cell of a comparison: tune, then re-simulate the best gains for their MSE triple (outside the
+    budget).
+
+    Parameters
+    ----------
+    spec : CellSpec
+        The tuner (or a variant's label and its ``algorithm``), task, seed, budget, options and problem.
+    progress : callable, optional
+        Called with the evaluations done, for a progress bar.
+
+    Returns
+    -------
+    LeaderboardRow
+        The cell's row, with its provenance; its key is ``spec.key``.
+
+    Raises
+    ------
+    RuntimeError
+        When the best point's re-simulation alone differs from the cost the tuner saw (a result that depends on
+        its batch is refused).
+    """
     from wmr_gym import make_objective
 
     for plugin in spec.plugins:

@@ -118,7 +118,28 @@ def read_cells_file(
 def read_cells(
     folder: str | os.PathLike, known_methods: Iterable[str] | None = None, valid_keys: set[str] | None = None
 ) -> CellsRead:
-    """The rows of every ``*.jsonl.gz`` file under ``folder`` (none if it does not exist)."""
+    """The rows of every ``*.jsonl.gz`` file of a folder of committed cells (``docs/results/study/cells``, say).
+
+    Parameters
+    ----------
+    folder : str or path-like
+        The folder; one that does not exist holds no rows.
+    known_methods : iterable of str, optional
+        Keep only rows of these tuners (the others are named as problems).
+    valid_keys : set of str, optional
+        Keep only rows of these cell keys (a grid's); rows of an older method version of a valid cell are
+        ``stale``, not problems.
+
+    Returns
+    -------
+    CellsRead
+        ``rows`` (each cell once), ``problems`` (``file:line: why``, one a bad line), ``bad_files`` and ``stale``.
+
+    Raises
+    ------
+    NotADirectoryError
+        When ``folder`` is a file.
+    """
     out = CellsRead()
     folder = Path(folder)
     if not folder.exists():

@@ -138,7 +138,21 @@ def run_experiment(
 
 
 def main(experiment: Experiment, argv: Sequence[str] | None = None) -> int:
-    """``python -m`` of an experiment: parse the flags, run, report."""
+    """``python -m`` of an experiment: parse the flags, run, report.
+
+    Parameters
+    ----------
+    experiment : Experiment
+        The experiment (its flags, cells, cell runner and report).
+    argv : sequence of str, optional
+        The command line after the program's name (``sys.argv[1:]`` if None).
+
+    Returns
+    -------
+    int
+        The exit code: 0 done, 1 some cells failed, 2 bad input or an unusable store, 3 a full disk, 130
+        interrupted. Bad flags exit 2 before any work (argparse's ``SystemExit``).
+    """
     args, plan = parse(experiment, argv)
     command = shlex.join([*experiment.prog.split(), *(sys.argv[1:] if argv is None else argv)])
     return run_experiment(experiment, args, plan, command)

@@ -468,7 +468,25 @@ def open_store(
 
 
 def read_rows(path: str | os.PathLike) -> list[LeaderboardRow]:
-    """The rows of a store file, SQLite (``.sqlite``) or JSON lines (``.jsonl``), read only."""
+    """The rows of a results store, read only.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A SQLite store (what every experiment writes under its ``--out``) or a JSON-lines file (``.jsonl``).
+
+    Returns
+    -------
+    list of LeaderboardRow
+        In the order they were stored.
+
+    Raises
+    ------
+    FileNotFoundError
+        For a missing file.
+    StoreUnreadable
+        For a file that is not a results store (not SQLite, truncated, other tables).
+    """
     path = Path(path)
     if path.suffix == ".jsonl":
         return LeaderboardStore(path).rows()

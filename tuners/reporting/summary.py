@@ -87,7 +87,17 @@ def to_text(summaries: list[TunerSummary]) -> str:
 
 
 def to_markdown(summaries: list[TunerSummary]) -> str:
-    """Markdown tables, one per (task, budget), each with its notes."""
+    """The leaderboard as Markdown: one table per (task, budget), each with its notes.
+
+    Parameters
+    ----------
+    summaries : list of TunerSummary
+        What :func:`~tuners.analysis.summary.summarise` returns.
+
+    Returns
+    -------
+    str
+    """
     lines = []
     for (task, budget), ss in _by_group(summaries).items():
         lines.append(f"### {task}, budget {budget} evaluations\n")

@@ -237,8 +237,21 @@ _SPECS = (
 
 
 def mppi_spec(settings: MPPISettings | None = None, name: str = "mppi") -> ControllerSpec:
-    """MPPI's spec with these settings (samples, horizon, model step, limits, seed): pass it to
-    ``make_objective(controller=...)`` or register it under another name."""
+    """MPPI's spec with these settings: pass it to ``make_objective(controller=...)`` or register it under another
+    name.
+
+    Parameters
+    ----------
+    settings : MPPISettings, optional
+        The sampler's samples, horizon, model step, limits and seed; None gives Nav2's defaults.
+    name : str
+        The spec's name (a registered name must be unique: use another to register a second MPPI).
+
+    Returns
+    -------
+    ControllerSpec
+        MPPI's six tunable weights and the velocity loop's parameters, compiled, with no exact gradient.
+    """
     st = settings or MPPISettings()
     k = len(MPPI_PARAMS)
 

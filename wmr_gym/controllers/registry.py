@@ -194,8 +194,9 @@ class ControllerSpec:
         docs = self.docs or ("",) * self.dim
         return tuple(
             Param(n, lo, hi, d, dom, n in self.log_scale, doc)
-            for n, (lo, hi), d, dom, doc in zip(self.param_names, self.bounds, self.default, self.domain, docs,
-                                                strict=True)  # fmt: skip
+            for n, (lo, hi), d, dom, doc in zip(
+                self.param_names, self.bounds, self.default, self.domain, docs, strict=True
+            )  # fmt: skip
         )
 
     @property
@@ -329,12 +330,43 @@ def register_controller(spec: ControllerSpec, *, overwrite: bool = False) -> Non
 
 
 def available_controllers() -> tuple[str, ...]:
-    """Names of the registered controllers."""
+    """Names of the registered controllers, in registration order (the built-ins first).
+
+    Returns
+    -------
+    tuple of str
+        Each a name :func:`controller_spec`, ``make_objective(controller=...)`` and ``gym.make`` take.
+    """
     return tuple(_REGISTRY)
 
 
 def controller_spec(name: str | ControllerSpec) -> ControllerSpec:
-    """The registered spec of ``name`` (a spec is returned as it is)."""
+    """The registered spec of ``name`` (a spec is returned as it is).
+
+    Parameters
+    ----------
+    name : str or ControllerSpec
+        A registered controller's name, or a spec (returned unchanged).
+
+    Returns
+    -------
+    ControllerSpec
+        Its parameters (``spec.params``: one :class:`~wmr_gym.controllers.registry.Param` each), default box and
+        builder.
+
+    Raises
+    ------
+    ValueError
+        For a name that is not registered; the message lists the registered ones.
+
+    Examples
+    --------
+    >>> spec = controller_spec("lqr_fopid")
+    >>> spec.param_names[:5]
+    ('kp', 'ki', 'kd', 'lambda', 'mu')
+    >>> len(spec.params)
+    11
+    """
     if isinstance(name, ControllerSpec):
         return name
     if not isinstance(name, str) or name not in _REGISTRY:

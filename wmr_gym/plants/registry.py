@@ -78,12 +78,34 @@ def register_plant(spec: PlantSpec) -> PlantSpec:
 
 
 def available_plants() -> tuple[str, ...]:
-    """The registered plant models' names, in registration order (the paper's first)."""
+    """The registered plant models' names, in registration order (the paper's first).
+
+    Returns
+    -------
+    tuple of str
+        Each a ``PlantOptions.model`` and a ``plant=`` of :func:`~wmr_gym.make_objective` and ``gym.make``.
+    """
     return tuple(_REGISTRY)
 
 
 def plant_spec(name: str) -> PlantSpec:
-    """The spec registered as ``name``; an unknown name is a ValueError listing the known ones."""
+    """The spec registered as ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A registered plant model (:func:`available_plants`).
+
+    Returns
+    -------
+    PlantSpec
+        Its inputs (the motors), its parameters' dataclass and how it builds a batch's step.
+
+    Raises
+    ------
+    ValueError
+        For an unknown name; the message lists the known ones.
+    """
     try:
         return _REGISTRY[name]
     except (KeyError, TypeError):

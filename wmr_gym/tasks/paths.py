@@ -323,10 +323,42 @@ def random_path(
     accel: float = DEFAULT_ACCEL,
     segments: int = 8,
 ) -> PathTask:
-    """A smooth random path from ``seed``: ``segments`` pieces of ``length / segments`` metres, each turning by a
-    random angle, so that the curvature stays within ``max_curvature`` (1/m), driven at ``speed`` from rest.
+    """A smooth random path from ``seed``, driven from rest: the unseen paths of the contextual experiments.
 
-    The same seed gives the same path on every machine (``numpy.random.default_rng``).
+    ``segments`` pieces of ``length / segments`` metres, each turning by a random angle, so that the curvature
+    stays within ``max_curvature``. The same seed gives the same path on every machine
+    (``numpy.random.default_rng``).
+
+    Parameters
+    ----------
+    seed : int
+        Draws the turns.
+    length : float
+        The path's length (m), > 0.
+    max_curvature : float
+        The largest curvature (1/m), > 0.
+    speed : float
+        The cruising speed (m/s), > 0.
+    accel : float
+        The ramp's acceleration (m/s^2) from rest and to rest.
+    segments : int
+        The pieces, >= 2.
+
+    Returns
+    -------
+    PathTask
+        A task named ``random_path_<seed>``.
+
+    Raises
+    ------
+    ValueError
+        For a length, curvature or speed <= 0, or fewer than 2 segments.
+
+    Examples
+    --------
+    >>> path = random_path(3)
+    >>> path.name, path.duration > 4.0 / 0.2
+    ('random_path_3', True)
     """
     if not (length > 0 and max_curvature > 0 and speed > 0 and segments >= 2):
         raise ValueError("random_path needs length, max_curvature, speed > 0 and segments >= 2")
@@ -345,8 +377,26 @@ def random_path(
 
 
 def path_split(split: str, count: int | None = None, **options) -> list[PathTask]:
-    """The first ``count`` paths (all if None) of one of :data:`SPLITS` (``"train"``, ``"validation"``,
-    ``"test"``), built by :func:`random_path` with ``options``."""
+    """The first ``count`` paths of one of :data:`SPLITS`, built by :func:`random_path`.
+
+    Parameters
+    ----------
+    split : {"train", "validation", "test"}
+        Seeds 0-999, 1000-1099 or 1100-1199: the splits never share a path.
+    count : int, optional
+        How many (all of the split if None).
+    **options
+        :func:`random_path`'s keyword arguments.
+
+    Returns
+    -------
+    list of PathTask
+
+    Raises
+    ------
+    ValueError
+        For an unknown split.
+    """
     if split not in SPLITS:
         raise ValueError(f"unknown split {split!r}; valid: {list(SPLITS)}")
     seeds = SPLITS[split] if count is None else SPLITS[split][:count]

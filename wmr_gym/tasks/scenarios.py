@@ -135,7 +135,30 @@ SCENARIO_PRESETS: dict[str, ScenarioDistribution] = {
 
 
 def make_scenarios(spec: str | ScenarioDistribution | dict | None) -> ScenarioDistribution:
-    """A distribution from a preset name, a ScenarioDistribution or a dict of its fields."""
+    """A distribution of plant scenarios from a preset name, a ScenarioDistribution or a dict of its fields.
+
+    Parameters
+    ----------
+    spec : str, ScenarioDistribution, dict or None
+        A key of :data:`SCENARIO_PRESETS` (``"nominal"``, ``"robust"``, ...), a distribution (returned as it is),
+        a dict of :class:`ScenarioDistribution`'s fields, or None (the nominal robot).
+
+    Returns
+    -------
+    ScenarioDistribution
+
+    Raises
+    ------
+    ValueError
+        For an unknown preset or field.
+
+    Examples
+    --------
+    >>> make_scenarios("robust").mass_factor
+    (0.8, 1.5)
+    >>> make_scenarios({"mass_factor": (0.9, 1.1)}).mass_factor
+    (0.9, 1.1)
+    """
     if spec is None:
         return SCENARIO_PRESETS["nominal"]
     if isinstance(spec, ScenarioDistribution):

@@ -231,7 +231,22 @@ _REGISTRY: dict[str, Callable[..., Task]] = {}
 
 
 def register_task(name: str, factory: Callable[..., Task], *, overwrite: bool = False) -> None:
-    """Register a task factory under ``name`` (``make_task(name, **kwargs)`` calls it)."""
+    """Register a task factory under ``name``; ``make_task(name, **kwargs)`` then calls it.
+
+    Parameters
+    ----------
+    name : str
+        A non-empty name; a task's name is a cell's key in the results store.
+    factory : callable
+        ``factory(**kwargs) -> Task``.
+    overwrite : bool
+        Replace a task already registered under ``name``.
+
+    Raises
+    ------
+    ValueError
+        For an empty name, or a registered one without ``overwrite``.
+    """
     if not isinstance(name, str) or not name:
         raise ValueError("a task name must be a non-empty string")
     if name in _REGISTRY and not overwrite:
@@ -240,12 +255,42 @@ def register_task(name: str, factory: Callable[..., Task], *, overwrite: bool = 
 
 
 def available_tasks() -> tuple[str, ...]:
-    """Names of the registered tasks, sorted."""
+    """Names of the registered tasks, sorted.
+
+    Returns
+    -------
+    tuple of str
+        Each a name :func:`make_task` and ``make_objective`` take.
+    """
     return tuple(sorted(_REGISTRY))
 
 
 def make_task(name: str | Task, **kwargs) -> Task:
-    """Build a registered task by name (a Task instance passes through)."""
+    """Build a registered task by name (a Task instance passes through).
+
+    Parameters
+    ----------
+    name : str or Task
+        A registered task (:func:`available_tasks`), or a task (returned as it is).
+    **kwargs
+        The factory's options (a circle's radius, the S-shape's speed, ...); none with a Task.
+
+    Returns
+    -------
+    Task
+        Its duration and, vectorised over t, the reference [X_d, Y_d, theta_d, v_d, omega_d].
+
+    Raises
+    ------
+    ValueError
+        For an unknown name (the message lists the registered ones), or options given with a Task.
+
+    Examples
+    --------
+    >>> task = make_task("circle")
+    >>> round(task.duration, 2)
+    20.94
+    """
     if isinstance(name, Task):
         if kwargs:
             raise ValueError("task options go with a task name, not a Task instance")
