@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from baselines.paper import SETTLE_TOL
+from wmr_gym.atomic import atomic_open
 
 __all__ = ["trace_metrics", "write_csv"]
 
@@ -43,7 +44,7 @@ def trace_metrics(result, task) -> dict:
 
 def write_csv(path: Path, header: list[str], rows: list[list]) -> None:
     """A CSV file of a header and rows."""
-    with open(path, "w", newline="", encoding="utf-8") as fh:
+    with atomic_open(path) as fh:
         w = csv.writer(fh)
         w.writerow(header)
         w.writerows(rows)

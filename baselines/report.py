@@ -11,6 +11,7 @@ from baselines.metrics import trace_metrics, write_csv
 from baselines.paper import PAPER, SETTLE_TOL, TASKS
 from baselines.registry import NMPC_ROWS, NMPC_TUNER, make_baseline
 from wmr_gym import controller_spec, make_objective
+from wmr_gym.atomic import atomic_write
 
 OURS = "lqr_fopid"
 KINEMATIC_CAUSE = (
@@ -128,7 +129,7 @@ def write_report(out: Path, names, seeds, tuned, problem, *, budget: int, tuner:
     md.append("## Which of the paper's claims hold here\n")
     md.extend(f"- {v}" for v in verdicts)
     md.append("")
-    (out / "report.md").write_text("\n".join(md) + "\n", encoding="utf-8")
+    atomic_write(out / "report.md", "\n".join(md) + "\n")
 
 
 def _all_tasks(out, md, names, runs):

@@ -43,6 +43,7 @@ from tuners.harness.cli import parse_seeds
 from tuners.harness.experiment import Experiment, Finished
 from tuners.harness.rows import LeaderboardRow, cell_key
 from wmr_gym import controller_spec, make_objective
+from wmr_gym.atomic import atomic_write
 from wmr_gym.search_space import search_view
 
 STORE_NAME = "tuning.sqlite"
@@ -135,7 +136,7 @@ def write_compute(out: Path, names, problem: dict) -> None:
     sim = {"sim": problem["sim"]} if "sim" in problem else {}
     rows = compute_rows(controllers, "s_shape", **sim)
     text = ["# Per-step compute of the reproduction's controllers", "", *compute_lines(rows, "s_shape")]
-    (out / "compute.md").write_text("\n".join(text))
+    atomic_write(out / "compute.md", "\n".join(text))
 
 
 EXPERIMENT = Reproduce()

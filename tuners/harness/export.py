@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from tuners.harness.rows import LeaderboardRow, jsonable
+from wmr_gym.atomic import atomic_open, atomic_write
 
 __all__ = ["EXPORT_FORMATS", "ROW_COLUMNS", "export", "export_ioh", "export_rows_csv", "export_tidy_csv"]
 
@@ -107,7 +108,7 @@ def export_tidy_csv(rows: list[LeaderboardRow], path: str | Path) -> Path:
     """One CSV row per run and evaluation: tuner, task, budget, seed, evaluation, best_so_far."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="", encoding="utf-8") as fh:
+    with atomic_open(path) as fh:
         w = csv.writer(fh)
         w.writerow(["tuner", "task", "budget", "seed", "evaluation", "best_so_far"])
         for r in sorted(rows, key=lambda r: (r.task, r.budget, r.tuner, r.seed)):
@@ -119,7 +120,7 @@ def export_tidy_csv(rows: list[LeaderboardRow], path: str | Path) -> Path:
 def export_rows_csv(rows: list[LeaderboardRow], path: str | Path) -> Path:
     """One CSV row per cell (:data:`ROW_COLUMNS`; lists and options as JSON): ``pandas.read_csv(path)``."""
     path = Path(path)
-    with open(path, "w", newline="", encoding="utf-8") as fh:
+    with atomic_open(path) as fh:
         w = csv.writer(fh)
         w.writerow(ROW_COLUMNS)
         for r in rows:
@@ -147,10 +148,8 @@ def export(rows: list[LeaderboardRow], formats: list[str], out: str | Path) -> l
             shutil.rmtree(target)
         written += export_ioh(rows, target)
     if "jsonl" in formats:
-        target = Path(out) / "leaderboard.jsonl"  # written whole, then renamed over the old one
-        tmp = target.with_name(target.name + ".tmp")
-        tmp.write_text("".join(r.to_json() + "\n" for r in rows), encoding="utf-8")
-        written.append(tmp.replace(target))
+        target = Path(out) / "leaderboard.jsonl"
+        written.append(atomic_write(target, "".join(r.to_json() + "\n" for r in rows)))
     if "csv" in formats:
         written.append(export_rows_csv(rows, Path(out) / "leaderboard.csv"))
         written.append(export_tidy_csv(rows, Path(out) / "best_so_far.csv"))
