@@ -40,6 +40,7 @@ import numpy as np
 
 from wmr_gym.controllers.base import CascadeController, DynamicLaw
 from wmr_gym.controllers.registry import Param
+from wmr_gym.tracking_errors import wrap_angle
 
 __all__ = [
     "NAV2_RPP_PARAMETERS",
@@ -138,10 +139,6 @@ def carrot(local: np.ndarray, valid: np.ndarray, dist: np.ndarray, lookahead: np
     return out
 
 
-def _wrap(a: np.ndarray) -> np.ndarray:
-    return (a + np.pi) % (2.0 * np.pi) - np.pi
-
-
 class Nav2RPPController(CascadeController):
     """Nav2's RPP on the reference's path (module docstring), its ``cmd_vel`` on a velocity loop.
 
@@ -225,7 +222,7 @@ class Nav2RPPController(CascadeController):
         kappa = curvature(goal[:, 0], goal[:, 1])
         self._at_goal |= st.use_rotate_to_heading & (np.hypot(goal[:, 0], goal[:, 1]) < st.xy_goal_tolerance)
         to_path = np.arctan2(goal[:, 1], goal[:, 0])
-        to_goal = _wrap(self._goal_heading - pose[:, 2])
+        to_goal = wrap_angle(self._goal_heading - pose[:, 2])
         rotate_path = st.use_rotate_to_heading & (np.abs(to_path) > st.rotate_to_heading_min_angle)
         angle = np.where(self._at_goal, to_goal, to_path)
         sign = np.where(angle > 0.0, 1.0, -1.0)
