@@ -32,11 +32,9 @@ def main(argv: list[str] | None = None) -> int:
         problems += read.problems
     if problems:
         parser.error(f"{len(problems)} bad line(s), first {problems[0]}")
-    text = provenance_page(rows, args.command)
     note = f"Rebuilt from the committed rows ({', '.join(str(p.relative_to(args.folder)) for p in files)}) by\n" \
-           "`python tools/provenance_from_committed.py`.\n"  # fmt: skip
-    text = text.replace("Written by", "The rows were made by", 1)
-    atomic_write(args.folder / PAGE, text.replace("\n\n", f"\n\n{note}\n", 1))
+           "`python tools/provenance_from_committed.py`."  # fmt: skip
+    atomic_write(args.folder / PAGE, provenance_page(rows, args.command, note=note, made_by="The rows were made by"))
     print(f"{args.folder / PAGE}: {len(rows)} rows")
     return 0
 

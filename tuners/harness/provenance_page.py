@@ -59,12 +59,15 @@ def _table(title: str, counts: Counter) -> list[str]:
     return [*lines, ""]
 
 
-def provenance_page(rows: Iterable[LeaderboardRow], command: str | None = None) -> str:
-    """The page's text: rows per revision, per machine and per software stack, when they finished, the command."""
+def provenance_page(
+    rows: Iterable[LeaderboardRow], command: str | None = None, *, note: str | None = None, made_by: str = "Written by"
+) -> str:
+    """The page's text: rows per revision, per machine and per software stack, when they finished, the command
+    (introduced by ``made_by``), after an optional ``note``."""
     rows = list(rows)
-    lines = ["# Provenance", ""]
+    lines = ["# Provenance", ""] + ([note, ""] if note else [])
     if command:
-        lines += ["Written by", "", "```bash", command, "```", ""]
+        lines += [made_by, "", "```bash", command, "```", ""]
     if not rows:
         return "\n".join([*lines, "No rows are stored yet.", ""])
     finished = sorted(r.finished_at for r in rows)
